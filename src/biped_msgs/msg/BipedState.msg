@@ -1,0 +1,10 @@
+std_msgs/Header header          # stamp = sim time of the sensor data
+uint64 tick                     # sim tick of the sensor data
+string source                   # "kf" (estimator) | "ground_truth" (debug only)
+geometry_msgs/Pose pose         # trunk pose in world (position m, orientation quaternion)
+geometry_msgs/Vector3 linear_velocity   # m/s, world frame
+geometry_msgs/Vector3 angular_velocity  # rad/s, world frame
+string[] name                   # joint names (model order)
+float64[] position              # rad
+float64[] velocity              # rad/s
+bool[2] foot_contact            # [left, right] contact the estimator assumed
