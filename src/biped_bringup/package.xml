@@ -1,0 +1,26 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>biped_bringup</name>
+  <version>0.1.0</version>
+  <description>Parameters, scenarios, launcher, recorder node, metrics, plots and the biped command-line tool.</description>
+  <maintainer email="maintainers@biped-mpc.dev">biped-mpc maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>biped_msgs</exec_depend>
+  <exec_depend>biped_sim</exec_depend>
+  <exec_depend>biped_gait</exec_depend>
+  <exec_depend>biped_mpc</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,1 @@
+"""Gait scheduler, foot placement and swing trajectories (ROS-free core)."""
