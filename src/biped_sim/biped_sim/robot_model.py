@@ -1,0 +1,156 @@
+"""The biped's MuJoCo model, with every index read from the model once, by name.
+
+Pure core: no rclpy, no message packages. The MJCF (``models/biped.xml`` included by ``models/scene.xml``)
+is the single source of truth; this module only looks names up in it.
+
+Joint order (model order, used everywhere, see docs/DESIGN.md)::
+
+    left_hip_yaw, left_hip_roll, left_hip_pitch, left_knee, left_ankle,
+    right_hip_yaw, right_hip_roll, right_hip_pitch, right_knee, right_ankle
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import mujoco
+import numpy as np
+
+if TYPE_CHECKING:  # pragma: no cover
+    from biped_sim.terrain import TerrainConfig
+
+MODELS_DIR: Path = Path(__file__).resolve().parent / "models"
+ROBOT_XML: Path = MODELS_DIR / "biped.xml"
+SCENE_XML: Path = MODELS_DIR / "scene.xml"
+
+TORQUE_LIMIT: float = 33.5  # N m, Unitree A1 actuator peak torque (paper Table II)
+SPEED_LIMIT: float = 21.0  # rad/s, Unitree A1 joint speed limit (paper Table II)
+
+TRUNK_BODY: str = "trunk"
+ROOT_JOINT: str = "root"
+IMU_SITE: str = "imu"
+FLOOR_GEOM: str = "floor"
+HOME_KEY: str = "home"
+FOOT_SITES: tuple[str, ...] = (
+    "left_foot", "left_toe", "left_heel", "right_foot", "right_toe", "right_heel",
+)
+IMU_SENSORS: tuple[str, str, str] = ("imu_quat", "imu_gyro", "imu_acc")
+
+
+class ModelError(RuntimeError):
+    """The MJCF does not hold what this module expects (a name is missing, a joint has the wrong type)."""
+
+
+@dataclass(frozen=True)
+class SensorSlice:
+    """Where one sensor's values live in ``MjData.sensordata``: ``sensordata[adr:adr + dim]``."""
+
+    adr: int
+    dim: int
+
+
+class RobotModel:
+    """Named indices into a compiled biped model.
+
+    Attributes (all read from the model once, in model order):
+        joint_names: the 10 actuated joints, tuple of str.
+        qpos_idx: (10,) int array, ``qpos[qpos_idx]`` are the joint angles (rad).
+        qvel_idx: (10,) int array, ``qvel[qvel_idx]`` are the joint velocities (rad/s).
+        actuator_idx: (10,) int array, ``ctrl[actuator_idx]`` are the joint torques (N m), in joint order.
+        root_qpos: slice of the free joint in ``qpos``: position (3,) then quaternion w, x, y, z (4,).
+        root_qvel: slice of the free joint in ``qvel``: world linear velocity (3,), body angular velocity (3,).
+        trunk_id, imu_site_id, site_ids: body / site ids.
+    """
+
+    def __init__(self, model: mujoco.MjModel) -> None:
+        self.model = model
+        joint_names: list[str] = []
+        for j in range(model.njnt):
+            if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE:
+                continue
+            joint_names.append(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j))
+        self.joint_names: tuple[str, ...] = tuple(joint_names)
+        self.n_joints: int = len(joint_names)
+        self.joint_index: dict[str, int] = {n: i for i, n in enumerate(joint_names)}
+
+        self.joint_ids = np.array([self._id(mujoco.mjtObj.mjOBJ_JOINT, n) for n in joint_names], dtype=int)
+        for n, j in zip(joint_names, self.joint_ids, strict=True):
+            if model.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE:
+                raise ModelError(f"joint {n!r} is not a hinge joint")
+        self.qpos_idx = model.jnt_qposadr[self.joint_ids].astype(int)
+        self.qvel_idx = model.jnt_dofadr[self.joint_ids].astype(int)
+
+        # Actuator for each joint, in joint order (looked up by transmission target, not by position).
+        act_for_joint: dict[int, int] = {}
+        for a in range(model.nu):
+            if model.actuator_trntype[a] != mujoco.mjtTrn.mjTRN_JOINT:
+                raise ModelError(f"actuator {a} does not drive a joint")
+            act_for_joint[int(model.actuator_trnid[a, 0])] = a
+        missing = [n for n, j in zip(joint_names, self.joint_ids, strict=True) if int(j) not in act_for_joint]
+        if missing:
+            raise ModelError(f"joints without an actuator: {missing}")
+        self.actuator_idx = np.array([act_for_joint[int(j)] for j in self.joint_ids], dtype=int)
+        self.actuator_names: tuple[str, ...] = tuple(
+            mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, int(a)) for a in self.actuator_idx
+        )
+
+        root_id = self._id(mujoco.mjtObj.mjOBJ_JOINT, ROOT_JOINT)
+        if model.jnt_type[root_id] != mujoco.mjtJoint.mjJNT_FREE:
+            raise ModelError(f"joint {ROOT_JOINT!r} is not a free joint")
+        qa, va = int(model.jnt_qposadr[root_id]), int(model.jnt_dofadr[root_id])
+        self.root_pos = slice(qa, qa + 3)  # m, world
+        self.root_quat = slice(qa + 3, qa + 7)  # w, x, y, z
+        self.root_linvel = slice(va, va + 3)  # m/s, world frame
+        self.root_angvel = slice(va + 3, va + 6)  # rad/s, body frame
+
+        self.trunk_id: int = self._id(mujoco.mjtObj.mjOBJ_BODY, TRUNK_BODY)
+        self.imu_site_id: int = self._id(mujoco.mjtObj.mjOBJ_SITE, IMU_SITE)
+        self.site_ids: dict[str, int] = {s: self._id(mujoco.mjtObj.mjOBJ_SITE, s) for s in FOOT_SITES}
+        self.home_key_id: int = self._id(mujoco.mjtObj.mjOBJ_KEY, HOME_KEY)
+
+        self.sensors: dict[str, SensorSlice] = {}
+        for s in IMU_SENSORS:
+            sid = self._id(mujoco.mjtObj.mjOBJ_SENSOR, s)
+            self.sensors[s] = SensorSlice(int(model.sensor_adr[sid]), int(model.sensor_dim[sid]))
+
+    def _id(self, objtype: mujoco.mjtObj, name: str) -> int:
+        i = mujoco.mj_name2id(self.model, objtype, name)
+        if i < 0:
+            raise ModelError(f"model has no {objtype.name.removeprefix('mjOBJ_').lower()} named {name!r}")
+        return int(i)
+
+    def total_mass(self) -> float:
+        """Sum of all body masses (kg)."""
+        return float(np.sum(self.model.body_mass))
+
+    def reset_home(self, data: mujoco.MjData) -> None:
+        """Reset ``data`` to the ``home`` keyframe (standing, trunk CoM at 0.5 m) and run forward kinematics."""
+        mujoco.mj_resetDataKeyframe(self.model, data, self.home_key_id)
+        mujoco.mj_forward(self.model, data)
+
+    def sensor(self, data: mujoco.MjData, name: str) -> np.ndarray:
+        """View of one sensor's values in ``data.sensordata`` (no copy)."""
+        s = self.sensors[name]
+        return data.sensordata[s.adr:s.adr + s.dim]
+
+
+def load_model(terrain: TerrainConfig | None = None) -> mujoco.MjModel:
+    """Compile the scene: the flat floor of ``scene.xml``, plus one box geom per terrain step when given
+    (added through ``mujoco.MjSpec``, with the floor's contact parameters; see ``terrain.py``)."""
+    spec = mujoco.MjSpec.from_file(str(SCENE_XML))
+    if terrain is not None and not terrain.is_flat:
+        from biped_sim.terrain import add_terrain_to_spec
+
+        add_terrain_to_spec(spec, terrain, FLOOR_GEOM)
+    return spec.compile()
+
+
+def load(terrain: TerrainConfig | None = None) -> tuple[mujoco.MjModel, mujoco.MjData, RobotModel]:
+    """Compile the scene, make its data reset to ``home``, and return (model, data, named indices)."""
+    model = load_model(terrain)
+    data = mujoco.MjData(model)
+    robot = RobotModel(model)
+    robot.reset_home(data)
+    return model, data, robot
