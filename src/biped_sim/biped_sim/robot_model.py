@@ -11,12 +11,18 @@ Joint order (model order, used everywhere, see docs/DESIGN.md)::
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from pathlib import Path
-from typing import TYPE_CHECKING
+import os
 
-import mujoco
-import numpy as np
+# Headless by default: MuJoCo picks its OpenGL backend when it is first imported, and this module is the
+# first of the package to import it, so choose EGL here unless the user chose otherwise (render.py needs it).
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from dataclasses import dataclass  # noqa: E402
+from pathlib import Path  # noqa: E402
+from typing import TYPE_CHECKING  # noqa: E402
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
 
 if TYPE_CHECKING:  # pragma: no cover
     from biped_sim.terrain import TerrainConfig
@@ -34,7 +40,12 @@ IMU_SITE: str = "imu"
 FLOOR_GEOM: str = "floor"
 HOME_KEY: str = "home"
 FOOT_SITES: tuple[str, ...] = (
-    "left_foot", "left_toe", "left_heel", "right_foot", "right_toe", "right_heel",
+    "left_foot",
+    "left_toe",
+    "left_heel",
+    "right_foot",
+    "right_toe",
+    "right_heel",
 )
 IMU_SENSORS: tuple[str, str, str] = ("imu_quat", "imu_gyro", "imu_acc")
 
@@ -59,8 +70,9 @@ class RobotModel:
         qpos_idx: (10,) int array, ``qpos[qpos_idx]`` are the joint angles (rad).
         qvel_idx: (10,) int array, ``qvel[qvel_idx]`` are the joint velocities (rad/s).
         actuator_idx: (10,) int array, ``ctrl[actuator_idx]`` are the joint torques (N m), in joint order.
-        root_qpos: slice of the free joint in ``qpos``: position (3,) then quaternion w, x, y, z (4,).
-        root_qvel: slice of the free joint in ``qvel``: world linear velocity (3,), body angular velocity (3,).
+        root_pos, root_quat: slices of the free joint in ``qpos``: position (3,), quaternion w, x, y, z (4,).
+        root_linvel, root_angvel: slices of the free joint in ``qvel``: world linear velocity (3,),
+            body angular velocity (3,).
         trunk_id, imu_site_id, site_ids: body / site ids.
     """
 
@@ -126,14 +138,14 @@ class RobotModel:
         return float(np.sum(self.model.body_mass))
 
     def reset_home(self, data: mujoco.MjData) -> None:
-        """Reset ``data`` to the ``home`` keyframe (standing, trunk CoM at 0.5 m) and run forward kinematics."""
+        """Reset ``data`` to the ``home`` keyframe (trunk CoM at 0.5 m) and run forward kinematics."""
         mujoco.mj_resetDataKeyframe(self.model, data, self.home_key_id)
         mujoco.mj_forward(self.model, data)
 
     def sensor(self, data: mujoco.MjData, name: str) -> np.ndarray:
         """View of one sensor's values in ``data.sensordata`` (no copy)."""
         s = self.sensors[name]
-        return data.sensordata[s.adr:s.adr + s.dim]
+        return data.sensordata[s.adr : s.adr + s.dim]
 
 
 def load_model(terrain: TerrainConfig | None = None) -> mujoco.MjModel:

@@ -8,7 +8,8 @@ What it does each step (k -> k + 1):
      model's joints); a refused command is counted and the last valid command applies (zero before any);
   2. saturate at +-TORQUE_LIMIT (33.5 N m), counting saturated (tick, joint) pairs;
   3. apply the scripted pushes active at t as ``xfrc_applied`` on the trunk (world-frame force at its CoM);
-  4. ``mj_step`` (then ``mj_forward``, so sensors are those of the new state) with MuJoCo's auto-reset disabled; any new MuJoCo warning or a NaN/inf in qpos/qvel/qacc
+  4. ``mj_step`` (then ``mj_forward``, so sensors are those of the new state) with MuJoCo's
+     auto-reset disabled; any new MuJoCo warning or a NaN/inf in qpos/qvel/qacc
      raises ``SimulationDiverged`` (MuJoCo would otherwise reset the state silently);
   5. count joint speed violations (|qdot| > SPEED_LIMIT = 21 rad/s, per (tick, joint) pair) and detect a fall
      (trunk height < fall_height or tilt > fall_tilt_deg), queuing events for the caller.
@@ -71,13 +72,16 @@ class Push:
 
 
 def pushes_from_list(items: Sequence[Any]) -> tuple[Push, ...]:
-    """Parse pushes from YAML/JSON: a list of ``{t, force: [fx, fy, fz], duration}`` or ``[t, [fx, fy, fz], duration]``."""
+    """Parse pushes from YAML/JSON: a list of ``{t, force: [fx, fy, fz], duration}``
+    or ``[t, [fx, fy, fz], duration]`` (s, N world frame, s)."""
     out = []
     for i, it in enumerate(items or ()):
         if isinstance(it, dict):
             unknown = sorted(set(it) - {"t", "force", "duration"})
             if unknown:
-                raise ValueError(f"pushes[{i}]: unknown key(s) {unknown}; allowed keys: ['duration', 'force', 't']")
+                raise ValueError(
+                    f"pushes[{i}]: unknown key(s) {unknown}; allowed keys: ['duration', 'force', 't']"
+                )
             try:
                 t, force, dur = it["t"], it["force"], it["duration"]
             except KeyError as e:
@@ -85,7 +89,9 @@ def pushes_from_list(items: Sequence[Any]) -> tuple[Push, ...]:
         elif isinstance(it, (list, tuple)) and len(it) == 3:
             t, force, dur = it
         else:
-            raise ValueError(f"pushes[{i}] = {it!r}: expected {{t, force, duration}} or [t, [fx, fy, fz], duration]")
+            raise ValueError(
+                f"pushes[{i}] = {it!r}: expected {{t, force, duration}} or [t, [fx, fy, fz], duration]"
+            )
         try:
             out.append(Push(t=float(t), force=tuple(float(f) for f in force), duration=float(dur)))
         except (TypeError, ValueError) as e:
@@ -217,7 +223,9 @@ class Simulator:
         return self.tick * DT
 
     # ------------------------------------------------------------------ commands
-    def check_command(self, torques: Any, names: Sequence[str] | None = None) -> tuple[CommandStatus, np.ndarray | None]:
+    def check_command(
+        self, torques: Any, names: Sequence[str] | None = None
+    ) -> tuple[CommandStatus, np.ndarray | None]:
         """Validate a command; return (status, torques in model order) -- torques is None when refused."""
         if names is not None:
             key = tuple(names)
@@ -288,8 +296,9 @@ class Simulator:
             self.fallen = True
             self.counters.fall_tick = self.tick
             z = float(d.qpos[self.robot.root_pos][2])
-            self.events.append({"event": "fall", "t": self.t, "tick": self.tick, "height": z,
-                                "tilt_deg": self.tilt_deg()})
+            self.events.append(
+                {"event": "fall", "t": self.t, "tick": self.tick, "height": z, "tilt_deg": self.tilt_deg()}
+            )
         return status
 
     def _apply_pushes(self) -> None:
@@ -302,8 +311,15 @@ class Simulator:
                 f += p.force
                 if not self._push_started[i]:
                     self._push_started[i] = True
-                    self.events.append({"event": "push", "t": t, "tick": self.tick, "force": list(p.force),
-                                        "duration": p.duration})
+                    self.events.append(
+                        {
+                            "event": "push",
+                            "t": t,
+                            "tick": self.tick,
+                            "force": list(p.force),
+                            "duration": p.duration,
+                        }
+                    )
         self.data.xfrc_applied[self.robot.trunk_id, :3] = f
         self.data.xfrc_applied[self.robot.trunk_id, 3:] = 0.0
 
@@ -319,7 +335,9 @@ class Simulator:
             return  # fast path: no new warning, all finite (a sum is non-finite iff some element is)
         new = [mujoco.mjtWarning(i).name for i in np.flatnonzero(counts > self._warn_counts)]
         self._warn_counts = counts.copy()
-        bad = [n for n, a in (("qpos", d.qpos), ("qvel", d.qvel), ("qacc", d.qacc)) if not np.all(np.isfinite(a))]
+        bad = [
+            n for n, a in (("qpos", d.qpos), ("qvel", d.qvel), ("qacc", d.qacc)) if not np.all(np.isfinite(a))
+        ]
         if new or bad:
             msg = f"simulation diverged at tick {self.tick} (t = {self.t:.3f} s):"
             if new:
@@ -345,7 +363,7 @@ class Simulator:
 
     # ------------------------------------------------------------------ outputs
     def pop_events(self) -> list[dict[str, Any]]:
-        """Events queued since the last call ({"event": "fall"|"push"|"divergence", "t": s, "tick": k, ...})."""
+        """Events since the last call: {"event": "fall"|"push"|"divergence", "t": s, "tick": k, ...}."""
         ev, self.events = self.events, []
         return ev
 
@@ -368,18 +386,26 @@ class Simulator:
             mujoco.mju_mulQuat(out, quat, dq)
             quat = out
         return SimState(
-            tick=self.tick, t=self.t,
-            q=d.qpos[r.qpos_idx].copy(), dq=d.qvel[r.qvel_idx].copy(), tau=self._applied.copy(),
-            quat=quat, gyro=gyro, accel=accel,
+            tick=self.tick,
+            t=self.t,
+            q=d.qpos[r.qpos_idx].copy(),
+            dq=d.qvel[r.qvel_idx].copy(),
+            tau=self._applied.copy(),
+            quat=quat,
+            gyro=gyro,
+            accel=accel,
         )
 
     def ground_truth(self) -> GroundTruth:
         """Trunk pose and twist at the current tick (evaluation only: no controller may read this)."""
         d, r = self.data, self.robot
         return GroundTruth(
-            tick=self.tick, t=self.t,
-            pos=d.qpos[r.root_pos].copy(), quat=d.qpos[r.root_quat].copy(),
-            linvel=d.qvel[r.root_linvel].copy(), angvel=d.qvel[r.root_angvel].copy(),
+            tick=self.tick,
+            t=self.t,
+            pos=d.qpos[r.root_pos].copy(),
+            quat=d.qpos[r.root_quat].copy(),
+            linvel=d.qvel[r.root_linvel].copy(),
+            angvel=d.qvel[r.root_angvel].copy(),
         )
 
     def site_pos(self, name: str) -> np.ndarray:

@@ -1,6 +1,7 @@
 """Terrain: a flat floor, or stairs made of consecutive boxes along +x.
 
-Pure core: no rclpy. A terrain is described by a YAML mapping (see ``src/biped_bringup/config/terrain_*.yaml``)::
+Pure core: no rclpy. A terrain is described by a YAML mapping
+(see ``src/biped_bringup/config/terrain_*.yaml``)::
 
     type: stairs            # 'flat' or 'stairs'
     stairs:
@@ -41,7 +42,8 @@ RANDOM_MAX_LENGTH: float = 0.40  # m
 class Step:
     """One box of the stairs.
 
-    length: m along +x (> 0, <= MAX_STEP_LENGTH); height: m of its top above the floor, in [0, MAX_STEP_HEIGHT].
+    length: m along +x, in (0, MAX_STEP_LENGTH];
+    height: m of its top above the floor, in [0, MAX_STEP_HEIGHT].
     """
 
     length: float
@@ -118,7 +120,9 @@ def _check_range(name: str, value: Any, low: float, high: float, low_open: bool 
     bad = not np.isfinite(v) or v > high or (v <= low if low_open else v < low)
     if bad:
         lo = "(" if low_open else "["
-        raise ValueError(f"terrain field {name!r} = {value!r} is out of the allowed range {lo}{low}, {high}] m")
+        raise ValueError(
+            f"terrain field {name!r} = {value!r} is out of the allowed range {lo}{low}, {high}] m"
+        )
 
 
 def _check_keys(where: str, d: Any, allowed: set[str]) -> None:
@@ -126,7 +130,9 @@ def _check_keys(where: str, d: Any, allowed: set[str]) -> None:
         raise ValueError(f"terrain field {where!r}: expected a mapping, got {type(d).__name__}")  # noqa: TRY004 (one error type for config)
     unknown = sorted(set(d) - allowed)
     if unknown:
-        raise ValueError(f"terrain field {where!r}: unknown key(s) {unknown}; allowed keys: {sorted(allowed)}")
+        raise ValueError(
+            f"terrain field {where!r}: unknown key(s) {unknown}; allowed keys: {sorted(allowed)}"
+        )
 
 
 FLAT = TerrainConfig()
