@@ -1,0 +1,73 @@
+"""Swing-foot planning: Raibert-style foot placement (Li & Nguyen eq. 26) and the swing trajectory.
+
+Foot placement, world frame, at touch-down:
+    p_td = p_hip,td + v T_stance / 2 + k_v (v - v_cmd)                                  (eq. 26 + feedback)
+where p_hip,td is the hip position predicted at touch-down (current hip moved by the commanded velocity),
+v (3,) the body velocity estimate, v_cmd (3,) the commanded velocity, T_stance (s) the stance duration. The
+offset from the hip is clamped to `max_offset` (m). The height of the target is the liftoff height: the
+controller is blind, it knows nothing of the terrain.
+
+Swing trajectory from liftoff p0 to touch-down p1 over swing phase s in [0, 1]: x, y follow a quintic
+(minimum-jerk) blend; z rises to max(z0, z1) + apex early (peak at s = `apex_phase`) so the toe clears a
+riser ahead, then descends onto z1 with zero vertical velocity at touch-down.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class FootPlacementConfig:
+    velocity_gain: float = 0.10  # s, k_v of the feedback term
+    max_offset: float = 0.25  # m, clamp of |p_td - p_hip| in x and in y
+    lateral_inset: float = 0.0  # m, shift of the target toward the body centre (+) per leg
+
+    def __post_init__(self) -> None:
+        if self.velocity_gain < 0 or self.max_offset <= 0:
+            raise ValueError("velocity_gain must be >= 0 s and max_offset > 0 m")
+
+
+def foot_placement(hip_at_touchdown: np.ndarray, velocity: np.ndarray, velocity_cmd: np.ndarray,
+                   stance_time: float, liftoff_z: float, cfg: FootPlacementConfig) -> np.ndarray:
+    """Touch-down target (3,) m in the world frame (eq. 26 with velocity feedback)."""
+    offset = velocity[:2] * stance_time / 2.0 + cfg.velocity_gain * (velocity[:2] - velocity_cmd[:2])
+    offset = np.clip(offset, -cfg.max_offset, cfg.max_offset)
+    return np.array([hip_at_touchdown[0] + offset[0], hip_at_touchdown[1] + offset[1], liftoff_z])
+
+
+def _quintic(s: float) -> tuple[float, float]:
+    """Minimum-jerk blend b(s) and its derivative db/ds, s in [0, 1]."""
+    s = min(max(s, 0.0), 1.0)
+    return 10 * s**3 - 15 * s**4 + 6 * s**5, 30 * s**2 - 60 * s**3 + 30 * s**4
+
+
+@dataclass(frozen=True)
+class SwingConfig:
+    apex_height: float = 0.10  # m above the higher of liftoff and touch-down
+    apex_phase: float = 0.4  # swing phase of the apex
+
+    def __post_init__(self) -> None:
+        if self.apex_height < 0 or not 0.1 <= self.apex_phase <= 0.9:
+            raise ValueError("apex_height must be >= 0 m and apex_phase in [0.1, 0.9]")
+
+
+def swing_trajectory(p0: np.ndarray, p1: np.ndarray, phase: float, duration: float,
+                     cfg: SwingConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Desired foot position (3,) m and velocity (3,) m/s at swing `phase` in [0, 1] of `duration` s."""
+    b, db = _quintic(phase)
+    pos = p0 + (p1 - p0) * b
+    vel = (p1 - p0) * db / duration
+    top = max(p0[2], p1[2]) + cfg.apex_height
+    a = cfg.apex_phase
+    if phase < a:
+        bz, dbz = _quintic(phase / a)
+        pos[2] = p0[2] + (top - p0[2]) * bz
+        vel[2] = (top - p0[2]) * dbz / (a * duration)
+    else:
+        bz, dbz = _quintic((phase - a) / (1 - a))
+        pos[2] = top + (p1[2] - top) * bz
+        vel[2] = (p1[2] - top) * dbz / ((1 - a) * duration)
+    return pos, vel

@@ -1,0 +1,60 @@
+"""Velocity-command conditioning for /cmd_vel: limits, acceleration limit, refusal of non-finite input and a
+silence timeout. Time is passed in (sim seconds)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class CommandConfig:
+    max_vx: float = 2.0  # m/s
+    max_vy: float = 0.5  # m/s
+    max_wz: float = 1.5  # rad/s
+    max_accel: tuple[float, float, float] = (1.5, 1.0, 3.0)  # m/s^2, m/s^2, rad/s^2
+    timeout: float = 1.0  # s of sim time without a message -> command decays to zero
+
+    def __post_init__(self) -> None:
+        if min(self.max_vx, self.max_vy, self.max_wz, self.timeout, *self.max_accel) <= 0:
+            raise ValueError("command limits, accelerations and timeout must all be > 0")
+
+
+class CommandFilter:
+    """Turns raw (vx, vy, wz) messages into the command the planner follows."""
+
+    def __init__(self, cfg: CommandConfig) -> None:
+        self.cfg = cfg
+        self.target = np.zeros(3)
+        self.current = np.zeros(3)
+        self.last_msg_time: float | None = None
+        self.refused = 0
+        self._last_t: float | None = None
+
+    def receive(self, t: float, vx: float, vy: float, wz: float) -> bool:
+        """Take a new command at time t; returns False (and keeps the last good one) if non-finite."""
+        raw = np.array([vx, vy, wz], dtype=float)
+        if not np.all(np.isfinite(raw)):
+            self.refused += 1
+            return False
+        lim = np.array([self.cfg.max_vx, self.cfg.max_vy, self.cfg.max_wz])
+        self.target = np.clip(raw, -lim, lim)
+        self.last_msg_time = t
+        return True
+
+    def update(self, t: float) -> np.ndarray:
+        """(3,) command at time t after the timeout and acceleration limit."""
+        dt = 0.0 if self._last_t is None else max(t - self._last_t, 0.0)
+        self._last_t = t
+        target = self.target
+        if self.last_msg_time is not None and t - self.last_msg_time > self.cfg.timeout:
+            target = np.zeros(3)
+        step = np.array(self.cfg.max_accel) * dt
+        self.current = self.current + np.clip(target - self.current, -step, step)
+        return self.current.copy()
+
+    def set_immediately(self, cmd: np.ndarray) -> None:
+        """Bypass the ramp (plain-loop scripted runs that already follow a smooth profile)."""
+        self.current = np.asarray(cmd, float).copy()
+        self.target = self.current.copy()

@@ -1,0 +1,79 @@
+"""The whole controller as one plain-Python object: estimator -> MPC planner (every MPC period) -> low level.
+
+It follows exactly the data flow and timing of the node graph in lockstep, so a plain loop with the simulator
+and the DDS graph produce the same trajectory:
+- at tick k the estimator takes the sensor data of tick k and the contact timing of the latest plan made before
+  tick k (the plan of tick 30 floor((k-1)/30)); at k = 0 both feet are assumed in stance;
+- on ticks with k % mpc_period == 0 the planner solves on the estimate of tick k;
+- the low level answers tick k with the estimate of tick k and the plan of tick mpc_period floor(k/mpc_period).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from biped_mpc.estimator import EstimatorConfig, StateEstimator
+from biped_mpc.kinematics import BipedKinematics
+from biped_mpc.lowlevel import LowLevelConfig, LowLevelController
+from biped_mpc.planner import LocomotionPlanner, PlannerConfig
+from biped_mpc.state import BodyEstimate, Plan
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    lowlevel: LowLevelConfig = field(default_factory=LowLevelConfig)
+    estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
+    physics_dt: float = 0.001  # s
+    use_ground_truth: bool = False  # debugging only: feed the controllers the simulator's true state
+
+    @property
+    def mpc_period_ticks(self) -> int:
+        return mpc_period_ticks(self.planner.mpc.dt, self.physics_dt)
+
+
+def mpc_period_ticks(mpc_dt: float, physics_dt: float) -> int:
+    """Number of physics ticks per MPC period; rejects a period that is not an integer multiple."""
+    n = round(mpc_dt / physics_dt)
+    if n < 1 or abs(n * physics_dt - mpc_dt) > 1e-9:
+        raise ValueError(f"mpc dt {mpc_dt} s is not an integer multiple of the physics step {physics_dt} s")
+    return n
+
+
+def estimator_contact(plan: Plan | None, t: float) -> np.ndarray:
+    """(2,) stance assumed by the estimator at time t from the latest plan (both feet before any plan)."""
+    if plan is None:
+        return np.ones(2, bool)
+    return ~plan.in_swing(t)
+
+
+class BipedController:
+    """Estimator + planner + low level with the node graph's timing."""
+
+    def __init__(self, cfg: ControllerConfig, kinematics: BipedKinematics | None = None) -> None:
+        self.cfg = cfg
+        self.kin = kinematics or BipedKinematics()
+        self.estimator = StateEstimator(cfg.estimator, self.kin)
+        self.planner = LocomotionPlanner(cfg.planner, self.kin)
+        self.lowlevel = LowLevelController(cfg.lowlevel, self.kin)
+        self.plan: Plan | None = None
+        self.estimate: BodyEstimate | None = None
+        self.n_period = cfg.mpc_period_ticks
+
+    def estimate_state(self, tick: int, q, dq, imu_quat, gyro, accel, ground_truth=None) -> BodyEstimate:
+        contact = estimator_contact(self.plan, tick * 1e-3)
+        est = self.estimator.update(tick, q, dq, imu_quat, gyro, accel, contact)
+        if self.cfg.use_ground_truth and ground_truth is not None:
+            pos, quat, lin_vel, ang_vel_world = ground_truth
+            est = BodyEstimate(tick, pos, quat, lin_vel, ang_vel_world, est.q, est.dq, contact, "ground_truth")
+        self.estimate = est
+        return est
+
+    def step(self, tick: int, q, dq, imu_quat, gyro, accel, cmd, posture, ground_truth=None) -> np.ndarray:
+        """(10,) torques answering the sensor data of tick `tick`."""
+        est = self.estimate_state(tick, q, dq, imu_quat, gyro, accel, ground_truth)
+        if tick % self.n_period == 0:
+            self.plan = self.planner.update(tick * 1e-3, est, np.asarray(cmd, float), np.asarray(posture, float))
+        return self.lowlevel.step(est, self.plan)

@@ -1,0 +1,113 @@
+"""Simplified rigid-body dynamics of the biped (Li & Nguyen, Section III-A, equations (1)-(11)).
+
+State x (13,) = [Theta (roll, pitch, yaw) rad, p_c (3,) m, omega (3,) rad/s world, p_c_dot (3,) m/s, g m/s^2].
+Inputs per foot depend on the model:
+- model 1: toe and heel points, a 3-D force at each: u_f = [F_toe (3), F_heel (3)]            (6 per foot)
+- model 2: one point, 3-D force and 3-D moment:        u_f = [F (3), M (3)]                    (6 per foot)
+- model 3: one point, 3-D force and moments My, Mz:     u_f = [F (3), My, Mz]                   (5 per foot)
+All forces are ground reaction forces on the robot in the world frame; model-2/3 moments are expressed in the
+foot's yaw frame (eq. 4's L, rotated by the foot yaw), so the formulation holds while turning.
+
+Every model is written through a per-foot wrench map W_f (6, n_f): wrench [F; M] at the foot point (world frame)
+= W_f u_f. Then the continuous dynamics (eq. 8-11) are
+    Theta_dot = R_z(psi)^T-approx omega,  p_dot = v,  omega_dot = I_G^-1 sum (r_i x F_i + M_i),
+    v_dot = sum F_i / m - g e_z,
+with I_G = R_z I_b R_z^T (eq. 12) and r_i = p_i - p_c.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+N_STATE = 13
+L_MAP = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])  # eq. (4): (My, Mz) -> 3-D moment
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    """(3, 3) cross-product matrix [v]x."""
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def rot_z(psi: float) -> np.ndarray:
+    """(3, 3) rotation about z by psi (rad)."""
+    c, s = np.cos(psi), np.sin(psi)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+@dataclass(frozen=True)
+class ModelSpec:
+    """Which simplified model, and the foot geometry it needs."""
+
+    model: int = 3
+    l_toe: float = 0.09  # m, toe ahead of the foot point
+    l_heel: float = 0.05  # m, heel behind the foot point
+
+    def __post_init__(self) -> None:
+        if self.model not in (1, 2, 3):
+            raise ValueError(f"model: {self.model!r} is not one of 1|2|3")
+
+    @property
+    def inputs_per_foot(self) -> int:
+        return 5 if self.model == 3 else 6
+
+
+def wrench_map(spec: ModelSpec, foot_yaw: float) -> np.ndarray:
+    """W_f (6, n_f): the foot's inputs -> [F; M] (world frame, about the foot point)."""
+    rz = rot_z(foot_yaw)
+    n = spec.inputs_per_foot
+    w = np.zeros((6, n))
+    if spec.model == 3:
+        w[:3, :3] = np.eye(3)
+        w[3:, 3:] = rz @ L_MAP
+    elif spec.model == 2:
+        w[:3, :3] = np.eye(3)
+        w[3:, 3:] = rz
+    else:
+        toe = rz @ np.array([spec.l_toe, 0.0, 0.0])
+        heel = rz @ np.array([-spec.l_heel, 0.0, 0.0])
+        w[:3, :3] = np.eye(3)
+        w[:3, 3:] = np.eye(3)
+        w[3:, :3] = skew(toe)
+        w[3:, 3:] = skew(heel)
+    return w
+
+
+def continuous_a(yaw: float) -> np.ndarray:
+    """A_c(psi) (13, 13) of eq. (9), gravity as the 13th state."""
+    a = np.zeros((N_STATE, N_STATE))
+    a[0:3, 6:9] = rot_z(yaw).T  # eq. (6): Theta_dot ~= R_z(psi)^T omega
+    a[3:6, 9:12] = np.eye(3)
+    a[11, 12] = -1.0
+    return a
+
+
+def continuous_b(spec: ModelSpec, mass: float, inertia_body: np.ndarray, yaw: float,
+                 r_feet: np.ndarray, foot_yaws: np.ndarray) -> np.ndarray:
+    """B_c (13, 2 n_f) of eq. (10) for both feet.
+
+    r_feet (2, 3): p_i - p_c in m (world); foot_yaws (2,) rad; inertia_body (3, 3) kg m^2.
+    """
+    rz = rot_z(yaw)
+    inv_i = np.linalg.inv(rz @ inertia_body @ rz.T)  # eq. (12)
+    n = spec.inputs_per_foot
+    b = np.zeros((N_STATE, 2 * n))
+    for i in range(2):
+        w = wrench_map(spec, foot_yaws[i])
+        force_to_state = np.zeros((N_STATE, 6))
+        force_to_state[6:9, :3] = inv_i @ skew(r_feet[i])
+        force_to_state[6:9, 3:] = inv_i
+        force_to_state[9:12, :3] = np.eye(3) / mass
+        b[:, i * n:(i + 1) * n] = force_to_state @ w
+    return b
+
+
+def discretize(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order-hold discretisation (eq. 13). A_c is nilpotent (A^3 = 0), so
+    A_d = I + A dt + A^2 dt^2/2 and B_d = (I dt + A dt^2/2 + A^2 dt^3/6) B."""
+    a2 = a @ a
+    eye = np.eye(a.shape[0])
+    ad = eye + a * dt + a2 * (dt**2 / 2.0)
+    bd = (eye * dt + a * (dt**2 / 2.0) + a2 * (dt**3 / 6.0)) @ b
+    return ad, bd

@@ -1,0 +1,105 @@
+"""State estimator: orientation from the IMU, position and velocity from a linear Kalman filter that fuses
+the IMU acceleration with the leg kinematics of the stance feet (the MIT Cheetah 3 estimator, Bledt et al. 2018).
+
+KF state s (12,) = [p (3) m, v (3) m/s, p_left_foot (3) m, p_right_foot (3) m], world frame.
+Process (dt s, a = R f_imu + g the world acceleration from the accelerometer's specific force f_imu):
+    p+ = p + v dt + a dt^2/2,  v+ = v + a dt,  feet+ = feet    (foot noise raised while the foot swings)
+Measurements per foot i (6,): p_i - p = R r_i(q)  (kinematics) and, for a stance foot, -v = v_rel,i(q, dq, omega)
+(the foot is at rest). Swing feet get a large measurement noise, so only stance feet anchor the body. No height
+or terrain measurement is used: the estimator knows nothing of the ground.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from biped_mpc.kinematics import LEGS, BipedKinematics
+from biped_mpc.state import BodyEstimate, quat_to_rot
+
+GRAVITY = np.array([0.0, 0.0, -9.81])
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    dt: float = 0.001  # s, sensor period
+    accel_noise: float = 0.5  # m/s^2, std of the IMU acceleration (process)
+    foot_noise_stance: float = 0.002  # m/sqrt(s), foot random walk in stance
+    foot_noise_swing: float = 10.0  # m/sqrt(s), foot random walk in swing
+    kin_pos_noise: float = 0.003  # m, std of the foot-position kinematics measurement
+    kin_vel_noise: float = 0.05  # m/s, std of the stance-foot velocity measurement
+    swing_noise_scale: float = 1e4  # measurement std multiplier for swing feet
+
+    def __post_init__(self) -> None:
+        if self.dt <= 0:
+            raise ValueError(f"dt must be > 0 s, got {self.dt}")
+
+
+class StateEstimator:
+    """Linear KF for trunk position/velocity; orientation and rate taken from the IMU."""
+
+    def __init__(self, cfg: EstimatorConfig, kinematics: BipedKinematics) -> None:
+        self.cfg = cfg
+        self.kin = kinematics
+        dt = cfg.dt
+        self.a = np.eye(12)
+        self.a[0:3, 3:6] = np.eye(3) * dt
+        self.b = np.zeros((12, 3))
+        self.b[0:3] = np.eye(3) * dt**2 / 2
+        self.b[3:6] = np.eye(3) * dt
+        self.h = np.zeros((12, 12))
+        for i in range(2):
+            self.h[6 * i:6 * i + 3, 0:3] = -np.eye(3)
+            self.h[6 * i:6 * i + 3, 6 + 3 * i:9 + 3 * i] = np.eye(3)
+            self.h[6 * i + 3:6 * i + 6, 3:6] = np.eye(3)
+        self.s = np.zeros(12)
+        self.p = np.eye(12) * 1e-4
+        self.initialized = False
+
+    def reset(self, position: np.ndarray, feet: np.ndarray) -> None:
+        """Initial state: trunk at `position` (3,) m at rest, feet at `feet` (2, 3) m."""
+        self.s[:] = 0.0
+        self.s[0:3] = position
+        self.s[6:12] = feet.reshape(-1)
+        self.p = np.eye(12) * 1e-6
+        self.initialized = True
+
+    def update(self, tick: int, q: np.ndarray, dq: np.ndarray, imu_quat: np.ndarray, gyro: np.ndarray,
+               accel: np.ndarray, contact: np.ndarray, initial_height: float = 0.5) -> BodyEstimate:
+        """One filter step. q, dq (10,); imu_quat (4,) wxyz; gyro, accel (3,) body frame; contact (2,) bool."""
+        cfg = self.cfg
+        rot = quat_to_rot(imu_quat)
+        omega = rot @ gyro
+        legs = self.kin.update(np.zeros(3), imu_quat, q, np.zeros(3), omega, dq)
+        rel = np.array([legs[leg].foot_pos for leg in LEGS])  # (2, 3) foot - trunk, world
+        vrel = np.array([legs[leg].foot_vel for leg in LEGS])  # (2, 3) foot velocity with the trunk at rest
+        if not self.initialized:
+            base = np.array([0.0, 0.0, initial_height])
+            self.reset(base, rel + base)
+        acc_world = rot @ accel + GRAVITY
+        # predict
+        self.s = self.a @ self.s + self.b @ acc_world
+        q_proc = np.zeros(12)
+        q_proc[0:3] = 1e-8
+        q_proc[3:6] = (cfg.accel_noise * cfg.dt) ** 2
+        for i in range(2):
+            sigma = cfg.foot_noise_stance if contact[i] else cfg.foot_noise_swing
+            q_proc[6 + 3 * i:9 + 3 * i] = sigma**2 * cfg.dt
+        self.p = self.a @ self.p @ self.a.T + np.diag(q_proc)
+        # correct
+        z = np.concatenate([rel[0], -vrel[0], rel[1], -vrel[1]])
+        r_diag = np.zeros(12)
+        for i in range(2):
+            k = 1.0 if contact[i] else cfg.swing_noise_scale
+            r_diag[6 * i:6 * i + 3] = (cfg.kin_pos_noise * k) ** 2
+            r_diag[6 * i + 3:6 * i + 6] = (cfg.kin_vel_noise * k) ** 2
+        innov = z - self.h @ self.s
+        s_mat = self.h @ self.p @ self.h.T + np.diag(r_diag)
+        gain = np.linalg.solve(s_mat, self.h @ self.p).T
+        self.s = self.s + gain @ innov
+        self.p = (np.eye(12) - gain @ self.h) @ self.p
+        self.p = 0.5 * (self.p + self.p.T)
+        return BodyEstimate(tick, self.s[0:3].copy(), np.asarray(imu_quat, float).copy(), self.s[3:6].copy(),
+                            omega, np.asarray(q, float).copy(), np.asarray(dq, float).copy(),
+                            np.asarray(contact, bool).copy(), "kf")

@@ -1,0 +1,116 @@
+"""Leg kinematics of the biped from the single MJCF model, computed with Pinocchio.
+
+Conventions: world frame z up; the trunk pose is given as position (3,) and a MuJoCo-order quaternion
+(w, x, y, z); the trunk twist as world-frame linear (3,) and world-frame angular (3,) velocity. Joint vectors
+are (10,) in model order (left_hip_yaw ... right_ankle). Leg Jacobians are (6, 5): rows [linear; angular] of the
+foot site in the world-aligned frame, columns the leg's own five joints (the trunk held fixed), which is the
+map of equations (22)-(23) and (25)-(27) of Li & Nguyen.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from importlib import resources
+
+import numpy as np
+import pinocchio as pin
+
+LEGS: tuple[str, str] = ("left", "right")
+JOINTS_PER_LEG = 5
+
+
+def default_model_path() -> str:
+    """Path of the robot MJCF shipped with biped_sim (the one source of truth)."""
+    return str(resources.files("biped_sim") / "models" / "biped.xml")
+
+
+@dataclass
+class LegState:
+    """Kinematic quantities of one leg at the current configuration (world frame)."""
+
+    foot_pos: np.ndarray  # (3,) m, foot site (sole point below the ankle)
+    foot_vel: np.ndarray  # (3,) m/s, world-frame velocity of the foot site
+    foot_rot: np.ndarray  # (3, 3) foot orientation
+    foot_omega: np.ndarray  # (3,) rad/s, foot angular velocity in the world frame
+    jacobian: np.ndarray  # (6, 5) [J_v; J_w] of the foot site w.r.t. the leg joints
+    hip_pos: np.ndarray  # (3,) m, hip-yaw joint location
+    toe_pos: np.ndarray  # (3,) m
+    heel_pos: np.ndarray  # (3,) m
+
+
+class BipedKinematics:
+    """Forward kinematics and foot Jacobians of both legs (Pinocchio, MJCF read directly)."""
+
+    def __init__(self, mjcf_path: str | None = None) -> None:
+        self.model = pin.buildModelFromMJCF(mjcf_path or default_model_path())
+        self.data = self.model.createData()
+        self.joint_names: list[str] = [self.model.names[i] for i in range(2, self.model.njoints)]
+        if len(self.joint_names) != 2 * JOINTS_PER_LEG:
+            raise ValueError(f"expected 10 actuated joints, model has {self.joint_names}")
+        self._frame = {}
+        for leg in LEGS:
+            for site in ("foot", "toe", "heel"):
+                name = f"{leg}_{site}"
+                self._frame[name] = self._site_frame_id(name)
+        self._hip_joint = {leg: self.model.getJointId(f"{leg}_hip_yaw") for leg in LEGS}
+        # velocity-vector columns of each leg's joints (after the 6 free-flyer columns)
+        self._leg_cols = {
+            leg: np.array([self.model.joints[self.model.getJointId(f"{leg}_{j}")].idx_v
+                           for j in ("hip_yaw", "hip_roll", "hip_pitch", "knee", "ankle")])
+            for leg in LEGS
+        }
+        self.mass = float(sum(self.model.inertias[i].mass for i in range(self.model.njoints)))
+        self._q = pin.neutral(self.model)
+        self._v = np.zeros(self.model.nv)
+
+    def _site_frame_id(self, name: str) -> int:
+        for i, f in enumerate(self.model.frames):
+            if f.name == name and f.type == pin.FrameType.OP_FRAME:
+                return i
+        raise KeyError(f"no site frame named {name!r} in the model")
+
+    def leg_columns(self, leg: str) -> np.ndarray:
+        """Indices (5,) of the leg's joints in the 10-joint vector."""
+        return self._leg_cols[leg] - 6
+
+    def update(self, base_pos: np.ndarray, base_quat_wxyz: np.ndarray, q: np.ndarray,
+               base_lin_vel: np.ndarray | None = None, base_ang_vel: np.ndarray | None = None,
+               dq: np.ndarray | None = None) -> dict[str, LegState]:
+        """Compute both legs' kinematics at a configuration.
+
+        base_pos (3,) m; base_quat_wxyz (4,); q (10,) rad; base_lin_vel, base_ang_vel (3,) world frame;
+        dq (10,) rad/s. Returns {leg: LegState}.
+        """
+        w, x, y, z = base_quat_wxyz
+        self._q[:3] = base_pos
+        self._q[3:7] = (x, y, z, w)
+        self._q[7:] = q
+        rot = pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
+        self._v[:] = 0.0
+        if base_lin_vel is not None:
+            self._v[:3] = rot.T @ base_lin_vel
+        if base_ang_vel is not None:
+            self._v[3:6] = rot.T @ base_ang_vel
+        if dq is not None:
+            self._v[6:] = dq
+        model, data = self.model, self.data
+        pin.forwardKinematics(model, data, self._q, self._v)
+        pin.updateFramePlacements(model, data)
+        pin.computeJointJacobians(model, data, self._q)
+        out = {}
+        lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        for leg in LEGS:
+            fid = self._frame[f"{leg}_foot"]
+            jac = pin.getFrameJacobian(model, data, fid, lwa)
+            twist = jac @ self._v
+            out[leg] = LegState(
+                foot_pos=data.oMf[fid].translation.copy(),
+                foot_vel=twist[:3].copy(),
+                foot_rot=data.oMf[fid].rotation.copy(),
+                foot_omega=twist[3:].copy(),
+                jacobian=jac[:, self._leg_cols[leg]].copy(),
+                hip_pos=data.oMi[self._hip_joint[leg]].translation.copy(),
+                toe_pos=data.oMf[self._frame[f"{leg}_toe"]].translation.copy(),
+                heel_pos=data.oMf[self._frame[f"{leg}_heel"]].translation.copy(),
+            )
+        return out

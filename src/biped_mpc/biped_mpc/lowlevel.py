@@ -1,0 +1,104 @@
+"""Low-level controller (1 kHz): foot wrenches and swing PD mapped to joint torques.
+
+Stance leg i (Li & Nguyen eq. 22-23): tau_i = -J_i^T [F_i; M_i], the minus because the MPC's wrench is the
+ground's action on the robot while the leg pushes the ground. J_i (6, 5) from Pinocchio at the current
+configuration.
+Swing leg (eq. 25-27): F = Kp (p_d - p) + Kd (v_d - v) on the foot point, plus a PD on the foot's pitch and yaw
+(the leg's 5 joints are one more than the 3 of a point foot: without it the ankle and hip yaw would be limp),
+tau = J_v^T F + J_w^T M. Torques are clamped to +-tau_max and are always finite.
+Safe mode (watchdog: stale plan or stale state, or any non-finite input): joint damping tau = -d dq.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from biped_gait.swing import SwingConfig, swing_trajectory
+from biped_mpc.kinematics import LEGS, BipedKinematics
+from biped_mpc.state import BodyEstimate, Plan
+
+
+@dataclass(frozen=True)
+class LowLevelConfig:
+    kp_swing: tuple[float, float, float] = (500.0, 500.0, 500.0)  # N/m, world x y z
+    kd_swing: tuple[float, float, float] = (12.0, 12.0, 12.0)  # N s/m
+    kp_foot_rot: float = 15.0  # N m/rad, swing foot pitch/yaw
+    kd_foot_rot: float = 0.5  # N m s/rad
+    torque_limit: float = 33.5  # N m
+    safe_damping: float = 1.0  # N m s/rad, joint damping of the safe mode
+    max_plan_age: int = 90  # ticks (3 MPC periods of 30 ms) before the safe mode
+    swing: SwingConfig = SwingConfig()
+
+    def __post_init__(self) -> None:
+        if self.torque_limit <= 0 or self.max_plan_age < 1:
+            raise ValueError("torque_limit must be > 0 N m and max_plan_age >= 1 tick")
+
+
+class LowLevelController:
+    """Turns the latest Plan and state estimate into the joint torque command of one tick."""
+
+    MODE_NORMAL, MODE_SAFE = 0, 1
+
+    def __init__(self, cfg: LowLevelConfig, kinematics: BipedKinematics) -> None:
+        self.cfg = cfg
+        self.kin = kinematics
+        self.cols = [kinematics.leg_columns(leg) for leg in LEGS]
+        self.liftoff = np.zeros((2, 3))
+        self.was_swing = np.zeros(2, bool)
+        self.mode = self.MODE_NORMAL
+        self.safe_ticks = 0
+        self.desired_foot = np.zeros((2, 3))
+
+    def safe_torques(self, dq: np.ndarray) -> np.ndarray:
+        out = -self.cfg.safe_damping * np.nan_to_num(dq, nan=0.0, posinf=0.0, neginf=0.0)
+        return np.clip(out, -self.cfg.torque_limit, self.cfg.torque_limit)
+
+    def step(self, est: BodyEstimate, plan: Plan | None) -> np.ndarray:
+        """(10,) joint torques (N m) for the state estimate of tick est.tick."""
+        cfg = self.cfg
+        if plan is None or est.tick - plan.tick > cfg.max_plan_age or not est.is_finite() \
+                or not np.all(np.isfinite(plan.wrenches)):
+            self.mode = self.MODE_SAFE
+            self.safe_ticks += 1
+            return self.safe_torques(est.dq)
+        self.mode = self.MODE_NORMAL
+        t = est.tick * 1e-3
+        legs = self.kin.update(est.position, est.quat, est.q, est.linear_velocity, est.angular_velocity, est.dq)
+        swinging = plan.in_swing(t)
+        phases = plan.swing_phase(t)
+        tau = np.zeros(10)
+        for i, leg in enumerate(LEGS):
+            ls = legs[leg]
+            if swinging[i]:
+                if not self.was_swing[i]:
+                    self.liftoff[i] = ls.foot_pos
+                p_d, v_d = swing_trajectory(self.liftoff[i], plan.touchdown[i], float(phases[i]),
+                                            float(plan.swing_duration[i]), cfg.swing)
+                self.desired_foot[i] = p_d
+                force = np.array(cfg.kp_swing) * (p_d - ls.foot_pos) + np.array(cfg.kd_swing) * (v_d - ls.foot_vel)
+                moment = self._foot_orientation_moment(ls.foot_rot, ls.foot_omega, plan.touchdown_yaw[i])
+                tau_leg = ls.jacobian[:3].T @ force + ls.jacobian[3:].T @ moment
+            elif plan.mpc_contact[i]:
+                tau_leg = -ls.jacobian.T @ plan.wrenches[i]
+                self.desired_foot[i] = ls.foot_pos
+            else:  # scheduled stance the MPC planned as swing (touch-down between MPC ticks): hold the leg
+                tau_leg = -cfg.safe_damping * est.dq[self.cols[i]]
+            self.was_swing[i] = swinging[i]
+            tau[self.cols[i]] = tau_leg
+        if not np.all(np.isfinite(tau)):
+            self.mode = self.MODE_SAFE
+            return self.safe_torques(est.dq)
+        return np.clip(tau, -cfg.torque_limit, cfg.torque_limit)
+
+    def _foot_orientation_moment(self, rot: np.ndarray, omega: np.ndarray, yaw_des: float) -> np.ndarray:
+        """(3,) world moment driving the swing foot flat (pitch 0) and to heading yaw_des."""
+        x_axis = rot[:, 0]
+        yaw = np.arctan2(x_axis[1], x_axis[0])
+        pitch = -np.arcsin(np.clip(x_axis[2], -1.0, 1.0))
+        yaw_err = (yaw_des - yaw + np.pi) % (2 * np.pi) - np.pi
+        lateral = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
+        m = self.cfg.kp_foot_rot * (-pitch * lateral + yaw_err * np.array([0.0, 0.0, 1.0]))
+        omega_ly = np.dot(omega, lateral) * lateral + omega[2] * np.array([0.0, 0.0, 1.0])
+        return m - self.cfg.kd_foot_rot * omega_ly

@@ -1,0 +1,323 @@
+"""Condensed convex MPC on the simplified dynamics (Li & Nguyen, Section III-B/C, equations (13)-(21)).
+
+Over a horizon of k steps of dt (default 10 x 30 ms), with X = A_qp x0 + B_qp U (eq. 17) the QP is
+    min_U 1/2 U^T H U + U^T f,   H = 2 (B_qp^T M B_qp + K),  f = 2 B_qp^T M (A_qp x0 - y)     (eq. 18, 20, 21)
+subject to, for each step and each stance foot, in the foot's yaw frame:
+    |F_x|, |F_y| <= mu F_z                         friction pyramid                              (eq. 14)
+    F_min <= F_z <= F_max                                                                        (eq. 15)
+    -l_toe F_z <= M_y <= l_heel F_z                centre of pressure on the line foot
+    |M_z| <= mu l_foot/2 F_z                       yaw moment within torsional friction
+    |tau| = |J^T W u| <= tau_max                   joint torques through the linearised J^T map  (eq. 16)
+and u = 0 for a swing foot (eq. 19's equality, written as bounds l = u = 0). Model 1 applies the friction and
+F_z bounds at each of its toe/heel points; model 2 bounds M_x like M_y.
+
+OSQP solves it: the problem structure is set up once, then values are updated and the solver warm-started
+each call. Decision variables are scaled (forces in 100 N, moments in 10 N m) for conditioning.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import osqp
+import scipy.sparse as sp
+
+from biped_mpc.dynamics import N_STATE, ModelSpec, continuous_a, continuous_b, discretize, rot_z, wrench_map
+
+INF = 1e20
+
+
+@dataclass(frozen=True)
+class MpcConfig:
+    """MPC parameters (defaults: the paper's Section V plus the authors' later code where the paper is silent)."""
+
+    horizon: int = 10  # steps
+    dt: float = 0.03  # s, MPC step
+    model: int = 3  # simplified dynamics model 1 | 2 | 3
+    mass: float = 11.84  # kg
+    inertia: tuple[float, float, float] = (0.0443, 0.0535, 0.0214)  # kg m^2, body-frame diagonal
+    mu: float = 0.5  # friction coefficient of the pyramid
+    fz_min: float = 1.0  # N, per stance foot
+    fz_max: float = 250.0  # N, per stance foot
+    torque_limit: float = 33.5  # N m
+    torque_constraint: bool = True  # eq. (16) inside the QP
+    l_toe: float = 0.09  # m
+    l_heel: float = 0.05  # m
+    # state weights [roll pitch yaw, x y z, wx wy wz, vx vy vz] (Section V); gravity state weight 0
+    q_weights: tuple[float, ...] = (100, 100, 20, 50, 50, 100, 1, 1, 1, 1, 1, 1)
+    r_weight: float = 1e-5  # input weight (per N^2 / (N m)^2)
+    eps_abs: float = 1e-5
+    eps_rel: float = 1e-5
+    max_iter: int = 4000
+
+    def __post_init__(self) -> None:
+        if self.horizon < 1:
+            raise ValueError(f"horizon must be >= 1, got {self.horizon}")
+        if self.dt <= 0:
+            raise ValueError(f"dt must be > 0 s, got {self.dt}")
+        if self.model not in (1, 2, 3):
+            raise ValueError(f"model: {self.model!r} is not one of 1|2|3")
+        if not 0 < self.mu <= 2:
+            raise ValueError(f"mu must be in (0, 2], got {self.mu}")
+        if not 0 <= self.fz_min < self.fz_max:
+            raise ValueError(f"need 0 <= fz_min < fz_max, got {self.fz_min}, {self.fz_max}")
+        if len(self.q_weights) != 12 or min(self.q_weights) < 0:
+            raise ValueError("q_weights needs 12 non-negative values")
+
+    @property
+    def spec(self) -> ModelSpec:
+        return ModelSpec(self.model, self.l_toe, self.l_heel)
+
+
+@dataclass
+class MpcProblem:
+    """Everything one MPC update needs, all in the world frame.
+
+    x0 (13,) current state; x_ref (k, 13) reference for steps 1..k; contact (k, 2) bool stance table;
+    r_feet (k, 2, 3) m, foot point minus CoM per step (step 0 from the current state, later ones from the
+    reference, eq. 13's exception); foot_yaw (k, 2) rad; leg_jacobians (2, 6, 5) current foot Jacobians for
+    the torque constraint (None: no torque rows); yaw_avg rad, average reference yaw for A.
+    """
+
+    x0: np.ndarray
+    x_ref: np.ndarray
+    contact: np.ndarray
+    r_feet: np.ndarray
+    foot_yaw: np.ndarray
+    leg_jacobians: np.ndarray | None
+    yaw_avg: float
+
+
+@dataclass
+class MpcResult:
+    """Outcome of one solve. `success` must be checked: on failure `wrenches` hold the fallback."""
+
+    success: bool
+    status: str
+    iterations: int
+    solve_time_ms: float  # QP solve only (wall)
+    update_time_ms: float  # build + solve (wall)
+    cost: float
+    inputs: np.ndarray  # (k, 2 n_f) raw inputs of the whole horizon
+    wrenches: np.ndarray  # (2, 6) [F; M] world frame at each foot point, first step
+    predicted: np.ndarray = field(default_factory=lambda: np.zeros((0, N_STATE)))  # (k, 13)
+
+
+class ConvexMpc:
+    """The condensed QP of eq. (17)-(21), built once and updated each call."""
+
+    def __init__(self, cfg: MpcConfig) -> None:
+        self.cfg = cfg
+        self.spec = cfg.spec
+        self.nf = self.spec.inputs_per_foot
+        self.nu = 2 * self.nf
+        self.n_var = cfg.horizon * self.nu
+        self.inertia = np.diag(cfg.inertia)
+        q = np.zeros(N_STATE)
+        q[:12] = cfg.q_weights
+        self.q_diag = np.tile(q, cfg.horizon)
+        self.r_diag = np.full(self.n_var, cfg.r_weight)
+        scale_f = np.full(self.nf, 100.0)
+        if cfg.model != 1:
+            scale_f[3:] = 10.0
+        self.scale = np.tile(scale_f, 2 * cfg.horizon)  # U = scale * z
+        self._rows_per_foot = self._foot_rows(0.0, np.ones((6, 5)), True)[0].shape[0]
+        self.n_con = cfg.horizon * 2 * self._rows_per_foot
+        self._p_mask = np.triu(np.ones((self.n_var, self.n_var), dtype=bool))
+        self._a_mask = self._constraint_mask()
+        self._solver: osqp.OSQP | None = None
+        self._last_inputs: np.ndarray | None = None
+
+    # --- constraints -------------------------------------------------------------------------------------
+    def _foot_rows(self, yaw: float, jac: np.ndarray | None, stance: bool
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Constraint rows (n_rows, n_f) on one foot's inputs and their bounds (n_rows,) each."""
+        cfg, nf = self.cfg, self.nf
+        rz_t = rot_z(yaw).T
+        rows, lo, hi = [], [], []
+
+        def add(row: np.ndarray, low: float, high: float) -> None:
+            rows.append(row)
+            lo.append(low if stance else -INF)
+            hi.append(high if stance else INF)
+
+        def force_rows(sel: slice, fz_low: float) -> None:
+            e = np.zeros((3, nf))
+            e[:, sel] = rz_t  # force in the foot yaw frame
+            fx, fy, fz = e
+            for comp in (fx, fy):
+                add(comp - cfg.mu * fz, -INF, 0.0)
+                add(comp + cfg.mu * fz, 0.0, INF)
+            add(fz, fz_low, cfg.fz_max)
+
+        if cfg.model == 1:
+            force_rows(slice(0, 3), 0.0)
+            force_rows(slice(3, 6), 0.0)
+            total = np.zeros(nf)
+            total[2] = total[5] = 1.0
+            add(total, cfg.fz_min, 2 * cfg.fz_max)
+        else:
+            force_rows(slice(0, 3), cfg.fz_min)
+            fz = np.zeros(nf)
+            fz[2] = 1.0
+            m_local = np.zeros((3, nf))
+            if cfg.model == 3:
+                m_local[1, 3] = 1.0
+                m_local[2, 4] = 1.0
+            else:
+                m_local[:, 3:] = np.eye(3)
+            my, mz = m_local[1], m_local[2]
+            add(my + cfg.l_toe * fz, 0.0, INF)  # CoP not ahead of the toe
+            add(my - cfg.l_heel * fz, -INF, 0.0)  # CoP not behind the heel
+            mu_t = cfg.mu * (cfg.l_toe + cfg.l_heel) / 2.0
+            add(mz - mu_t * fz, -INF, 0.0)
+            add(mz + mu_t * fz, 0.0, INF)
+            if cfg.model == 2:
+                mx = m_local[0]
+                add(mx - cfg.l_heel * fz, -INF, 0.0)
+                add(mx + cfg.l_heel * fz, 0.0, INF)
+        if cfg.torque_constraint:
+            w = wrench_map(self.spec, yaw)
+            tau_map = -(jac.T @ w) if jac is not None else np.zeros((5, nf))  # tau = -J^T W u (eq. 22)
+            lim = cfg.torque_limit if jac is not None else INF
+            for r in tau_map:
+                add(r, -lim, lim)
+        for i in range(nf):  # eq. (19): a swing foot exerts nothing
+            e = np.zeros(nf)
+            e[i] = 1.0
+            rows.append(e)
+            lo.append(-INF if stance else 0.0)
+            hi.append(INF if stance else 0.0)
+        return np.array(rows), np.array(lo), np.array(hi)
+
+    def _constraint_mask(self) -> np.ndarray:
+        rng = np.random.default_rng(0)
+        a, _, _ = self._constraint_matrix(np.full((self.cfg.horizon, 2), 0.3),
+                                          rng.normal(size=(2, 6, 5)), np.ones((self.cfg.horizon, 2), bool))
+        return a != 0.0
+
+    def _constraint_matrix(self, foot_yaw: np.ndarray, jacs: np.ndarray | None, contact: np.ndarray
+                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        k, nf, rpf = self.cfg.horizon, self.nf, self._rows_per_foot
+        a = np.zeros((self.n_con, self.n_var))
+        lo = np.empty(self.n_con)
+        hi = np.empty(self.n_con)
+        for step in range(k):
+            for foot in range(2):
+                jac = None if jacs is None else jacs[foot]
+                rows, l_, h_ = self._foot_rows(foot_yaw[step, foot], jac, bool(contact[step, foot]))
+                r0 = (step * 2 + foot) * rpf
+                c0 = step * self.nu + foot * nf
+                a[r0:r0 + rpf, c0:c0 + nf] = rows
+                lo[r0:r0 + rpf] = l_
+                hi[r0:r0 + rpf] = h_
+        return a, lo, hi
+
+    # --- condensing --------------------------------------------------------------------------------------
+    def condense(self, prob: MpcProblem) -> tuple[np.ndarray, np.ndarray]:
+        """A_qp (13k, 13) and B_qp (13k, k n_u) of eq. (17)."""
+        cfg = self.cfg
+        k, n = cfg.horizon, N_STATE
+        a_c = continuous_a(prob.yaw_avg)
+        a_qp = np.zeros((n * k, n))
+        b_qp = np.zeros((n * k, self.n_var))
+        b_steps = []
+        for step in range(k):
+            b_c = continuous_b(self.spec, cfg.mass, self.inertia, prob.yaw_avg, prob.r_feet[step],
+                               prob.foot_yaw[step])
+            a_d, b_d = discretize(a_c, b_c, cfg.dt)
+            b_steps.append(b_d)
+        power = np.eye(n)
+        for step in range(k):
+            power = a_d @ power
+            a_qp[step * n:(step + 1) * n] = power
+        # block (i, j) = A^(i-j) B_j for j <= i
+        for j in range(k):
+            block = b_steps[j]
+            for i in range(j, k):
+                b_qp[i * n:(i + 1) * n, j * self.nu:(j + 1) * self.nu] = block
+                block = a_d @ block
+        return a_qp, b_qp
+
+    def qp_matrices(self, prob: MpcProblem) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Scaled QP data: H (n, n), f (n,), C (m, n), lower (m,), upper (m,) in the variable z = U / scale."""
+        a_qp, b_qp = self.condense(prob)
+        y = prob.x_ref.reshape(-1)
+        bq = b_qp * self.q_diag[:, None]
+        h = 2.0 * (b_qp.T @ bq + np.diag(self.r_diag))  # eq. (20)
+        f = 2.0 * bq.T @ (a_qp @ prob.x0 - y)  # eq. (21)
+        c, lo, hi = self._constraint_matrix(prob.foot_yaw, prob.leg_jacobians, prob.contact)
+        s = self.scale
+        return h * np.outer(s, s), f * s, c * s[None, :], lo, hi
+
+    # --- solve -------------------------------------------------------------------------------------------
+    def solve(self, prob: MpcProblem) -> MpcResult:
+        """Build and solve one MPC update. Never returns non-finite wrenches."""
+        t0 = time.perf_counter()
+        h, f, c, lo, hi = self.qp_matrices(prob)
+        px = h.T[self._p_mask.T]
+        ax = c.T[self._a_mask.T]
+        if self._solver is None:
+            self._solver = osqp.OSQP()
+            p_csc = sp.csc_matrix((px, *self._pattern(self._p_mask)), shape=h.shape)
+            a_csc = sp.csc_matrix((ax, *self._pattern(self._a_mask)), shape=c.shape)
+            self._solver.setup(p_csc, f, a_csc, lo, hi, verbose=False, eps_abs=self.cfg.eps_abs,
+                               eps_rel=self.cfg.eps_rel, max_iter=self.cfg.max_iter, polishing=False,
+                               warm_starting=True, adaptive_rho=True)
+        else:
+            self._solver.update(q=f, l=lo, u=hi, Px=px, Ax=ax)
+        t1 = time.perf_counter()
+        res = self._solver.solve(raise_error=False)
+        t2 = time.perf_counter()
+        status = str(res.info.status)
+        ok = res.info.status_val == 1 and res.x is not None and np.all(np.isfinite(res.x))
+        k = self.cfg.horizon
+        if ok:
+            inputs = (res.x * self.scale).reshape(k, self.nu)
+            self._last_inputs = inputs
+        else:
+            inputs = self._fallback_inputs(prob)
+        wrenches = self.first_step_wrenches(inputs[0], prob.foot_yaw[0])
+        return MpcResult(ok, status, int(res.info.iter), (t2 - t1) * 1e3, (time.perf_counter() - t0) * 1e3,
+                         float(res.info.obj_val) if ok else float("nan"), inputs, wrenches)
+
+    @staticmethod
+    def _pattern(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        rows, cols = np.nonzero(mask.T)  # column-major traversal
+        indptr = np.zeros(mask.shape[1] + 1, dtype=np.int64)
+        np.add.at(indptr, rows + 1, 1)
+        return cols.astype(np.int64), np.cumsum(indptr)
+
+    def _fallback_inputs(self, prob: MpcProblem) -> np.ndarray:
+        """Documented safe fallback: the previous solution shifted by one step if there is one, else
+        gravity shared equally by the scheduled stance feet with zero moments; swing feet get zero."""
+        k = self.cfg.horizon
+        if self._last_inputs is not None:
+            inputs = np.vstack([self._last_inputs[1:], self._last_inputs[-1:]])
+        else:
+            inputs = np.zeros((k, self.nu))
+            for step in range(k):
+                n_st = int(prob.contact[step].sum())
+                for foot in range(2):
+                    if prob.contact[step, foot] and n_st:
+                        fz = self.cfg.mass * 9.81 / n_st
+                        if self.cfg.model == 1:
+                            inputs[step, foot * self.nf + 2] = fz / 2
+                            inputs[step, foot * self.nf + 5] = fz / 2
+                        else:
+                            inputs[step, foot * self.nf + 2] = fz
+        for step in range(k):
+            for foot in range(2):
+                if not prob.contact[step, foot]:
+                    inputs[step, foot * self.nf:(foot + 1) * self.nf] = 0.0
+        self._last_inputs = None
+        return inputs
+
+    def first_step_wrenches(self, u0: np.ndarray, foot_yaw: np.ndarray) -> np.ndarray:
+        """(2, 6) [F; M] at each foot point (world frame) from the first step's inputs."""
+        out = np.zeros((2, 6))
+        for foot in range(2):
+            out[foot] = wrench_map(self.spec, foot_yaw[foot]) @ u0[foot * self.nf:(foot + 1) * self.nf]
+        return out

@@ -1,0 +1,126 @@
+"""The MPC node's core: gait schedule + reference trajectory + foot placement + the convex MPC.
+
+Every MPC tick (30 ms of sim time) `update()` takes the state estimate, the filtered velocity command
+(vx, vy in the body yaw frame, m/s; wz rad/s) and the desired posture (roll, pitch rad) and returns a Plan:
+the first step's foot wrenches and the swing timing/targets for the low-level controller.
+
+Reference (Section III-B): over the horizon i = 1..k, yaw_i = yaw + wz i dt, v_i = R_z(yaw_i) [vx, vy, 0],
+p_i = p + sum v dt in x, y; z_i = ground + height where ground is the mean height of the scheduled stance feet
+as estimated from kinematics (blind: no terrain map); roll/pitch from the posture command; omega_i = [0, 0, wz].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from biped_gait.gait import GaitScheduler, make_pattern
+from biped_gait.swing import FootPlacementConfig, SwingConfig, foot_placement
+from biped_mpc.dynamics import rot_z
+from biped_mpc.kinematics import LEGS, BipedKinematics
+from biped_mpc.mpc import ConvexMpc, MpcConfig, MpcProblem, MpcResult
+from biped_mpc.state import BodyEstimate, Plan, rot_to_rpy, yaw_of
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    mpc: MpcConfig = field(default_factory=MpcConfig)
+    placement: FootPlacementConfig = field(default_factory=FootPlacementConfig)
+    swing: SwingConfig = field(default_factory=SwingConfig)
+    gait: str = "walk"
+    cycle_time: float = 0.30  # s
+    height: float = 0.50  # m, trunk CoM above the stance feet
+    torque_constraint_steps: int = 10  # horizon steps that carry the J^T torque rows
+
+    def __post_init__(self) -> None:
+        make_pattern(self.gait, self.cycle_time)
+        if not 0.3 <= self.height <= 0.6:
+            raise ValueError(f"height must be in [0.3, 0.6] m, got {self.height}")
+
+
+class LocomotionPlanner:
+    """Gait scheduler, reference and MPC, as run by the MPC node every MPC period."""
+
+    def __init__(self, cfg: PlannerConfig, kinematics: BipedKinematics) -> None:
+        self.cfg = cfg
+        self.kin = kinematics
+        self.mpc = ConvexMpc(cfg.mpc)
+        self.gait = GaitScheduler(make_pattern(cfg.gait, cfg.cycle_time), 0.0)
+        self.ground_z = 0.0
+        self.last_result: MpcResult | None = None
+
+    def request_gait(self, name: str, t: float) -> None:
+        self.gait.request(name, t)
+
+    def update(self, t: float, est: BodyEstimate, cmd: np.ndarray, posture: np.ndarray) -> Plan:
+        """One MPC update at sim time t (s). cmd (3,) [vx, vy, wz]; posture (2,) [roll, pitch] rad."""
+        cfg, k, dt = self.cfg, self.cfg.mpc.horizon, self.cfg.mpc.dt
+        phase = self.gait.phase(t)
+        contact = self.gait.horizon_contacts(t, dt, k)
+        rot = est.rotation
+        rpy = rot_to_rpy(rot)
+        yaw = rpy[2]
+        legs = self.kin.update(est.position, est.quat, est.q, est.linear_velocity, est.angular_velocity, est.dq)
+        feet = np.array([legs[leg].foot_pos for leg in LEGS])
+        foot_yaw_now = np.array([yaw_of(legs[leg].foot_rot) for leg in LEGS])
+        stance_now = contact[0]
+        if stance_now.any():
+            self.ground_z = float(feet[stance_now, 2].mean())
+        # reference trajectory
+        vx, vy, wz = cmd
+        x_ref = np.zeros((k, 13))
+        pos = est.position.copy()
+        yaws = yaw + wz * dt * np.arange(1, k + 1)
+        for i in range(k):
+            v_world = rot_z(yaws[i]) @ np.array([vx, vy, 0.0])
+            pos = pos + v_world * dt
+            x_ref[i, 0:3] = (posture[0], posture[1], yaws[i])
+            x_ref[i, 3:5] = pos[:2]
+            x_ref[i, 5] = self.ground_z + cfg.height
+            x_ref[i, 8] = wz
+            x_ref[i, 9:11] = v_world[:2]
+            x_ref[i, 12] = 9.81
+        x0 = np.concatenate([rpy, est.position, est.angular_velocity, est.linear_velocity, [9.81]])
+        # swing timing and touch-down targets
+        v_cmd_world = rot_z(yaw) @ np.array([vx, vy, 0.0])
+        swing_start = np.zeros(2)
+        swing_dur = np.zeros(2)
+        touchdown = feet.copy()
+        td_yaw = foot_yaw_now.copy()
+        stance_time = self.gait.pattern.stance_time
+        for i, leg in enumerate(LEGS):
+            info = self.gait.swing_info(t, i)
+            swing_start[i], swing_dur[i] = info.start, info.duration
+            if info.duration <= 0:
+                continue
+            t_td = info.start + info.duration
+            lead = max(t_td - t, 0.0)
+            yaw_td = yaw + wz * lead
+            hip_rel = rot_z(yaw).T @ (legs[leg].hip_pos - est.position)
+            hip_rel[2] = 0.0
+            hip_td = est.position + v_cmd_world * lead + rot_z(yaw_td) @ hip_rel
+            v_est = est.linear_velocity
+            touchdown[i] = foot_placement(hip_td, v_est, rot_z(yaw_td) @ np.array([vx, vy, 0.0]),
+                                          float(stance_time[i]), self.ground_z, cfg.placement)
+            td_yaw[i] = yaw_td
+        # foot positions over the horizon: stay where they are until the next touch-down, then the target
+        r_feet = np.zeros((k, 2, 3))
+        foot_yaw = np.zeros((k, 2))
+        for i in range(k):
+            ti = t + i * dt
+            p_c = est.position if i == 0 else np.array([*x_ref[i - 1, 3:5], x_ref[i - 1, 5]])
+            for f in range(2):
+                landed = swing_dur[f] > 0 and ti >= swing_start[f] + swing_dur[f] - 1e-9 and \
+                    swing_start[f] + swing_dur[f] > t
+                foot = touchdown[f] if landed else feet[f]
+                r_feet[i, f] = foot - p_c
+                foot_yaw[i, f] = td_yaw[f] if landed else foot_yaw_now[f]
+        jac = np.array([legs[leg].jacobian for leg in LEGS]) if cfg.mpc.torque_constraint else None
+        prob = MpcProblem(x0, x_ref, contact, r_feet, foot_yaw, jac, float(np.mean(yaws)))
+        result = self.mpc.solve(prob)
+        self.last_result = result
+        return Plan(tick=int(round(t * 1000)), wrenches=result.wrenches, mpc_contact=contact[0].copy(),
+                    valid=result.success, gait=self.gait.pattern.name, phase=phase, swing_start=swing_start,
+                    swing_duration=swing_dur, touchdown=touchdown, touchdown_yaw=td_yaw,
+                    apex_height=cfg.swing.apex_height, horizon_contact=contact, cycle_time=cfg.cycle_time)
