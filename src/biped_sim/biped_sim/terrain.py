@@ -167,17 +167,14 @@ def terrain_from_dict(d: dict[str, Any] | None) -> TerrainConfig:
         for k in ("length", "height"):
             if k not in s:
                 raise ValueError(f"terrain field '{where}.{k}' is required")
-        try:
-            steps.append(Step(length=float(s["length"]), height=float(s["height"])))
-        except ValueError as e:
-            raise ValueError(str(e).replace("terrain field '", f"terrain field '{where}.")) from None
-        except TypeError:
-            raise ValueError(f"terrain field '{where}': length and height must be numbers") from None
-    return TerrainConfig(
-        start_x=st.get("start_x", TerrainConfig.start_x),
-        width=st.get("width", TerrainConfig.width),
-        steps=tuple(steps),
-    )
+        _check_range(f"{where}.length", s["length"], 0.0, MAX_STEP_LENGTH, low_open=True)
+        _check_range(f"{where}.height", s["height"], 0.0, MAX_STEP_HEIGHT)
+        steps.append(Step(length=float(s["length"]), height=float(s["height"])))
+    start_x = st.get("start_x", TerrainConfig.start_x)
+    width = st.get("width", TerrainConfig.width)
+    _check_range("stairs.start_x", start_x, -100.0, 100.0)
+    _check_range("stairs.width", width, 0.0, 100.0, low_open=True)
+    return TerrainConfig(start_x=float(start_x), width=float(width), steps=tuple(steps))
 
 
 def load_terrain(path: str) -> TerrainConfig:
