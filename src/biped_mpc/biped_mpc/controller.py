@@ -42,11 +42,29 @@ def mpc_period_ticks(mpc_dt: float, physics_dt: float) -> int:
     return n
 
 
-def estimator_contact(plan: Plan | None, t: float) -> np.ndarray:
-    """(2,) stance assumed by the estimator at time t from the latest plan (both feet before any plan)."""
+def estimator_contact(plan: Plan | None, t: float, settle: float = 0.02) -> np.ndarray:
+    """(2,) trust in [0, 1] that each foot is a fixed anchor at time t, from the latest plan's timing.
+
+    0 in swing; in stance it ramps from 0 to 1 over the first `settle` s after touch-down and back to 0 over
+    the last `settle`/2 s before lift-off (the foot lands late or rolls at the edges of stance), as the MIT
+    Cheetah 3 estimator does with its phase-based trust. Both feet are trusted before any plan exists.
+    """
     if plan is None:
-        return np.ones(2, bool)
-    return ~plan.in_swing(t)
+        return np.ones(2)
+    trust = np.ones(2)
+    for i in range(2):
+        dur = plan.swing_duration[i]
+        if dur <= 0:
+            continue
+        start = plan.swing_start[i]
+        if start - 1e-9 <= t < start + dur - 1e-9:
+            trust[i] = 0.0
+            continue
+        end = start + dur if t >= start + dur - 1e-9 else start - plan.cycle_time + dur
+        since = t - end
+        until = start - t if t < start else start + plan.cycle_time - t
+        trust[i] = float(np.clip(since / settle, 0.0, 1.0) * np.clip(until / (settle / 2), 0.0, 1.0))
+    return trust
 
 
 class BipedController:

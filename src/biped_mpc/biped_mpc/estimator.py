@@ -67,7 +67,8 @@ class StateEstimator:
 
     def update(self, tick: int, q: np.ndarray, dq: np.ndarray, imu_quat: np.ndarray, gyro: np.ndarray,
                accel: np.ndarray, contact: np.ndarray, initial_height: float = 0.5) -> BodyEstimate:
-        """One filter step. q, dq (10,); imu_quat (4,) wxyz; gyro, accel (3,) body frame; contact (2,) bool."""
+        """One filter step. q, dq (10,); imu_quat (4,) wxyz; gyro, accel (3,) body frame; contact (2,) trust in [0, 1]
+        that each foot is a fixed anchor (0: swing, 1: firm stance)."""
         cfg = self.cfg
         rot = quat_to_rot(imu_quat)
         omega = rot @ gyro
@@ -83,15 +84,16 @@ class StateEstimator:
         q_proc = np.zeros(12)
         q_proc[0:3] = 1e-8
         q_proc[3:6] = (cfg.accel_noise * cfg.dt) ** 2
+        trust = np.clip(np.asarray(contact, float), 0.0, 1.0)
         for i in range(2):
-            sigma = cfg.foot_noise_stance if contact[i] else cfg.foot_noise_swing
+            sigma = cfg.foot_noise_stance if trust[i] >= 1.0 else cfg.foot_noise_swing
             q_proc[6 + 3 * i:9 + 3 * i] = sigma**2 * cfg.dt
         self.p = self.a @ self.p @ self.a.T + np.diag(q_proc)
         # correct
         z = np.concatenate([rel[0], -vrel[0], rel[1], -vrel[1]])
         r_diag = np.zeros(12)
         for i in range(2):
-            k = 1.0 if contact[i] else cfg.swing_noise_scale
+            k = 1.0 + (1.0 - trust[i]) * cfg.swing_noise_scale
             r_diag[6 * i:6 * i + 3] = (cfg.kin_pos_noise * k) ** 2
             r_diag[6 * i + 3:6 * i + 6] = (cfg.kin_vel_noise * k) ** 2
         innov = z - self.h @ self.s
@@ -102,4 +104,4 @@ class StateEstimator:
         self.p = 0.5 * (self.p + self.p.T)
         return BodyEstimate(tick, self.s[0:3].copy(), np.asarray(imu_quat, float).copy(), self.s[3:6].copy(),
                             omega, np.asarray(q, float).copy(), np.asarray(dq, float).copy(),
-                            np.asarray(contact, bool).copy(), "kf")
+                            trust > 0.5, "kf")

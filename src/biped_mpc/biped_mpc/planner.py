@@ -5,7 +5,8 @@ Every MPC tick (30 ms of sim time) `update()` takes the state estimate, the filt
 the first step's foot wrenches and the swing timing/targets for the low-level controller.
 
 Reference (Section III-B): over the horizon i = 1..k, yaw_i = yaw + wz i dt, v_i = R_z(yaw_i) [vx, vy, 0],
-p_i = p + sum v dt in x, y; z_i = ground + height where ground is the mean height of the scheduled stance feet
+p_i = p_des + sum v dt in x, y with p_des the
+command integrated over time (clamped to 0.1 m from p); z_i = ground + height where ground is the mean height of the scheduled stance feet
 as estimated from kinematics (blind: no terrain map); roll/pitch from the posture command; omega_i = [0, 0, wz].
 """
 
@@ -31,7 +32,7 @@ class PlannerConfig:
     gait: str = "walk"
     cycle_time: float = 0.30  # s
     height: float = 0.50  # m, trunk CoM above the stance feet
-    torque_constraint_steps: int = 10  # horizon steps that carry the J^T torque rows
+    max_position_lead: float = 0.10  # m, clamp of |p_des - p| in x, y
 
     def __post_init__(self) -> None:
         make_pattern(self.gait, self.cycle_time)
@@ -48,6 +49,8 @@ class LocomotionPlanner:
         self.mpc = ConvexMpc(cfg.mpc)
         self.gait = GaitScheduler(make_pattern(cfg.gait, cfg.cycle_time), 0.0)
         self.ground_z = 0.0
+        self.p_des: np.ndarray | None = None  # (2,) m, desired x, y integrated from the command
+        self._last_t: float | None = None
         self.last_result: MpcResult | None = None
 
     def request_gait(self, name: str, t: float) -> None:
@@ -70,7 +73,15 @@ class LocomotionPlanner:
         # reference trajectory
         vx, vy, wz = cmd
         x_ref = np.zeros((k, 13))
-        pos = est.position.copy()
+        # desired position integrated from the command (so the mean velocity tracks it), clamped near p
+        if self.p_des is None or self._last_t is None:
+            self.p_des = est.position[:2].copy()
+        else:
+            self.p_des = self.p_des + (rot_z(yaw) @ np.array([vx, vy, 0.0]))[:2] * (t - self._last_t)
+        self._last_t = t
+        self.p_des = est.position[:2] + np.clip(self.p_des - est.position[:2], -cfg.max_position_lead,
+                                                cfg.max_position_lead)
+        pos = np.array([*self.p_des, est.position[2]])
         yaws = yaw + wz * dt * np.arange(1, k + 1)
         for i in range(k):
             v_world = rot_z(yaws[i]) @ np.array([vx, vy, 0.0])
