@@ -43,7 +43,8 @@ def test_issue_example_loads(tmp_path: Path) -> None:
     p = tmp_path / "s.yaml"
     p.write_text(ISSUE_EXAMPLE)
     s = load_scenario(p)
-    assert (s.name, s.duration, s.gait, s.model, s.seed, s.estimator) == ("stairs_1p6", 6.0, "walk", 3, 0, "kf")
+    assert (s.name, s.duration, s.gait, s.model) == ("stairs_1p6", 6.0, "walk", 3)
+    assert (s.seed, s.estimator) == (0, "kf")
     assert s.terrain["stairs"]["start_x"] == 1.0
     assert [st["height"] for st in s.terrain["stairs"]["steps"]] == [0.020, 0.075]
     assert s.pushes[0].force == (0.0, 30.0, 0.0)
@@ -62,7 +63,8 @@ def test_command_profile_piecewise_linear() -> None:
 
 def test_command_step_with_equal_times() -> None:
     d = base()
-    d["commands"] = [{"t": 0.0}, {"t": 1.0, "vy": 0.2}, {"t": 1.0, "vy": -0.2, "wz": 1.0}, {"t": 2.0, "vy": 0.0}]
+    d["commands"] = [{"t": 0.0}, {"t": 1.0, "vy": 0.2}, {"t": 1.0, "vy": -0.2, "wz": 1.0},
+                     {"t": 2.0, "vy": 0.0}]
     s = scenario_from_dict(d)
     assert s.command_at(0.5) == pytest.approx((0.0, 0.1, 0.0))
     assert s.command_at(1.0) == pytest.approx((0.0, -0.2, 1.0))
@@ -135,7 +137,8 @@ BAD = [
 ]
 
 
-@pytest.mark.parametrize(("path", "value", "pattern"), BAD, ids=[".".join(map(str, b[0])) + "=" + repr(b[1]) for b in BAD])
+@pytest.mark.parametrize(("path", "value", "pattern"), BAD,
+                         ids=[".".join(map(str, b[0])) + "=" + repr(b[1]) for b in BAD])
 def test_bad_field_refused_by_name(path, value, pattern) -> None:
     with pytest.raises(ScenarioError, match=pattern):
         scenario_from_dict(_set(base(), path, value))
