@@ -9,7 +9,7 @@ STAMPS := .stamps
 SRC_FILES := $(shell find src -type f -not -path '*/__pycache__/*' -not -name '*.pyc' -not -path '*.egg-info/*' 2>/dev/null)
 # a stamp is not trusted if what it stands for has been deleted
 FORCE_VENV := $(if $(wildcard $(VENV)/bin/python),,FORCE)
-FORCE_BUILD := $(if $(wildcard ros2_ws/install/setup.bash),,FORCE)$(if $(wildcard $(VENV)/bin/biped),,FORCE)
+FORCE_BUILD := $(if $(and $(wildcard ros2_ws/install/setup.bash),$(wildcard $(VENV)/bin/biped)),,FORCE)
 PYTEST_ARGS ?=
 
 .PHONY: help setup check build test demo lint clean distclean FORCE
