@@ -1,11 +1,146 @@
-"""Placeholder for the `mpc_node` executable: the node is not written yet."""
+"""mpc_node: every MPC period of sim time, /state_estimate + /cmd_vel + posture + gait -> /foot_wrenches,
+/gait_state and /mpc/diagnostics. Thin shell around biped_mpc.planner.LocomotionPlanner."""
 
-import sys
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import rclpy
+from biped_msgs.msg import BipedState, FootWrenches, GaitState, MpcDiagnostics
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Twist, Vector3
+from rclpy.node import Node
+from std_msgs.msg import String
+
+from biped_gait.gait import GAITS
+from biped_gait.swing import FootPlacementConfig, SwingConfig
+from biped_mpc.command import CommandConfig, CommandFilter
+from biped_mpc.controller import mpc_period_ticks
+from biped_mpc.kinematics import BipedKinematics
+from biped_mpc.mpc import MpcConfig
+from biped_mpc.planner import LocomotionPlanner, PlannerConfig
+from biped_mpc.ros_io import (CONTROL_QOS, declare, diagnostic_array, msg_to_estimate, plan_to_msgs, spin_node,
+                              tick_to_stamp)
+
+
+def planner_config_from_params(node: Node) -> PlannerConfig:
+    """Read every tunable of the MPC node into the frozen config (checked by the dataclasses)."""
+    mpc = MpcConfig(
+        horizon=declare(node, "horizon", 10, "MPC horizon steps"),
+        dt=declare(node, "mpc_dt", 0.03, "s, MPC step and update period"),
+        model=declare(node, "model", 3, "simplified dynamics model 1 | 2 | 3 (Section III-A)"),
+        mu=declare(node, "mu", 0.5, "friction coefficient of the pyramid"),
+        fz_min=declare(node, "fz_min", 1.0, "N, least normal force of a stance foot"),
+        fz_max=declare(node, "fz_max", 250.0, "N, largest normal force of a stance foot"),
+        torque_limit=declare(node, "torque_limit", 33.5, "N m, joint torque bound inside the QP"),
+        torque_constraint=declare(node, "torque_constraint", True, "apply eq. (16) |J^T u| <= tau_max"),
+        q_weights=tuple(declare(node, "q_weights", [100.0, 100.0, 20.0, 50.0, 50.0, 100.0, 1.0, 1.0, 1.0,
+                                                    1.0, 1.0, 1.0],
+                                "state weights roll pitch yaw x y z wx wy wz vx vy vz")),
+        r_weight=declare(node, "r_weight", 1e-5, "input weight"),
+    )
+    return PlannerConfig(
+        mpc=mpc,
+        placement=FootPlacementConfig(
+            velocity_gain=declare(node, "placement_velocity_gain", 0.10, "s, Raibert feedback gain"),
+            max_offset=declare(node, "placement_max_offset", 0.25, "m, foot target clamp around the hip")),
+        swing=SwingConfig(apex_height=declare(node, "swing_apex_height", 0.10, "m, swing apex"),
+                          apex_phase=declare(node, "swing_apex_phase", 0.4, "swing phase of the apex")),
+        gait=declare(node, "gait", "stand", "stand | walk | hop | run"),
+        cycle_time=declare(node, "cycle_time", 0.30, "s, gait cycle"),
+        height=declare(node, "height", 0.50, "m, trunk height above the stance feet"),
+    )
+
+
+class MpcNode(Node):
+    def __init__(self) -> None:
+        super().__init__("mpc_node")
+        self.cfg = planner_config_from_params(self)
+        self.cmd_cfg = CommandConfig(
+            max_vx=declare(self, "max_vx", 2.0, "m/s"), max_vy=declare(self, "max_vy", 0.5, "m/s"),
+            max_wz=declare(self, "max_wz", 1.5, "rad/s"),
+            max_accel=tuple(declare(self, "max_accel", [1.5, 1.0, 3.0], "m/s^2, m/s^2, rad/s^2")),
+            timeout=declare(self, "cmd_timeout", 1.0, "s of sim time before a silent /cmd_vel goes to zero"))
+        self.period = mpc_period_ticks(self.cfg.mpc.dt, 0.001)
+        self.planner = LocomotionPlanner(self.cfg, BipedKinematics())
+        self.cmd = CommandFilter(self.cmd_cfg)
+        self.posture = np.zeros(2)
+        self.t_now = 0.0
+        self.fw, self.gs, self.diag = FootWrenches(), GaitState(), MpcDiagnostics()
+        self.last_tick = -1
+        self.updates = self.failures = 0
+        self.fw_pub = self.create_publisher(FootWrenches, "/foot_wrenches", CONTROL_QOS)
+        self.gs_pub = self.create_publisher(GaitState, "/gait_state", CONTROL_QOS)
+        self.diag_pub = self.create_publisher(MpcDiagnostics, "/mpc/diagnostics", CONTROL_QOS)
+        self.ros_diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_subscription(BipedState, "/state_estimate", self.on_state, CONTROL_QOS)
+        self.create_subscription(Twist, "/cmd_vel", self.on_cmd, 10)
+        self.create_subscription(Vector3, "/posture_cmd", self.on_posture, 10)
+        self.create_subscription(String, "/gait_cmd", self.on_gait, 10)
+        self.create_timer(1.0, self.on_diag_timer)
+
+    def on_cmd(self, msg: Twist) -> None:
+        if not self.cmd.receive(self.t_now, msg.linear.x, msg.linear.y, msg.angular.z):
+            self.get_logger().warn("refused a non-finite /cmd_vel; keeping the last good command",
+                                   throttle_duration_sec=2.0)
+
+    def on_posture(self, msg: Vector3) -> None:
+        roll, pitch = msg.x, msg.y
+        if not (math.isfinite(roll) and math.isfinite(pitch)) or max(abs(roll), abs(pitch)) > 0.35:
+            self.get_logger().warn(f"refused posture ({roll}, {pitch}) rad: must be finite and within 0.35 rad")
+            return
+        self.posture = np.array([roll, pitch])
+
+    def on_gait(self, msg: String) -> None:
+        if msg.data not in GAITS:
+            self.get_logger().warn(f"refused gait {msg.data!r}: not one of {'|'.join(GAITS)}")
+            return
+        self.planner.request_gait(msg.data, self.t_now)
+
+    def on_state(self, msg: BipedState) -> None:
+        tick = int(msg.tick)
+        self.t_now = tick * 1e-3
+        if tick % self.period != 0:
+            return
+        if tick == self.last_tick:  # a re-published tick: publish the same answer again
+            self.gs_pub.publish(self.gs)
+            self.fw_pub.publish(self.fw)
+            return
+        est = msg_to_estimate(msg)
+        if not est.is_finite():
+            self.get_logger().error(f"non-finite state estimate at tick {tick}: skipped")
+            return
+        cmd = self.cmd.update(self.t_now)
+        plan = self.planner.update(self.t_now, est, cmd, self.posture)
+        res = self.planner.last_result
+        plan_to_msgs(plan, self.cfg.mpc.model, self.fw, self.gs)
+        self.gs_pub.publish(self.gs)
+        self.fw_pub.publish(self.fw)
+        d = self.diag
+        tick_to_stamp(tick, d.header.stamp)
+        d.tick, d.model, d.success, d.status = tick, self.cfg.mpc.model, res.success, res.status
+        d.iterations, d.solve_time_ms, d.update_time_ms = res.iterations, res.solve_time_ms, res.update_time_ms
+        d.cost = res.cost if math.isfinite(res.cost) else 0.0
+        self.diag_pub.publish(d)
+        self.updates += 1
+        if not res.success:
+            self.failures += 1
+            self.get_logger().warn(f"MPC solve failed at tick {tick} ({res.status}): fallback wrench published",
+                                   throttle_duration_sec=1.0)
+        self.last_tick = tick
+
+    def on_diag_timer(self) -> None:
+        ok = self.failures == 0
+        self.ros_diag_pub.publish(diagnostic_array(
+            "mpc_node", max(self.last_tick, 0), ok, "ok" if ok else "solver failures",
+            {"updates": self.updates, "failures": self.failures, "model": self.cfg.mpc.model,
+             "gait": self.planner.gait.pattern.name, "cmd_refused": self.cmd.refused}))
 
 
 def main() -> None:
-    """Exit with a clear message until the real node lands."""
-    sys.exit("mpc_node: not implemented yet (placeholder from the workspace skeleton)")
+    rclpy.init()
+    spin_node(MpcNode())
 
 
 if __name__ == "__main__":

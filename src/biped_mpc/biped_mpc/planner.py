@@ -134,4 +134,5 @@ class LocomotionPlanner:
         return Plan(tick=int(round(t * 1000)), wrenches=result.wrenches, mpc_contact=contact[0].copy(),
                     valid=result.success, gait=self.gait.pattern.name, phase=phase, swing_start=swing_start,
                     swing_duration=swing_dur, touchdown=touchdown, touchdown_yaw=td_yaw,
-                    apex_height=cfg.swing.apex_height, horizon_contact=contact, cycle_time=cfg.cycle_time)
+                    apex_height=cfg.swing.apex_height, horizon_contact=contact, cycle_time=cfg.cycle_time,
+                    foot_yaw=foot_yaw_now)

@@ -68,6 +68,7 @@ class Plan:
     apex_height: float  # m
     horizon_contact: np.ndarray = field(default_factory=lambda: np.ones((10, 2), bool))
     cycle_time: float = 0.3
+    foot_yaw: np.ndarray = field(default_factory=lambda: np.zeros(2))  # (2,) rad, stance feet's yaw now
 
     def in_swing(self, t: float) -> np.ndarray:
         """(2,) bool: leg in swing at sim time t (s) according to this plan's timing."""
