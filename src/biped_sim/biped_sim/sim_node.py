@@ -1,11 +1,380 @@
-"""Placeholder for the `sim_node` executable: the node is not written yet."""
+"""``sim_node``: the MuJoCo simulator as a ROS 2 node (thin shell around ``biped_sim.simulator``).
 
-import sys
+Publishes every tick (1 ms of sim time): /clock, /joint_states, /imu, /ground_truth/odom; /diagnostics at
+``diagnostics_period`` of sim time; /sim/events (std_msgs/String, one JSON object per message:
+fall, divergence, push, timeout, done). Subscribes /joint_command (biped_msgs/JointCommand).
+
+Synchronisation (docs/DESIGN.md):
+- lockstep: state k is published; the command with tick == k steps the simulation k -> k + 1 inside the
+  /joint_command callback, which publishes state k + 1 right away. A wall timer counts a timeout when no such
+  command came within ``lockstep_timeout`` s (the last valid command is then applied). Before the first
+  command the sim does not step and re-publishes state 0 every 0.1 s wall.
+- realtime: a 1 kHz wall timer steps with the last valid command; ticks that ran late are counted (the sim
+  catches up by up to 5 ticks per callback).
+
+Exit codes: 0 at ``duration`` (after a "done" event) or on Ctrl-C, 1 on divergence, 2 on a bad parameter.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import array  # noqa: E402
+import json  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from typing import Any  # noqa: E402
+
+import numpy as np  # noqa: E402
+import rclpy  # noqa: E402
+import yaml  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
+from nav_msgs.msg import Odometry  # noqa: E402
+from rcl_interfaces.msg import ParameterDescriptor  # noqa: E402
+from rclpy.executors import ExternalShutdownException  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
+from sensor_msgs.msg import Imu, JointState  # noqa: E402
+from std_msgs.msg import String  # noqa: E402
+
+from biped_msgs.msg import JointCommand  # noqa: E402
+from biped_sim.simulator import (  # noqa: E402
+    DEFAULT_FALL_HEIGHT,
+    DEFAULT_FALL_TILT_DEG,
+    DT,
+    CommandStatus,
+    ImuNoise,
+    SimConfig,
+    SimulationDiverged,
+    Simulator,
+    pushes_from_list,
+)
+from biped_sim.terrain import load_terrain  # noqa: E402
+
+REPUBLISH_PERIOD = 0.1  # s wall, state 0 re-published until the first command (discovery)
+WATCH_PERIOD = 0.02  # s wall, how often the lockstep timeout is checked
+MAX_CATCH_UP = 5  # realtime: most ticks stepped in one timer callback
 
 
-def main() -> None:
-    """Exit with a clear message until the real node lands."""
-    sys.exit("sim_node: not implemented yet (placeholder from the workspace skeleton)")
+class _Stop(Exception):
+    """Raised inside a callback to leave spin() with an exit code."""
+
+    def __init__(self, code: int) -> None:
+        super().__init__(code)
+        self.code = code
+
+
+def _parse_pushes(text: str) -> Any:
+    """Pushes parameter: '' (none), a YAML/JSON list, or the path of a YAML file holding one."""
+    if not text.strip():
+        return []
+    if os.path.isfile(text):
+        with open(text) as f:
+            return yaml.safe_load(f) or []
+    return yaml.safe_load(text)
+
+
+class SimNode(Node):
+    def __init__(self) -> None:
+        super().__init__("sim_node")
+        p = self._declare_params()
+        self.sync: str = p["sync"]
+        self.timeout: float = p["lockstep_timeout"]
+        self.duration_ticks: int = round(p["duration"] / DT)
+        self.diag_every: int = round(p["diagnostics_period"] / DT)
+
+        self.sim = Simulator(self.config)
+        self.names = list(self.sim.joint_names)
+        self.recorder = None
+        if p["render_video"]:
+            from biped_sim.render import VideoRecorder
+
+            self.recorder = VideoRecorder(self.sim.model, p["render_video"], fps=p["render_fps"])
+
+        qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=10)
+        self.pub_clock = self.create_publisher(Clock, "/clock", qos)
+        self.pub_js = self.create_publisher(JointState, "/joint_states", qos)
+        self.pub_imu = self.create_publisher(Imu, "/imu", qos)
+        self.pub_odom = self.create_publisher(Odometry, "/ground_truth/odom", qos)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
+        self.pub_events = self.create_publisher(String, "/sim/events", qos)
+        self.create_subscription(JointCommand, "/joint_command", self._on_command, qos)
+
+        # preallocated messages, refilled every tick
+        self.m_clock = Clock()
+        self.m_js = JointState()
+        self.m_js.name = self.names
+        self.m_imu = Imu()
+        self.m_imu.header.frame_id = "imu"
+        self.m_odom = Odometry()
+        self.m_odom.header.frame_id = "world"
+        self.m_odom.child_frame_id = "trunk"
+        self.m_event = String()
+
+        self.timeouts = 0
+        self.late_ticks = 0
+        self.stale_commands = 0  # commands whose tick is not the one awaited (lockstep)
+        self.got_first = False
+        self.wait_since = time.monotonic()
+        self.last_cmd = np.zeros(self.sim.n)
+        self.last_err_log = -1.0e9
+
+        self._publish_state()
+        if self.sync == "lockstep":
+            self.create_timer(REPUBLISH_PERIOD, self._republish_before_first)
+            if self.timeout > 0.0:
+                self.create_timer(WATCH_PERIOD, self._watch_timeout)
+        else:
+            self.t0 = time.monotonic()
+            self.create_timer(DT, self._on_realtime_tick)
+        self.get_logger().info(
+            f"sim_node: {self.sync}, terrain {p['terrain_file'] or 'flat'}, "
+            f"{len(self.config.pushes)} push(es), duration {p['duration']} s"
+        )
+
+    # ------------------------------------------------------------------ parameters
+    def _declare_params(self) -> dict[str, Any]:
+        spec: list[tuple[str, Any, str]] = [
+            ("sync", "lockstep", "lockstep | realtime"),
+            ("lockstep_timeout", 1.0, "s wall to wait for a tick's command, then step anyway (0 = never)"),
+            ("terrain_file", "", "terrain YAML path ('' = flat floor)"),
+            ("imu_noise_orientation", 0.0, "rad, std dev of the IMU orientation noise"),
+            ("imu_noise_gyro", 0.0, "rad/s, std dev of the gyro noise"),
+            ("imu_noise_accel", 0.0, "m/s^2, std dev of the accelerometer noise"),
+            ("seed", 0, "seed of the IMU noise"),
+            ("pushes", "", "YAML/JSON list of {t: s, force: [N, N, N] world, duration: s}, or a file"),
+            ("fall_height", DEFAULT_FALL_HEIGHT, "m, trunk height below which the robot has fallen"),
+            ("fall_tilt_deg", DEFAULT_FALL_TILT_DEG, "deg, trunk tilt beyond which the robot has fallen"),
+            ("hold_last_valid", True, "a refused command applies the last valid one (else zero torque)"),
+            ("render_video", "", "MP4 path of a headless rendering ('' = off)"),
+            ("render_fps", 30.0, "frames per second of sim time in the video"),
+            ("duration", 0.0, "s of sim time, then a 'done' event and exit 0 (0 = run forever)"),
+            ("diagnostics_period", 0.1, "s of sim time between /diagnostics messages"),
+        ]
+        out: dict[str, Any] = {}
+        for name, default, desc in spec:
+            self.declare_parameter(name, default, ParameterDescriptor(description=desc))
+            out[name] = self.get_parameter(name).value
+        if out["sync"] not in ("lockstep", "realtime"):
+            raise ValueError(f"parameter 'sync' = {out['sync']!r}: allowed values 'lockstep', 'realtime'")
+        if not (0.0 <= out["lockstep_timeout"] <= 3600.0):
+            raise ValueError(f"parameter 'lockstep_timeout' = {out['lockstep_timeout']}: allowed [0, 3600] s")
+        if not (0.0 <= out["duration"] <= 1e6):
+            raise ValueError(f"parameter 'duration' = {out['duration']}: allowed [0, 1e6] s")
+        if not (DT <= out["diagnostics_period"] <= 10.0):
+            period = out["diagnostics_period"]
+            raise ValueError(f"parameter 'diagnostics_period' = {period}: allowed [1e-3, 10] s")
+        self.config = SimConfig(
+            terrain=load_terrain(out["terrain_file"]),
+            seed=int(out["seed"]),
+            imu_noise=ImuNoise(
+                orientation=float(out["imu_noise_orientation"]),
+                gyro=float(out["imu_noise_gyro"]),
+                accel=float(out["imu_noise_accel"]),
+            ),
+            fall_height=float(out["fall_height"]),
+            fall_tilt_deg=float(out["fall_tilt_deg"]),
+            pushes=pushes_from_list(_parse_pushes(out["pushes"])),
+            hold_last_valid=bool(out["hold_last_valid"]),
+        )
+        return out
+
+    # ------------------------------------------------------------------ commands and stepping
+    def _on_command(self, msg: JointCommand) -> None:
+        if self.sync == "lockstep":
+            if msg.tick != self.sim.tick:
+                self.stale_commands += 1
+                return
+            self.got_first = True
+
+            def step() -> None:
+                status = self.sim.step(msg.effort, msg.name)
+                if status is not CommandStatus.OK:
+                    self._log_refused(status, msg)
+
+            self._guarded(step)
+        else:
+            status, tau = self.sim.check_command(msg.effort, msg.name)
+            if tau is None:
+                self.sim.counters.refused_commands += 1
+                self._log_refused(status, msg)
+                if not self.config.hold_last_valid:
+                    self.last_cmd = np.zeros(self.sim.n)
+            else:
+                self.last_cmd = tau
+
+    def _log_refused(self, status: CommandStatus, msg: JointCommand) -> None:
+        now = time.monotonic()
+        if now - self.last_err_log >= 1.0:  # at most one line per second; the count is in /diagnostics
+            self.last_err_log = now
+            self.get_logger().error(
+                f"refused /joint_command of tick {msg.tick}: {status.name} ({len(msg.name)} names "
+                f"{list(msg.name)[:3]}..., {len(msg.effort)} efforts); expected the {self.sim.n} joints "
+                f"{self.names} with finite efforts; refused so far: {self.sim.counters.refused_commands}"
+            )
+
+    def _step_held(self) -> None:
+        self.sim.step(self.last_cmd if self.sync == "realtime" else self.sim.last_valid)
+
+    def _after_step(self) -> None:
+        sim = self.sim
+        if sim.events:
+            for ev in sim.pop_events():
+                self._event(ev)
+        if self.recorder is not None:
+            self.recorder.maybe_capture(sim.data, sim.t)
+        if sim.tick % self.diag_every == 0:
+            self._publish_diagnostics()
+        self._publish_state()
+        self.wait_since = time.monotonic()
+        if self.duration_ticks and sim.tick >= self.duration_ticks:
+            self._publish_diagnostics()
+            self._event({"event": "done", "t": sim.t, "tick": sim.tick})
+            raise _Stop(0)
+
+    def _republish_before_first(self) -> None:
+        if not self.got_first:
+            self._publish_state()
+
+    def _watch_timeout(self) -> None:
+        if self.got_first and time.monotonic() - self.wait_since > self.timeout:
+            self.timeouts += 1
+            self._event({"event": "timeout", "t": self.sim.t, "tick": self.sim.tick, "count": self.timeouts})
+            self.get_logger().warning(
+                f"no /joint_command for tick {self.sim.tick} within {self.timeout} s: stepping with the "
+                f"last valid command (timeouts: {self.timeouts})"
+            )
+            self._guarded(self._step_held)
+
+    def _on_realtime_tick(self) -> None:
+        target = int((time.monotonic() - self.t0) / DT)
+        n = min(target - self.sim.tick, MAX_CATCH_UP)
+        if n > 1:
+            self.late_ticks += n - 1
+        for _ in range(max(n, 0)):
+            self._guarded(self._step_held)
+
+    def _guarded(self, step: Any) -> None:
+        try:
+            step()
+        except SimulationDiverged as e:
+            self.get_logger().error(str(e))
+            for ev in self.sim.pop_events():
+                self._event(ev)
+            self._publish_diagnostics()
+            raise _Stop(1) from e
+        self._after_step()
+
+    # ------------------------------------------------------------------ publishing
+    def _event(self, ev: dict[str, Any]) -> None:
+        if ev["event"] in ("fall", "divergence"):
+            self.get_logger().warning(f"event: {ev}")
+        self.m_event.data = json.dumps(ev)
+        self.pub_events.publish(self.m_event)
+
+    def _publish_state(self) -> None:
+        sim = self.sim
+        k = sim.tick
+        st = sim.state()
+        gt = sim.ground_truth()
+        sec, nsec = divmod(k, 1000)
+        nsec *= 1_000_000
+
+        c = self.m_clock.clock
+        c.sec, c.nanosec = sec, nsec
+        self.pub_clock.publish(self.m_clock)
+
+        js = self.m_js
+        js.header.stamp.sec, js.header.stamp.nanosec = sec, nsec
+        js.position = array.array("d", st.q.tobytes())
+        js.velocity = array.array("d", st.dq.tobytes())
+        js.effort = array.array("d", st.tau.tobytes())
+        self.pub_js.publish(js)
+
+        imu = self.m_imu
+        imu.header.stamp.sec, imu.header.stamp.nanosec = sec, nsec
+        o = imu.orientation
+        o.w, o.x, o.y, o.z = (float(v) for v in st.quat)
+        g = imu.angular_velocity
+        g.x, g.y, g.z = (float(v) for v in st.gyro)
+        a = imu.linear_acceleration
+        a.x, a.y, a.z = (float(v) for v in st.accel)
+        self.pub_imu.publish(imu)
+
+        od = self.m_odom
+        od.header.stamp.sec, od.header.stamp.nanosec = sec, nsec
+        pp = od.pose.pose.position
+        pp.x, pp.y, pp.z = (float(v) for v in gt.pos)
+        q = od.pose.pose.orientation
+        q.w, q.x, q.y, q.z = (float(v) for v in gt.quat)
+        lv = od.twist.twist.linear
+        lv.x, lv.y, lv.z = (float(v) for v in gt.linvel)
+        av = od.twist.twist.angular
+        av.x, av.y, av.z = (float(v) for v in gt.angvel)
+        self.pub_odom.publish(od)
+
+    def _publish_diagnostics(self) -> None:
+        c = self.sim.counters
+        values = {
+            "tick": self.sim.tick,
+            "sim_time_s": round(self.sim.t, 6),
+            "sync": self.sync,
+            "timeouts": self.timeouts,
+            "refused_commands": c.refused_commands,
+            "stale_commands": self.stale_commands,
+            "torque_saturations": c.saturated,
+            "speed_violations": c.speed_violations,
+            "late_ticks": self.late_ticks,
+            "fell": self.sim.fallen,
+            "fall_tick": c.fall_tick,
+        }
+        st = DiagnosticStatus()
+        st.name = "sim_node: simulator"
+        st.hardware_id = "mujoco"
+        bad = self.sim.fallen or c.refused_commands or self.timeouts
+        st.level = DiagnosticStatus.WARN if bad else DiagnosticStatus.OK
+        st.message = "fell" if self.sim.fallen else ("running" if not bad else "commands refused or late")
+        st.values = [KeyValue(key=k, value=str(v).lower() if isinstance(v, bool) else str(v)) for k, v in
+                     values.items()]
+        arr = DiagnosticArray()
+        sec, nsec = divmod(self.sim.tick, 1000)
+        arr.header.stamp.sec, arr.header.stamp.nanosec = sec, nsec * 1_000_000
+        arr.status = [st]
+        self.pub_diag.publish(arr)
+
+    def close(self) -> None:
+        if self.recorder is not None:
+            self.recorder.close()
+            self.recorder = None
+
+
+def main(args: list[str] | None = None) -> None:
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        try:
+            node = SimNode()
+        except (ValueError, OSError) as e:
+            print(f"sim_node: bad parameter: {e}", file=sys.stderr)
+            code = 2
+        else:
+            rclpy.spin(node)
+    except _Stop as s:
+        code = s.code
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.close()
+            if code in (0, 1):
+                time.sleep(0.2)  # let the last events/diagnostics leave before the publishers go
+            node.destroy_node()
+        rclpy.try_shutdown()
+    sys.exit(code)
 
 
 if __name__ == "__main__":

@@ -218,6 +218,11 @@ class Simulator:
         self._warn_counts = self._warning_counts()
 
     @property
+    def last_valid(self) -> np.ndarray:
+        """(10,) N m, the last accepted command (zero before any), model order, before saturation."""
+        return self._last_valid
+
+    @property
     def t(self) -> float:
         """s, simulated time of the current tick."""
         return self.tick * DT
