@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import struct
 import warnings
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
@@ -40,6 +41,24 @@ from rosbags.typesys.store import Typestore
 
 ROSBAG2_VERSION = 9  # the metadata version of Jazzy's rosbag2
 OPEN_DIR = ".open"
+
+
+# Every topic of the graph (docs/DESIGN.md) and its type: what the recorder records by default.
+GRAPH_TOPICS: dict[str, str] = {
+    "/clock": "rosgraph_msgs/msg/Clock",
+    "/cmd_vel": "geometry_msgs/msg/Twist",
+    "/posture_cmd": "geometry_msgs/msg/Vector3",
+    "/joint_states": "sensor_msgs/msg/JointState",
+    "/imu": "sensor_msgs/msg/Imu",
+    "/ground_truth/odom": "nav_msgs/msg/Odometry",
+    "/state_estimate": "biped_msgs/msg/BipedState",
+    "/foot_wrenches": "biped_msgs/msg/FootWrenches",
+    "/gait_state": "biped_msgs/msg/GaitState",
+    "/joint_command": "biped_msgs/msg/JointCommand",
+    "/mpc/diagnostics": "biped_msgs/msg/MpcDiagnostics",
+    "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
+    "/sim/events": "std_msgs/msg/String",
+}
 
 
 class BagError(RuntimeError):
@@ -334,3 +353,56 @@ def read_bag(path: str | Path, topics: Sequence[str] | None = None, typestore: T
             msg = data if raw else reader.deserialize(data, conn.msgtype)
             out[conn.topic].append((t_ns * 1e-9, msg))
     return out
+
+
+# -- the recorder's core (the node only adds subscriptions) -----------------------------------------------
+def starts_with_stamp(typestore: Typestore, msgtype: str) -> bool:
+    """True if the CDR of msgtype begins with a builtin_interfaces/Time (a std_msgs/Header first, or a
+    Time first, as rosgraph_msgs/Clock)."""
+    fields = typestore.fielddefs[normalize_type(msgtype)][1]
+    if not fields:
+        return False
+    _, (kind, ref) = fields[0]
+    name = ref[0] if isinstance(ref, tuple) else ref
+    return name in ("std_msgs/msg/Header", "builtin_interfaces/msg/Time")
+
+
+def cdr_stamp_ns(data: bytes | memoryview) -> int:
+    """ns of the Time at the start of a CDR message (after the 4-byte encapsulation header)."""
+    little = bytes(data[1:2]) == b"\x01"
+    sec, nsec = struct.unpack_from("<iI" if little else ">iI", data, 4)
+    return sec * 1_000_000_000 + nsec
+
+
+class StampedRecorder:
+    """Timestamps incoming serialized messages in simulated time and writes them to a
+    :class:`SegmentedBagWriter`.
+
+    Timestamp of a message: its header stamp (or a Clock's time) when its type starts with one, otherwise
+    the latest /clock received (0 before the first). Messages are written as they come.
+    """
+
+    def __init__(self, writer: SegmentedBagWriter, clock_topic: str = "/clock") -> None:
+        self.writer = writer
+        self.clock_topic = clock_topic
+        self.latest_clock_ns = 0
+        self._stamped: dict[str, bool] = {}
+        self.counts: dict[str, int] = {}
+
+    def add_topic(self, topic: str, msgtype: str) -> None:
+        self.writer.add_topic(topic, msgtype)
+        self._stamped[topic] = starts_with_stamp(self.writer.typestore, msgtype)
+        self.counts.setdefault(topic, 0)
+
+    def on_clock(self, data: bytes | memoryview) -> None:
+        """A /clock message (recorded or not): advances the fallback time."""
+        self.latest_clock_ns = max(self.latest_clock_ns, cdr_stamp_ns(data))
+
+    def on_message(self, topic: str, data: bytes | memoryview) -> int:
+        """Write one message; returns the timestamp used (ns)."""
+        if topic == self.clock_topic:
+            self.on_clock(data)
+        t_ns = cdr_stamp_ns(data) if self._stamped[topic] else self.latest_clock_ns
+        self.writer.write(topic, t_ns, data)
+        self.counts[topic] += 1
+        return t_ns

@@ -1,11 +1,146 @@
-"""Placeholder for the `recorder_node` executable: the node is not written yet."""
+"""recorder_node: records topics of a running graph to a segmented MCAP rosbag2 (see bagio).
 
-import sys
+Thin shell: parameters -> raw (serialized CDR) subscriptions -> ``bagio.StampedRecorder``. Timestamps are
+simulated time: the message's header stamp where it has one, otherwise the latest /clock.
+
+Parameters:
+  bag_path (string): output folder (must not exist or be empty); '' = ./bag_<wall time>.
+  topics (string[]): topics to record, each 'name' (type from the graph table in bagio.GRAPH_TOPICS, or
+      discovered on the graph) or 'name:pkg/msg/Type'; default every topic of the graph.
+  segment_seconds (double): s of sim time per MCAP segment (> 0).
+  segment_wall_seconds (double): also roll the segment every this many wall seconds (> 0), so a SIGKILL loses
+      at most this much wall time of recording even when the sim runs slower than real time.
+  custom_data (string): JSON object of strings stored in the bag's metadata custom_data (e.g. the scenario).
+  reliable (bool): reliable subscriptions (default; the graph's publishers are reliable) or best effort.
+  depth (int): subscription queue depth.
+
+SIGINT / SIGTERM: the bag is closed properly (last segment footer + metadata.yaml). SIGKILL: the closed
+segments stay listed in metadata.yaml and readable; the open one (at most segment_seconds of sim time or
+segment_wall_seconds of wall time) is lost.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import time
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+from biped_bringup.bagio import GRAPH_TOPICS, SegmentedBagWriter, StampedRecorder, normalize_type
 
 
-def main() -> None:
-    """Exit with a clear message until the real node lands."""
-    sys.exit("recorder_node: not implemented yet (placeholder from the workspace skeleton)")
+def _msg_class(msgtype: str):
+    pkg, _, name = normalize_type(msgtype).split("/")
+    return getattr(importlib.import_module(f"{pkg}.msg"), name)
+
+
+class RecorderNode(Node):
+    def __init__(self) -> None:
+        super().__init__("recorder_node")
+        d = ParameterDescriptor
+        self.declare_parameter("bag_path", "", d(description="output bag folder ('' = ./bag_<wall time>)"))
+        self.declare_parameter("topics", list(GRAPH_TOPICS),
+                               d(description="topics: 'name' or 'name:pkg/msg/Type'"))
+        self.declare_parameter("segment_seconds", 2.0, d(description="s of sim time per MCAP segment"))
+        self.declare_parameter("segment_wall_seconds", 2.0, d(description="wall s per MCAP segment at most"))
+        self.declare_parameter("custom_data", "", d(description="JSON object for metadata custom_data"))
+        self.declare_parameter("reliable", True, d(description="reliable (true) or best-effort subs"))
+        self.declare_parameter("depth", 1000, d(description="subscription queue depth"))
+        names = ("bag_path", "topics", "segment_seconds", "segment_wall_seconds", "custom_data", "reliable",
+                 "depth")
+        p = {k: self.get_parameter(k).value for k in names}
+        if not p["segment_seconds"] > 0 or not p["segment_wall_seconds"] > 0 or p["depth"] < 1:
+            raise ValueError("recorder_node: segment_seconds, segment_wall_seconds > 0, depth >= 1 needed")
+        custom = json.loads(p["custom_data"]) if p["custom_data"] else {}
+        if not isinstance(custom, dict):
+            raise ValueError("recorder_node: custom_data must be a JSON object")
+        path = p["bag_path"] or time.strftime("bag_%Y%m%d_%H%M%S")
+        self.writer = SegmentedBagWriter(path, segment_seconds=p["segment_seconds"],
+                                         custom_data={str(k): str(v) for k, v in custom.items()}).open()
+        self.rec = StampedRecorder(self.writer)
+        self.qos = QoSProfile(depth=p["depth"], reliability=ReliabilityPolicy.RELIABLE if p["reliable"]
+                              else ReliabilityPolicy.BEST_EFFORT)
+        self.wanted: dict[str, str | None] = {}
+        for entry in p["topics"]:
+            name, _, typ = entry.partition(":")
+            self.wanted[name] = typ or GRAPH_TOPICS.get(name)
+        self.subs: dict[str, object] = {}
+        self.wall_first: float | None = None
+        self.wall_last = 0.0
+        self.sim_first_ns = 0
+        if "/clock" not in self.wanted:  # the fallback time base even when /clock itself is not recorded
+            self.subs["/clock#time"] = self.create_subscription(
+                _msg_class(GRAPH_TOPICS["/clock"]), "/clock", self._on_clock, self.qos, raw=True)
+        self._subscribe_known()
+        self.create_timer(0.5, self._subscribe_known)  # topics whose type is discovered later
+        self.create_timer(p["segment_wall_seconds"], self._roll)
+        self.get_logger().info(f"recording {sorted(self.wanted)} to {self.writer.path}")
+
+    def _on_clock(self, data: bytes) -> None:
+        self.rec.on_clock(data)
+        now = time.monotonic()
+        if self.wall_first is None:
+            self.wall_first, self.sim_first_ns = now, self.rec.latest_clock_ns
+        self.wall_last = now
+
+    def _subscribe_known(self) -> None:
+        graph = dict(self.get_topic_names_and_types())
+        for name, typ in self.wanted.items():
+            if name in self.subs:
+                continue
+            typ = typ or (graph.get(name) or [None])[0]
+            if typ is None:
+                continue
+            try:
+                cls = _msg_class(typ)
+                self.rec.add_topic(name, typ)
+            except (ImportError, AttributeError, ValueError, RuntimeError) as e:
+                self.get_logger().warning(f"{name}: cannot record type {typ}: {e}")
+                self.subs[name] = None
+                continue
+
+            def cb(data: bytes, name: str = name) -> None:
+                if name == "/clock":
+                    self._on_clock(data)
+                self.rec.on_message(name, data)
+
+            self.subs[name] = self.create_subscription(cls, name, cb, self.qos, raw=True)
+
+    def _stamp_custom_data(self) -> None:
+        if self.wall_first is not None:
+            self.writer.set_custom_data("recorder.wall_time_s", f"{self.wall_last - self.wall_first:.6f}")
+            sim = (self.rec.latest_clock_ns - self.sim_first_ns) * 1e-9
+            self.writer.set_custom_data("recorder.sim_time_s", f"{sim:.6f}")
+        self.writer.set_custom_data("recorder.counts", json.dumps(self.rec.counts))
+
+    def _roll(self) -> None:
+        self._stamp_custom_data()
+        self.writer.roll()
+
+    def close(self) -> None:
+        self._stamp_custom_data()
+        self.writer.close()
+        self.get_logger().info(f"closed {self.writer.path}: {self.rec.counts}")
+
+
+def main(args: list[str] | None = None) -> None:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = RecorderNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
 
 
 if __name__ == "__main__":

@@ -12,7 +12,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from biped_bringup.bagio import BagError, SegmentedBagWriter, bag_info, make_typestore, read_bag
+from biped_bringup.bagio import (
+    BagError,
+    SegmentedBagWriter,
+    StampedRecorder,
+    bag_info,
+    make_typestore,
+    read_bag,
+)
 from rosbags.rosbag2 import Reader
 
 TS = make_typestore()
@@ -126,15 +133,17 @@ def test_refuses_bad_use(tmp_path: Path) -> None:
 
 
 WRITER_SCRIPT = """
-import sys, time
-sys.path[:0] = {paths!r}
-from test_bagio import TS, clock
-from biped_bringup.bagio import SegmentedBagWriter
+import time
+from biped_bringup.bagio import SegmentedBagWriter, make_typestore
+TS = make_typestore()
+Clock, Time = TS.types["rosgraph_msgs/msg/Clock"], TS.types["builtin_interfaces/msg/Time"]
 w = SegmentedBagWriter({bag!r}, segment_seconds=0.5, typestore=TS).open()
 w.add_topic("/clock", "rosgraph_msgs/msg/Clock")
 k = 0
 while True:
-    w.write("/clock", k * 1_000_000, clock(k * 1_000_000))
+    ns = k * 1_000_000
+    w.write("/clock", ns, TS.serialize_cdr(Clock(clock=Time(sec=ns // 10**9, nanosec=ns % 10**9)),
+                                           "rosgraph_msgs/msg/Clock"))
     k += 1
     if k % 100 == 0:
         print(w.closed_segments, flush=True)
@@ -142,11 +151,30 @@ while True:
 """
 
 
+def test_stamped_recorder_uses_header_stamp_else_latest_clock(tmp_path: Path) -> None:
+    T = TS.types
+    w = SegmentedBagWriter(tmp_path / "bag", typestore=TS).open()
+    rec = StampedRecorder(w)
+    types = {"/clock": "rosgraph_msgs/msg/Clock", "/state_estimate": "biped_msgs/msg/BipedState",
+             "/cmd_vel": "geometry_msgs/msg/Twist"}
+    for topic, typ in types.items():
+        rec.add_topic(topic, typ)
+    twist = TS.serialize_cdr(T["geometry_msgs/msg/Twist"](
+        linear=T["geometry_msgs/msg/Vector3"](x=0.5, y=0.0, z=0.0),
+        angular=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0)), "geometry_msgs/msg/Twist")
+    assert rec.on_message("/cmd_vel", twist) == 0  # before any clock
+    assert rec.on_message("/clock", clock(1_234_000_000)) == 1_234_000_000
+    assert rec.on_message("/state_estimate", state(1_500_000_000, 1500)) == 1_500_000_000
+    assert rec.on_message("/cmd_vel", twist) == 1_234_000_000
+    w.close()
+    d = read_bag(tmp_path / "bag")
+    assert [t for t, _ in d["/cmd_vel"]] == [0.0, 1.234]
+    assert d["/cmd_vel"][1][1].linear.x == 0.5
+
+
 def test_sigkill_leaves_closed_segments_readable(tmp_path: Path) -> None:
     bag = tmp_path / "bag"
-    here = str(Path(__file__).resolve().parent)
-    paths = [here, *sys.path]
-    p = subprocess.Popen([sys.executable, "-c", WRITER_SCRIPT.format(paths=paths, bag=str(bag))],
+    p = subprocess.Popen([sys.executable, "-c", WRITER_SCRIPT.format(bag=str(bag))],
                          stdout=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 60.0
