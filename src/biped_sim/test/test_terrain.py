@@ -139,3 +139,12 @@ def test_a_foot_rests_on_a_step():
     for _ in range(200):
         sim.step(np.zeros(10))
     assert sim.site_pos("left_foot")[2] == pytest.approx(0.05, abs=0.01)
+
+
+def test_shipped_terrain_files():
+    """The YAML files users pass as terrain_file: the paper's stairs are paper_stairs(); flat is flat."""
+    from pathlib import Path
+
+    config = Path(__file__).resolve().parents[2] / "biped_bringup" / "config"
+    assert load_terrain(str(config / "terrain_paper_stairs.yaml")) == paper_stairs()
+    assert load_terrain(str(config / "terrain_flat.yaml")).is_flat
