@@ -2,7 +2,8 @@
 
     python tests/sim_responder.py OUT.json --mode zero|wave|bad [--timeout 30]
 
-mode zero: zero torque; wave: tau_i = 4 sin(0.02 k + i) N m (a deterministic function of the tick);
+mode zero: zero torque; once: answers tick 0 only (the sim then steps on its lockstep timeout);
+wave: tau_i = 4 sin(0.02 k + i) N m (a deterministic function of the tick);
 bad: zero torque, except NaN at ticks 10-14, 9 efforts at 20-24, an unknown joint name at 30-34 and the
 joint names reversed (a valid permutation, efforts reversed too) at 40-44.
 Writes OUT.json when sim_node publishes its "done" event (or at the timeout): the ticks and positions of
@@ -52,6 +53,8 @@ class Responder(Node):
             self.t_first = time.monotonic()
         self.ticks.append(k)
         self.positions.append(list(msg.position))
+        if self.mode == "once" and k > 0:
+            return
         names = list(msg.name)
         eff = [0.0] * len(names)
         if self.mode == "wave":
@@ -90,7 +93,7 @@ class Responder(Node):
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("out")
-    ap.add_argument("--mode", default="zero", choices=["zero", "wave", "bad"])
+    ap.add_argument("--mode", default="zero", choices=["zero", "once", "wave", "bad"])
     ap.add_argument("--timeout", type=float, default=30.0)
     a = ap.parse_args()
     rclpy.init()
@@ -106,8 +109,17 @@ def main() -> None:
     finally:
         wall = (node.t_done or time.monotonic()) - (node.t_first or t0)
         with open(a.out, "w") as f:
-            json.dump({"ticks": node.ticks, "positions": node.positions, "events": node.events,
-                       "diagnostics": node.diag, "done": node.done, "wall_s": wall}, f)
+            json.dump(
+                {
+                    "ticks": node.ticks,
+                    "positions": node.positions,
+                    "events": node.events,
+                    "diagnostics": node.diag,
+                    "done": node.done,
+                    "wall_s": wall,
+                },
+                f,
+            )
         node.destroy_node()
         rclpy.try_shutdown()
     sys.exit(0 if node.done else 3)

@@ -120,6 +120,15 @@ def test_bad_commands_refused_and_sim_keeps_stepping(tmp_path):
     assert "REFUSED_NONFINITE" in rec["sim_log"]
 
 
+def test_lockstep_timeout_counted_and_sim_steps_on(tmp_path):
+    """Only tick 0 is answered: every later tick steps after lockstep_timeout (0.05 s) and is counted."""
+    rec = run_sim(tmp_path, "once", 0.02, "once", "lockstep_timeout:=0.05")
+    ticks, _ = unique_ticks(rec)
+    assert ticks == list(range(0, 21))
+    assert rec["diagnostics"]["timeouts"] == "19"  # ticks 1-19 (tick 0 was answered)
+    assert [e["count"] for e in rec["events"] if e["event"] == "timeout"] == list(range(1, 20))
+
+
 def test_bad_terrain_file_refused_at_start(tmp_path):
     bad = tmp_path / "t.yaml"
     bad.write_text("type: stairs\nstairs:\n  steps:\n    - {length: -0.3, height: 0.05}\n")
