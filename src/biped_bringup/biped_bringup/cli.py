@@ -1,0 +1,175 @@
+"""The `biped` command.
+
+  biped run SCENARIO.yaml --out DIR [--sync lockstep|realtime] [--video] [--no-plots]
+  biped report BAG --out DIR [--no-plots]
+  biped validate SCENARIO.yaml...
+  biped bench ...      -> biped_mpc.bench:main(argv)
+  biped launch ...     -> biped_bringup.launcher:launch_main(argv)
+
+This file is a shell: the only ROS code is :class:`RosRunClient`, the client that publishes a scenario's
+command profile on /cmd_vel (geometry_msgs/Twist) and its posture on /posture_cmd (geometry_msgs/Vector3:
+x = roll rad, y = pitch rad) at 50 Hz of sim time, following /clock, and watches /sim/events.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import sys
+import threading
+from collections.abc import Sequence
+
+from biped_bringup.scenario import Scenario, ScenarioError, load_scenario
+
+
+class RosRunClient:
+    """rclpy node in a background thread (see the module docstring)."""
+
+    def __init__(self) -> None:
+        self._node = None
+        self._t = 0.0
+        self._next_cmd = 0.0
+        self._fell = False
+        self._done = False
+        self._lock = threading.Lock()
+
+    def start(self, scenario: Scenario) -> None:
+        import rclpy
+        from geometry_msgs.msg import Twist, Vector3
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rosgraph_msgs.msg import Clock
+        from std_msgs.msg import String
+
+        from biped_bringup.runner import CMD_RATE_HZ
+
+        rclpy.init(args=None, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+        node = rclpy.create_node("biped_run_client")
+        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        pub_cmd = node.create_publisher(Twist, "/cmd_vel", qos)
+        pub_post = node.create_publisher(Vector3, "/posture_cmd", qos)
+        twist, post = Twist(), Vector3()
+        period = 1.0 / CMD_RATE_HZ
+
+        def on_clock(msg: Clock) -> None:
+            t = msg.clock.sec + 1e-9 * msg.clock.nanosec
+            with self._lock:
+                self._t = t
+                due = t >= self._next_cmd
+                if due:
+                    self._next_cmd = t + period - 1e-9
+            if due:
+                vx, vy, wz = scenario.command_at(t)
+                twist.linear.x, twist.linear.y, twist.angular.z = vx, vy, wz
+                pub_cmd.publish(twist)
+                post.x, post.y = scenario.posture_at(t)
+                pub_post.publish(post)
+
+        def on_event(msg: String) -> None:
+            try:
+                ev = json.loads(msg.data).get("event")
+            except ValueError:
+                return
+            if ev == "fall":
+                self._fell = True
+            elif ev in ("done", "divergence"):
+                self._done = True
+
+        node.create_subscription(Clock, "/clock", on_clock, qos)
+        node.create_subscription(String, "/sim/events", on_event, QoSProfile(depth=100,
+                                 reliability=ReliabilityPolicy.RELIABLE))
+        self._node = node
+        self._executor = SingleThreadedExecutor()
+        self._executor.add_node(node)
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        from rclpy.executors import ExternalShutdownException
+
+        try:
+            self._executor.spin()
+        except (ExternalShutdownException, RuntimeError):
+            pass
+
+    def poll(self) -> None:
+        return None
+
+    def sim_time(self) -> float:
+        with self._lock:
+            return self._t
+
+    def fell(self) -> bool:
+        return self._fell
+
+    def done(self) -> bool:
+        return self._done
+
+    def node_names(self) -> list[str]:
+        return list(self._node.get_node_names()) if self._node is not None else []
+
+    def close(self) -> None:
+        import rclpy
+
+        if self._node is not None:
+            self._executor.shutdown(timeout_sec=1.0)
+            self._node.destroy_node()
+            self._node = None
+        rclpy.try_shutdown()
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="biped", description="biped MPC: run scenarios, report bags, benchmarks")
+    sub = p.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("run", help="run a scenario on the node graph, record, measure, plot")
+    r.add_argument("scenario")
+    r.add_argument("--out", required=True, help="output directory (bag/, metrics.json, plots/)")
+    r.add_argument("--sync", choices=("lockstep", "realtime"), default="lockstep")
+    r.add_argument("--video", action="store_true", help="also DIR/video.mp4 (headless render)")
+    r.add_argument("--no-plots", action="store_true")
+    rp = sub.add_parser("report", help="metrics.json and plots from a bag alone")
+    rp.add_argument("bag")
+    rp.add_argument("--out", required=True)
+    rp.add_argument("--no-plots", action="store_true")
+    v = sub.add_parser("validate", help="check scenario files")
+    v.add_argument("scenarios", nargs="+")
+    sub.add_parser("bench", help="benchmarks (biped_mpc.bench)", add_help=False)
+    sub.add_parser("launch", help="start nodes with the launcher", add_help=False)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in ("bench", "launch"):
+        mod, fn = ("biped_mpc.bench", "main") if argv[0] == "bench" else ("biped_bringup.launcher", "launch_main")
+        try:
+            f = getattr(importlib.import_module(mod), fn)
+        except (ImportError, AttributeError):
+            print(f"biped {argv[0]}: {mod}.{fn} is not available yet", file=sys.stderr)
+            return 2
+        return int(f(argv[1:]) or 0)
+    a = _parser().parse_args(argv)
+    try:
+        if a.cmd == "validate":
+            for f in a.scenarios:
+                s = load_scenario(f)
+                print(f"{f}: ok ({s.name}: {s.gait}, model {s.model}, {s.duration} s)")
+            return 0
+        if a.cmd == "report":
+            from biped_bringup.runner import report, summary_table
+
+            m = report(a.bag, a.out, plots=not a.no_plots)
+            print(summary_table(m))
+            print(f"wrote {a.out}/metrics.json" + ("" if a.no_plots else f" and {a.out}/plots/"))
+            return 0
+        from biped_bringup.runner import run
+
+        return run(a.scenario, a.out, RosRunClient(), sync=a.sync, video=a.video, plots=not a.no_plots)
+    except (ScenarioError, FileExistsError, ValueError) as e:
+        print(f"biped {a.cmd}: {type(e).__name__}: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
