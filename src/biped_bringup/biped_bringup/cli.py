@@ -109,6 +109,9 @@ class RosRunClient:
     def node_names(self) -> list[str]:
         return list(self._node.get_node_names()) if self._node is not None else []
 
+    def publisher_count(self, topic: str) -> int:
+        return self._node.count_publishers(topic) if self._node is not None else 0
+
     def close(self) -> None:
         import rclpy
 
@@ -142,7 +145,8 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] in ("bench", "launch"):
-        mod, fn = ("biped_mpc.bench", "main") if argv[0] == "bench" else ("biped_bringup.launcher", "launch_main")
+        bench = argv[0] == "bench"
+        mod, fn = ("biped_mpc.bench", "main") if bench else ("biped_bringup.launcher", "launch_main")
         try:
             f = getattr(importlib.import_module(mod), fn)
         except (ImportError, AttributeError):

@@ -2,7 +2,7 @@
 PNG). No rclpy.
 
 Figures written by :func:`write_plots` into ``out_dir``:
-  velocity_tracking.png   commanded / ground-truth (yaw frame, raw and 0.30 s window mean) / estimated vx, vy, wz
+  velocity_tracking.png   commanded, ground truth (yaw frame; raw, 0.30 s mean), estimated vx, vy, wz
   com.png                 trunk CoM position and world velocity, ground truth and estimate
   orientation.png         roll, pitch, yaw (deg), ground truth and the posture command
   mpc_wrenches.png        MPC foot forces (N) and moments (N m), per foot, world frame
@@ -43,7 +43,8 @@ def write_plots(d: BagData, out_dir: str | Path, title: str = "") -> list[Path]:
     eul = euler_zyx(d.quat_wxyz) if len(t) else np.zeros((0, 3))
     yaw = np.unwrap(eul[:, 2]) if len(t) else np.zeros(0)
     c, s = np.cos(yaw), np.sin(yaw)
-    vb = np.stack([c * d.vel_world[:, 0] + s * d.vel_world[:, 1], -s * d.vel_world[:, 0] + c * d.vel_world[:, 1],
+    v = d.vel_world
+    vb = np.stack([c * v[:, 0] + s * v[:, 1], -s * v[:, 0] + c * v[:, 1],
                    d.yaw_rate], 1) if len(t) else np.zeros((0, 3))
 
     if len(t) >= 2:
@@ -124,7 +125,7 @@ def write_plots(d: BagData, out_dir: str | Path, title: str = "") -> list[Path]:
 
     if len(d.gait_t) or len(d.contact_t):
         fig, ax = plt.subplots(1, 1, figsize=(10, 2.8))
-        for f, foot in enumerate(("left", "right")):
+        for f in range(2):
             y0 = 2 * (1 - f)
             if len(d.gait_t):
                 ax.fill_between(d.gait_t, y0 + 0.55, y0 + 0.55 + 0.4 * d.gait_contact[:, f], step="post",

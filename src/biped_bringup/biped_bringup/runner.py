@@ -146,7 +146,7 @@ def bag_data(bag: dict[str, list[tuple[float, Any]]], scenario: Scenario | None)
     if len(odom) < 2:
         raise ValueError("bag has fewer than 2 /ground_truth/odom messages: nothing to measure")
     t = np.array([_stamp(m.header) for _, m in odom])
-    pos = np.array([[m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.position.z] for _, m in odom])
+    pos = np.array([_v3(m.pose.pose.position) for _, m in odom])
     o = [m.pose.pose.orientation for _, m in odom]
     quat = np.array([[q.w, q.x, q.y, q.z] for q in o])
     vel = np.array([_v3(m.twist.twist.linear) for _, m in odom])
@@ -159,8 +159,8 @@ def bag_data(bag: dict[str, list[tuple[float, Any]]], scenario: Scenario | None)
         posture = np.array([scenario.posture_at(x) for x in t])
     else:
         cv = bag.get("/cmd_vel", [])
-        cmd = _hold(np.array([x for x, _ in cv]), np.array([[m.linear.x, m.linear.y, m.angular.z] for _, m in cv])
-                    .reshape(-1, 3), t, np.zeros(3))
+        cv_v = np.array([[m.linear.x, m.linear.y, m.angular.z] for _, m in cv]).reshape(-1, 3)
+        cmd = _hold(np.array([x for x, _ in cv]), cv_v, t, np.zeros(3))
         pc = bag.get("/posture_cmd", [])
         posture = _hold(np.array([x for x, _ in pc]), np.array([[m.x, m.y] for _, m in pc]).reshape(-1, 2), t,
                         np.zeros(2))
@@ -270,10 +270,12 @@ def summary_table(m: dict[str, Any]) -> str:
         ("distance x [m]", m.get("distance_x_m")),
         ("height mean / min [m]", (m.get("height_mean_m"), m.get("height_min_m"))),
         ("roll / pitch max [deg]", (m.get("roll_max_abs_deg"), m.get("pitch_max_abs_deg"))),
-        ("max torque [N m] (violations)", f"{_f(m.get('max_abs_torque_nm'))} ({m.get('torque_limit_violations')})"),
+        ("max torque [N m] (violations)",
+         f"{_f(m.get('max_abs_torque_nm'))} ({m.get('torque_limit_violations')})"),
         ("max joint speed [rad/s] (viol.)",
          f"{_f(m.get('max_abs_joint_speed_radps'))} ({m.get('joint_speed_limit_violations')})"),
-        ("MPC solve p50/p99/max [ms]", tuple((m.get("mpc_solve_ms") or {}).get(k) for k in ("p50", "p99", "max"))),
+        ("MPC solve p50/p99/max [ms]",
+         tuple((m.get("mpc_solve_ms") or {}).get(k) for k in ("p50", "p99", "max"))),
         ("MPC updates / failures", f"{m.get('mpc_updates')} / {m.get('mpc_failures')}"),
         ("estimator vel rms err [m/s]", m.get("estimator_velocity_rms_error_mps")),
         ("flight time fraction", m.get("flight_time_fraction")),
@@ -300,6 +302,7 @@ class RunClient(Protocol):
     def fell(self) -> bool: ...
     def done(self) -> bool: ...
     def node_names(self) -> list[str]: ...
+    def publisher_count(self, topic: str) -> int: ...
     def close(self) -> None: ...
 
 
@@ -332,15 +335,15 @@ def build_specs(scenario: Scenario, out: Path, sync: str, video: bool) -> tuple[
                 "duration": scenario.duration}
     if video:
         sim_over["render_video"] = str((out / "video.mp4").resolve())
-    graph = [
+    graph = [  # the sim first: in lockstep it holds at tick 0 until the controller answers
+        NodeSpec("biped_sim", "sim_node", params_file=config_file("sim_node"), overrides=sim_over,
+                 on_exit="stop"),
         NodeSpec("biped_mpc", "estimator_node", params_file=config_file("estimator_node"),
                  overrides={"sync": sync, "use_ground_truth": scenario.estimator == "ground_truth"}),
         NodeSpec("biped_mpc", "mpc_node", params_file=config_file("mpc_node"),
                  overrides={"model": scenario.model, "gait": scenario.gait}),
         NodeSpec("biped_mpc", "lowlevel_node", params_file=config_file("lowlevel_node"),
                  overrides={"sync": sync}),
-        NodeSpec("biped_sim", "sim_node", params_file=config_file("sim_node"), overrides=sim_over,
-                 on_exit="stop"),
     ]
     return [rec], graph
 
@@ -366,14 +369,26 @@ def run(scenario_path: str | Path, out_dir: str | Path, client: RunClient, sync:
     recorder = Launcher(rec_specs, out_dir=logs, echo=quiet).start()
     code = 1
     wall0 = time.monotonic()
+    sim = ctrl = None
     try:
         client.start(scenario)
         deadline = time.monotonic() + 20.0
         while "recorder_node" not in client.node_names() and time.monotonic() < deadline:
             client.poll()
             time.sleep(0.1)
-        time.sleep(1.0)  # let the recorder's subscriptions be discovered
-        graph = Launcher(graph_specs, out_dir=logs, echo=quiet).start()
+        time.sleep(0.5)
+        # the sim, then the controller once the sim's topics are discovered (by this client, and so very
+        # likely by the recorder too): in lockstep the sim does not step before the first /joint_command,
+        # so the bag starts at tick 0
+        sim = Launcher(graph_specs[:1], out_dir=logs, echo=quiet).start()
+        ctrl = Launcher(graph_specs[1:], out_dir=logs, echo=quiet)
+        deadline = time.monotonic() + 30.0
+        while client.publisher_count("/ground_truth/odom") < 1 and time.monotonic() < deadline:
+            if sim.running[0].proc.poll() is not None:
+                break
+            time.sleep(0.1)
+        time.sleep(1.0)
+        ctrl.start()
         last = [0.0]
         sim_start = [None]
 
@@ -385,24 +400,34 @@ def run(scenario_path: str | Path, out_dir: str | Path, client: RunClient, sync:
                 ts = client.sim_time()
                 if sim_start[0] is None and ts > 0:
                     sim_start[0] = (now, ts)
-                rtf = ((ts - sim_start[0][1]) / (now - sim_start[0][0])) if sim_start[0] and now > sim_start[0][0] \
-                    else 0.0
+                s0 = sim_start[0]
+                rtf = (ts - s0[1]) / (now - s0[0]) if s0 and now > s0[0] else 0.0
                 echo(f"  sim t = {ts:6.2f} / {scenario.duration:.2f} s   real-time factor {rtf:5.2f}"
                      f"   wall {now - wall0:6.1f} s")
-            return client.fell() or client.done()
+            dead = [r for r in ctrl.running if r.proc.poll() is not None]
+            if dead:
+                failed.append(dead[0].spec.name)
+            return client.fell() or client.done() or bool(dead)
 
-        code = graph.wait(until=until)
+        failed: list[str] = []
+        code = sim.wait(until=until)
+        ctrl.stop()
         if client.fell():
             echo(f"  fall at sim t = {client.sim_time():.2f} s")
-        if code != 0 and graph.failed:
-            echo(f"run: node {graph.failed} failed; logs in {logs}")
+        if failed or sim.failed:
+            code = 1
+            echo(f"run: node {(failed or [sim.failed])[0]} failed; logs in {logs}")
     finally:
-        time.sleep(0.5)
+        for launcher in (ctrl, sim):
+            if launcher is not None:
+                launcher.stop()
+        time.sleep(0.5)  # the last messages reach the recorder
         recorder.stop()
         client.close()
     if code not in (0,):
         return code
     m = report(out / "bag", out, plots=plots)
     echo(summary_table(m))
-    echo(f"wrote {out / 'metrics.json'}, {out / 'bag'}, {out / 'plots'}" + (f", {out / 'video.mp4'}" if video else ""))
+    video_note = f", {out / 'video.mp4'}" if video else ""
+    echo(f"wrote {out / 'metrics.json'}, {out / 'bag'}, {out / 'plots'}{video_note}")
     return 0

@@ -1,0 +1,96 @@
+"""System test: a short real `biped run` (the whole node graph, lockstep), then `biped report` on its bag.
+
+- the run exits 0 and writes metrics.json, bag/, plots/*.png;
+- the bag reads back with rosbags with every required topic at its expected rate in simulated time;
+- `biped report BAG` alone reproduces the runner's metrics.json.
+
+Skipped ONLY when the controller/simulator executables are not installed (make setup not run).
+Takes ~30 s of wall time on a loaded 2-core machine (1 s of sim time at a real-time factor of ~0.07).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+INSTALL = ROOT / "ros2_ws/install"
+EXES = [INSTALL / p for p in ("biped_sim/lib/biped_sim/sim_node", "biped_mpc/lib/biped_mpc/estimator_node",
+                              "biped_mpc/lib/biped_mpc/mpc_node", "biped_mpc/lib/biped_mpc/lowlevel_node",
+                              "biped_bringup/lib/biped_bringup/recorder_node")]
+BIPED = ROOT / ".venv/bin/biped"
+missing = [str(e) for e in EXES + [BIPED] if not e.exists()]
+pytestmark = pytest.mark.skipif(bool(missing), reason=f"not installed yet: {missing}")
+
+# topic -> expected rate in Hz of sim time
+RATES = {"/clock": 1000.0, "/joint_states": 1000.0, "/imu": 1000.0, "/ground_truth/odom": 1000.0,
+         "/state_estimate": 1000.0, "/joint_command": 1000.0, "/foot_wrenches": 1000.0 / 30,
+         "/gait_state": 1000.0 / 30, "/mpc/diagnostics": 1000.0 / 30, "/cmd_vel": 50.0}
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("run")
+    scen = out / "stand_short.yaml"
+    scen.write_text("name: stand_short\nduration: 1.0\ngait: stand\nmodel: 3\ncommands:\n  - {t: 0.0}\n")
+    env = dict(os.environ, ROS_DOMAIN_ID=str(150 + os.getpid() % 80))
+    p = subprocess.run([str(BIPED), "run", str(scen), "--out", str(out / "r")], env=env,
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    assert "real-time factor" in p.stdout  # progress was shown
+    return out / "r"
+
+
+def test_run_writes_everything(run_dir: Path) -> None:
+    m = json.loads((run_dir / "metrics.json").read_text())
+    for k in ("scenario", "model", "gait", "sync", "estimator", "sim_time_s", "wall_time_s",
+              "real_time_factor",
+              "fell", "fall_time_s", "vx_error_max_mps", "vx_error_rms_mps", "vy_error_max_mps",
+              "vy_error_rms_mps", "yaw_rate_error_rms_radps", "distance_x_m", "height_mean_m", "height_min_m",
+              "roll_max_abs_deg", "pitch_max_abs_deg", "max_abs_torque_nm", "torque_limit_violations",
+              "max_abs_joint_speed_radps", "joint_speed_limit_violations", "mpc_solve_ms", "mpc_updates",
+              "mpc_failures", "estimator_velocity_rms_error_mps", "flight_time_fraction"):
+        assert k in m, k
+    assert (m["scenario"], m["model"], m["gait"], m["sync"], m["estimator"]) == ("stand_short", 3, "stand",
+                                                                                   "lockstep", "kf")
+    assert m["sim_time_s"] == pytest.approx(1.0, abs=0.01)
+    assert m["fell"] is False and m["mpc_updates"] >= 20
+    assert m["flight_time_fraction"] == 0.0  # standing: both feet down all the time
+    pngs = {p.name for p in (run_dir / "plots").glob("*.png")}
+    assert {"velocity_tracking.png", "com.png", "orientation.png", "mpc_wrenches.png", "joint_torques.png",
+            "contact_schedule.png"} <= pngs
+
+
+def test_bag_has_every_topic_at_its_rate(run_dir: Path) -> None:
+    from biped_bringup.bagio import read_bag
+    from rosbags.rosbag2 import Reader
+
+    with Reader(run_dir / "bag") as r:
+        topics = {c.topic for c in r.connections}
+    assert set(RATES) | {"/diagnostics", "/sim/events"} <= topics
+    d = read_bag(run_dir / "bag", topics=list(RATES) + ["/diagnostics"])
+    for topic, hz in RATES.items():
+        t = np.array([x[0] for x in d[topic]])
+        t = t[(t > 0.0) & (t <= 1.0)]
+        # the recorder discovers the controller's publishers while the sim already steps (nobody in the
+        # lockstep chain waits for the recorder), so a topic may start late: at most 0.3 s here; from its
+        # first message on, nothing is missing
+        assert len(t) and t[0] <= 0.3, (topic, t[:1])
+        span = 1.0 - t[0] + 1.0 / hz
+        assert abs(len(t) - hz * span) <= max(2, 0.03 * hz * span), (topic, len(t), hz, span)
+    t = np.array([x[0] for x in d["/diagnostics"]])
+    assert np.sum((t > 0) & (t <= 1.0)) >= 9  # 10 Hz of sim time per node
+
+
+def test_report_reproduces_runner_metrics(run_dir: Path, tmp_path: Path) -> None:
+    p = subprocess.run([str(BIPED), "report", str(run_dir / "bag"), "--out", str(tmp_path / "rep"),
+                        "--no-plots"], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    a = json.loads((run_dir / "metrics.json").read_text())
+    b = json.loads((tmp_path / "rep" / "metrics.json").read_text())
+    assert a == b
