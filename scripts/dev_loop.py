@@ -4,7 +4,6 @@ import time
 
 import mujoco
 import numpy as np
-
 from biped_mpc.controller import BipedController, ControllerConfig
 from biped_mpc.planner import PlannerConfig
 

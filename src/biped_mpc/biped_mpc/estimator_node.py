@@ -12,7 +12,6 @@ import time
 
 import numpy as np
 import rclpy
-from biped_msgs.msg import BipedState, FootWrenches, GaitState
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -21,14 +20,25 @@ from sensor_msgs.msg import Imu, JointState
 from biped_mpc.controller import estimator_contact, mpc_period_ticks
 from biped_mpc.estimator import EstimatorConfig, StateEstimator
 from biped_mpc.kinematics import BipedKinematics
-from biped_mpc.ros_io import (CONTROL_QOS, declare, diagnostic_array, estimate_to_msg, msgs_to_plan,
-                              spin_node, stamp_to_tick)
+from biped_mpc.ros_io import (
+    CONTROL_QOS,
+    NODE_OPTIONS,
+    declare,
+    diagnostic_array,
+    estimate_to_msg,
+    fast_publisher,
+    fast_subscription,
+    msgs_to_plan,
+    spin_node,
+    stamp_to_tick,
+)
 from biped_mpc.state import BodyEstimate, quat_to_rot
+from biped_msgs.msg import BipedState, FootWrenches, GaitState
 
 
 class EstimatorNode(Node):
     def __init__(self) -> None:
-        super().__init__("estimator_node")
+        super().__init__("estimator_node", **NODE_OPTIONS)
         self.cfg = EstimatorConfig(
             accel_noise=declare(self, "accel_noise", 0.5, "m/s^2, IMU acceleration noise std"),
             kin_pos_noise=declare(self, "kin_pos_noise", 0.003, "m, foot kinematics noise std"),
@@ -51,14 +61,14 @@ class EstimatorNode(Node):
         self.waiting_since: float | None = None
         self.gait_timeouts = 0
         self.msg = BipedState()
-        self.pub = self.create_publisher(BipedState, "/state_estimate", CONTROL_QOS)
-        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(JointState, "/joint_states", self.on_joints, CONTROL_QOS)
-        self.create_subscription(Imu, "/imu", self.on_imu, CONTROL_QOS)
-        self.create_subscription(GaitState, "/gait_state", self.on_gait, CONTROL_QOS)
+        self.pub = fast_publisher(self, BipedState, "/state_estimate", CONTROL_QOS)
+        self.diag_pub = fast_publisher(self, DiagnosticArray, "/diagnostics", 10)
+        fast_subscription(self, JointState, "/joint_states", self.on_joints, CONTROL_QOS)
+        fast_subscription(self, Imu, "/imu", self.on_imu, CONTROL_QOS)
+        fast_subscription(self, GaitState, "/gait_state", self.on_gait, CONTROL_QOS)
         if self.use_gt:
             self.get_logger().warn("use_ground_truth is ON: the estimate is the simulator's ground truth (debug)")
-            self.create_subscription(Odometry, "/ground_truth/odom", self.on_gt, CONTROL_QOS)
+            fast_subscription(self, Odometry, "/ground_truth/odom", self.on_gt, CONTROL_QOS)
         self.create_timer(0.05, self.on_timer)
         self.last_tick = -1
         self.rejected = 0

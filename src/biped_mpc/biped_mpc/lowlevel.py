@@ -14,8 +14,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
 from biped_gait.swing import SwingConfig, swing_trajectory
+
 from biped_mpc.kinematics import LEGS, BipedKinematics
 from biped_mpc.state import BodyEstimate, Plan
 

@@ -13,21 +13,31 @@ import time
 
 import numpy as np
 import rclpy
-from biped_msgs.msg import BipedState, FootWrenches, GaitState, JointCommand
+from biped_gait.swing import SwingConfig
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 
-from biped_gait.swing import SwingConfig
 from biped_mpc.controller import mpc_period_ticks
 from biped_mpc.kinematics import BipedKinematics
 from biped_mpc.lowlevel import LowLevelConfig, LowLevelController
-from biped_mpc.ros_io import (CONTROL_QOS, command_msg, declare, diagnostic_array, msg_to_estimate, msgs_to_plan,
-                              spin_node)
+from biped_mpc.ros_io import (
+    CONTROL_QOS,
+    NODE_OPTIONS,
+    command_msg,
+    declare,
+    diagnostic_array,
+    fast_publisher,
+    fast_subscription,
+    msg_to_estimate,
+    msgs_to_plan,
+    spin_node,
+)
+from biped_msgs.msg import BipedState, FootWrenches, GaitState, JointCommand
 
 
 class LowLevelNode(Node):
     def __init__(self) -> None:
-        super().__init__("lowlevel_node")
+        super().__init__("lowlevel_node", **NODE_OPTIONS)
         self.cfg = LowLevelConfig(
             kp_swing=tuple(declare(self, "kp_swing", [500.0, 500.0, 500.0], "N/m, swing PD stiffness x y z")),
             kd_swing=tuple(declare(self, "kd_swing", [12.0, 12.0, 12.0], "N s/m, swing PD damping x y z")),
@@ -56,11 +66,11 @@ class LowLevelNode(Node):
         self.plan_timeouts = 0
         self.safe_entries = 0
         self.cmd = JointCommand()
-        self.pub = self.create_publisher(JointCommand, "/joint_command", CONTROL_QOS)
-        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(BipedState, "/state_estimate", self.on_state, CONTROL_QOS)
-        self.create_subscription(FootWrenches, "/foot_wrenches", self.on_wrenches, CONTROL_QOS)
-        self.create_subscription(GaitState, "/gait_state", self.on_gait, CONTROL_QOS)
+        self.pub = fast_publisher(self, JointCommand, "/joint_command", CONTROL_QOS)
+        self.diag_pub = fast_publisher(self, DiagnosticArray, "/diagnostics", 10)
+        fast_subscription(self, BipedState, "/state_estimate", self.on_state, CONTROL_QOS)
+        fast_subscription(self, FootWrenches, "/foot_wrenches", self.on_wrenches, CONTROL_QOS)
+        fast_subscription(self, GaitState, "/gait_state", self.on_gait, CONTROL_QOS)
         self.create_timer(0.02, self.on_timer)
         self._diag_count = 0
 

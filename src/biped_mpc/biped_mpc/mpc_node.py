@@ -7,21 +7,34 @@ import math
 
 import numpy as np
 import rclpy
-from biped_msgs.msg import BipedState, FootWrenches, GaitState, MpcDiagnostics
-from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import Twist, Vector3
-from rclpy.node import Node
-from std_msgs.msg import String
-
 from biped_gait.gait import GAITS
 from biped_gait.swing import FootPlacementConfig, SwingConfig
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Twist, Vector3
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.node import Node
+from rclpy.serialization import deserialize_message
+from std_msgs.msg import String
+
 from biped_mpc.command import CommandConfig, CommandFilter
 from biped_mpc.controller import mpc_period_ticks
 from biped_mpc.kinematics import BipedKinematics
 from biped_mpc.mpc import MpcConfig
 from biped_mpc.planner import LocomotionPlanner, PlannerConfig
-from biped_mpc.ros_io import (CONTROL_QOS, declare, diagnostic_array, msg_to_estimate, plan_to_msgs, spin_node,
-                              tick_to_stamp)
+from biped_mpc.ros_io import (
+    CONTROL_QOS,
+    NODE_OPTIONS,
+    declare,
+    diagnostic_array,
+    fast_publisher,
+    fast_subscription,
+    msg_to_estimate,
+    plan_to_msgs,
+    raw_header_tick,
+    spin_node,
+    tick_to_stamp,
+)
+from biped_msgs.msg import BipedState, FootWrenches, GaitState, MpcDiagnostics
 
 
 def planner_config_from_params(node: Node) -> PlannerConfig:
@@ -55,7 +68,7 @@ def planner_config_from_params(node: Node) -> PlannerConfig:
 
 class MpcNode(Node):
     def __init__(self) -> None:
-        super().__init__("mpc_node")
+        super().__init__("mpc_node", **NODE_OPTIONS)
         self.cfg = planner_config_from_params(self)
         self.cmd_cfg = CommandConfig(
             max_vx=declare(self, "max_vx", 2.0, "m/s"), max_vy=declare(self, "max_vy", 0.5, "m/s"),
@@ -70,14 +83,16 @@ class MpcNode(Node):
         self.fw, self.gs, self.diag = FootWrenches(), GaitState(), MpcDiagnostics()
         self.last_tick = -1
         self.updates = self.failures = 0
-        self.fw_pub = self.create_publisher(FootWrenches, "/foot_wrenches", CONTROL_QOS)
-        self.gs_pub = self.create_publisher(GaitState, "/gait_state", CONTROL_QOS)
-        self.diag_pub = self.create_publisher(MpcDiagnostics, "/mpc/diagnostics", CONTROL_QOS)
-        self.ros_diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(BipedState, "/state_estimate", self.on_state, CONTROL_QOS)
-        self.create_subscription(Twist, "/cmd_vel", self.on_cmd, 10)
-        self.create_subscription(Vector3, "/posture_cmd", self.on_posture, 10)
-        self.create_subscription(String, "/gait_cmd", self.on_gait, 10)
+        self.fw_pub = fast_publisher(self, FootWrenches, "/foot_wrenches", CONTROL_QOS)
+        self.gs_pub = fast_publisher(self, GaitState, "/gait_state", CONTROL_QOS)
+        self.diag_pub = fast_publisher(self, MpcDiagnostics, "/mpc/diagnostics", CONTROL_QOS)
+        self.ros_diag_pub = fast_publisher(self, DiagnosticArray, "/diagnostics", 10)
+        # raw: only one estimate in `period` is used, so the others are never deserialized
+        self.create_subscription(BipedState, "/state_estimate", self.on_raw_state, CONTROL_QOS, raw=True,
+                                 event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
+        fast_subscription(self, Twist, "/cmd_vel", self.on_cmd, 10)
+        fast_subscription(self, Vector3, "/posture_cmd", self.on_posture, 10)
+        fast_subscription(self, String, "/gait_cmd", self.on_gait, 10)
         self.create_timer(1.0, self.on_diag_timer)
 
     def on_cmd(self, msg: Twist) -> None:
@@ -97,6 +112,12 @@ class MpcNode(Node):
             self.get_logger().warn(f"refused gait {msg.data!r}: not one of {'|'.join(GAITS)}")
             return
         self.planner.request_gait(msg.data, self.t_now)
+
+    def on_raw_state(self, data: bytes) -> None:
+        tick = raw_header_tick(data)
+        self.t_now = tick * 1e-3
+        if tick % self.period == 0:
+            self.on_state(deserialize_message(data, BipedState))
 
     def on_state(self, msg: BipedState) -> None:
         tick = int(msg.tick)
@@ -119,9 +140,10 @@ class MpcNode(Node):
         self.fw_pub.publish(self.fw)
         d = self.diag
         tick_to_stamp(tick, d.header.stamp)
-        d.tick, d.model, d.success, d.status = tick, self.cfg.mpc.model, res.success, res.status
-        d.iterations, d.solve_time_ms, d.update_time_ms = res.iterations, res.solve_time_ms, res.update_time_ms
-        d.cost = res.cost if math.isfinite(res.cost) else 0.0
+        d.tick, d.model, d.success, d.status = tick, int(self.cfg.mpc.model), bool(res.success), str(res.status)
+        d.iterations = int(res.iterations)
+        d.solve_time_ms, d.update_time_ms = float(res.solve_time_ms), float(res.update_time_ms)
+        d.cost = float(res.cost) if math.isfinite(res.cost) else 0.0
         self.diag_pub.publish(d)
         self.updates += 1
         if not res.success:

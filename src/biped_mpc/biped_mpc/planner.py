@@ -15,9 +15,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-
 from biped_gait.gait import GaitScheduler, make_pattern
 from biped_gait.swing import FootPlacementConfig, SwingConfig, foot_placement
+
 from biped_mpc.dynamics import rot_z
 from biped_mpc.kinematics import LEGS, BipedKinematics
 from biped_mpc.mpc import ConvexMpc, MpcConfig, MpcProblem, MpcResult

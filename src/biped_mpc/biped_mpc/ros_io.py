@@ -4,11 +4,11 @@ message packages, the cores never do)."""
 from __future__ import annotations
 
 import numpy as np
-from biped_msgs.msg import BipedState, FootWrenches, GaitState, JointCommand
 from builtin_interfaces.msg import Time
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from biped_mpc.state import BodyEstimate, Plan
+from biped_msgs.msg import BipedState, FootWrenches, GaitState, JointCommand
 
 CONTROL_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=10)
 LEGS = ("left", "right")
@@ -24,6 +24,16 @@ def tick_to_stamp(tick: int, stamp: Time | None = None) -> Time:
 
 def stamp_to_tick(stamp: Time) -> int:
     return int(stamp.sec) * 1000 + int(stamp.nanosec) // 1_000_000
+
+
+def raw_header_tick(data: bytes) -> int:
+    """Tick of a serialized (CDR) message that starts with std_msgs/Header, without deserializing it:
+    after the 4-byte encapsulation header come int32 sec and uint32 nanosec of the stamp."""
+    import struct
+
+    fmt = "<iI" if data[1] & 1 else ">iI"  # encapsulation kind: odd = little endian
+    sec, nanosec = struct.unpack_from(fmt, data, 4)
+    return sec * 1000 + nanosec // 1_000_000
 
 
 def estimate_to_msg(est: BodyEstimate, msg: BipedState, names: list[str]) -> BipedState:
@@ -144,3 +154,25 @@ def spin_node(node) -> None:
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
+
+
+def fast_subscription(node, msg_type, topic: str, callback, qos):
+    """A subscription without the default QoS-event handlers: each one is an extra wait-set entity that the
+    rclpy executor rebuilds on every spin, which is what limits a 1 kHz Python loop."""
+    from rclpy.event_handler import SubscriptionEventCallbacks
+
+    return node.create_subscription(msg_type, topic, callback, qos,
+                                    event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
+
+
+def fast_publisher(node, msg_type, topic: str, qos):
+    """A publisher without the default QoS-event handlers (see fast_subscription)."""
+    from rclpy.event_handler import PublisherEventCallbacks
+
+    return node.create_publisher(msg_type, topic, qos,
+                                 event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+
+
+# The 1 kHz nodes run without the six parameter services: they would add six entities to every executor spin.
+# Parameters are still set at start-up (--ros-args -p / --params-file); they cannot be changed at run time.
+NODE_OPTIONS = {"start_parameter_services": False}

@@ -33,6 +33,7 @@ import yaml  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from rcl_interfaces.msg import ParameterDescriptor  # noqa: E402
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
@@ -79,7 +80,9 @@ def _parse_pushes(text: str) -> Any:
 
 class SimNode(Node):
     def __init__(self) -> None:
-        super().__init__("sim_node")
+        # no parameter services: six extra wait-set entities per executor spin cost a 1 kHz loop dearly;
+        # parameters are set at start-up (--ros-args -p / --params-file) and fixed for the run
+        super().__init__("sim_node", start_parameter_services=False)
         p = self._declare_params()
         self.sync: str = p["sync"]
         self.timeout: float = p["lockstep_timeout"]
@@ -95,13 +98,16 @@ class SimNode(Node):
             self.recorder = VideoRecorder(self.sim.model, p["render_video"], fps=p["render_fps"])
 
         qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=10)
-        self.pub_clock = self.create_publisher(Clock, "/clock", qos)
-        self.pub_js = self.create_publisher(JointState, "/joint_states", qos)
-        self.pub_imu = self.create_publisher(Imu, "/imu", qos)
-        self.pub_odom = self.create_publisher(Odometry, "/ground_truth/odom", qos)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
-        self.pub_events = self.create_publisher(String, "/sim/events", qos)
-        self.create_subscription(JointCommand, "/joint_command", self._on_command, qos)
+        # without the default QoS-event handlers (each is one more wait-set entity per spin)
+        pev = PublisherEventCallbacks(use_default_callbacks=False)
+        self.pub_clock = self.create_publisher(Clock, "/clock", qos, event_callbacks=pev)
+        self.pub_js = self.create_publisher(JointState, "/joint_states", qos, event_callbacks=pev)
+        self.pub_imu = self.create_publisher(Imu, "/imu", qos, event_callbacks=pev)
+        self.pub_odom = self.create_publisher(Odometry, "/ground_truth/odom", qos, event_callbacks=pev)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos, event_callbacks=pev)
+        self.pub_events = self.create_publisher(String, "/sim/events", qos, event_callbacks=pev)
+        self.create_subscription(JointCommand, "/joint_command", self._on_command, qos,
+                                 event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
 
         # preallocated messages, refilled every tick
         self.m_clock = Clock()
