@@ -1,0 +1,16 @@
+# 1 kHz low level: stance tau = -J^T [F; M] (eq. 22-23), swing Cartesian PD (eq. 25-27).
+/lowlevel_node:
+  ros__parameters:
+    sync: lockstep                 # lockstep | realtime
+    mpc_dt: 0.03                   # s, must match mpc_node
+    kp_swing: [500.0, 500.0, 500.0]  # N/m, swing foot stiffness (world x y z)
+    kd_swing: [12.0, 12.0, 12.0]     # N s/m
+    kp_foot_rot: 15.0              # N m/rad, swing foot pitch/yaw
+    kd_foot_rot: 0.5               # N m s/rad
+    torque_limit: 33.5             # N m, output clamp
+    safe_damping: 1.0              # N m s/rad, joint damping of the safe mode
+    max_plan_age: 90               # ticks (3 MPC periods) before the safe mode
+    plan_wait_timeout: 0.5         # s wall, longest lockstep wait for the plan of an MPC tick
+    state_timeout: 0.05            # s wall, realtime: state silence that trips the safe mode
+    swing_apex_height: 0.10        # m, must match mpc_node
+    swing_apex_phase: 0.4
