@@ -1,40 +1,48 @@
-"""Developer loop: the controller core with MuJoCo directly (no DDS). Usage: dev_loop.py GAIT VX SECONDS"""
+"""Developer loop: the controller core with the simulator core directly (no DDS), for fast tuning.
+
+Usage: dev_loop.py GAIT VX SECONDS [key=value ...]   keys: vy, wz, model, roll, pitch (deg), gt=1, every (ticks)
+"""
+
 import sys
 import time
 
-import mujoco
 import numpy as np
-from biped_mpc.controller import BipedController, ControllerConfig
-from biped_mpc.planner import PlannerConfig
 
-gait = sys.argv[1] if len(sys.argv) > 1 else "stand"
-vx = float(sys.argv[2]) if len(sys.argv) > 2 else 0.0
-dur = float(sys.argv[3]) if len(sys.argv) > 3 else 3.0
-gt = "gt" in sys.argv
-m = mujoco.MjModel.from_xml_path("src/biped_sim/biped_sim/models/scene.xml")
-d = mujoco.MjData(m)
-mujoco.mj_resetDataKeyframe(m, d, 0)
-mujoco.mj_forward(m, d)
-ctl = BipedController(ControllerConfig(planner=PlannerConfig(gait=gait), use_ground_truth=gt))
+from biped_mpc.controller import BipedController, ControllerConfig
+from biped_mpc.mpc import MpcConfig
+from biped_mpc.planner import PlannerConfig
+from biped_mpc.state import quat_to_rot, rot_to_rpy
+from biped_sim.simulator import SimConfig, Simulator
+
+gait = sys.argv[1]
+vx_cmd = float(sys.argv[2])
+dur = float(sys.argv[3])
+kv = dict(a.split("=") for a in sys.argv[4:])
+vy_cmd, wz_cmd = float(kv.get("vy", 0)), float(kv.get("wz", 0))
+posture = np.radians([float(kv.get("roll", 0)), float(kv.get("pitch", 0))])
+every = int(kv.get("every", 300))
+cfg = ControllerConfig(planner=PlannerConfig(gait=gait, mpc=MpcConfig(model=int(kv.get("model", 3)))),
+                       use_ground_truth=kv.get("gt") == "1")
+sim = Simulator(SimConfig())
+ctl = BipedController(cfg)
 t0 = time.time()
-log = []
+vx_hist = []
 for tick in range(int(dur * 1000)):
-    q, dq = d.qpos[7:].copy(), d.qvel[6:].copy()
-    quat = d.qpos[3:7].copy()
-    gyro = d.sensordata[0:3].copy(); acc = d.sensordata[3:6].copy()
-    R = d.xmat[1].reshape(3, 3)
-    gtruth = (d.qpos[:3].copy(), quat, d.qvel[:3].copy(), R @ d.qvel[3:6])
-    cmd = (min(vx, vx * tick / 1000.0), 0.0, 0.0)
-    tau = ctl.step(tick, q, dq, quat, gyro, acc, cmd, (0.0, 0.0), gtruth)
-    d.ctrl[:] = tau
-    mujoco.mj_step(m, d)
-    if tick % 100 == 0:
+    st, gt = sim.state(), sim.ground_truth()
+    ramp = min(1.0, tick / 1000.0)
+    cmd = (vx_cmd * ramp, vy_cmd * ramp, wz_cmd * ramp)
+    tau = ctl.step(tick, st.q, st.dq, st.quat, st.gyro, st.accel, cmd, posture if tick > 500 else (0, 0),
+                   (gt.pos, gt.quat, gt.linvel, quat_to_rot(gt.quat) @ gt.angvel))
+    sim.step(tau)
+    vx_hist.append(gt.linvel.copy())
+    if tick % every == 0:
         e = ctl.estimate
         r = ctl.planner.last_result
-        log.append((tick, d.qpos[:3].round(3), d.qvel[:3].round(2), e.linear_velocity.round(2), r.success, r.solve_time_ms))
-        print(tick, d.qpos[:3].round(3), "v", d.qvel[:3].round(2), "est", e.position.round(3), e.linear_velocity.round(2),
-              r.status, round(r.solve_time_ms, 2), np.abs(tau).max().round(1))
-    if d.qpos[2] < 0.25:
+        rpy = np.degrees(rot_to_rpy(e.rotation))
+        print(f"{tick:5d} p {np.round(gt.pos, 3)} v {np.round(gt.linvel, 2)} est_v {np.round(e.linear_velocity, 2)}"
+              f" rpy {np.round(rpy, 1)} {r.status} {r.solve_time_ms:.2f}ms |tau| {np.abs(tau).max():.1f}")
+    if sim.fallen:
         print("FELL at", tick)
         break
-print("wall", time.time() - t0)
+v = np.array(vx_hist)
+print("wall", round(time.time() - t0, 1), "mean v last 2 s", np.round(v[-2000:].mean(axis=0), 3))

@@ -4,10 +4,12 @@ Every MPC tick (30 ms of sim time) `update()` takes the state estimate, the filt
 (vx, vy in the body yaw frame, m/s; wz rad/s) and the desired posture (roll, pitch rad) and returns a Plan:
 the first step's foot wrenches and the swing timing/targets for the low-level controller.
 
-Reference (Section III-B): over the horizon i = 1..k, yaw_i = yaw + wz i dt, v_i = R_z(yaw_i) [vx, vy, 0],
+Reference (Section III-B): over the horizon i = 1..k, yaw_i = yaw_des + wz i dt (yaw_des the yaw-rate command
+integrated, clamped to 0.3 rad from the yaw), v_i = R_z(yaw_i) [vx, vy, 0],
 p_i = p_des + sum v dt in x, y with p_des the
 command integrated over time (clamped to 0.1 m from p); z_i = ground + height where ground is the mean height of the scheduled stance feet
-as estimated from kinematics (blind: no terrain map); roll/pitch from the posture command; omega_i = [0, 0, wz].
+as estimated from kinematics (blind: no terrain map); roll/pitch from the posture command plus an integral
+of the roll/pitch error (the legs' weight, absent from the model, otherwise leaves a steady offset); omega_i = [0, 0, wz].
 """
 
 from __future__ import annotations
@@ -33,6 +35,11 @@ class PlannerConfig:
     cycle_time: float = 0.30  # s
     height: float = 0.50  # m, trunk CoM above the stance feet
     max_position_lead: float = 0.10  # m, clamp of |p_des - p| in x, y
+    # integral action on roll and pitch: the simplified model ignores the legs, so a posture held away
+    # from upright needs a moment the model does not predict; the reference is shifted by Ki * integral
+    attitude_ki: float = 2.0  # 1/s
+    attitude_int_limit: float = 0.10  # rad, clamp of the reference shift
+    max_yaw_lead: float = 0.3  # rad, clamp of |yaw_des - yaw|
 
     def __post_init__(self) -> None:
         make_pattern(self.gait, self.cycle_time)
@@ -49,7 +56,9 @@ class LocomotionPlanner:
         self.mpc = ConvexMpc(cfg.mpc)
         self.gait = GaitScheduler(make_pattern(cfg.gait, cfg.cycle_time), 0.0)
         self.ground_z = 0.0
-        self.p_des: np.ndarray | None = None  # (2,) m, desired x, y integrated from the command
+        self.attitude_int = np.zeros(2)  # rad, reference shift of roll, pitch
+        self.p_des: np.ndarray | None = None
+        self.yaw_des: float | None = None  # rad, heading integrated from the yaw-rate command  # (2,) m, desired x, y integrated from the command
         self._last_t: float | None = None
         self.last_result: MpcResult | None = None
 
@@ -78,15 +87,21 @@ class LocomotionPlanner:
             self.p_des = est.position[:2].copy()
         else:
             self.p_des = self.p_des + (rot_z(yaw) @ np.array([vx, vy, 0.0]))[:2] * (t - self._last_t)
+        dt_since = 0.0 if self._last_t is None else t - self._last_t
         self._last_t = t
+        self.attitude_int = np.clip(self.attitude_int + cfg.attitude_ki * (posture - rpy[:2]) * dt_since,
+                                    -cfg.attitude_int_limit, cfg.attitude_int_limit)
         self.p_des = est.position[:2] + np.clip(self.p_des - est.position[:2], -cfg.max_position_lead,
                                                 cfg.max_position_lead)
         pos = np.array([*self.p_des, est.position[2]])
-        yaws = yaw + wz * dt * np.arange(1, k + 1)
+        self.yaw_des = yaw if self.yaw_des is None else self.yaw_des + wz * dt_since
+        lead = (self.yaw_des - yaw + np.pi) % (2 * np.pi) - np.pi
+        self.yaw_des = yaw + float(np.clip(lead, -cfg.max_yaw_lead, cfg.max_yaw_lead))
+        yaws = self.yaw_des + wz * dt * np.arange(1, k + 1)
         for i in range(k):
             v_world = rot_z(yaws[i]) @ np.array([vx, vy, 0.0])
             pos = pos + v_world * dt
-            x_ref[i, 0:3] = (posture[0], posture[1], yaws[i])
+            x_ref[i, 0:3] = (posture[0] + self.attitude_int[0], posture[1] + self.attitude_int[1], yaws[i])
             x_ref[i, 3:5] = pos[:2]
             x_ref[i, 5] = self.ground_z + cfg.height
             x_ref[i, 8] = wz
