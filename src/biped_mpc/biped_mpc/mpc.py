@@ -276,6 +276,8 @@ class ConvexMpc:
         k = self.cfg.horizon
         if ok:
             inputs = (res.x * self.scale).reshape(k, self.nu)
+            # eq. (19) exactly: OSQP meets the l = u = 0 bounds of a swing foot only to eps_prim (~1e-6 N)
+            inputs[~np.repeat(prob.contact.astype(bool), self.nf, axis=1)] = 0.0
             self._last_inputs = inputs
         else:
             inputs = self._fallback_inputs(prob)
