@@ -1,0 +1,106 @@
+"""Pinocchio leg kinematics against MuJoCo (same MJCF) and finite differences."""
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+import pytest
+from biped_mpc.kinematics import LEGS, BipedKinematics
+
+from biped_sim import robot_model
+
+
+@pytest.fixture(scope="module")
+def setup():
+    model, data, r = robot_model.load()
+    return model, data, r, BipedKinematics()
+
+
+def random_state(model, r, rng):
+    qpos = model.key_qpos[r.home_key_id].copy()
+    qpos[r.root_pos] = rng.uniform(-1, 1, 3) + np.array([0, 0, 0.5])
+    quat = rng.normal(size=4)
+    qpos[r.root_quat] = quat / np.linalg.norm(quat)
+    lo, hi = model.jnt_range[r.joint_ids].T
+    qpos[r.qpos_idx] = rng.uniform(lo, hi)
+    qvel = rng.normal(size=model.nv)
+    return qpos, qvel
+
+
+def test_joint_order_matches_mujoco(setup):
+    model, _, r, kin = setup
+    assert tuple(kin.joint_names) == r.joint_names
+    for i, leg in enumerate(LEGS):
+        np.testing.assert_array_equal(kin.leg_columns(leg), np.arange(5) + 5 * i)
+    assert kin.mass == pytest.approx(float(model.body_mass.sum()), abs=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_positions_jacobians_velocities_match_mujoco(setup, seed):
+    model, data, r, kin = setup
+    rng = np.random.default_rng(seed)
+    qpos, qvel = random_state(model, r, rng)
+    data.qpos[:] = qpos
+    data.qvel[:] = qvel
+    mujoco.mj_kinematics(model, data)
+    mujoco.mj_comPos(model, data)
+    rot = data.xmat[r.trunk_id].reshape(3, 3)
+    lin_world = qvel[r.root_linvel]
+    ang_world = rot @ qvel[r.root_angvel]  # MuJoCo's free-joint angular velocity is in the body frame
+    legs = kin.update(qpos[r.root_pos], qpos[r.root_quat], qpos[r.qpos_idx], lin_world, ang_world,
+                      qvel[r.qvel_idx])
+    for i, leg in enumerate(LEGS):
+        ls = legs[leg]
+        sid = r.site_ids[f"{leg}_foot"]
+        np.testing.assert_allclose(ls.foot_pos, data.site_xpos[sid], atol=1e-9)
+        np.testing.assert_allclose(ls.foot_rot, data.site_xmat[sid].reshape(3, 3), atol=1e-9)
+        for site, got in (("toe", ls.toe_pos), ("heel", ls.heel_pos)):
+            sid2 = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"{leg}_{site}")
+            np.testing.assert_allclose(got, data.site_xpos[sid2], atol=1e-9)
+        hip = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"{leg}_hip_yaw")
+        np.testing.assert_allclose(ls.hip_pos, data.xanchor[hip], atol=1e-9)
+        jacp = np.zeros((3, model.nv))
+        jacr = np.zeros((3, model.nv))
+        mujoco.mj_jacSite(model, data, jacp, jacr, sid)
+        cols = r.qvel_idx[5 * i:5 * i + 5]
+        np.testing.assert_allclose(ls.jacobian[:3], jacp[:, cols], atol=1e-9)
+        np.testing.assert_allclose(ls.jacobian[3:], jacr[:, cols], atol=1e-9)
+        np.testing.assert_allclose(ls.foot_vel, jacp @ qvel, atol=1e-9)
+        np.testing.assert_allclose(ls.foot_omega, jacr @ qvel, atol=1e-9)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_jacobian_matches_finite_differences(setup, seed):
+    model, _, r, kin = setup
+    rng = np.random.default_rng(100 + seed)
+    qpos, _ = random_state(model, r, rng)
+    pos, quat, q = qpos[r.root_pos], qpos[r.root_quat], qpos[r.qpos_idx]
+    legs = kin.update(pos, quat, q)
+    jac = {leg: legs[leg].jacobian.copy() for leg in LEGS}
+    h = 1e-6
+    for i, leg in enumerate(LEGS):
+        fd = np.zeros((6, 5))
+        for j in range(5):
+            dq = np.zeros(10)
+            dq[5 * i + j] = h
+            plus = kin.update(pos, quat, q + dq)[leg]
+            p_plus, r_plus = plus.foot_pos.copy(), plus.foot_rot.copy()
+            minus = kin.update(pos, quat, q - dq)[leg]
+            fd[:3, j] = (p_plus - minus.foot_pos) / (2 * h)
+            fd[3:, j] = pin.log3(r_plus @ minus.foot_rot.T) / (2 * h)  # world-frame rotation rate
+        np.testing.assert_allclose(jac[leg], fd, atol=1e-7)
+        # the other leg's joints do not move this foot
+        dq = np.zeros(10)
+        dq[5 * (1 - i):5 * (1 - i) + 5] = 0.1
+        other = kin.update(pos, quat, q + dq)[leg].foot_pos
+        np.testing.assert_allclose(other, legs[leg].foot_pos, atol=1e-12)
+
+
+def test_home_pose_feet_under_hips(setup):
+    model, data, r, kin = setup
+    mujoco.mj_resetDataKeyframe(model, data, r.home_key_id)
+    legs = kin.update(data.qpos[r.root_pos], data.qpos[r.root_quat], data.qpos[r.qpos_idx])
+    for leg in LEGS:
+        ls = legs[leg]
+        np.testing.assert_allclose(ls.foot_pos[:2], ls.hip_pos[:2], atol=1e-6)
+        np.testing.assert_allclose(ls.foot_rot, np.eye(3), atol=1e-6)  # foot flat at home
+    assert legs["left"].foot_pos[1] == pytest.approx(-legs["right"].foot_pos[1], abs=1e-12)
