@@ -109,7 +109,6 @@ class LocomotionPlanner:
             x_ref[i, 12] = 9.81
         x0 = np.concatenate([rpy, est.position, est.angular_velocity, est.linear_velocity, [9.81]])
         # swing timing and touch-down targets
-        v_cmd_world = rot_z(yaw) @ np.array([vx, vy, 0.0])
         swing_start = np.zeros(2)
         swing_dur = np.zeros(2)
         touchdown = feet.copy()
@@ -125,7 +124,8 @@ class LocomotionPlanner:
             yaw_td = yaw + wz * lead
             hip_rel = rot_z(yaw).T @ (legs[leg].hip_pos - est.position)
             hip_rel[2] = 0.0
-            hip_td = est.position + v_cmd_world * lead + rot_z(yaw_td) @ hip_rel
+            v_xy = np.array([est.linear_velocity[0], est.linear_velocity[1], 0.0])
+            hip_td = est.position + v_xy * lead + rot_z(yaw_td) @ hip_rel  # hip predicted at touch-down
             v_est = est.linear_velocity
             touchdown[i] = foot_placement(hip_td, v_est, rot_z(yaw_td) @ np.array([vx, vy, 0.0]),
                                           float(stance_time[i]), self.ground_z, cfg.placement)
