@@ -1,0 +1,208 @@
+"""Low-level controller: the stance map tau = -J^T [F; M] against MuJoCo's inverse dynamics for the static
+home pose, torque clamp, finiteness, and the stale-plan watchdog."""
+
+import mujoco
+import numpy as np
+import pytest
+from biped_gait.swing import swing_trajectory
+from biped_mpc.kinematics import LEGS, BipedKinematics
+from biped_mpc.lowlevel import LowLevelConfig, LowLevelController
+from biped_mpc.mpc import ConvexMpc, MpcConfig, MpcProblem
+from biped_mpc.state import BodyEstimate, Plan
+
+from biped_sim import robot_model
+
+LIMIT = 33.5
+
+
+@pytest.fixture(scope="module")
+def home():
+    model, data, r = robot_model.load()
+    return model, data, r, BipedKinematics()
+
+
+def estimate(r, data, tick=0) -> BodyEstimate:
+    rot = data.xmat[r.trunk_id].reshape(3, 3)
+    return BodyEstimate(tick, data.qpos[r.root_pos].copy(), data.qpos[r.root_quat].copy(),
+                        data.qvel[r.root_linvel].copy(), rot @ data.qvel[r.root_angvel],
+                        data.qpos[r.qpos_idx].copy(), data.qvel[r.qvel_idx].copy())
+
+
+def stance_plan(wrenches, tick=0) -> Plan:
+    return Plan(tick=tick, wrenches=np.asarray(wrenches, float), mpc_contact=np.ones(2, bool), valid=True,
+                gait="stand", phase=0.0, swing_start=np.full(2, np.inf), swing_duration=np.zeros(2),
+                touchdown=np.zeros((2, 3)), touchdown_yaw=np.zeros(2), apex_height=0.1)
+
+
+def static_inverse_dynamics(model, data, r):
+    """At home with qvel = qacc = 0 and no contacts: qfrc_inverse (nv,) = the gravity generalized force, and
+    the MuJoCo site Jacobians (2, 6, nv) of the foot points."""
+    mujoco.mj_resetDataKeyframe(model, data, r.home_key_id)
+    saved = model.opt.disableflags
+    model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+    try:
+        data.qvel[:] = 0.0
+        data.qacc[:] = 0.0
+        mujoco.mj_inverse(model, data)
+    finally:
+        model.opt.disableflags = saved
+    jacs = np.zeros((2, 6, model.nv))
+    for i, leg in enumerate(LEGS):
+        mujoco.mj_jacSite(model, data, jacs[i, :3], jacs[i, 3:], r.site_ids[f"{leg}_foot"])
+    return data.qfrc_inverse.copy(), jacs
+
+
+def test_stance_torques_match_mujoco_inverse_dynamics(home):
+    """Static equilibrium of the floating robot: qfrc_inverse = S^T tau + sum_i J_i^T W_i. The ground wrenches
+    W that balance the free-joint rows give the exact joint torques tau = qfrc_inverse_joints - J_joints^T W.
+    The low level sends -J^T W: it omits only the legs' own gravity torques (qfrc_inverse on the joint rows,
+    the legs are 2 kg of 11.84), which is what the tolerance below is and all it covers."""
+    model, data, r, kin = home
+    g_gen, jacs = static_inverse_dynamics(model, data, r)
+    base = np.r_[r.root_linvel.start:r.root_angvel.stop]
+    a_base = np.hstack([jacs[i][:, base].T for i in range(2)])  # (6, 12)
+    w = np.linalg.lstsq(a_base, g_gen[base], rcond=None)[0].reshape(2, 6)
+    np.testing.assert_allclose(a_base @ w.reshape(-1), g_gen[base], atol=1e-9)
+    assert w[:, 2].sum() == pytest.approx(model.body_mass.sum() * 9.81, rel=1e-9)  # carries the weight
+    tau_exact = g_gen[r.qvel_idx] - sum(jacs[i][:, r.qvel_idx].T @ w[i] for i in range(2))
+    ll = LowLevelController(LowLevelConfig(), kin)
+    tau = ll.step(estimate(r, data), stance_plan(w))
+    assert ll.mode == ll.MODE_NORMAL
+    # the J^T map itself agrees with MuJoCo's to 1e-9
+    np.testing.assert_allclose(tau, tau_exact - g_gen[r.qvel_idx], atol=1e-9)
+    # against the full inverse dynamics: within the legs' gravity torques (< 0.7 N m, 2% of the limit)
+    leg_gravity = np.abs(g_gen[r.qvel_idx])
+    assert leg_gravity.max() < 0.7
+    np.testing.assert_allclose(tau, tau_exact, atol=0.7)
+    assert np.abs(tau_exact).max() > 3.0  # the comparison is not between two near-zero vectors
+
+
+def test_mpc_standing_wrench_through_lowlevel(home):
+    """The MPC's standing wrench at home nearly balances the full robot (its single rigid body has the whole
+    mass at the trunk CoM), and its torques match the inverse-dynamics torques for that wrench."""
+    model, data, r, kin = home
+    g_gen, jacs = static_inverse_dynamics(model, data, r)
+    est = estimate(r, data)
+    legs = kin.update(est.position, est.quat, est.q)
+    cfg = MpcConfig()
+    k = cfg.horizon
+    feet = np.array([legs[leg].foot_pos for leg in LEGS])
+    x0 = np.r_[0, 0, 0, est.position, np.zeros(6), 9.81]
+    prob = MpcProblem(x0, np.tile(x0, (k, 1)), np.ones((k, 2), bool), np.tile(feet - est.position, (k, 1, 1)),
+                      np.zeros((k, 2)), np.array([legs[leg].jacobian for leg in LEGS]), 0.0)
+    res = ConvexMpc(cfg).solve(prob)
+    assert res.success
+    w = res.wrenches
+    base = np.r_[r.root_linvel.start:r.root_angvel.stop]
+    residual = g_gen[base] - sum(jacs[i][:, base].T @ w[i] for i in range(2))
+    assert np.abs(residual[:3]).max() < 0.02 * 116.15  # net force within 2% of the weight
+    # about the trunk origin: the legs' weight acts off the trunk CoM (bent knees), which the single-body
+    # model does not see; measured 0.72 N m in pitch, nothing in roll and yaw
+    assert np.abs(residual[[3, 5]]).max() < 1e-6
+    assert abs(residual[4]) < 1.0
+    tau = LowLevelController(LowLevelConfig(), kin).step(est, stance_plan(w))
+    tau_id = g_gen[r.qvel_idx] - sum(jacs[i][:, r.qvel_idx].T @ w[i] for i in range(2))
+    np.testing.assert_allclose(tau, tau_id, atol=0.7)
+    np.testing.assert_allclose(tau[:5], tau[5:] * np.array([-1, -1, 1, 1, 1]), atol=0.05)  # mirror symmetric
+
+
+def test_torques_clamped_and_finite(home):
+    model, data, r, kin = home
+    mujoco.mj_resetDataKeyframe(model, data, r.home_key_id)
+    mujoco.mj_forward(model, data)
+    ll = LowLevelController(LowLevelConfig(), kin)
+    w = np.zeros((2, 6))
+    w[:, 0] = 5e3  # huge forward push
+    w[:, 2] = 1e4
+    tau = ll.step(estimate(r, data), stance_plan(w))
+    assert np.all(np.isfinite(tau))
+    assert np.abs(tau).max() == LIMIT
+    assert np.all(np.abs(tau) <= LIMIT)
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        tau = ll.step(estimate(r, data), stance_plan(rng.normal(scale=300, size=(2, 6))))
+        assert np.all(np.isfinite(tau)) and np.all(np.abs(tau) <= LIMIT)
+
+
+@pytest.mark.parametrize("bad", ["q", "dq", "quat", "wrench", "velocity"])
+def test_non_finite_input_gives_finite_safe_torques(home, bad):
+    model, data, r, kin = home
+    mujoco.mj_resetDataKeyframe(model, data, r.home_key_id)
+    ll = LowLevelController(LowLevelConfig(), kin)
+    est = estimate(r, data)
+    est.dq = np.linspace(-2, 2, 10)
+    w = np.zeros((2, 6))
+    w[:, 2] = 58.0
+    if bad == "q":
+        est.q[3] = np.nan
+    elif bad == "dq":
+        est.dq[2] = np.inf
+    elif bad == "quat":
+        est.quat[:] = np.nan
+    elif bad == "wrench":
+        w[1, 4] = np.nan
+    else:
+        est.linear_velocity[0] = -np.inf
+    tau = ll.step(est, stance_plan(w))
+    assert np.all(np.isfinite(tau))
+    assert ll.mode == ll.MODE_SAFE
+    expected = -1.0 * np.nan_to_num(est.dq, nan=0.0, posinf=0.0, neginf=0.0)  # joint damping 1 N m s/rad
+    np.testing.assert_allclose(tau, expected)
+
+
+def test_stale_plan_safe_mode_and_recovery(home):
+    model, data, r, kin = home
+    mujoco.mj_resetDataKeyframe(model, data, r.home_key_id)
+    ll = LowLevelController(LowLevelConfig(), kin)
+    w = np.zeros((2, 6))
+    w[:, 2] = 58.0
+    plan = stance_plan(w, tick=300)
+    est = estimate(r, data)
+    est.dq = np.full(10, 0.5)
+    assert np.all(ll.step(est, None) == -0.5) and ll.mode == ll.MODE_SAFE  # no plan yet
+    normal = None
+    for tick in (300, 330, 389, 390):
+        est.tick = tick
+        tau = ll.step(est, plan)
+        assert ll.mode == ll.MODE_NORMAL, tick
+        normal = tau if normal is None else normal
+        np.testing.assert_allclose(tau, normal)
+    for tick in (391, 500):  # older than 90 ticks (3 MPC periods)
+        est.tick = tick
+        tau = ll.step(est, plan)
+        assert ll.mode == ll.MODE_SAFE, tick
+        np.testing.assert_allclose(tau, -0.5)
+    fresh = stance_plan(w, tick=480)
+    tau = ll.step(est, fresh)  # data returns: back to normal
+    assert ll.mode == ll.MODE_NORMAL
+    np.testing.assert_allclose(tau, normal)
+
+
+def test_swing_leg_pd(home):
+    """A swing leg at rest at its liftoff point gets (almost) nothing; mid-swing, tau = J_v^T Kp (p_d - p)."""
+    model, data, r, kin = home
+    mujoco.mj_resetDataKeyframe(model, data, r.home_key_id)
+    mujoco.mj_forward(model, data)
+    cfg = LowLevelConfig()
+    ll = LowLevelController(cfg, kin)
+    est = estimate(r, data, tick=600)
+    legs = kin.update(est.position, est.quat, est.q)
+    foot = legs["right"].foot_pos
+    w = np.zeros((2, 6))
+    w[0, 2] = 116.0
+    plan = stance_plan(w, tick=600)
+    plan.mpc_contact = np.array([True, False])
+    plan.swing_start = np.array([np.inf, 0.6])
+    plan.swing_duration = np.array([0.0, 0.15])
+    plan.touchdown = np.array([legs["left"].foot_pos, foot + np.array([0.1, 0.0, 0.0])])
+    tau = ll.step(est, plan)
+    np.testing.assert_allclose(tau[5:], 0.0, atol=1e-6)  # phase 0: p_d = p, v_d = 0, foot flat
+    np.testing.assert_allclose(ll.liftoff[1], foot)
+    est.tick = 660  # phase 0.4: the apex
+    tau = ll.step(est, plan)
+    p_d, v_d = swing_trajectory(foot, plan.touchdown[1], 0.4, 0.15, cfg.swing)
+    assert p_d[2] == pytest.approx(foot[2] + cfg.swing.apex_height, abs=1e-12)
+    force = np.array(cfg.kp_swing) * (p_d - foot) + np.array(cfg.kd_swing) * v_d
+    expected = legs["right"].jacobian[:3].T @ force
+    np.testing.assert_allclose(tau[5:], np.clip(expected, -LIMIT, LIMIT), atol=1e-6)
+    np.testing.assert_allclose(ll.desired_foot[1], p_d, atol=1e-12)
