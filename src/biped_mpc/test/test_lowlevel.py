@@ -56,7 +56,7 @@ def test_stance_torques_match_mujoco_inverse_dynamics(home):
     """Static equilibrium of the floating robot: qfrc_inverse = S^T tau + sum_i J_i^T W_i. The ground wrenches
     W that balance the free-joint rows give the exact joint torques tau = qfrc_inverse_joints - J_joints^T W.
     The low level sends -J^T W: it omits only the legs' own gravity torques (qfrc_inverse on the joint rows,
-    the legs are 2 kg of 11.84), which is what the tolerance below is and all it covers."""
+    the legs are 2 kg of 11.84): that is the 0.4 N m tolerance below and all it covers."""
     model, data, r, kin = home
     g_gen, jacs = static_inverse_dynamics(model, data, r)
     base = np.r_[r.root_linvel.start:r.root_angvel.stop]
@@ -70,10 +70,10 @@ def test_stance_torques_match_mujoco_inverse_dynamics(home):
     assert ll.mode == ll.MODE_NORMAL
     # the J^T map itself agrees with MuJoCo's to 1e-9
     np.testing.assert_allclose(tau, tau_exact - g_gen[r.qvel_idx], atol=1e-9)
-    # against the full inverse dynamics: within the legs' gravity torques (< 0.7 N m, 2% of the limit)
+    # against the full inverse dynamics: within the legs' gravity torques (measured 0.36 N m at the hip pitch)
     leg_gravity = np.abs(g_gen[r.qvel_idx])
-    assert leg_gravity.max() < 0.7
-    np.testing.assert_allclose(tau, tau_exact, atol=0.7)
+    assert leg_gravity.max() < 0.4
+    np.testing.assert_allclose(tau, tau_exact, atol=0.4)
     assert np.abs(tau_exact).max() > 3.0  # the comparison is not between two near-zero vectors
 
 
@@ -102,7 +102,7 @@ def test_mpc_standing_wrench_through_lowlevel(home):
     assert abs(residual[4]) < 1.0
     tau = LowLevelController(LowLevelConfig(), kin).step(est, stance_plan(w))
     tau_id = g_gen[r.qvel_idx] - sum(jacs[i][:, r.qvel_idx].T @ w[i] for i in range(2))
-    np.testing.assert_allclose(tau, tau_id, atol=0.7)
+    np.testing.assert_allclose(tau, tau_id, atol=0.4)
     np.testing.assert_allclose(tau[:5], tau[5:] * np.array([-1, -1, 1, 1, 1]), atol=0.05)  # mirror symmetric
 
 
