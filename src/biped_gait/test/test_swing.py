@@ -1,0 +1,75 @@
+"""Swing trajectory and foot placement (Li & Nguyen eq. 26)."""
+
+import numpy as np
+import pytest
+from biped_gait.swing import FootPlacementConfig, SwingConfig, foot_placement, swing_trajectory
+
+P0 = np.array([0.10, 0.08, 0.02])
+P1 = np.array([0.25, 0.03, 0.095])  # onto a 0.075 m step
+DUR = 0.15  # s
+
+
+@pytest.mark.parametrize("p1", [P1, np.array([0.25, 0.03, 0.02]), np.array([0.0, 0.1, -0.05])])
+def test_endpoints_and_zero_velocity(p1):
+    cfg = SwingConfig()
+    p, v = swing_trajectory(P0, p1, 0.0, DUR, cfg)
+    np.testing.assert_allclose(p, P0, atol=1e-15)
+    np.testing.assert_allclose(v, 0.0, atol=1e-15)
+    p, v = swing_trajectory(P0, p1, 1.0, DUR, cfg)
+    np.testing.assert_allclose(p, p1, atol=1e-15)
+    np.testing.assert_allclose(v, 0.0, atol=1e-15)  # touch-down with zero vertical (and horizontal) speed
+
+
+def test_apex_height_reached_at_apex_phase():
+    cfg = SwingConfig(apex_height=0.10, apex_phase=0.4)
+    top = max(P0[2], P1[2]) + 0.10
+    p, v = swing_trajectory(P0, P1, 0.4, DUR, cfg)
+    assert p[2] == pytest.approx(top, abs=1e-15)
+    assert v[2] == pytest.approx(0.0, abs=1e-12)
+    zs = [swing_trajectory(P0, P1, s, DUR, cfg)[0][2] for s in np.linspace(0, 1, 1001)]
+    assert max(zs) == pytest.approx(top, abs=1e-12)
+    assert min(zs) >= P0[2] - 1e-12  # never below the liftoff height on the way
+    # the toe clears a 0.075 m riser: higher than the step top well before touch-down
+    assert swing_trajectory(P0, P1, 0.2, DUR, cfg)[0][2] > P1[2]
+
+
+def test_velocity_matches_finite_differences():
+    cfg = SwingConfig()
+    h = 1e-6
+    for s in np.linspace(0.01, 0.99, 37):
+        _, v = swing_trajectory(P0, P1, s, DUR, cfg)
+        plus = swing_trajectory(P0, P1, s + h, DUR, cfg)[0]
+        minus = swing_trajectory(P0, P1, s - h, DUR, cfg)[0]
+        np.testing.assert_allclose(v, (plus - minus) / (2 * h * DUR), atol=1e-6)
+
+
+def test_horizontal_path_is_minimum_jerk():
+    p, _ = swing_trajectory(P0, P1, 0.5, DUR, SwingConfig())
+    np.testing.assert_allclose(p[:2], (P0[:2] + P1[:2]) / 2, atol=1e-15)
+
+
+def test_foot_placement_formula():
+    cfg = FootPlacementConfig(velocity_gain=0.1, max_offset=0.25)
+    hip = np.array([1.0, -0.1, 0.45])
+    v = np.array([0.5, -0.2, 0.1])
+    v_cmd = np.array([0.4, 0.0, 0.0])
+    p = foot_placement(hip, v, v_cmd, 0.15, 0.02, cfg)
+    # p_hip + v T/2 + k (v - v_cmd), z the liftoff height
+    expected = [1.0 + 0.5 * 0.075 + 0.1 * 0.1, -0.1 - 0.2 * 0.075 + 0.1 * (-0.2), 0.02]
+    np.testing.assert_allclose(p, expected, atol=1e-15)
+
+
+def test_foot_placement_clamped():
+    cfg = FootPlacementConfig(velocity_gain=0.1, max_offset=0.25)
+    hip = np.array([1.0, -0.1, 0.45])
+    p = foot_placement(hip, np.array([5.0, -4.0, 0.0]), np.zeros(3), 0.15, 0.0, cfg)
+    np.testing.assert_allclose(p, [1.25, -0.35, 0.0], atol=1e-15)
+    p = foot_placement(hip, np.array([5.0, 0.1, 0.0]), np.array([5.0, 0.1, 0.0]), 0.15, 0.0, cfg)
+    np.testing.assert_allclose(p, [1.25, -0.1 + 0.0075, 0.0], atol=1e-15)
+
+
+def test_bad_configs_refused():
+    with pytest.raises(ValueError):
+        SwingConfig(apex_phase=0.95)
+    with pytest.raises(ValueError):
+        FootPlacementConfig(max_offset=0.0)
