@@ -1,0 +1,119 @@
+"""The linear Kalman filter on sensor data recorded from a closed-loop run (plain loop: BipedController with
+the MuJoCo simulator core), judged against the simulator's ground truth."""
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+from biped_mpc.controller import BipedController, ControllerConfig, estimator_contact
+from biped_mpc.estimator import EstimatorConfig, StateEstimator
+from biped_mpc.kinematics import BipedKinematics
+from biped_mpc.planner import PlannerConfig
+from biped_sim.simulator import Simulator
+
+STAND_TICKS = 600  # stand 0.6 s, then walk in place 0.3 s, then walk forward at 0.3 m/s
+FORWARD_TICK = 900
+N_TICKS = 2500
+
+
+@dataclass
+class Recording:
+    sensors: list  # SimState per tick
+    contact: np.ndarray  # (n, 2) trust given to the estimator
+    est_pos: np.ndarray  # (n, 3)
+    est_vel: np.ndarray
+    true_pos: np.ndarray
+    true_vel: np.ndarray
+    fallen: bool
+
+
+@pytest.fixture(scope="module")
+def recording() -> Recording:
+    sim = Simulator()
+    ctl = BipedController(ControllerConfig(planner=PlannerConfig(gait="stand")))
+    sensors, contact, ep, ev, tp, tv = [], [], [], [], [], []
+    for k in range(N_TICKS):
+        s = sim.state()
+        gt = sim.ground_truth()
+        if k == STAND_TICKS:
+            ctl.planner.request_gait("walk", k * 1e-3)
+        cmd = (0.3, 0.0, 0.0) if k >= FORWARD_TICK else (0.0, 0.0, 0.0)
+        contact.append(estimator_contact(ctl.plan, k * 1e-3))  # what estimate_state will use
+        tau = ctl.step(k, s.q, s.dq, s.quat, s.gyro, s.accel, cmd, (0.0, 0.0))
+        sensors.append(s)
+        ep.append(ctl.estimate.position)
+        ev.append(ctl.estimate.linear_velocity)
+        tp.append(gt.pos)
+        tv.append(gt.linvel)
+        sim.step(tau)
+    return Recording(sensors, np.array(contact), np.array(ep), np.array(ev), np.array(tp), np.array(tv),
+                     sim.fallen)
+
+
+def rms(err: np.ndarray) -> float:
+    return float(np.sqrt((err**2).sum(axis=1).mean()))
+
+
+def test_run_walked(recording):
+    assert not recording.fallen
+    assert recording.contact[STAND_TICKS + 200:].min() == 0.0  # feet did swing
+    # it moved forward: the estimator is judged on a moving robot, not only at rest
+    assert recording.true_pos[-1, 0] - recording.true_pos[FORWARD_TICK, 0] > 0.25
+
+
+def test_velocity_rms_against_ground_truth(recording):
+    err = recording.est_vel - recording.true_vel
+    assert rms(err[:STAND_TICKS]) < 0.005  # standing: measured 0.0027 m/s
+    assert rms(err[STAND_TICKS:]) < 0.05  # walking: measured 0.044 m/s
+    assert rms(err[FORWARD_TICK:, :2]) < 0.05  # horizontal, walking forward: measured 0.044 m/s
+
+
+def test_position_drift_bounded(recording):
+    err = recording.est_pos - recording.true_pos
+    assert np.abs(err[:STAND_TICKS]).max() < 1e-3
+    assert np.abs(err[:, :2]).max() < 0.04  # m over 2.5 s, measured 0.029
+    assert np.abs(err[:, 2]).max() < 0.035  # m, measured 0.028 (no height measurement)
+
+
+def replay(rec: Recording, est: StateEstimator, ticks: range) -> tuple[np.ndarray, np.ndarray]:
+    pos, vel = [], []
+    for k in ticks:
+        s = rec.sensors[k]
+        out = est.update(k, s.q, s.dq, s.quat, s.gyro, s.accel, rec.contact[k])
+        pos.append(out.position)
+        vel.append(out.linear_velocity)
+    return np.array(pos), np.array(vel)
+
+
+def test_replay_reproduces_the_closed_loop_estimate(recording):
+    est = StateEstimator(EstimatorConfig(), BipedKinematics())
+    pos, vel = replay(recording, est, range(N_TICKS))
+    np.testing.assert_allclose(pos, recording.est_pos, atol=1e-12)
+    np.testing.assert_allclose(vel, recording.est_vel, atol=1e-12)
+
+
+@pytest.mark.parametrize("start", [0, 1500])
+def test_wrong_initial_velocity_converges(recording, start):
+    """Started 0.62 m/s off (uncertain: P_v = 1 (m/s)^2), standing or mid-walk (tick 1500 is a moment with no
+    trusted foot: nothing corrects it until a foot is anchored), the filter converges onto the well-started
+    one: within 0.05 m/s 100 ticks after the first anchored foot, within 0.01 m/s after 300 ticks."""
+    est = StateEstimator(EstimatorConfig(), BipedKinematics())
+    rec = recording
+    s = rec.sensors[start]
+    legs = est.kin.update(np.zeros(3), s.quat, s.q)
+    feet = np.array([legs[leg].foot_pos for leg in ("left", "right")]) + rec.true_pos[start]
+    est.reset(rec.true_pos[start], feet)
+    est.s[3:6] = rec.true_vel[start] + np.array([0.5, -0.3, 0.2])
+    est.p[3:6, 3:6] = np.eye(3)
+    n = 600
+    window = slice(start, start + n)
+    _, vel = replay(rec, est, range(start, start + n))
+    to_ref = np.linalg.norm(vel - rec.est_vel[window], axis=1)
+    anchored = int(np.flatnonzero(rec.contact[window].max(axis=1) >= 1.0)[0])
+    assert anchored < 60
+    if anchored > 0:
+        assert to_ref[anchored - 1] > 0.5  # unanchored, the wrong velocity persists
+    assert to_ref[anchored + 100] < 0.05
+    assert np.all(to_ref[300:] < 0.01)
+    truth = rec.true_vel[start + 300:start + n]
+    assert rms(vel[300:] - truth) < rms(rec.est_vel[start + 300:start + n] - truth) + 0.005
