@@ -1,0 +1,206 @@
+"""System test: the same cores give the same trajectory in a plain loop and in the node graph.
+
+1. ``biped run tests/scenarios/walk_in_place_1p5.yaml`` (the real multi-process graph in lockstep, own
+   ROS_DOMAIN_ID) records /joint_states, /state_estimate, /foot_wrenches and /joint_command in the bag;
+   walking in place (not standing) so the estimator's contact timing from /gait_state matters; a constant zero
+   command, so the run does not depend on when a /cmd_vel message arrives.
+2. ``biped_mpc.controller.BipedController`` + ``biped_sim.simulator.Simulator`` in a plain loop, configured
+   from the same parameter files the runner gives the nodes (src/biped_bringup/config/*.yaml, the installed
+   copies when present), with the same zero command.
+3. Tick by tick, every joint position/velocity, state estimate, MPC wrench and joint torque agrees to 1e-9
+   (in practice bit for bit: every message field is float64). On a mismatch the failure names the first
+   quantity and tick that differ, which localises the culprit (sim -> estimator -> MPC -> low level).
+
+The lockstep must have held for the comparison to mean anything: no sim lockstep timeout, no estimator
+gait-wait timeout and no low-level plan-wait timeout (each would make the graph step on stale data).
+Skipped ONLY when the executables are not installed (make setup not run). ~25 s wall (graph) + ~6 s (loop).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+INSTALL = ROOT / "ros2_ws/install"
+EXES = [INSTALL / p for p in ("biped_sim/lib/biped_sim/sim_node", "biped_mpc/lib/biped_mpc/estimator_node",
+                              "biped_mpc/lib/biped_mpc/mpc_node", "biped_mpc/lib/biped_mpc/lowlevel_node",
+                              "biped_bringup/lib/biped_bringup/recorder_node")]
+BIPED = ROOT / ".venv/bin/biped"
+SCENARIO = ROOT / "tests/scenarios/walk_in_place_1p5.yaml"
+missing = [str(e) for e in EXES + [BIPED] if not e.exists()]
+pytestmark = pytest.mark.skipif(bool(missing), reason=f"not installed yet: {missing}")
+
+ATOL = 1e-9
+TOPICS = ["/joint_states", "/state_estimate", "/foot_wrenches", "/joint_command", "/sim/events",
+          "/diagnostics"]
+
+
+def params(node: str) -> dict:
+    """ros__parameters of a node's params file, the same file the runner passes to that node."""
+    from biped_bringup.runner import config_file
+
+    path = config_file(node)
+    assert path, f"no params file for {node}"
+    return yaml.safe_load(Path(path).read_text())[f"/{node}"]["ros__parameters"]
+
+
+def controller_config(gait: str, model: int):
+    """ControllerConfig built from the params files exactly as mpc_node / lowlevel_node / estimator_node read
+    them (their declare() names and defaults; the scenario overrides gait and model as the runner does)."""
+    from biped_gait.swing import FootPlacementConfig, SwingConfig
+    from biped_mpc.controller import ControllerConfig
+    from biped_mpc.estimator import EstimatorConfig
+    from biped_mpc.lowlevel import LowLevelConfig
+    from biped_mpc.mpc import MpcConfig
+    from biped_mpc.planner import PlannerConfig
+
+    m, low, est = params("mpc_node"), params("lowlevel_node"), params("estimator_node")
+    assert m.get("mpc_dt", 0.03) == low.get("mpc_dt", 0.03) == est.get("mpc_dt", 0.03)
+    assert not est.get("use_ground_truth", False)
+    mpc = MpcConfig(horizon=m.get("horizon", 10), dt=m.get("mpc_dt", 0.03), model=model, mu=m.get("mu", 0.5),
+                    fz_min=m.get("fz_min", 1.0), fz_max=m.get("fz_max", 250.0),
+                    torque_limit=m.get("torque_limit", 33.5),
+                    torque_constraint=m.get("torque_constraint", True),
+                    q_weights=tuple(m.get("q_weights", MpcConfig().q_weights)),
+                    r_weight=m.get("r_weight", 1e-5))
+    planner = PlannerConfig(
+        mpc=mpc,
+        placement=FootPlacementConfig(velocity_gain=m.get("placement_velocity_gain", 0.10),
+                                      max_offset=m.get("placement_max_offset", 0.25)),
+        swing=SwingConfig(apex_height=m.get("swing_apex_height", 0.10),
+                          apex_phase=m.get("swing_apex_phase", 0.4)),
+        gait=gait, cycle_time=m.get("cycle_time", 0.30), height=m.get("height", 0.50))
+    lowlevel = LowLevelConfig(
+        kp_swing=tuple(low.get("kp_swing", (500.0,) * 3)), kd_swing=tuple(low.get("kd_swing", (12.0,) * 3)),
+        kp_foot_rot=low.get("kp_foot_rot", 15.0), kd_foot_rot=low.get("kd_foot_rot", 0.5),
+        torque_limit=low.get("torque_limit", 33.5), safe_damping=low.get("safe_damping", 1.0),
+        max_plan_age=low.get("max_plan_age", 90),
+        swing=SwingConfig(apex_height=low.get("swing_apex_height", 0.10),
+                          apex_phase=low.get("swing_apex_phase", 0.4)))
+    estimator = EstimatorConfig(accel_noise=est.get("accel_noise", 0.5),
+                                kin_pos_noise=est.get("kin_pos_noise", 0.003),
+                                kin_vel_noise=est.get("kin_vel_noise", 0.05))
+    return ControllerConfig(planner=planner, lowlevel=lowlevel, estimator=estimator)
+
+
+def sim_config():
+    """SimConfig as sim_node builds it from its params file (flat terrain: the scenario has none)."""
+    from biped_sim.simulator import ImuNoise, SimConfig
+
+    p = params("sim_node")
+    assert not p.get("terrain_file") and not p.get("pushes")
+    return SimConfig(seed=int(p.get("seed", 0)),
+                     imu_noise=ImuNoise(orientation=float(p.get("imu_noise_orientation", 0.0)),
+                                        gyro=float(p.get("imu_noise_gyro", 0.0)),
+                                        accel=float(p.get("imu_noise_accel", 0.0))),
+                     fall_height=float(p.get("fall_height", 0.25)),
+                     fall_tilt_deg=float(p.get("fall_tilt_deg", 60.0)),
+                     hold_last_valid=bool(p.get("hold_last_valid", True)))
+
+
+def _tick(m) -> int:
+    return m.header.stamp.sec * 1000 + m.header.stamp.nanosec // 1_000_000
+
+
+def _v(v) -> list[float]:
+    return [v.x, v.y, v.z]
+
+
+def first_by_tick(msgs, key, value) -> dict[int, np.ndarray]:
+    """tick -> value of the first message of that tick (state 0 is re-published until the first command)."""
+    out: dict[int, np.ndarray] = {}
+    for _, m in msgs:
+        out.setdefault(int(key(m)), np.asarray(value(m), float))
+    return out
+
+
+@pytest.fixture(scope="module")
+def graph_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, dict]:
+    from biped_bringup.bagio import read_bag
+
+    out = tmp_path_factory.mktemp("loop_vs_graph") / "r"
+    env = dict(os.environ, ROS_DOMAIN_ID=str(90 + os.getpid() % 9))
+    p = subprocess.run([str(BIPED), "run", str(SCENARIO), "--out", str(out), "--no-plots"], env=env,
+                       capture_output=True, text=True, timeout=400)
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    return read_bag(out / "bag", topics=TOPICS), json.loads((out / "metrics.json").read_text())
+
+
+def test_lockstep_held(graph_run: tuple[dict, dict]) -> None:
+    bag, metrics = graph_run
+    assert metrics["fell"] is False
+    events = [json.loads(m.data) for _, m in bag["/sim/events"]]
+    assert not [e for e in events if e.get("event") == "timeout"], f"sim lockstep timeouts: {events}"
+    last: dict[str, dict[str, str]] = {}
+    for _, arr in bag["/diagnostics"]:
+        for st in arr.status:
+            last[st.name] = {kv.key: kv.value for kv in st.values}
+    assert last["estimator_node"]["gait_timeouts"] == "0", last["estimator_node"]
+    assert last["lowlevel_node"]["plan_timeouts"] == "0", last["lowlevel_node"]
+    sim = next(v for k, v in last.items() if k.startswith("sim_node"))
+    assert sim["timeouts"] == "0" and sim["refused_commands"] == "0" and sim["stale_commands"] == "0", sim
+
+
+def test_plain_loop_matches_graph_tick_by_tick(graph_run: tuple[dict, dict]) -> None:
+    from biped_bringup.scenario import load_scenario
+    from biped_mpc.controller import BipedController
+    from biped_sim.simulator import Simulator
+
+    bag, _ = graph_run
+    scen = load_scenario(SCENARIO)
+    n = round(scen.duration * 1000)
+    assert not scen.posture
+    assert all(scen.command_at(0.001 * k) == (0.0, 0.0, 0.0) for k in range(0, n + 1, 10))
+    js_q = first_by_tick(bag["/joint_states"], _tick, lambda m: m.position)
+    js_dq = first_by_tick(bag["/joint_states"], _tick, lambda m: m.velocity)
+    est = first_by_tick(bag["/state_estimate"], lambda m: m.tick,
+                        lambda m: [m.pose.position.x, m.pose.position.y, m.pose.position.z,
+                                   *_v(m.linear_velocity), *_v(m.angular_velocity)])
+    fw = first_by_tick(bag["/foot_wrenches"], lambda m: m.tick,
+                       lambda m: [x for f in m.feet for x in (*_v(f.force), *_v(f.moment))])
+    jc = first_by_tick(bag["/joint_command"], lambda m: m.tick, lambda m: m.effort)
+    # the sim is discovered before the controller starts, so its topics are complete from tick 0; the
+    # controller's topics may start a little late in the recorder (see test_report_system)
+    assert set(js_q) == set(range(n + 1)), sorted(set(range(n + 1)) - set(js_q))[:10]
+    for name, d, expect in (("/joint_command", jc, n), ("/state_estimate", est, n + 1),
+                            ("/foot_wrenches", fw, n // 30 + 1)):
+        assert len(d) >= 0.8 * expect, (name, len(d), expect)
+
+    ctl = BipedController(controller_config(scen.gait, scen.model))
+    sim = Simulator(sim_config())
+    mismatches: list[str] = []
+
+    def check(name: str, k: int, graph: dict[int, np.ndarray], loop: np.ndarray) -> None:
+        if k in graph and not mismatches:
+            err = np.abs(graph[k] - loop)
+            if not np.all(err <= ATOL):
+                g, lo = np.round(graph[k], 9).tolist(), np.round(loop, 9).tolist()
+                mismatches.append(f"{name} differs first at tick {k}: max |graph - loop| = {err.max():.3g} "
+                                  f"(graph {g}, loop {lo})")
+
+    exact = True
+    for k in range(n + 1):
+        st = sim.state()
+        check("/joint_states position", k, js_q, st.q)
+        check("/joint_states velocity", k, js_dq, st.dq)
+        exact &= bool(np.array_equal(js_q[k], st.q))
+        if k == n or mismatches:
+            break
+        tau = ctl.step(k, st.q, st.dq, st.quat, st.gyro, st.accel, np.zeros(3), np.zeros(2))
+        e = ctl.estimate
+        check("/state_estimate (p, v, omega)", k, est,
+              np.concatenate([e.position, e.linear_velocity, e.angular_velocity]))
+        if k % ctl.n_period == 0:
+            check("/foot_wrenches", k, fw, ctl.plan.wrenches.reshape(-1))
+        check("/joint_command effort", k, jc, tau)
+        sim.step(tau)
+    assert not mismatches, mismatches[0]
+    assert exact, "joint positions agree within 1e-9 but not bit for bit"
+    assert not sim.fallen
