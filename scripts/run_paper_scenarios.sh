@@ -2,10 +2,11 @@
 # Run shipped scenarios on the real lockstep node graph and collect their metrics into one table.
 # Usage: scripts/run_paper_scenarios.sh [OUT_DIR] [SCENARIO_NAME ...]   (default: the paper set below)
 # Writes OUT_DIR/<scenario>/{metrics.json,bag,plots} and OUT_DIR/summary.md. Needs `make setup`.
-set -u
+# (no `set -u`: colcon's setup.bash reads unset variables)
 cd "$(dirname "$0")/.."
 # shellcheck disable=SC1091
 source scripts/env.sh
+export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-77}  # its own DDS domain: never mix with another graph
 out=${1:-out/paper}
 shift || true
 names=("$@")
