@@ -18,6 +18,7 @@ fi
 mkdir -p "$out"
 for n in "${names[@]}"; do
     echo "=== $n"
+    rm -rf "${out:?}/$n"  # a run refuses to overwrite an existing bag
     biped run "src/biped_bringup/scenarios/$n.yaml" --out "$out/$n" > "$out/$n.log" 2>&1 || echo "run failed: see $out/$n.log"
 done
 python - "$out" "${names[@]}" <<'PY'
