@@ -284,14 +284,8 @@ stop = []
 signal.signal(signal.SIGTERM, lambda *a: stop.append(1))
 signal.signal(signal.SIGINT, lambda *a: stop.append(1))
 t0 = time.monotonic()
-last = t0
-n_last = 0
-while not stop and time.monotonic() - t0 < wall_limit:
+while not stop and time.monotonic() - t0 < wall_limit:  # until the launcher stops it (the sim finished)
     rclpy.spin_once(node, timeout_sec=0.1)
-    if len(st) != n_last:
-        n_last, last = len(st), time.monotonic()
-    elif st and time.monotonic() - last > 3.0:
-        break
 with open(out, "w") as fh:
     json.dump({"state": st, "command": cm}, fh)
 node.destroy_node()
