@@ -45,3 +45,6 @@ case ":${CMAKE_PREFIX_PATH:-}:" in
     *) export CMAKE_PREFIX_PATH="${CMAKE_PREFIX_PATH:+$CMAKE_PREFIX_PATH:}$VIRTUAL_ENV" ;;
 esac
 unset _biped_root
+# One BLAS thread per process: the graph runs several processes on few cores, and multi-threaded OpenBLAS
+# on busy cores made the MPC's QP build ~4x slower (biped bench mpc). Override by exporting them yourself.
+export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-1}" OMP_NUM_THREADS="${OMP_NUM_THREADS:-1}"

@@ -54,39 +54,17 @@ def params(node: str) -> dict:
 def controller_config(gait: str, model: int):
     """ControllerConfig built from the params files exactly as mpc_node / lowlevel_node / estimator_node read
     them (their declare() names and defaults; the scenario overrides gait and model as the runner does)."""
-    from biped_gait.swing import FootPlacementConfig, SwingConfig
     from biped_mpc.controller import ControllerConfig
-    from biped_mpc.estimator import EstimatorConfig
-    from biped_mpc.lowlevel import LowLevelConfig
-    from biped_mpc.mpc import MpcConfig
-    from biped_mpc.planner import PlannerConfig
+
+    from biped_mpc import params as P
 
     m, low, est = params("mpc_node"), params("lowlevel_node"), params("estimator_node")
     assert m.get("mpc_dt", 0.03) == low.get("mpc_dt", 0.03) == est.get("mpc_dt", 0.03)
     assert not est.get("use_ground_truth", False)
-    mpc = MpcConfig(horizon=m.get("horizon", 10), dt=m.get("mpc_dt", 0.03), model=model, mu=m.get("mu", 0.5),
-                    fz_min=m.get("fz_min", 1.0), fz_max=m.get("fz_max", 250.0),
-                    torque_limit=m.get("torque_limit", 33.5),
-                    torque_constraint=m.get("torque_constraint", True),
-                    q_weights=tuple(m.get("q_weights", MpcConfig().q_weights)),
-                    r_weight=m.get("r_weight", 1e-5))
-    planner = PlannerConfig(
-        mpc=mpc,
-        placement=FootPlacementConfig(velocity_gain=m.get("placement_velocity_gain", 0.10),
-                                      max_offset=m.get("placement_max_offset", 0.25)),
-        swing=SwingConfig(apex_height=m.get("swing_apex_height", 0.10),
-                          apex_phase=m.get("swing_apex_phase", 0.4)),
-        gait=gait, cycle_time=m.get("cycle_time", 0.30), height=m.get("height", 0.50))
-    lowlevel = LowLevelConfig(
-        kp_swing=tuple(low.get("kp_swing", (500.0,) * 3)), kd_swing=tuple(low.get("kd_swing", (12.0,) * 3)),
-        kp_foot_rot=low.get("kp_foot_rot", 15.0), kd_foot_rot=low.get("kd_foot_rot", 0.5),
-        torque_limit=low.get("torque_limit", 33.5), safe_damping=low.get("safe_damping", 1.0),
-        max_plan_age=low.get("max_plan_age", 90),
-        swing=SwingConfig(apex_height=low.get("swing_apex_height", 0.10),
-                          apex_phase=low.get("swing_apex_phase", 0.4)))
-    estimator = EstimatorConfig(accel_noise=est.get("accel_noise", 0.5),
-                                kin_pos_noise=est.get("kin_pos_noise", 0.003),
-                                kin_vel_noise=est.get("kin_vel_noise", 0.05))
+    # the nodes build their configs with these same functions (biped_mpc/params.py)
+    planner = P.planner_config(P.from_dict({**m, "model": model, "gait": gait}))
+    lowlevel = P.lowlevel_config(P.from_dict(low))
+    estimator = P.estimator_config(P.from_dict(est))
     return ControllerConfig(planner=planner, lowlevel=lowlevel, estimator=estimator)
 
 

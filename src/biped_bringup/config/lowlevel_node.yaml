@@ -3,8 +3,8 @@
   ros__parameters:
     sync: lockstep                 # lockstep | realtime
     mpc_dt: 0.03                   # s, must match mpc_node
-    kp_swing: [500.0, 500.0, 500.0]  # N/m, swing foot stiffness (world x y z)
-    kd_swing: [12.0, 12.0, 12.0]     # N s/m
+    kp_swing: [1000.0, 1000.0, 1000.0]  # N/m, swing foot stiffness (world x y z)
+    kd_swing: [25.0, 25.0, 25.0]     # N s/m
     kp_foot_rot: 15.0              # N m/rad, swing foot pitch/yaw
     kd_foot_rot: 0.5               # N m s/rad
     torque_limit: 33.5             # N m, output clamp

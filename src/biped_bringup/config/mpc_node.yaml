@@ -17,6 +17,9 @@
     r_weight: 1.0e-5         # input weight per N^2 and (N m)^2
     placement_velocity_gain: 0.10  # s, k in p_td = p_hip + v T/2 + k (v - v_cmd)
     placement_max_offset: 0.25     # m, foot target clamp around the hip
+    placement_lateral_inset: 0.03  # m, foot target shifted toward the body centre line
+    placement_ki: 0.1              # m per (m/s s), integral of the velocity error in the placement
+    attitude_ki: 2.0               # 1/s, integral action on roll/pitch (legs' weight is outside the model)
     swing_apex_height: 0.10        # m, apex above the higher of lift-off and touch-down
     swing_apex_phase: 0.4          # swing phase at the apex
     max_vx: 2.0              # m/s, /cmd_vel clamp

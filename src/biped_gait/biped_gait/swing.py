@@ -8,8 +8,9 @@ offset from the hip is clamped to `max_offset` (m). The height of the target is 
 controller is blind, it knows nothing of the terrain.
 
 Swing trajectory from liftoff p0 to touch-down p1 over swing phase s in [0, 1]: x, y follow a quintic
-(minimum-jerk) blend; z rises to max(z0, z1) + apex early (peak at s = `apex_phase`) so the toe clears a
-riser ahead, then descends onto z1 with zero vertical velocity at touch-down.
+(minimum-jerk) blend; z rises with a cubic smoothstep to max(z0, z1) + apex (peak at s = `apex_phase`),
+which lifts the toe before it moves forward much, then descends onto z1 with zero vertical velocity at
+touch-down. The cubic keeps the peak vertical foot speed (and so the knee speed) 20 % below a quintic's.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ import numpy as np
 class FootPlacementConfig:
     velocity_gain: float = 0.10  # s, k_v of the feedback term
     max_offset: float = 0.25  # m, clamp of |p_td - p_hip| in x and in y
-    lateral_inset: float = 0.0  # m, shift of the target toward the body centre (+) per leg
+    lateral_inset: float = 0.03  # m, shift of the target toward the body centre (+) per leg
 
     def __post_init__(self) -> None:
         if self.velocity_gain < 0 or self.max_offset <= 0:
@@ -38,6 +39,12 @@ def foot_placement(hip_at_touchdown: np.ndarray, velocity: np.ndarray, velocity_
     return np.array([hip_at_touchdown[0] + offset[0], hip_at_touchdown[1] + offset[1], liftoff_z])
 
 
+def _cubic(s: float) -> tuple[float, float]:
+    """Smoothstep blend b(s) = 3 s^2 - 2 s^3 and db/ds: peak speed 1.5x the mean (the quintic's is 1.875x)."""
+    s = min(max(s, 0.0), 1.0)
+    return 3 * s**2 - 2 * s**3, 6 * s - 6 * s**2
+
+
 def _quintic(s: float) -> tuple[float, float]:
     """Minimum-jerk blend b(s) and its derivative db/ds, s in [0, 1]."""
     s = min(max(s, 0.0), 1.0)
@@ -48,26 +55,33 @@ def _quintic(s: float) -> tuple[float, float]:
 class SwingConfig:
     apex_height: float = 0.10  # m above the higher of liftoff and touch-down
     apex_phase: float = 0.4  # swing phase of the apex
+    land_early: float = 0.1  # fraction of the swing left at the end with the foot already on its target, so a
+    # lagging foot is down when stance (and the MPC's force) begins
 
     def __post_init__(self) -> None:
-        if self.apex_height < 0 or not 0.1 <= self.apex_phase <= 0.9:
-            raise ValueError("apex_height must be >= 0 m and apex_phase in [0.1, 0.9]")
+        if self.apex_height < 0 or not 0.1 <= self.apex_phase <= 0.9 or not 0.0 <= self.land_early <= 0.5:
+            raise ValueError("apex_height must be >= 0 m, apex_phase in [0.1, 0.9], land_early in [0, 0.5]")
 
 
 def swing_trajectory(p0: np.ndarray, p1: np.ndarray, phase: float, duration: float,
                      cfg: SwingConfig) -> tuple[np.ndarray, np.ndarray]:
-    """Desired foot position (3,) m and velocity (3,) m/s at swing `phase` in [0, 1] of `duration` s."""
+    """Desired foot position (3,) m and velocity (3,) m/s at swing `phase` in [0, 1] of `duration` s.
+
+    The trajectory is run over the first (1 - land_early) of the swing and then holds p1."""
+    span = 1.0 - cfg.land_early
+    phase = min(phase / span, 1.0)
+    duration = duration * span
     b, db = _quintic(phase)
     pos = p0 + (p1 - p0) * b
     vel = (p1 - p0) * db / duration
     top = max(p0[2], p1[2]) + cfg.apex_height
     a = cfg.apex_phase
     if phase < a:
-        bz, dbz = _quintic(phase / a)
+        bz, dbz = _cubic(phase / a)
         pos[2] = p0[2] + (top - p0[2]) * bz
         vel[2] = (top - p0[2]) * dbz / (a * duration)
     else:
-        bz, dbz = _quintic((phase - a) / (1 - a))
+        bz, dbz = _cubic((phase - a) / (1 - a))
         pos[2] = top + (p1[2] - top) * bz
         vel[2] = (p1[2] - top) * dbz / ((1 - a) * duration)
     return pos, vel

@@ -23,7 +23,8 @@ def test_endpoints_and_zero_velocity(p1):
 def test_apex_height_reached_at_apex_phase():
     cfg = SwingConfig(apex_height=0.10, apex_phase=0.4)
     top = max(P0[2], P1[2]) + 0.10
-    p, v = swing_trajectory(P0, P1, 0.4, DUR, cfg)
+    # the trajectory runs over the first (1 - land_early) of the swing, so its apex is at 0.4 of that
+    p, v = swing_trajectory(P0, P1, 0.4 * (1 - cfg.land_early), DUR, cfg)
     assert p[2] == pytest.approx(top, abs=1e-15)
     assert v[2] == pytest.approx(0.0, abs=1e-12)
     zs = [swing_trajectory(P0, P1, s, DUR, cfg)[0][2] for s in np.linspace(0, 1, 1001)]
@@ -31,6 +32,15 @@ def test_apex_height_reached_at_apex_phase():
     assert min(zs) >= P0[2] - 1e-12  # never below the liftoff height on the way
     # the toe clears a 0.075 m riser: higher than the step top well before touch-down
     assert swing_trajectory(P0, P1, 0.2, DUR, cfg)[0][2] > P1[2]
+
+
+def test_foot_rests_on_target_for_the_last_land_early_share():
+    cfg = SwingConfig(land_early=0.1)
+    for s in (0.9, 0.95, 1.0):
+        p, v = swing_trajectory(P0, P1, s, DUR, cfg)
+        np.testing.assert_allclose(p, P1, atol=1e-15)
+        np.testing.assert_allclose(v, 0.0, atol=1e-15)
+    assert swing_trajectory(P0, P1, 0.85, DUR, cfg)[0][2] > P1[2] + 1e-4  # still descending before
 
 
 def test_velocity_matches_finite_differences():
@@ -44,7 +54,8 @@ def test_velocity_matches_finite_differences():
 
 
 def test_horizontal_path_is_minimum_jerk():
-    p, _ = swing_trajectory(P0, P1, 0.5, DUR, SwingConfig())
+    cfg = SwingConfig()
+    p, _ = swing_trajectory(P0, P1, 0.5 * (1 - cfg.land_early), DUR, cfg)
     np.testing.assert_allclose(p[:2], (P0[:2] + P1[:2]) / 2, atol=1e-15)
 
 

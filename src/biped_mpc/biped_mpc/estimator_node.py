@@ -18,8 +18,9 @@ from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
 from biped_mpc.controller import estimator_contact, mpc_period_ticks
-from biped_mpc.estimator import EstimatorConfig, StateEstimator
+from biped_mpc.estimator import StateEstimator
 from biped_mpc.kinematics import BipedKinematics
+from biped_mpc.params import estimator_config
 from biped_mpc.ros_io import (
     CONTROL_QOS,
     NODE_OPTIONS,
@@ -39,11 +40,7 @@ from biped_msgs.msg import BipedState, FootWrenches, GaitState
 class EstimatorNode(Node):
     def __init__(self) -> None:
         super().__init__("estimator_node", **NODE_OPTIONS)
-        self.cfg = EstimatorConfig(
-            accel_noise=declare(self, "accel_noise", 0.5, "m/s^2, IMU acceleration noise std"),
-            kin_pos_noise=declare(self, "kin_pos_noise", 0.003, "m, foot kinematics noise std"),
-            kin_vel_noise=declare(self, "kin_vel_noise", 0.05, "m/s, stance foot velocity noise std"),
-        )
+        self.cfg = estimator_config(lambda name, default, desc: declare(self, name, default, desc))
         self.lockstep = declare(self, "sync", "lockstep", "lockstep | realtime") == "lockstep"
         self.use_gt = declare(self, "use_ground_truth", False, "DEBUG ONLY: publish ground truth as estimate")
         self.period = mpc_period_ticks(declare(self, "mpc_dt", 0.03, "s, MPC period"), 0.001)
@@ -60,6 +57,7 @@ class EstimatorNode(Node):
         self.plan = None
         self.waiting_since: float | None = None
         self.gait_timeouts = 0
+        self.gave_up_need = -1  # MPC tick whose gait state timed out (waited for once only)
         self.msg = BipedState()
         self.pub = fast_publisher(self, BipedState, "/state_estimate", CONTROL_QOS)
         self.diag_pub = fast_publisher(self, DiagnosticArray, "/diagnostics", 10)
@@ -120,10 +118,12 @@ class EstimatorNode(Node):
                 self.gt_buf.pop(k, None)
                 continue
             need = self.period * ((k - 1) // self.period) if k >= 1 else -1
-            if self.lockstep and need >= 0 and self.gait_tick < need and not force:
+            if self.lockstep and need >= 0 and self.gait_tick < need and not force and need != self.gave_up_need:
                 if self.waiting_since is None:
                     self.waiting_since = time.monotonic()
                 return
+            if force:  # the plan of this period never came: do not wait for it again on its other ticks
+                self.gave_up_need = need
             force = False
             self.waiting_since = None
             self.process(k, self.joint_buf.pop(k), self.imu_buf.pop(k), self.gt_buf.pop(k, None))

@@ -22,8 +22,8 @@ from biped_mpc.state import BodyEstimate, Plan
 
 @dataclass(frozen=True)
 class LowLevelConfig:
-    kp_swing: tuple[float, float, float] = (500.0, 500.0, 500.0)  # N/m, world x y z
-    kd_swing: tuple[float, float, float] = (12.0, 12.0, 12.0)  # N s/m
+    kp_swing: tuple[float, float, float] = (1000.0, 1000.0, 1000.0)  # N/m, world x y z
+    kd_swing: tuple[float, float, float] = (25.0, 25.0, 25.0)  # N s/m
     kp_foot_rot: float = 15.0  # N m/rad, swing foot pitch/yaw
     kd_foot_rot: float = 0.5  # N m s/rad
     torque_limit: float = 33.5  # N m

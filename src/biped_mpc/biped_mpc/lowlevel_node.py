@@ -13,13 +13,13 @@ import time
 
 import numpy as np
 import rclpy
-from biped_gait.swing import SwingConfig
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 
 from biped_mpc.controller import mpc_period_ticks
 from biped_mpc.kinematics import BipedKinematics
-from biped_mpc.lowlevel import LowLevelConfig, LowLevelController
+from biped_mpc.lowlevel import LowLevelController
+from biped_mpc.params import lowlevel_config
 from biped_mpc.ros_io import (
     CONTROL_QOS,
     NODE_OPTIONS,
@@ -38,17 +38,7 @@ from biped_msgs.msg import BipedState, FootWrenches, GaitState, JointCommand
 class LowLevelNode(Node):
     def __init__(self) -> None:
         super().__init__("lowlevel_node", **NODE_OPTIONS)
-        self.cfg = LowLevelConfig(
-            kp_swing=tuple(declare(self, "kp_swing", [500.0, 500.0, 500.0], "N/m, swing PD stiffness x y z")),
-            kd_swing=tuple(declare(self, "kd_swing", [12.0, 12.0, 12.0], "N s/m, swing PD damping x y z")),
-            kp_foot_rot=declare(self, "kp_foot_rot", 15.0, "N m/rad, swing foot pitch/yaw stiffness"),
-            kd_foot_rot=declare(self, "kd_foot_rot", 0.5, "N m s/rad, swing foot pitch/yaw damping"),
-            torque_limit=declare(self, "torque_limit", 33.5, "N m, output clamp"),
-            safe_damping=declare(self, "safe_damping", 1.0, "N m s/rad, joint damping in safe mode"),
-            max_plan_age=declare(self, "max_plan_age", 90, "ticks, plan age that trips the safe mode"),
-            swing=SwingConfig(apex_height=declare(self, "swing_apex_height", 0.10, "m, swing apex"),
-                              apex_phase=declare(self, "swing_apex_phase", 0.4, "swing phase of the apex")),
-        )
+        self.cfg = lowlevel_config(lambda name, default, desc: declare(self, name, default, desc))
         self.lockstep = declare(self, "sync", "lockstep", "lockstep | realtime") == "lockstep"
         self.period = mpc_period_ticks(declare(self, "mpc_dt", 0.03, "s, MPC period"), 0.001)
         self.plan_wait = declare(self, "plan_wait_timeout", 0.5, "s wall, longest lockstep wait for a plan")

@@ -8,7 +8,6 @@ import math
 import numpy as np
 import rclpy
 from biped_gait.gait import GAITS
-from biped_gait.swing import FootPlacementConfig, SwingConfig
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist, Vector3
 from rclpy.event_handler import SubscriptionEventCallbacks
@@ -19,8 +18,8 @@ from std_msgs.msg import String
 from biped_mpc.command import CommandConfig, CommandFilter
 from biped_mpc.controller import mpc_period_ticks
 from biped_mpc.kinematics import BipedKinematics
-from biped_mpc.mpc import MpcConfig
-from biped_mpc.planner import LocomotionPlanner, PlannerConfig
+from biped_mpc.params import planner_config
+from biped_mpc.planner import LocomotionPlanner
 from biped_mpc.ros_io import (
     CONTROL_QOS,
     NODE_OPTIONS,
@@ -37,39 +36,10 @@ from biped_mpc.ros_io import (
 from biped_msgs.msg import BipedState, FootWrenches, GaitState, MpcDiagnostics
 
 
-def planner_config_from_params(node: Node) -> PlannerConfig:
-    """Read every tunable of the MPC node into the frozen config (checked by the dataclasses)."""
-    mpc = MpcConfig(
-        horizon=declare(node, "horizon", 10, "MPC horizon steps"),
-        dt=declare(node, "mpc_dt", 0.03, "s, MPC step and update period"),
-        model=declare(node, "model", 3, "simplified dynamics model 1 | 2 | 3 (Section III-A)"),
-        mu=declare(node, "mu", 0.5, "friction coefficient of the pyramid"),
-        fz_min=declare(node, "fz_min", 1.0, "N, least normal force of a stance foot"),
-        fz_max=declare(node, "fz_max", 250.0, "N, largest normal force of a stance foot"),
-        torque_limit=declare(node, "torque_limit", 33.5, "N m, joint torque bound inside the QP"),
-        torque_constraint=declare(node, "torque_constraint", True, "apply eq. (16) |J^T u| <= tau_max"),
-        q_weights=tuple(declare(node, "q_weights", [100.0, 100.0, 20.0, 50.0, 50.0, 100.0, 1.0, 1.0, 1.0,
-                                                    1.0, 1.0, 1.0],
-                                "state weights roll pitch yaw x y z wx wy wz vx vy vz")),
-        r_weight=declare(node, "r_weight", 1e-5, "input weight"),
-    )
-    return PlannerConfig(
-        mpc=mpc,
-        placement=FootPlacementConfig(
-            velocity_gain=declare(node, "placement_velocity_gain", 0.10, "s, Raibert feedback gain"),
-            max_offset=declare(node, "placement_max_offset", 0.25, "m, foot target clamp around the hip")),
-        swing=SwingConfig(apex_height=declare(node, "swing_apex_height", 0.10, "m, swing apex"),
-                          apex_phase=declare(node, "swing_apex_phase", 0.4, "swing phase of the apex")),
-        gait=declare(node, "gait", "stand", "stand | walk | hop | run"),
-        cycle_time=declare(node, "cycle_time", 0.30, "s, gait cycle"),
-        height=declare(node, "height", 0.50, "m, trunk height above the stance feet"),
-    )
-
-
 class MpcNode(Node):
     def __init__(self) -> None:
         super().__init__("mpc_node", **NODE_OPTIONS)
-        self.cfg = planner_config_from_params(self)
+        self.cfg = planner_config(lambda name, default, desc: declare(self, name, default, desc))
         self.cmd_cfg = CommandConfig(
             max_vx=declare(self, "max_vx", 2.0, "m/s"), max_vy=declare(self, "max_vy", 0.5, "m/s"),
             max_wz=declare(self, "max_wz", 1.5, "rad/s"),

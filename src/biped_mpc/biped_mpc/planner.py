@@ -40,6 +40,10 @@ class PlannerConfig:
     attitude_ki: float = 2.0  # 1/s
     attitude_int_limit: float = 0.10  # rad, clamp of the reference shift
     max_yaw_lead: float = 0.3  # rad, clamp of |yaw_des - yaw|
+    # integral of the velocity error in the foot placement: each step loses some momentum (swing-leg impact,
+    # the legs' mass the model ignores), which a proportional placement gain alone leaves as a speed deficit
+    placement_ki: float = 0.1  # m per (m/s s)
+    placement_int_limit: float = 0.08  # m
 
     def __post_init__(self) -> None:
         make_pattern(self.gait, self.cycle_time)
@@ -56,6 +60,9 @@ class LocomotionPlanner:
         self.mpc = ConvexMpc(cfg.mpc)
         self.gait = GaitScheduler(make_pattern(cfg.gait, cfg.cycle_time), 0.0)
         self.ground_z = 0.0
+        upright = kinematics.update(np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0]), np.zeros(10))
+        self.nominal_hip = np.array([[0.0, upright[leg].hip_pos[1], 0.0] for leg in LEGS])  # (2, 3) m
+        self.placement_int = np.zeros(2)  # m, foot-placement shift in the yaw frame (x, y)
         self.attitude_int = np.zeros(2)  # rad, reference shift of roll, pitch
         self.p_des: np.ndarray | None = None
         self.yaw_des: float | None = None  # rad, heading integrated from the yaw-rate command  # (2,) m, desired x, y integrated from the command
@@ -91,6 +98,9 @@ class LocomotionPlanner:
         self._last_t = t
         self.attitude_int = np.clip(self.attitude_int + cfg.attitude_ki * (posture - rpy[:2]) * dt_since,
                                     -cfg.attitude_int_limit, cfg.attitude_int_limit)
+        v_yaw = rot_z(yaw).T @ est.linear_velocity
+        self.placement_int = np.clip(self.placement_int + cfg.placement_ki * (v_yaw[:2] - np.array([vx, vy]))
+                                     * dt_since, -cfg.placement_int_limit, cfg.placement_int_limit)
         self.p_des = est.position[:2] + np.clip(self.p_des - est.position[:2], -cfg.max_position_lead,
                                                 cfg.max_position_lead)
         pos = np.array([*self.p_des, est.position[2]])
@@ -122,10 +132,10 @@ class LocomotionPlanner:
             t_td = info.start + info.duration
             lead = max(t_td - t, 0.0)
             yaw_td = yaw + wz * lead
-            hip_rel = rot_z(yaw).T @ (legs[leg].hip_pos - est.position)
-            hip_rel[2] = 0.0
+            hip_rel = self.nominal_hip[i].copy()  # trunk-fixed hip offset in the yaw frame (no roll feedback)
+            hip_rel[1] -= np.sign(hip_rel[1]) * cfg.placement.lateral_inset
             v_xy = np.array([est.linear_velocity[0], est.linear_velocity[1], 0.0])
-            hip_td = est.position + v_xy * lead + rot_z(yaw_td) @ hip_rel  # hip predicted at touch-down
+            hip_td = est.position + v_xy * lead + rot_z(yaw_td) @ (hip_rel + np.array([*self.placement_int, 0.0]))
             v_est = est.linear_velocity
             touchdown[i] = foot_placement(hip_td, v_est, rot_z(yaw_td) @ np.array([vx, vy, 0.0]),
                                           float(stance_time[i]), self.ground_z, cfg.placement)

@@ -4,7 +4,9 @@
   + thigh 0.35 + calf 0.25 + foot 0.10. The legs are 17 % of the mass, neglected by the MPC model.
   Trunk inertia Ixx 0.0443, Iyy 0.0535, Izz 0.0214 kg m2; trunk box 0.114 x 0.194 x 0.247 m.
   Joints per leg: hip_yaw (z), hip_roll (x), hip_pitch (y), knee (y), ankle (y).
-  Thigh and calf 0.2 m. Line foot: toe 0.09 m ahead of and heel 0.05 m behind the ankle, sole 0.04 m below it.
+  Thigh and calf 0.2 m. Line foot (capsule): toe 0.09 m ahead of and heel 0.05 m behind the ankle, sole 0.04 m below it; condim 4
+  gives the sole torsional friction (0.02 m), as a rubber sole has: with only sliding friction a line foot
+  touching at one point spins freely about the vertical.
   Unitree A1 actuators: 33.5 N m, 21 rad/s.
 -->
 <mujoco model="biped">
@@ -21,7 +23,7 @@
       <default class="collision">
         <geom group="3" contype="0" conaffinity="0" density="0"/>
         <default class="foot">
-          <geom type="capsule" size="0.012" contype="1" conaffinity="1" condim="3" friction="0.8 0.02 0.001"
+          <geom type="capsule" size="0.012" contype="1" conaffinity="1" condim="4" friction="0.8 0.02 0.001"
                 priority="1" solref="0.005 1" rgba="0.1 0.1 0.1 1" group="3"/>
         </default>
       </default>
