@@ -11,8 +11,11 @@ subject to, for each step and each stance foot, in the foot's yaw frame:
 and u = 0 for a swing foot (eq. 19's equality, written as bounds l = u = 0). Model 1 applies the friction and
 F_z bounds at each of its toe/heel points; model 2 bounds M_x like M_y.
 
-OSQP solves it: the problem structure is set up once, then values are updated and the solver warm-started
-each call. Decision variables are scaled (forces in 100 N, moments in 10 N m) for conditioning.
+OSQP solves it by default (MpcConfig.solver "osqp"): the problem structure is set up once, then values are
+updated and the solver warm-started each call. MpcConfig.solver "daqp" solves the same scaled dense QP with
+DAQP (dual active-set, exact up to round-off; rows with lower == upper as equalities, rows free on both
+sides dropped), cold each call. Decision variables are scaled (forces in 100 N, moments in 10 N m) for
+conditioning.
 """
 
 from __future__ import annotations
@@ -27,6 +30,11 @@ import scipy.sparse as sp
 from biped_mpc.dynamics import N_STATE, ModelSpec, continuous_a, continuous_b, discretize, rot_z, wrench_map
 
 INF = 1e20
+SOLVERS = ("osqp", "daqp")
+DAQP_INF = 1e30  # DAQP's own infinity
+# DAQP exit flags (daqp/include/constants.h)
+DAQP_STATUS = {2: "soft_optimal", 1: "optimal", -1: "infeasible", -2: "cycling", -3: "unbounded",
+               -4: "iteration_limit", -5: "nonconvex", -6: "overdetermined_initial"}
 
 
 @dataclass(frozen=True)
@@ -50,9 +58,13 @@ class MpcConfig:
     r_weight: float = 1e-5  # input weight (per N^2 / (N m)^2)
     eps_abs: float = 1e-5
     eps_rel: float = 1e-5
-    max_iter: int = 4000
+    max_iter: int = 4000  # OSQP iterations
+    solver: str = "osqp"  # QP solver: "osqp" (set up once, update + warm start) | "daqp" (dense active set)
+    polishing: bool = False  # OSQP solution polishing
 
     def __post_init__(self) -> None:
+        if self.solver not in SOLVERS:
+            raise ValueError(f"solver: {self.solver!r} is not one of {'|'.join(SOLVERS)}")
         if self.horizon < 1:
             raise ValueError(f"horizon must be >= 1, got {self.horizon}")
         if self.dt <= 0:
@@ -92,13 +104,21 @@ class MpcProblem:
 
 @dataclass
 class MpcResult:
-    """Outcome of one solve. `success` must be checked: on failure `wrenches` hold the fallback."""
+    """Outcome of one solve. `success` must be checked: on failure `wrenches` hold the fallback.
+
+    Timings (wall, time.perf_counter):
+    solve_time_ms  the QP solver's calls only: OSQP update() (new values, KKT refactorisation) + solve()
+                   (setup() + solve() on the first call); DAQP daqp.solve() (its set-up/factorisation
+                   included). Not included: building H, f, C and copying them into the solver's layout.
+    update_time_ms the whole ConvexMpc.solve: QP build + solve_time_ms + unpacking (and the fallback).
+    iterations is the solver's own count (OSQP ADMM iterations, DAQP active-set iterations).
+    """
 
     success: bool
     status: str
     iterations: int
-    solve_time_ms: float  # QP solve only (wall)
-    update_time_ms: float  # build + solve (wall)
+    solve_time_ms: float  # QP solver calls only (wall): OSQP update() + solve(), or daqp.solve()
+    update_time_ms: float  # the whole ConvexMpc.solve: build + solve (wall)
     cost: float
     inputs: np.ndarray  # (k, 2 n_f) raw inputs of the whole horizon
     wrenches: np.ndarray  # (2, 6) [F; M] world frame at each foot point, first step
@@ -257,33 +277,59 @@ class ConvexMpc:
         """Build and solve one MPC update. Never returns non-finite wrenches."""
         t0 = time.perf_counter()
         h, f, c, lo, hi = self.qp_matrices(prob)
-        px = h.T[self._p_mask.T]
-        ax = c.T[self._a_mask.T]
-        if self._solver is None:
-            self._solver = osqp.OSQP()
-            p_csc = sp.csc_matrix((px, *self._pattern(self._p_mask)), shape=h.shape)
-            a_csc = sp.csc_matrix((ax, *self._pattern(self._a_mask)), shape=c.shape)
-            self._solver.setup(p_csc, f, a_csc, lo, hi, verbose=False, eps_abs=self.cfg.eps_abs,
-                               eps_rel=self.cfg.eps_rel, max_iter=self.cfg.max_iter, polishing=False,
-                               warm_starting=True, adaptive_rho=True)
+        if self.cfg.solver == "daqp":
+            x, cost, status, iters, qp_s = self._solve_daqp(h, f, c, lo, hi)
         else:
-            self._solver.update(q=f, l=lo, u=hi, Px=px, Ax=ax)
-        t1 = time.perf_counter()
-        res = self._solver.solve(raise_error=False)
-        t2 = time.perf_counter()
-        status = str(res.info.status)
-        ok = res.info.status_val == 1 and res.x is not None and np.all(np.isfinite(res.x))
+            x, cost, status, iters, qp_s = self._solve_osqp(h, f, c, lo, hi)
+        ok = x is not None and bool(np.all(np.isfinite(x)))
         k = self.cfg.horizon
         if ok:
-            inputs = (res.x * self.scale).reshape(k, self.nu)
+            inputs = (x * self.scale).reshape(k, self.nu)
             # eq. (19) exactly: OSQP meets the l = u = 0 bounds of a swing foot only to eps_prim (~1e-6 N)
             inputs[~np.repeat(prob.contact.astype(bool), self.nf, axis=1)] = 0.0
             self._last_inputs = inputs
         else:
             inputs = self._fallback_inputs(prob)
         wrenches = self.first_step_wrenches(inputs[0], prob.foot_yaw[0])
-        return MpcResult(ok, status, int(res.info.iter), (t2 - t1) * 1e3, (time.perf_counter() - t0) * 1e3,
-                         float(res.info.obj_val) if ok else float("nan"), inputs, wrenches)
+        return MpcResult(ok, status, iters, qp_s * 1e3, (time.perf_counter() - t0) * 1e3,
+                         cost if ok else float("nan"), inputs, wrenches)
+
+    def _solve_osqp(self, h, f, c, lo, hi) -> tuple[np.ndarray | None, float, str, int, float]:
+        """(x or None, cost, status, iterations, seconds in update()/setup() + solve())."""
+        px = h.T[self._p_mask.T]
+        ax = c.T[self._a_mask.T]
+        if self._solver is None:
+            p_csc = sp.csc_matrix((px, *self._pattern(self._p_mask)), shape=h.shape)
+            a_csc = sp.csc_matrix((ax, *self._pattern(self._a_mask)), shape=c.shape)
+            t1 = time.perf_counter()
+            self._solver = osqp.OSQP()
+            self._solver.setup(p_csc, f, a_csc, lo, hi, verbose=False, eps_abs=self.cfg.eps_abs,
+                               eps_rel=self.cfg.eps_rel, max_iter=self.cfg.max_iter,
+                               polishing=self.cfg.polishing, warm_starting=True, adaptive_rho=True)
+        else:
+            t1 = time.perf_counter()
+            self._solver.update(q=f, l=lo, u=hi, Px=px, Ax=ax)
+        res = self._solver.solve(raise_error=False)
+        qp_s = time.perf_counter() - t1
+        ok = res.info.status_val == 1 and res.x is not None
+        return (res.x if ok else None), float(res.info.obj_val), str(res.info.status), int(res.info.iter), qp_s
+
+    def _solve_daqp(self, h, f, c, lo, hi) -> tuple[np.ndarray | None, float, str, int, float]:
+        """The same scaled QP with DAQP: lo == hi rows as equalities, rows free on both sides dropped."""
+        import daqp  # noqa: PLC0415 (only needed for solver "daqp")
+
+        keep = (lo > -INF / 2) | (hi < INF / 2)
+        a = np.ascontiguousarray(c[keep])
+        bl = np.where(lo[keep] > -INF / 2, lo[keep], -DAQP_INF)
+        bu = np.where(hi[keep] < INF / 2, hi[keep], DAQP_INF)
+        sense = np.where(lo[keep] == hi[keep], 5, 0).astype(np.intc)
+        hs = np.ascontiguousarray(0.5 * (h + h.T))
+        t1 = time.perf_counter()
+        x, fval, flag, info = daqp.solve(hs, np.ascontiguousarray(f), a, bu, bl, sense)
+        qp_s = time.perf_counter() - t1
+        status = DAQP_STATUS.get(int(flag), f"exitflag {int(flag)}")
+        x = np.asarray(x) if flag == 1 else None
+        return x, float(fval), status, int(info.get("iterations", -1)), qp_s
 
     @staticmethod
     def _pattern(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

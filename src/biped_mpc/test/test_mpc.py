@@ -261,3 +261,49 @@ def test_unconstrained_condensed_mpc_matches_lqr_and_least_squares(home_legs, na
     np.testing.assert_allclose(u_qp, u_ls, rtol=1e-6, atol=1e-6 * np.abs(u_ls).max())
     u0_lqr = riccati_first_input(mpc, prob)
     np.testing.assert_allclose(u_qp[0], u0_lqr, rtol=1e-6, atol=1e-6 * np.abs(u0_lqr).max())
+
+
+# --- solver choice: DAQP (dense active set) against OSQP and the reference ---------------------------------
+
+@pytest.mark.parametrize("name", ["stand", "walk", "walk_yawed"])
+def test_daqp_and_osqp_match_reference(home_legs, name):
+    """DAQP is exact up to round-off: within 1e-4 N (N m) of the tight interior-point reference on every
+    input of the horizon; OSQP at tight eps within 0.05 N; the swing foot is exactly zero in both."""
+    cfg = MpcConfig(solver="daqp")
+    mpc = ConvexMpc(cfg)
+    prob = build(home_legs, cfg, name)
+    z_ref = reference_solve(*mpc.qp_matrices(prob))
+    u_ref = (z_ref * mpc.scale).reshape(cfg.horizon, mpc.nu)
+    res = mpc.solve(prob)
+    assert res.success and res.status == "optimal", res.status
+    assert res.iterations >= 1 and 0.0 < res.solve_time_ms <= res.update_time_ms
+    np.testing.assert_allclose(res.inputs, u_ref, atol=1e-4)
+    osqp_res = ConvexMpc(MpcConfig(eps_abs=1e-7, eps_rel=1e-7, max_iter=20000)).solve(prob)
+    assert osqp_res.success
+    np.testing.assert_allclose(osqp_res.inputs, u_ref, atol=0.05)
+    assert 0.0 < osqp_res.solve_time_ms <= osqp_res.update_time_ms
+    h, f, c, lo, hi = mpc.qp_matrices(prob)
+    z = res.inputs.reshape(-1) / mpc.scale
+    assert res.cost == pytest.approx(0.5 * z @ h @ z + f @ z, rel=1e-9)
+    check_constraints(cfg, mpc, prob, res.inputs, tol=1e-6)
+    if name != "stand":
+        swing = ~np.repeat(prob.contact, mpc.nf, axis=1)
+        assert np.all(res.inputs[swing] == 0.0) and np.all(osqp_res.inputs[swing] == 0.0)
+        np.testing.assert_array_equal(res.wrenches[1], 0.0)
+
+
+def test_daqp_failure_goes_through_the_fallback(home_legs):
+    """An infeasible QP (torque limit 1e-4 N m cannot carry F_z >= 1 N) is reported, not used: gravity
+    shared by the stance feet."""
+    cfg = MpcConfig(solver="daqp", torque_limit=1e-4)
+    mpc = ConvexMpc(cfg)
+    res = mpc.solve(build(home_legs, cfg, "stand"))
+    assert not res.success and res.status != "optimal"
+    assert np.isnan(res.cost) and np.all(np.isfinite(res.wrenches))
+    np.testing.assert_allclose(res.wrenches[:, 2], cfg.mass * 9.81 / 2)
+
+
+def test_invalid_solver_is_refused():
+    with pytest.raises(ValueError, match="osqp|daqp"):
+        MpcConfig(solver="qpoases")
+    assert MpcConfig().solver == "osqp" and MpcConfig().r_weight == 1e-5 and not MpcConfig().polishing
