@@ -3,11 +3,13 @@
 bench mpc
     Records N MPC updates (default 10,000) from the plain loop (BipedController + the MuJoCo simulator core)
     walking a cyclic command programme (biped_mpc.qp_record), then replays the identical problems:
-    - osqp: a fresh ConvexMpc, problems in recorded order, exactly as the controller runs it (set up once,
-      then update + warm start, the controller's MpcConfig settings). The QP time is OSQP's update() (new
-      values, KKT refactorisation) plus solve(); ConvexMpc.solve's own update_time_ms (build + solve) gives
-      the whole MPC update figures ("mpc_update").
-    - daqp, quadprog, clarabel through qpsolvers on the same scaled QP (H, f, C, l, u of
+    - osqp (and --solver daqp, --r-weight, --polishing variants): a fresh ConvexMpc, problems in recorded
+      order, exactly as the controller runs it (OSQP set up once, then update + warm start). The QP time is
+      MpcResult.solve_time_ms: OSQP's update() (new values, KKT refactorisation) plus solve(), or DAQP's
+      daqp.solve(); update_time_ms (build + solve) gives the whole MPC update figures ("mpc_updates").
+      A run with another r_weight solves another QP: its deviations are against that QP's reference, and
+      max_dev_u0_vs_default_qp against the default QP's (how far the weight itself moves the wrench).
+    - daqp, quadprog, clarabel through qpsolvers on the default scaled QP (H, f, C, l, u of
       ConvexMpc.qp_matrices; rows l = u as equalities, infinite sides dropped); the timed call is
       qpsolvers.solve_problem (wrapper overhead included), the problem conversion is not timed.
     Each solver's max_dev is its largest deviation over all problems and all horizon inputs from the
@@ -104,53 +106,61 @@ def _deviation(mpc: ConvexMpc, z: np.ndarray | None, ref: np.ndarray) -> tuple[f
     return float(d.max()), float(d[:mpc.nu].max())
 
 
-def bench_osqp(cfg: MpcConfig, problems: Sequence[MpcProblem], refs: np.ndarray) -> tuple[dict, dict, dict]:
-    """OSQP as the controller runs it; returns (qp figures, mpc_update figures, controller solve_time_ms)."""
+def mpc_label(cfg: MpcConfig) -> str:
+    """Name of a ConvexMpc run in the results: the solver plus any setting that differs from MpcConfig()."""
+    d = MpcConfig()
+    name = cfg.solver if cfg.solver == "osqp" else f"{cfg.solver} in ConvexMpc"
+    extra = []
+    if cfg.r_weight != d.r_weight:
+        extra.append(f"r_weight {cfg.r_weight:g}")
+    if cfg.solver == "osqp":
+        if cfg.polishing != d.polishing:
+            extra.append("polishing" if cfg.polishing else "no polishing")
+        if (cfg.eps_abs, cfg.eps_rel) != (d.eps_abs, d.eps_rel):
+            extra.append(f"eps {cfg.eps_abs:g}/{cfg.eps_rel:g}")
+    return name + (f" ({', '.join(extra)})" if extra else "")
+
+
+def bench_mpc(cfg: MpcConfig, problems: Sequence[MpcProblem], refs: np.ndarray,
+              default_refs: np.ndarray | None = None) -> tuple[dict, dict]:
+    """ConvexMpc as the controller runs it (one instance, problems in order; OSQP set up once, then update +
+    warm start); returns (QP figures from MpcResult.solve_time_ms, whole-update figures from update_time_ms).
+    refs: reference solutions of this cfg's QP; default_refs (if the QP differs from the default config's,
+    e.g. another r_weight): those of the default QP, giving how far the changed weights move the wrench."""
     mpc = ConvexMpc(cfg)
-    qp_ms, upd_ms, own_ms, iters, devs, dev0, fails = [], [], [], [], [], [], 0
-    timing = {"t": 0.0}
+    qp_ms, upd_ms, iters, devs, dev0, dev0_def, fails = [], [], [], [], [], [], 0
     for i, p in enumerate(problems):
         res = mpc.solve(p)
-        if i == 0:  # wrap the (now set up) solver: time update() + solve() as the controller calls them
-            solver = mpc._solver
-            orig_update, orig_solve = solver.update, solver.solve
-
-            def timed_update(*a, orig_update=orig_update, **kw):
-                t = time.perf_counter()
-                out = orig_update(*a, **kw)
-                timing["t"] += time.perf_counter() - t
-                return out
-
-            def timed_solve(*a, orig_solve=orig_solve, **kw):
-                t = time.perf_counter()
-                out = orig_solve(*a, **kw)
-                timing["t"] += time.perf_counter() - t
-                return out
-
-            solver.update, solver.solve = timed_update, timed_solve
+        if i == 0:
             continue  # the set-up call is not a steady-state update
-        qp_ms.append(timing["t"] * 1e3)
-        timing["t"] = 0.0
+        qp_ms.append(res.solve_time_ms)
         upd_ms.append(res.update_time_ms)
-        own_ms.append(res.solve_time_ms)
         iters.append(res.iterations)
         if not res.success:
             fails += 1
             continue
-        d, d0 = _deviation(mpc, res.inputs.reshape(-1) / mpc.scale, refs[i])
+        z = res.inputs.reshape(-1) / mpc.scale
+        d, d0 = _deviation(mpc, z, refs[i])
         devs.append(d)
         dev0.append(d0)
+        if default_refs is not None:
+            dev0_def.append(_deviation(mpc, z, default_refs[i])[1])
     qp = stats(qp_ms)
     qp.update(max_dev=round(float(np.nanmax(devs)), 5) if devs else None,
               max_dev_u0=round(float(np.nanmax(dev0)), 5) if dev0 else None,
-              p50_dev_u0=round(float(np.nanmedian(dev0)), 5) if dev0 else None, failures=fails,
+              p50_dev_u0=round(float(np.nanmedian(dev0)), 5) if dev0 else None,
+              p99_dev_u0=round(float(np.nanpercentile(dev0, 99)), 5) if dev0 else None, failures=fails,
               iterations_p50=float(np.percentile(iters, 50)), iterations_p99=float(np.percentile(iters, 99)),
-              timed="update()+solve() warm-started, settings of MpcConfig")
-    own = stats(own_ms)
-    own["timed"] = "MpcResult.solve_time_ms (OSQP solve() only, without update())"
+              iterations_max=int(np.max(iters)),
+              timed="MpcResult.solve_time_ms: OSQP update()+solve() warm-started / daqp.solve(), "
+                    f"MpcConfig solver={cfg.solver} r_weight={cfg.r_weight:g} eps={cfg.eps_abs:g} "
+                    f"polishing={cfg.polishing}")
+    if default_refs is not None and dev0_def:
+        qp.update(max_dev_u0_vs_default_qp=round(float(np.nanmax(dev0_def)), 5),
+                  p50_dev_u0_vs_default_qp=round(float(np.nanmedian(dev0_def)), 5))
     upd = stats(upd_ms)
-    upd["timed"] = "MpcResult.update_time_ms: ConvexMpc.solve, QP build + OSQP update + solve"
-    return qp, upd, own
+    upd["timed"] = f"MpcResult.update_time_ms: ConvexMpc.solve, QP build + {cfg.solver}"
+    return qp, upd
 
 
 def bench_qpsolvers(cfg: MpcConfig, name: str, problems: Sequence[MpcProblem], refs: np.ndarray) -> dict:
@@ -181,13 +191,29 @@ def bench_qpsolvers(cfg: MpcConfig, name: str, problems: Sequence[MpcProblem], r
 
 
 def run_mpc_bench(rec: Recording, cfg: MpcConfig | None = None,
-                  solvers: Sequence[str] = OTHER_SOLVERS) -> dict:
+                  solvers: Sequence[str] = OTHER_SOLVERS,
+                  mpc_configs: Sequence[MpcConfig] | None = None) -> dict:
+    """ConvexMpc runs (mpc_configs, default [cfg]) then the qpsolvers solvers on cfg's QP. "mpc_update" is the
+    first ConvexMpc run's whole-update figures, "mpc_updates" those of every run."""
     import qpsolvers
     cfg = cfg or MpcConfig()
+    mpc_configs = list(mpc_configs) if mpc_configs else [cfg]
     probs = rec.problems
-    refs = reference_solutions(ConvexMpc(cfg), probs)
-    qp, upd, own = bench_osqp(cfg, probs, refs)
-    result = {"solvers": {"osqp": qp}, "mpc_update": upd, "osqp_solve_only": own}
+    ref_cache: dict[float, np.ndarray] = {}
+
+    def refs_for(c: MpcConfig) -> np.ndarray:  # the QP depends on the weights, not on the solver
+        if c.r_weight not in ref_cache:
+            ref_cache[c.r_weight] = reference_solutions(ConvexMpc(c), probs)
+        return ref_cache[c.r_weight]
+
+    refs = refs_for(cfg)
+    result: dict = {"solvers": {}, "mpc_updates": {}}
+    for c in mpc_configs:
+        default_refs = refs_for(MpcConfig()) if c.r_weight != MpcConfig().r_weight else None
+        qp, upd = bench_mpc(c, probs, refs_for(c), default_refs)
+        result["solvers"][mpc_label(c)] = qp
+        result["mpc_updates"][mpc_label(c)] = upd
+    result["mpc_update"] = next(iter(result["mpc_updates"].values()))
     for name in solvers:
         if name in qpsolvers.available_solvers:
             result["solvers"][name] = bench_qpsolvers(cfg, name, probs, refs)
@@ -207,14 +233,20 @@ def _fmt(v: float | None) -> str:
 
 
 def print_table(res: dict) -> None:
-    print(f"{'solver':10s} {'n':>6s} {'p50 ms':>8s} {'p99 ms':>8s} {'max ms':>8s} {'max dev':>9s} "
-          f"{'dev u0':>8s} {'fail':>4s}")
+    w = max(10, *(len(n) for n in res["solvers"]), *(len(n) + 7 for n in res.get("mpc_updates", {})))
+    print(f"{'solver':{w}s} {'n':>6s} {'p50 ms':>8s} {'p99 ms':>8s} {'max ms':>8s} {'max dev':>9s} "
+          f"{'dev u0':>8s} {'fail':>4s} {'iter p50/p99':>12s}")
     for name, s in res["solvers"].items():
-        print(f"{name:10s} {s['n']:6d} {s['p50_ms']:8.3f} {s['p99_ms']:8.3f} {s['max_ms']:8.3f} "
-              f"{_fmt(s['max_dev'])} {_fmt(s['max_dev_u0'])[1:]} {s['failures']:4d}")
-    u = res["mpc_update"]
-    print(f"{'mpc update':10s} {u['n']:6d} {u['p50_ms']:8.3f} {u['p99_ms']:8.3f} {u['max_ms']:8.3f}"
-          "   (ConvexMpc.solve: build + OSQP)")
+        it = f"{s['iterations_p50']:.0f}/{s['iterations_p99']:.0f}" if "iterations_p50" in s else ""
+        print(f"{name:{w}s} {s['n']:6d} {s['p50_ms']:8.3f} {s['p99_ms']:8.3f} {s['max_ms']:8.3f} "
+              f"{_fmt(s['max_dev'])} {_fmt(s['max_dev_u0'])[1:]} {s['failures']:4d} {it:>12s}")
+    for name, u in res.get("mpc_updates", {"": res["mpc_update"]}).items():
+        print(f"{'update ' + name:{w}s} {u['n']:6d} {u['p50_ms']:8.3f} {u['p99_ms']:8.3f} {u['max_ms']:8.3f}"
+              "   (ConvexMpc.solve: build + QP)")
+    for name, s in res["solvers"].items():
+        if "max_dev_u0_vs_default_qp" in s:
+            print(f"{name}: first-step wrench vs the default QP's optimum: max {s['max_dev_u0_vs_default_qp']:.3f}"
+                  f" / p50 {s['p50_dev_u0_vs_default_qp']:.3f} (N, N m)")
     print("max dev / dev u0: largest |U - U_ref| in N and N m over the whole horizon / over the first step")
 
 
@@ -225,10 +257,21 @@ def mpc_main(argv: Sequence[str]) -> int:
     p.add_argument("--json", help="write the results to this JSON file")
     p.add_argument("--save", help="also save the recorded problems to this .npz")
     p.add_argument("--load", help="replay problems from this .npz instead of recording a walk")
-    p.add_argument("--solvers", default=",".join(OTHER_SOLVERS), help="qpsolvers solvers besides OSQP")
+    p.add_argument("--solvers", default=",".join(OTHER_SOLVERS),
+                   help="qpsolvers solvers, called cold on the default QP ('' for none)")
+    p.add_argument("--solver", default="osqp",
+                   help="ConvexMpc solver(s), comma-separated: osqp | daqp (MpcConfig.solver; default osqp)")
+    p.add_argument("--r-weight", type=float, default=MpcConfig().r_weight,
+                   help="MpcConfig.r_weight of the ConvexMpc runs (default %(default)g)")
+    p.add_argument("--polishing", action="store_true", help="MpcConfig.polishing (OSQP) in the ConvexMpc runs")
     a = p.parse_args(argv)
     if a.n < 1:
         p.error("--n must be >= 1")
+    try:
+        mpc_configs = [MpcConfig(solver=s, r_weight=a.r_weight, polishing=a.polishing)
+                       for s in a.solver.split(",") if s]
+    except ValueError as e:
+        p.error(str(e))
     blas = single_thread_blas()
     warnings.filterwarnings("ignore", module="qpsolvers")
     t0 = time.time()
@@ -243,7 +286,7 @@ def mpc_main(argv: Sequence[str]) -> int:
     t_rec = time.time() - t0
     print(f"{len(rec.problems)} QPs ({rec.sim_seconds:.0f} s simulated, {rec.falls} falls) in {t_rec:.0f} s; "
           "replaying ...", flush=True)
-    res = run_mpc_bench(rec, solvers=[s for s in a.solvers.split(",") if s])
+    res = run_mpc_bench(rec, solvers=[s for s in a.solvers.split(",") if s], mpc_configs=mpc_configs or None)
     res["machine"] = machine_info()
     res["machine"]["blas_single_thread"] = bool(blas)
     res["command"] = "biped bench mpc " + " ".join(argv)
