@@ -245,7 +245,8 @@ def print_table(res: dict) -> None:
               "   (ConvexMpc.solve: build + QP)")
     for name, s in res["solvers"].items():
         if "max_dev_u0_vs_default_qp" in s:
-            print(f"{name}: first-step wrench vs the default QP's optimum: max {s['max_dev_u0_vs_default_qp']:.3f}"
+            print(f"{name}: first-step wrench vs the default QP's optimum: "
+                  f"max {s['max_dev_u0_vs_default_qp']:.3f}"
                   f" / p50 {s['p50_dev_u0_vs_default_qp']:.3f} (N, N m)")
     print("max dev / dev u0: largest |U - U_ref| in N and N m over the whole horizon / over the first step")
 
@@ -263,7 +264,8 @@ def mpc_main(argv: Sequence[str]) -> int:
                    help="ConvexMpc solver(s), comma-separated: osqp | daqp (MpcConfig.solver; default osqp)")
     p.add_argument("--r-weight", type=float, default=MpcConfig().r_weight,
                    help="MpcConfig.r_weight of the ConvexMpc runs (default %(default)g)")
-    p.add_argument("--polishing", action="store_true", help="MpcConfig.polishing (OSQP) in the ConvexMpc runs")
+    p.add_argument("--polishing", action="store_true",
+                   help="MpcConfig.polishing (OSQP) in the ConvexMpc runs")
     a = p.parse_args(argv)
     if a.n < 1:
         p.error("--n must be >= 1")

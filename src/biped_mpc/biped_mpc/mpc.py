@@ -59,7 +59,7 @@ class MpcConfig:
     eps_abs: float = 1e-5
     eps_rel: float = 1e-5
     max_iter: int = 4000  # OSQP iterations
-    solver: str = "osqp"  # QP solver: "osqp" (set up once, update + warm start) | "daqp" (dense active set)
+    solver: str = "osqp"  # "osqp" (set up once, update + warm start) | "daqp" (dense active set, cold)
     polishing: bool = False  # OSQP solution polishing
 
     def __post_init__(self) -> None:
@@ -117,8 +117,8 @@ class MpcResult:
     success: bool
     status: str
     iterations: int
-    solve_time_ms: float  # QP solver calls only (wall): OSQP update() + solve(), or daqp.solve()
-    update_time_ms: float  # the whole ConvexMpc.solve: build + solve (wall)
+    solve_time_ms: float  # QP solver calls only (wall): OSQP update() + solve() / daqp.solve()
+    update_time_ms: float  # whole ConvexMpc.solve: build + solve (wall)
     cost: float
     inputs: np.ndarray  # (k, 2 n_f) raw inputs of the whole horizon
     wrenches: np.ndarray  # (2, 6) [F; M] world frame at each foot point, first step
@@ -312,7 +312,8 @@ class ConvexMpc:
         res = self._solver.solve(raise_error=False)
         qp_s = time.perf_counter() - t1
         ok = res.info.status_val == 1 and res.x is not None
-        return (res.x if ok else None), float(res.info.obj_val), str(res.info.status), int(res.info.iter), qp_s
+        x = res.x if ok else None
+        return x, float(res.info.obj_val), str(res.info.status), int(res.info.iter), qp_s
 
     def _solve_daqp(self, h, f, c, lo, hi) -> tuple[np.ndarray | None, float, str, int, float]:
         """The same scaled QP with DAQP: lo == hi rows as equalities, rows free on both sides dropped."""
