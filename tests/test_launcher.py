@@ -1,6 +1,7 @@
 """System tests of biped_bringup.launcher with real processes: no process is left behind after Ctrl-C
 (SIGINT), also when a node ignores SIGINT/SIGTERM and has a child; a SIGKILLed node is named with its last log
-lines, the others are stopped and the launcher exits non-zero.
+lines, the others are stopped and the launcher exits non-zero; `biped run` interrupted by SIGTERM/SIGINT in
+any phase (start-up included) leaves no node behind.
 
 Processes are found by a unique marker in their command line (a scan of /proc, no psutil): the launcher's out
 dir, which every node's command line holds (its --params-file of overrides, or an argument).
@@ -155,3 +156,42 @@ def test_killed_node_is_named_rest_stopped_nonzero_exit(out):
     assert "sim_b" in err and "died unexpectedly" in err and "SIGKILL" in err
     assert "sim_node: lockstep" in err  # its last log lines are shown
     assert marked(str(out)) == []
+
+
+# `biped run` interrupted in each phase: the recorder up (waiting for its discovery), the sim up (waiting for
+# its topics), the whole graph stepping. Every node it started must be gone when it exits (they run in their
+# own sessions, so a runner killed by a plain SIGTERM used to leave the recorder and the sim as orphans).
+STAND = ROOT / "src/biped_bringup/scenarios/stand.yaml"
+PHASES = {  # phase -> reached(run out dir, the run's output so far)
+    "recorder_started": lambda run, text: (run / "logs/recorder_node.log").exists(),
+    "sim_started": lambda run, text: (run / "logs/sim_node.log").exists(),
+    "graph_stepping": lambda run, text: (run / "logs/lowlevel_node.log").exists() and "sim t =" in text,
+}
+
+
+@pytest.mark.parametrize(
+    ("phase", "sig"),
+    [(ph, signal.SIGTERM) for ph in PHASES] + [("sim_started", signal.SIGINT)],
+    ids=[f"{ph}-SIGTERM" for ph in PHASES] + ["sim_started-SIGINT"],
+)
+def test_biped_run_interrupted_leaves_no_process(out, phase, sig):
+    out.mkdir(parents=True)
+    run, log_path = out / "r", out / "run.log"  # run: the marker, in every node's command line
+    with open(log_path, "w") as log:
+        p = subprocess.Popen(
+            [sys.executable, "-m", "biped_bringup.cli", "run", str(STAND), "--out", str(run), "--no-plots"],
+            env=env(), stdout=log, stderr=subprocess.STDOUT, text=True,
+        )
+        try:
+            reached = wait_for(lambda: PHASES[phase](run, log_path.read_text()), timeout=120)
+            assert reached, f"phase {phase} not reached: {log_path.read_text()[-2000:]}"
+            assert marked(str(run)), "no node found by the marker"
+            p.send_signal(sig)
+            rc = p.wait(timeout=60)
+        finally:
+            if p.poll() is None:
+                p.kill()
+    text = log_path.read_text()
+    assert rc == 128 + sig, text[-2000:]
+    assert "terminate called" not in text  # the client's spin thread was joined before exit
+    assert marked(str(run)) == [], text[-2000:]

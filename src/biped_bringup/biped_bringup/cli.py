@@ -115,11 +115,21 @@ class RosRunClient:
     def close(self) -> None:
         import rclpy
 
+        executor = getattr(self, "_executor", None)
+        if executor is not None:  # also when start() was interrupted half-way
+            executor.shutdown(timeout_sec=1.0)
+            self._executor = None
         if self._node is not None:
-            self._executor.shutdown(timeout_sec=1.0)
             self._node.destroy_node()
             self._node = None
         rclpy.try_shutdown()
+        # the spin thread must be gone before the interpreter exits: a thread still inside the executor's
+        # C++ wait at exit aborts the process ("terminate called without an active exception", exit 134),
+        # which is what an interrupted run, returning right after close(), did
+        thread = getattr(self, "_thread", None)
+        if thread is not None:
+            thread.join(timeout=5.0)
+            self._thread = None
 
 
 def _parser() -> argparse.ArgumentParser:

@@ -26,8 +26,10 @@ from __future__ import annotations
 
 import json
 import math
+import signal
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
@@ -348,10 +350,71 @@ def build_specs(scenario: Scenario, out: Path, sync: str, video: bool) -> tuple[
     return [rec], graph
 
 
+class _Interrupted(Exception):
+    """SIGINT/SIGTERM arrived while a run was starting or running (raised by :class:`_SignalGuard`)."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+
+class _SignalGuard:
+    """SIGINT/SIGTERM handling of a whole run, so that no node process outlives ``biped run``.
+
+    Without it a SIGTERM during start-up (e.g. while waiting for the sim's topics) ended the Python process
+    at once: no ``finally`` ran, and the recorder and sim, each in its own session, were left as orphans.
+    Inside ``with guard:`` (main thread only) the first signal raises :class:`_Interrupted` in the main
+    thread, except inside ``guard.critical()`` blocks (``Launcher.start``: a child forked but not yet in its
+    launcher's list could not be stopped), where it is raised at the end of the block, and after
+    ``guard.stopping()`` (the final stop of every node), where it is only noted. ``Launcher.wait`` installs
+    its own handlers meanwhile (and reports the signal as exit code 128+signal).
+    """
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self._critical = 0
+        self._stopping = False
+        self._old: dict[int, Any] = {}
+
+    def __enter__(self) -> _SignalGuard:
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            for s in (signal.SIGINT, signal.SIGTERM):
+                self._old[s] = signal.signal(s, self._handler)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for s, h in self._old.items():
+            signal.signal(s, h)
+        self._old.clear()
+
+    def _handler(self, signum: int, _frame: Any) -> None:
+        first = self.signum is None
+        if first:
+            self.signum = signum
+        if first and self._critical == 0 and not self._stopping:
+            raise _Interrupted(signum)
+
+    @contextmanager
+    def critical(self) -> Iterator[None]:
+        self._critical += 1
+        try:
+            yield
+        finally:
+            self._critical -= 1
+        if self._critical == 0 and self.signum is not None and not self._stopping:
+            raise _Interrupted(self.signum)
+
+    def stopping(self) -> None:
+        self._stopping = True
+
+
 def run(scenario_path: str | Path, out_dir: str | Path, client: RunClient, sync: str = "lockstep",
         video: bool = False, echo: Callable[[str], None] = print, plots: bool = True) -> int:
     """Run one scenario (module docstring). Returns 0 when the run completed (a fall is a result), 1 when
-    a node failed, 128+signal when interrupted."""
+    a node failed, 128+signal when interrupted (SIGINT/SIGTERM in any phase: every node started so far is
+    stopped before returning, see :class:`_SignalGuard`)."""
     from biped_bringup.launcher import Launcher
 
     if sync not in ("lockstep", "realtime"):
@@ -366,64 +429,80 @@ def run(scenario_path: str | Path, out_dir: str | Path, client: RunClient, sync:
     logs = out / "logs"
     quiet = lambda s: (logs / "launcher.log").open("a").write(s + "\n")  # noqa: E731
     logs.mkdir(exist_ok=True)
-    recorder = Launcher(rec_specs, out_dir=logs, echo=quiet).start()
     code = 1
     wall0 = time.monotonic()
-    sim = ctrl = None
-    try:
-        client.start(scenario)
-        deadline = time.monotonic() + 20.0
-        while "recorder_node" not in client.node_names() and time.monotonic() < deadline:
-            client.poll()
-            time.sleep(0.1)
-        time.sleep(0.5)
-        # the sim, then the controller once the sim's topics are discovered (by this client, and so very
-        # likely by the recorder too): in lockstep the sim does not step before the first /joint_command,
-        # so the bag starts at tick 0
-        sim = Launcher(graph_specs[:1], out_dir=logs, echo=quiet).start()
-        ctrl = Launcher(graph_specs[1:], out_dir=logs, echo=quiet)
-        deadline = time.monotonic() + 30.0
-        while client.publisher_count("/ground_truth/odom") < 1 and time.monotonic() < deadline:
-            if sim.running[0].proc.poll() is not None:
-                break
-            time.sleep(0.1)
-        time.sleep(1.0)
-        ctrl.start()
-        last = [0.0]
-        sim_start = [None]
+    recorder = sim = ctrl = None
+    guard = _SignalGuard()
+    with guard:
+        try:
+            with guard.critical():
+                recorder = Launcher(rec_specs, out_dir=logs, echo=quiet)
+                recorder.start()
+            client.start(scenario)
+            deadline = time.monotonic() + 20.0
+            while "recorder_node" not in client.node_names() and time.monotonic() < deadline:
+                client.poll()
+                time.sleep(0.1)
+            time.sleep(0.5)
+            # the sim, then the controller once the sim's topics are discovered (by this client, and so very
+            # likely by the recorder too): in lockstep the sim does not step before the first /joint_command,
+            # so the bag starts at tick 0
+            with guard.critical():
+                sim = Launcher(graph_specs[:1], out_dir=logs, echo=quiet)
+                ctrl = Launcher(graph_specs[1:], out_dir=logs, echo=quiet)
+                sim.start()
+            deadline = time.monotonic() + 30.0
+            while client.publisher_count("/ground_truth/odom") < 1 and time.monotonic() < deadline:
+                if sim.running[0].proc.poll() is not None:
+                    break
+                time.sleep(0.1)
+            time.sleep(1.0)
+            with guard.critical():
+                ctrl.start()
+            last = [0.0]
+            sim_start = [None]
 
-        def until() -> bool:
-            client.poll()
-            now = time.monotonic()
-            if now - last[0] >= 1.0:
-                last[0] = now
-                ts = client.sim_time()
-                if sim_start[0] is None and ts > 0:
-                    sim_start[0] = (now, ts)
-                s0 = sim_start[0]
-                rtf = (ts - s0[1]) / (now - s0[0]) if s0 and now > s0[0] else 0.0
-                echo(f"  sim t = {ts:6.2f} / {scenario.duration:.2f} s   real-time factor {rtf:5.2f}"
-                     f"   wall {now - wall0:6.1f} s")
-            dead = [r for r in ctrl.running if r.proc.poll() is not None]
-            if dead:
-                failed.append(dead[0].spec.name)
-            return client.fell() or client.done() or bool(dead)
+            def until() -> bool:
+                client.poll()
+                now = time.monotonic()
+                if now - last[0] >= 1.0:
+                    last[0] = now
+                    ts = client.sim_time()
+                    if sim_start[0] is None and ts > 0:
+                        sim_start[0] = (now, ts)
+                    s0 = sim_start[0]
+                    rtf = (ts - s0[1]) / (now - s0[0]) if s0 and now > s0[0] else 0.0
+                    echo(f"  sim t = {ts:6.2f} / {scenario.duration:.2f} s   real-time factor {rtf:5.2f}"
+                         f"   wall {now - wall0:6.1f} s")
+                dead = [r for r in ctrl.running if r.proc.poll() is not None]
+                if dead:
+                    failed.append(dead[0].spec.name)
+                return client.fell() or client.done() or bool(dead)
 
-        failed: list[str] = []
-        code = sim.wait(until=until)
-        ctrl.stop()
-        if client.fell():
-            echo(f"  fall at sim t = {client.sim_time():.2f} s")
-        if failed or sim.failed:
-            code = 1
-            echo(f"run: node {(failed or [sim.failed])[0]} failed; logs in {logs}")
-    finally:
-        for launcher in (ctrl, sim):
-            if launcher is not None:
-                launcher.stop()
-        time.sleep(0.5)  # the last messages reach the recorder
-        recorder.stop()
-        client.close()
+            failed: list[str] = []
+            code = sim.wait(until=until)
+            if code > 128:
+                echo(f"run: {signal.Signals(code - 128).name}, stopping all nodes")
+            ctrl.stop()
+            if client.fell():
+                echo(f"  fall at sim t = {client.sim_time():.2f} s")
+            if code <= 128 and (failed or sim.failed):
+                code = 1
+                echo(f"run: node {(failed or [sim.failed])[0]} failed; logs in {logs}")
+        except _Interrupted as e:
+            echo(f"run: {signal.Signals(e.signum).name}, stopping all nodes")
+            code = 128 + e.signum
+        finally:
+            guard.stopping()  # from here a signal is only noted: the stop must not be abandoned half-way
+            for launcher in (ctrl, sim):
+                if launcher is not None:
+                    launcher.stop()
+            if recorder is not None:
+                time.sleep(0.5)  # the last messages reach the recorder
+                recorder.stop()
+            client.close()
+    if code == 0 and guard.signum is not None:
+        code = 128 + guard.signum
     if code not in (0,):
         return code
     m = report(out / "bag", out, plots=plots)
