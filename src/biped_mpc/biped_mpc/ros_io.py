@@ -99,11 +99,13 @@ def plan_to_msgs(plan: Plan, model: int, fw: FootWrenches, gs: GaitState) -> tup
 
 
 def msgs_to_plan(fw: FootWrenches, gs: GaitState) -> Plan:
-    wrenches = np.array([[f.force.x, f.force.y, f.force.z, f.moment.x, f.moment.y, f.moment.z] for f in fw.feet])
+    wrenches = np.array([[f.force.x, f.force.y, f.force.z, f.moment.x, f.moment.y, f.moment.z]
+                         for f in fw.feet])
     contact = np.asarray(gs.horizon_contact, bool).reshape(-1, 2)
     return Plan(tick=int(fw.tick), wrenches=wrenches, mpc_contact=np.array([f.in_contact for f in fw.feet]),
                 valid=bool(fw.valid), gait=gs.gait, phase=float(gs.phase),
-                swing_start=np.asarray(gs.swing_start, float), swing_duration=np.asarray(gs.swing_duration, float),
+                swing_start=np.asarray(gs.swing_start, float),
+                swing_duration=np.asarray(gs.swing_duration, float),
                 touchdown=np.array([[p.x, p.y, p.z] for p in gs.touchdown]),
                 touchdown_yaw=np.asarray(gs.touchdown_yaw, float), apex_height=float(gs.apex_height),
                 horizon_contact=contact, cycle_time=float(gs.cycle_time),
@@ -142,13 +144,21 @@ def diagnostic_array(node_name: str, stamp_tick: int, level_ok: bool, message: s
     return arr
 
 
+def spin(node) -> None:
+    """Spin one node: the lean loop of biped_sim.ros_io.spin (same callbacks, far less executor overhead per
+    callback), or `rclpy.spin` when the environment has BIPED_SPIN=rclpy (comparison, fallback)."""
+    from biped_sim.ros_io import spin as lean_spin
+
+    lean_spin(node)
+
+
 def spin_node(node) -> None:
     """main() body per STYLE.md: spin until Ctrl-C or external shutdown, then clean up."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
     try:
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -10,7 +10,9 @@ Synchronisation (docs/DESIGN.md):
   command came within ``lockstep_timeout`` s (the last valid command is then applied). Before the first
   command the sim does not step and re-publishes state 0 every 0.1 s wall.
 - realtime: a 1 kHz wall timer steps with the last valid command; ticks that ran late are counted (the sim
-  catches up by up to 5 ticks per callback).
+  catches up by up to 5 ticks per callback). As in lockstep, the sim does not step before the first valid
+  command (state 0 re-published every 0.1 s wall meanwhile) and its wall clock starts then: otherwise the
+  robot fell under zero torque while the controller nodes were still starting.
 
 Exit codes: 0 at ``duration`` (after a "done" event) or on Ctrl-C, 1 on divergence, 2 on a bad parameter.
 """
@@ -42,6 +44,7 @@ from sensor_msgs.msg import Imu, JointState  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
 from biped_msgs.msg import JointCommand  # noqa: E402
+from biped_sim.ros_io import spin  # noqa: E402
 from biped_sim.simulator import (  # noqa: E402
     DEFAULT_FALL_HEIGHT,
     DEFAULT_FALL_TILT_DEG,
@@ -129,12 +132,12 @@ class SimNode(Node):
         self.last_err_log = -1.0e9
 
         self._publish_state()
+        self.create_timer(REPUBLISH_PERIOD, self._republish_before_first)
         if self.sync == "lockstep":
-            self.create_timer(REPUBLISH_PERIOD, self._republish_before_first)
             if self.timeout > 0.0:
                 self.create_timer(WATCH_PERIOD, self._watch_timeout)
         else:
-            self.t0 = time.monotonic()
+            self.t0: float | None = None  # wall time of the first valid command (realtime)
             self.create_timer(DT, self._on_realtime_tick)
         self.get_logger().info(
             f"sim_node: {self.sync}, terrain {p['terrain_file'] or 'flat'}, "
@@ -211,6 +214,9 @@ class SimNode(Node):
                     self.last_cmd = np.zeros(self.sim.n)
             else:
                 self.last_cmd = tau
+                if not self.got_first:
+                    self.got_first = True
+                    self.t0 = time.monotonic()
 
     def _log_refused(self, status: CommandStatus, msg: JointCommand) -> None:
         now = time.monotonic()
@@ -256,6 +262,8 @@ class SimNode(Node):
             self._guarded(self._step_held)
 
     def _on_realtime_tick(self) -> None:
+        if self.t0 is None:
+            return
         target = int((time.monotonic() - self.t0) / DT)
         n = min(target - self.sim.tick, MAX_CATCH_UP)
         if n > 1:
@@ -368,7 +376,7 @@ def main(args: list[str] | None = None) -> None:
             print(f"sim_node: bad parameter: {e}", file=sys.stderr)
             code = 2
         else:
-            rclpy.spin(node)
+            spin(node)  # lean loop (biped_sim.ros_io); BIPED_SPIN=rclpy: rclpy.spin
     except _Stop as s:
         code = s.code
     except (KeyboardInterrupt, ExternalShutdownException):
