@@ -2,7 +2,8 @@
 
 - the run exits 0 and writes metrics.json, bag/, plots/*.png;
 - the bag reads back with rosbags with every required topic at its expected rate in simulated time;
-- `biped report BAG` alone reproduces the runner's metrics.json.
+- `biped report BAG` alone reproduces the runner's metrics.json;
+- with --video, video.mp4 is an H.264 MP4 whose frames (30 fps of sim time) span the run and show the robot.
 
 Skipped ONLY when the controller/simulator executables are not installed (make setup not run).
 Takes ~30 s of wall time on a loaded 2-core machine (1 s of sim time at a real-time factor of ~0.07).
@@ -39,7 +40,7 @@ def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     scen = out / "stand_short.yaml"
     scen.write_text("name: stand_short\nduration: 1.0\ngait: stand\nmodel: 3\ncommands:\n  - {t: 0.0}\n")
     env = dict(os.environ, ROS_DOMAIN_ID=str(150 + os.getpid() % 80))
-    p = subprocess.run([str(BIPED), "run", str(scen), "--out", str(out / "r")], env=env,
+    p = subprocess.run([str(BIPED), "run", str(scen), "--out", str(out / "r"), "--video"], env=env,
                        capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
     assert "real-time factor" in p.stdout  # progress was shown
@@ -94,3 +95,17 @@ def test_report_reproduces_runner_metrics(run_dir: Path, tmp_path: Path) -> None
     a = json.loads((run_dir / "metrics.json").read_text())
     b = json.loads((tmp_path / "rep" / "metrics.json").read_text())
     assert a == b
+
+
+def test_video_is_an_mp4_of_the_run(run_dir: Path) -> None:
+    import imageio_ffmpeg
+
+    path = run_dir / "video.mp4"
+    assert path.is_file() and path.read_bytes()[4:8] == b"ftyp"  # an ISO base media (MP4) file
+    gen = imageio_ffmpeg.read_frames(str(path))
+    meta = next(gen)
+    w, h = meta["size"]
+    frames = [np.frombuffer(f, np.uint8).reshape(h, w, 3) for f in gen]
+    assert meta["codec"] == "h264" and meta["fps"] == pytest.approx(30.0)
+    assert 28 <= len(frames) <= 32  # 1 s of sim time at 30 fps (t = 0 included)
+    assert all(f.std() > 5.0 for f in frames)  # not blank: floor, sky and robot
