@@ -407,6 +407,10 @@ def launch_main(argv: Sequence[str] | None = None) -> int:
     except (ValueError, LaunchError) as e:
         print(f"launcher: {e}", file=sys.stderr)
         return 2
+    # a SIGINT/SIGTERM while the nodes start is noted, not fatal: wait() sees it at once and stops them all
+    # (the default SIGTERM action would end this process and leave the nodes, in their own sessions, behind)
+    for s in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(s, launcher._on_signal)
     try:
         launcher.start()
         code = launcher.wait(timeout=a.timeout)
