@@ -12,5 +12,5 @@
     max_plan_age: 90               # ticks (3 MPC periods) before the safe mode
     plan_wait_timeout: 0.5         # s wall, longest lockstep wait for the plan of an MPC tick
     state_timeout: 0.05            # s wall, realtime: state silence that trips the safe mode
-    swing_apex_height: 0.10        # m, must match mpc_node
+    swing_apex_height: 0.08        # m, must match mpc_node
     swing_apex_phase: 0.4

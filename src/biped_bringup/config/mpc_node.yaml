@@ -21,7 +21,7 @@
     placement_lateral_inset: 0.03  # m, foot target shifted toward the body centre line
     placement_ki: 0.1              # m per (m/s s), integral of the velocity error in the placement
     attitude_ki: 2.0               # 1/s, integral action on roll/pitch (legs' weight is outside the model)
-    swing_apex_height: 0.10        # m, apex above the higher of lift-off and touch-down
+    swing_apex_height: 0.08        # m, apex above the higher of lift-off and touch-down
     swing_apex_phase: 0.4          # swing phase at the apex
     max_vx: 2.0              # m/s, /cmd_vel clamp
     max_vy: 0.5              # m/s

@@ -7,8 +7,9 @@ v (3,) the body velocity estimate, v_cmd (3,) the commanded velocity, T_stance (
 offset from the hip is clamped to `max_offset` (m). The height of the target is the liftoff height: the
 controller is blind, it knows nothing of the terrain.
 
-Swing trajectory from liftoff p0 to touch-down p1 over swing phase s in [0, 1]: x, y follow a quintic
-(minimum-jerk) blend; z rises with a cubic smoothstep to max(z0, z1) + apex (peak at s = `apex_phase`),
+Swing trajectory from liftoff p0 to touch-down p1 over swing phase s in [0, 1]: x, y follow a cubic
+smoothstep (or a quintic, minimum-jerk) blend — the cubic's lower peak speed keeps the swing hip under the
+21 rad/s joint-speed limit at higher walking speeds; z rises with a cubic smoothstep to max(z0, z1) + apex (peak at s = `apex_phase`),
 which lifts the toe before it moves forward much, then descends onto z1 with zero vertical velocity at
 touch-down. The cubic keeps the peak vertical foot speed (and so the knee speed) 20 % below a quintic's.
 """
@@ -53,14 +54,19 @@ def _quintic(s: float) -> tuple[float, float]:
 
 @dataclass(frozen=True)
 class SwingConfig:
-    apex_height: float = 0.10  # m above the higher of liftoff and touch-down
+    apex_height: float = 0.08  # m above the higher of liftoff and touch-down (clears a 0.075 m riser)
     apex_phase: float = 0.4  # swing phase of the apex
+    apex_reference_duration: float = 0.15  # s: shorter swings (a hop's flight) lift proportionally to the
+    # duration, so the foot's vertical speed (and the knee speed) stays bounded
+    horizontal_blend: str = "cubic"  # "cubic" (peak speed 1.5x the mean) | "quintic" (minimum jerk, 1.875x)
     land_early: float = 0.1  # fraction of the swing left at the end with the foot already on its target, so a
     # lagging foot is down when stance (and the MPC's force) begins
 
     def __post_init__(self) -> None:
         if self.apex_height < 0 or not 0.1 <= self.apex_phase <= 0.9 or not 0.0 <= self.land_early <= 0.5:
             raise ValueError("apex_height must be >= 0 m, apex_phase in [0.1, 0.9], land_early in [0, 0.5]")
+        if self.horizontal_blend not in ("cubic", "quintic"):
+            raise ValueError(f"horizontal_blend: {self.horizontal_blend!r} is not one of cubic|quintic")
 
 
 def swing_trajectory(p0: np.ndarray, p1: np.ndarray, phase: float, duration: float,
@@ -68,13 +74,14 @@ def swing_trajectory(p0: np.ndarray, p1: np.ndarray, phase: float, duration: flo
     """Desired foot position (3,) m and velocity (3,) m/s at swing `phase` in [0, 1] of `duration` s.
 
     The trajectory is run over the first (1 - land_early) of the swing and then holds p1."""
+    apex = cfg.apex_height * min(1.0, duration / cfg.apex_reference_duration)
     span = 1.0 - cfg.land_early
     phase = min(phase / span, 1.0)
     duration = duration * span
-    b, db = _quintic(phase)
+    b, db = _cubic(phase) if cfg.horizontal_blend == "cubic" else _quintic(phase)
     pos = p0 + (p1 - p0) * b
     vel = (p1 - p0) * db / duration
-    top = max(p0[2], p1[2]) + cfg.apex_height
+    top = max(p0[2], p1[2]) + apex
     a = cfg.apex_phase
     if phase < a:
         bz, dbz = _cubic(phase / a)

@@ -5,7 +5,10 @@ KF state s (12,) = [p (3) m, v (3) m/s, p_left_foot (3) m, p_right_foot (3) m], 
 Process (dt s, a = R f_imu + g the world acceleration from the accelerometer's specific force f_imu):
     p+ = p + v dt + a dt^2/2,  v+ = v + a dt,  feet+ = feet    (foot noise raised while the foot swings)
 Measurements per foot i (6,): p_i - p = R r_i(q)  (kinematics) and, for a stance foot, -v = v_rel,i(q, dq, omega)
-(the foot is at rest). Swing feet get a large measurement noise, so only stance feet anchor the body. No height
+(the foot is at rest). Swing feet get a large measurement noise, so only stance feet anchor the body; so
+does a scheduled stance foot whose velocity innovation fails a chi-square gate (it has not landed yet, or it
+slips): a moving foot taken as an anchor biases the velocity estimate. The gate uses the filter's own
+velocity covariance, so a filter that is unsure of its velocity still accepts the feet and converges. No height
 or terrain measurement is used: the estimator knows nothing of the ground.
 """
 
@@ -30,6 +33,8 @@ class EstimatorConfig:
     kin_pos_noise: float = 0.003  # m, std of the foot-position kinematics measurement
     kin_vel_noise: float = 0.05  # m/s, std of the stance-foot velocity measurement
     swing_noise_scale: float = 1e4  # measurement std multiplier for swing feet
+    slip_gate: float = 16.3  # chi-square (3 dof, 99.9 %) gate on a stance foot's velocity innovation: a foot
+    # outside it is not trusted as an anchor this tick (it has not landed yet, or it slips)
 
     def __post_init__(self) -> None:
         if self.dt <= 0:
@@ -85,6 +90,12 @@ class StateEstimator:
         q_proc[0:3] = 1e-8
         q_proc[3:6] = (cfg.accel_noise * cfg.dt) ** 2
         trust = np.clip(np.asarray(contact, float), 0.0, 1.0)
+        for i in range(2):  # Mahalanobis gate of the "foot at rest" measurement -v = v_rel,i
+            if trust[i] > 0.0:
+                innov_v = -vrel[i] - self.s[3:6]
+                s_v = self.p[3:6, 3:6] + np.eye(3) * (cfg.kin_vel_noise / max(trust[i], 1e-3)) ** 2
+                if innov_v @ np.linalg.solve(s_v, innov_v) > cfg.slip_gate:
+                    trust[i] = 0.0
         for i in range(2):
             sigma = cfg.foot_noise_stance if trust[i] >= 1.0 else cfg.foot_noise_swing
             q_proc[6 + 3 * i:9 + 3 * i] = sigma**2 * cfg.dt

@@ -35,6 +35,9 @@
       <freejoint name="root"/>
       <inertial pos="0 0 0" mass="9.84" diaginertia="0.0443 0.0535 0.0214"/>
       <geom class="visual" type="box" size="0.057 0.097 0.1235" rgba="0.2 0.4 0.7 1"/>
+      <!-- the trunk collides with the ground (only in a fall: it stops the body sinking through the floor) -->
+      <geom name="trunk_collision" class="collision" type="box" size="0.057 0.097 0.1235" contype="1"
+            conaffinity="1" condim="3"/>
       <site name="imu" pos="0 0 0" size="0.01"/>
 
       <body name="left_hip_yaw_link" pos="0 0.07 -0.10">
