@@ -3,6 +3,9 @@ message packages, the cores never do)."""
 
 from __future__ import annotations
 
+import array
+import struct
+
 import numpy as np
 from builtin_interfaces.msg import Time
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -29,11 +32,17 @@ def stamp_to_tick(stamp: Time) -> int:
 def raw_header_tick(data: bytes) -> int:
     """Tick of a serialized (CDR) message that starts with std_msgs/Header, without deserializing it:
     after the 4-byte encapsulation header come int32 sec and uint32 nanosec of the stamp."""
-    import struct
-
-    fmt = "<iI" if data[1] & 1 else ">iI"  # encapsulation kind: odd = little endian
-    sec, nanosec = struct.unpack_from(fmt, data, 4)
+    sec, nanosec = (_STAMP_LE if data[1] & 1 else _STAMP_BE).unpack_from(data, 4)  # odd kind: little endian
     return sec * 1000 + nanosec // 1_000_000
+
+
+_STAMP_LE, _STAMP_BE = struct.Struct("<iI"), struct.Struct(">iI")
+
+
+def _f64(a: np.ndarray) -> array.array:
+    """A float64[] field value: array.array("d") from the numpy buffer (the same doubles, bit for bit; rclpy
+    copies an array.array with one memcpy instead of converting a list element by element)."""
+    return array.array("d", np.ascontiguousarray(a, dtype=np.float64).tobytes())
 
 
 def estimate_to_msg(est: BodyEstimate, msg: BipedState, names: list[str]) -> BipedState:
@@ -48,9 +57,10 @@ def estimate_to_msg(est: BodyEstimate, msg: BipedState, names: list[str]) -> Bip
     lv, av = msg.linear_velocity, msg.angular_velocity
     lv.x, lv.y, lv.z = (float(v) for v in est.linear_velocity)
     av.x, av.y, av.z = (float(v) for v in est.angular_velocity)
-    msg.name = names
-    msg.position = est.q.tolist()
-    msg.velocity = est.dq.tolist()
+    if msg.name is not names:  # the same list every tick: assigned once
+        msg.name = names
+    msg.position = _f64(est.q)
+    msg.velocity = _f64(est.dq)
     msg.foot_contact = [bool(c) for c in est.foot_contact]
     return msg
 
@@ -115,8 +125,9 @@ def msgs_to_plan(fw: FootWrenches, gs: GaitState) -> Plan:
 def command_msg(tick: int, names: list[str], tau: np.ndarray, mode: int, msg: JointCommand) -> JointCommand:
     tick_to_stamp(tick, msg.header.stamp)
     msg.tick = int(tick)
-    msg.name = names
-    msg.effort = tau.tolist()
+    if msg.name is not names:
+        msg.name = names
+    msg.effort = _f64(tau)
     msg.mode = int(mode)
     return msg
 

@@ -297,10 +297,7 @@ class SimNode(Node):
         sec, nsec = divmod(k, 1000)
         nsec *= 1_000_000
 
-        c = self.m_clock.clock
-        c.sec, c.nanosec = sec, nsec
-        self.pub_clock.publish(self.m_clock)
-
+        # the estimator's inputs first (the lockstep's critical path), then /clock and the ground truth
         js = self.m_js
         js.header.stamp.sec, js.header.stamp.nanosec = sec, nsec
         js.position = array.array("d", st.q.tobytes())
@@ -317,6 +314,10 @@ class SimNode(Node):
         a = imu.linear_acceleration
         a.x, a.y, a.z = (float(v) for v in st.accel)
         self.pub_imu.publish(imu)
+
+        c = self.m_clock.clock
+        c.sec, c.nanosec = sec, nsec
+        self.pub_clock.publish(self.m_clock)
 
         od = self.m_odom
         od.header.stamp.sec, od.header.stamp.nanosec = sec, nsec
