@@ -1,13 +1,13 @@
 """Developer loop: the controller core with the simulator core directly (no DDS), for fast tuning.
 
-Usage: dev_loop.py GAIT VX SECONDS [key=value ...]   keys: vy, wz, model, roll, pitch (deg), gt=1, every (ticks)
+Usage: dev_loop.py GAIT VX SECONDS [key=value ...]
+  keys: vy, wz, model, roll, pitch (deg), gt=1, every (ticks)
 """
 
 import sys
 import time
 
 import numpy as np
-
 from biped_mpc.controller import BipedController, ControllerConfig
 from biped_mpc.mpc import MpcConfig
 from biped_mpc.planner import PlannerConfig
@@ -39,7 +39,8 @@ for tick in range(int(dur * 1000)):
         e = ctl.estimate
         r = ctl.planner.last_result
         rpy = np.degrees(rot_to_rpy(e.rotation))
-        print(f"{tick:5d} p {np.round(gt.pos, 3)} v {np.round(gt.linvel, 2)} est_v {np.round(e.linear_velocity, 2)}"
+        print(f"{tick:5d} p {np.round(gt.pos, 3)} v {np.round(gt.linvel, 2)} "
+              f"est_v {np.round(e.linear_velocity, 2)}"
               f" rpy {np.round(rpy, 1)} {r.status} {r.solve_time_ms:.2f}ms |tau| {np.abs(tau).max():.1f}")
     if sim.fallen:
         print("FELL at", tick)

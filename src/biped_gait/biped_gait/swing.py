@@ -9,7 +9,8 @@ controller is blind, it knows nothing of the terrain.
 
 Swing trajectory from liftoff p0 to touch-down p1 over swing phase s in [0, 1]: x, y follow a cubic
 smoothstep (or a quintic, minimum-jerk) blend — the cubic's lower peak speed keeps the swing hip under the
-21 rad/s joint-speed limit at higher walking speeds; z rises with a cubic smoothstep to max(z0, z1) + apex (peak at s = `apex_phase`),
+21 rad/s joint-speed limit at higher walking speeds; z rises with a cubic smoothstep to max(z0, z1) + apex
+(peak at s = `apex_phase`),
 which lifts the toe before it moves forward much, then descends onto z1 with zero vertical velocity at
 touch-down. The cubic keeps the peak vertical foot speed (and so the knee speed) 20 % below a quintic's.
 """

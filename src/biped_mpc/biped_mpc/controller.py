@@ -2,10 +2,12 @@
 
 It follows exactly the data flow and timing of the node graph in lockstep, so a plain loop with the simulator
 and the DDS graph produce the same trajectory:
-- at tick k the estimator takes the sensor data of tick k and the contact timing of the latest plan made before
+- at tick k the estimator takes the sensor data of tick k and the contact timing of the latest plan made
+before
   tick k (the plan of tick 30 floor((k-1)/30)); at k = 0 both feet are assumed in stance;
 - on ticks with k % mpc_period == 0 the planner solves on the estimate of tick k;
-- the low level answers tick k with the estimate of tick k and the plan of tick mpc_period floor(k/mpc_period).
+- the low level answers tick k with the estimate of tick k and the plan of tick mpc_period
+floor(k/mpc_period).
 """
 
 from __future__ import annotations
@@ -85,7 +87,8 @@ class BipedController:
         est = self.estimator.update(tick, q, dq, imu_quat, gyro, accel, contact)
         if self.cfg.use_ground_truth and ground_truth is not None:
             pos, quat, lin_vel, ang_vel_world = ground_truth
-            est = BodyEstimate(tick, pos, quat, lin_vel, ang_vel_world, est.q, est.dq, contact, "ground_truth")
+            est = BodyEstimate(tick, pos, quat, lin_vel, ang_vel_world, est.q, est.dq, contact,
+                               "ground_truth")
         self.estimate = est
         return est
 
@@ -93,5 +96,6 @@ class BipedController:
         """(10,) torques answering the sensor data of tick `tick`."""
         est = self.estimate_state(tick, q, dq, imu_quat, gyro, accel, ground_truth)
         if tick % self.n_period == 0:
-            self.plan = self.planner.update(tick * 1e-3, est, np.asarray(cmd, float), np.asarray(posture, float))
+            self.plan = self.planner.update(tick * 1e-3, est, np.asarray(cmd, float),
+                                            np.asarray(posture, float))
         return self.lowlevel.step(est, self.plan)

@@ -8,7 +8,8 @@ Inputs per foot depend on the model:
 All forces are ground reaction forces on the robot in the world frame; model-2/3 moments are expressed in the
 foot's yaw frame (eq. 4's L, rotated by the foot yaw), so the formulation holds while turning.
 
-Every model is written through a per-foot wrench map W_f (6, n_f): wrench [F; M] at the foot point (world frame)
+Every model is written through a per-foot wrench map W_f (6, n_f): wrench [F; M] at the foot point (world
+frame)
 = W_f u_f. Then the continuous dynamics (eq. 8-11) are
     Theta_dot = R_z(psi)^T-approx omega,  p_dot = v,  omega_dot = I_G^-1 sum (r_i x F_i + M_i),
     v_dot = sum F_i / m - g e_z,

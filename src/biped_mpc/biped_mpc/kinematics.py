@@ -2,7 +2,8 @@
 
 Conventions: world frame z up; the trunk pose is given as position (3,) and a MuJoCo-order quaternion
 (w, x, y, z); the trunk twist as world-frame linear (3,) and world-frame angular (3,) velocity. Joint vectors
-are (10,) in model order (left_hip_yaw ... right_ankle). Leg Jacobians are (6, 5): rows [linear; angular] of the
+are (10,) in model order (left_hip_yaw ... right_ankle). Leg Jacobians are (6, 5): rows [linear; angular] of
+the
 foot site in the world-aligned frame, columns the leg's own five joints (the trunk held fixed), which is the
 map of equations (22)-(23) and (25)-(27) of Li & Nguyen.
 """

@@ -3,7 +3,8 @@
 Stance leg i (Li & Nguyen eq. 22-23): tau_i = -J_i^T [F_i; M_i], the minus because the MPC's wrench is the
 ground's action on the robot while the leg pushes the ground. J_i (6, 5) from Pinocchio at the current
 configuration.
-Swing leg (eq. 25-27): F = Kp (p_d - p) + Kd (v_d - v) on the foot point, plus a PD on the foot's pitch and yaw
+Swing leg (eq. 25-27): F = Kp (p_d - p) + Kd (v_d - v) on the foot point, plus a PD on the foot's pitch and
+yaw
 (the leg's 5 joints are one more than the 3 of a point foot: without it the ankle and hip yaw would be limp),
 tau = J_v^T F + J_w^T M. Torques are clamped to +-tau_max and are always finite.
 Safe mode (watchdog: stale plan or stale state, or any non-finite input): joint damping tau = -d dq.
@@ -65,7 +66,8 @@ class LowLevelController:
             return self.safe_torques(est.dq)
         self.mode = self.MODE_NORMAL
         t = est.tick * 1e-3
-        legs = self.kin.update(est.position, est.quat, est.q, est.linear_velocity, est.angular_velocity, est.dq)
+        legs = self.kin.update(est.position, est.quat, est.q, est.linear_velocity, est.angular_velocity,
+                               est.dq)
         swinging = plan.in_swing(t)
         phases = plan.swing_phase(t)
         tau = np.zeros(10)
@@ -77,7 +79,8 @@ class LowLevelController:
                 p_d, v_d = swing_trajectory(self.liftoff[i], plan.touchdown[i], float(phases[i]),
                                             float(plan.swing_duration[i]), cfg.swing)
                 self.desired_foot[i] = p_d
-                force = np.array(cfg.kp_swing) * (p_d - ls.foot_pos) + np.array(cfg.kd_swing) * (v_d - ls.foot_vel)
+                force = (np.array(cfg.kp_swing) * (p_d - ls.foot_pos)
+                         + np.array(cfg.kd_swing) * (v_d - ls.foot_vel))
                 moment = self._foot_orientation_moment(ls.foot_rot, ls.foot_omega, plan.touchdown_yaw[i])
                 tau_leg = ls.jacobian[:3].T @ force + ls.jacobian[3:].T @ moment
             elif plan.mpc_contact[i]:

@@ -39,7 +39,8 @@ DAQP_STATUS = {2: "soft_optimal", 1: "optimal", -1: "infeasible", -2: "cycling",
 
 @dataclass(frozen=True)
 class MpcConfig:
-    """MPC parameters (defaults: the paper's Section V plus the authors' later code where the paper is silent)."""
+    """MPC parameters (defaults: the paper's Section V, plus the authors' later code where the paper is
+    silent)."""
 
     horizon: int = 10  # steps
     dt: float = 0.03  # s, MPC step
@@ -261,8 +262,10 @@ class ConvexMpc:
                 block = a_d @ block
         return a_qp, b_qp
 
-    def qp_matrices(self, prob: MpcProblem) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Scaled QP data: H (n, n), f (n,), C (m, n), lower (m,), upper (m,) in the variable z = U / scale."""
+    def qp_matrices(self, prob: MpcProblem
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Scaled QP data: H (n, n), f (n,), C (m, n), lower (m,), upper (m,) in the variable
+        z = U / scale."""
         a_qp, b_qp = self.condense(prob)
         y = prob.x_ref.reshape(-1)
         bq = b_qp * self.q_diag[:, None]

@@ -7,9 +7,11 @@ the first step's foot wrenches and the swing timing/targets for the low-level co
 Reference (Section III-B): over the horizon i = 1..k, yaw_i = yaw_des + wz i dt (yaw_des the yaw-rate command
 integrated, clamped to 0.3 rad from the yaw), v_i = R_z(yaw_i) [vx, vy, 0],
 p_i = p_des + sum v dt in x, y with p_des the
-command integrated over time (clamped to 0.1 m from p); z_i = ground + height where ground is the mean height of the scheduled stance feet
+command integrated over time (clamped to 0.1 m from p); z_i = ground + height where ground is the mean height
+of the scheduled stance feet
 as estimated from kinematics (blind: no terrain map); roll/pitch from the posture command plus an integral
-of the roll/pitch error (the legs' weight, absent from the model, otherwise leaves a steady offset); omega_i = [0, 0, wz].
+of the roll/pitch error (the legs' weight, absent from the model, otherwise leaves a steady offset); omega_i
+= [0, 0, wz].
 """
 
 from __future__ import annotations
@@ -65,7 +67,7 @@ class LocomotionPlanner:
         self.placement_int = np.zeros(2)  # m, foot-placement shift in the yaw frame (x, y)
         self.attitude_int = np.zeros(2)  # rad, reference shift of roll, pitch
         self.p_des: np.ndarray | None = None
-        self.yaw_des: float | None = None  # rad, heading integrated from the yaw-rate command  # (2,) m, desired x, y integrated from the command
+        self.yaw_des: float | None = None  # rad, heading integrated from the yaw-rate command
         self._last_t: float | None = None
         self.last_result: MpcResult | None = None
 
@@ -80,7 +82,8 @@ class LocomotionPlanner:
         rot = est.rotation
         rpy = rot_to_rpy(rot)
         yaw = rpy[2]
-        legs = self.kin.update(est.position, est.quat, est.q, est.linear_velocity, est.angular_velocity, est.dq)
+        legs = self.kin.update(est.position, est.quat, est.q, est.linear_velocity, est.angular_velocity,
+                               est.dq)
         feet = np.array([legs[leg].foot_pos for leg in LEGS])
         foot_yaw_now = np.array([yaw_of(legs[leg].foot_rot) for leg in LEGS])
         stance_now = contact[0]
@@ -124,7 +127,7 @@ class LocomotionPlanner:
         touchdown = feet.copy()
         td_yaw = foot_yaw_now.copy()
         stance_time = self.gait.pattern.stance_time
-        for i, leg in enumerate(LEGS):
+        for i in range(len(LEGS)):
             info = self.gait.swing_info(t, i)
             swing_start[i], swing_dur[i] = info.start, info.duration
             if info.duration <= 0:
@@ -135,7 +138,8 @@ class LocomotionPlanner:
             hip_rel = self.nominal_hip[i].copy()  # trunk-fixed hip offset in the yaw frame (no roll feedback)
             hip_rel[1] -= np.sign(hip_rel[1]) * cfg.placement.lateral_inset
             v_xy = np.array([est.linear_velocity[0], est.linear_velocity[1], 0.0])
-            hip_td = est.position + v_xy * lead + rot_z(yaw_td) @ (hip_rel + np.array([*self.placement_int, 0.0]))
+            shift = np.array([*self.placement_int, 0.0])
+            hip_td = est.position + v_xy * lead + rot_z(yaw_td) @ (hip_rel + shift)
             v_est = est.linear_velocity
             touchdown[i] = foot_placement(hip_td, v_est, rot_z(yaw_td) @ np.array([vx, vy, 0.0]),
                                           float(stance_time[i]), self.ground_z, cfg.placement)
