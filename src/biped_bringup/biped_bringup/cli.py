@@ -145,6 +145,9 @@ def _parser() -> argparse.ArgumentParser:
     rp.add_argument("bag")
     rp.add_argument("--out", required=True)
     rp.add_argument("--no-plots", action="store_true")
+    lp = sub.add_parser("loop", help="run a scenario in a plain loop (same cores, no DDS; fast sweeps)")
+    lp.add_argument("scenario")
+    lp.add_argument("--out", help="write DIR/metrics.json")
     v = sub.add_parser("validate", help="check scenario files")
     v.add_argument("scenarios", nargs="+")
     sub.add_parser("bench", help="benchmarks (biped_mpc.bench)", add_help=False)
@@ -176,6 +179,20 @@ def main(argv: Sequence[str] | None = None) -> int:
             m = report(a.bag, a.out, plots=not a.no_plots)
             print(summary_table(m))
             print(f"wrote {a.out}/metrics.json" + ("" if a.no_plots else f" and {a.out}/plots/"))
+            return 0
+        if a.cmd == "loop":
+            import json
+            from pathlib import Path
+
+            from biped_bringup.loop_runner import run_scenario_loop
+            from biped_bringup.runner import summary_table
+
+            m = run_scenario_loop(load_scenario(a.scenario))
+            print(summary_table(m))
+            if a.out:
+                Path(a.out).mkdir(parents=True, exist_ok=True)
+                (Path(a.out) / "metrics.json").write_text(json.dumps(m, indent=2) + "\n")
+                print(f"wrote {a.out}/metrics.json")
             return 0
         from biped_bringup.runner import run
 

@@ -82,3 +82,14 @@ def estimator_config(get: Getter) -> EstimatorConfig:
         kin_pos_noise=get("kin_pos_noise", 0.003, "m, foot kinematics noise std"),
         kin_vel_noise=get("kin_vel_noise", 0.05, "m/s, stance foot velocity noise std"),
     )
+
+
+def command_config(get: Getter):
+    """mpc_node /cmd_vel conditioning parameters -> CommandConfig."""
+    from biped_mpc.command import CommandConfig
+
+    return CommandConfig(
+        max_vx=get("max_vx", 2.0, "m/s"), max_vy=get("max_vy", 0.5, "m/s"),
+        max_wz=get("max_wz", 1.5, "rad/s"),
+        max_accel=tuple(get("max_accel", [1.5, 1.0, 3.0], "m/s^2, m/s^2, rad/s^2")),
+        timeout=get("cmd_timeout", 1.0, "s of sim time before a silent /cmd_vel goes to zero"))

@@ -1,0 +1,99 @@
+"""Run a scenario in a plain Python loop: the simulator core and the controller core, no DDS.
+
+The same cores as the node graph, configured from the same `config/<node>.yaml` files through
+`biped_mpc.params`, with the graph's lockstep timing (`BipedController`), so a run here is the graph's run
+without the processes (tests/test_loop_vs_graph.py shows the two agree bit for bit on a fixed command).
+Differences from `biped run`: the command profile goes through the MPC node's command filter at every MPC
+tick instead of arriving as 50 Hz messages; nothing is recorded as a bag. It is ~5-10x faster than the graph:
+use it for sweeps and for the regression tests of the paper's results.
+
+    from biped_bringup.loop_runner import run_scenario_loop
+    metrics = run_scenario_loop(load_scenario("stairs_1p6.yaml"))
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from biped_bringup.metrics import RunSeries, compute_metrics
+from biped_bringup.runner import CONTACT_HEIGHT_M
+from biped_bringup.scenario import Scenario
+
+CONFIG_DIR = Path(__file__).resolve().parent / "config"
+
+
+def node_params(node: str, config_dir: Path | None = None) -> dict[str, Any]:
+    """The ros__parameters of `config/<node>.yaml` (package data, else the source tree's config/)."""
+    for d in (config_dir, CONFIG_DIR, Path(__file__).resolve().parents[1] / "config"):
+        if d is not None and (d / f"{node}.yaml").is_file():
+            return yaml.safe_load((d / f"{node}.yaml").read_text())[f"/{node}"]["ros__parameters"]
+    raise FileNotFoundError(f"no {node}.yaml in {config_dir or CONFIG_DIR}")
+
+
+def run_scenario_loop(scenario: Scenario, config_dir: Path | None = None) -> dict[str, Any]:
+    """Simulate `scenario` with the controller in a plain loop; returns metrics.json's dict."""
+    from biped_mpc import params as P
+    from biped_mpc.command import CommandFilter
+    from biped_mpc.controller import BipedController, ControllerConfig
+    from biped_sim.simulator import SimConfig, Simulator, pushes_from_list
+    from biped_sim.terrain import terrain_from_dict
+
+    mpc_p = {**node_params("mpc_node", config_dir), "model": scenario.model, "gait": scenario.gait}
+    cfg = ControllerConfig(planner=P.planner_config(P.from_dict(mpc_p)),
+                           lowlevel=P.lowlevel_config(P.from_dict(node_params("lowlevel_node", config_dir))),
+                           estimator=P.estimator_config(P.from_dict(node_params("estimator_node", config_dir))),
+                           use_ground_truth=scenario.estimator == "ground_truth")
+    cmd_filter = CommandFilter(P.command_config(P.from_dict(mpc_p)))
+    terrain = terrain_from_dict(dict(scenario.terrain) or None)
+    sim = Simulator(SimConfig(terrain=terrain, seed=scenario.seed,
+                              pushes=pushes_from_list([p.as_dict() for p in scenario.pushes])))
+    ctl = BipedController(cfg)
+    n = int(round(scenario.duration * 1000))
+    t_arr = np.zeros(n)
+    pos, quat, vel, omega = (np.zeros((n, 3)), np.zeros((n, 4)), np.zeros((n, 3)), np.zeros((n, 3)))
+    cmd_arr, tau_arr, qd_arr, est_vel = np.zeros((n, 3)), np.zeros((n, 10)), np.zeros((n, 10)), np.zeros((n, 3))
+    contact = np.zeros((n, 2), bool)
+    solve_ms, success = [], []
+    cmd = np.zeros(3)
+    wall0 = time.perf_counter()
+    fall_t = None
+    k_end = n
+    for k in range(n):
+        t = k * 1e-3
+        st, gt = sim.state(), sim.ground_truth()
+        if k % ctl.n_period == 0:
+            cmd_filter.receive(t, *scenario.command_at(t))
+            cmd = cmd_filter.update(t)
+        roll, pitch = scenario.posture_at(t)
+        r = ctl.estimate.rotation if ctl.estimate is not None else np.eye(3)
+        truth = (gt.pos, gt.quat, gt.linvel, r @ gt.angvel)
+        tau = ctl.step(k, st.q, st.dq, st.quat, st.gyro, st.accel, cmd, (roll, pitch), truth)
+        if k % ctl.n_period == 0 and ctl.planner.last_result is not None:
+            solve_ms.append(ctl.planner.last_result.solve_time_ms)
+            success.append(ctl.planner.last_result.success)
+        t_arr[k], pos[k], quat[k], vel[k], omega[k] = t, gt.pos, gt.quat, gt.linvel, gt.angvel
+        cmd_arr[k], tau_arr[k], qd_arr[k] = scenario.command_at(t), tau, st.dq
+        est_vel[k] = ctl.estimate.linear_velocity
+        for f, leg in enumerate(("left", "right")):  # as runner.fk_contact: sole within 15 mm of the terrain
+            x, _, z = sim.site_pos(f"{leg}_foot")
+            contact[k, f] = z - terrain.height_at(float(x)) < CONTACT_HEIGHT_M
+        sim.step(tau)
+        if sim.fallen and fall_t is None:
+            fall_t = sim.t
+            k_end = k + 1
+            break
+    sl = slice(0, k_end)
+    series = RunSeries(t=t_arr[sl], pos=pos[sl], quat_wxyz=quat[sl], vel_world=vel[sl], cmd=cmd_arr[sl],
+                       omega_body=omega[sl], tau_t=t_arr[sl], tau=tau_arr[sl], qd_t=t_arr[sl], qd=qd_arr[sl],
+                       contact_t=t_arr[sl], contact=contact[sl], est_t=t_arr[sl], est_vel=est_vel[sl],
+                       mpc_solve_ms=np.array(solve_ms), mpc_success=np.array(success, bool), fall_event_t=fall_t)
+    m = compute_metrics(series)
+    wall = time.perf_counter() - wall0
+    m.update(scenario=scenario.name, model=scenario.model, gait=scenario.gait, sync="plain_loop",
+             estimator=scenario.estimator, wall_time_s=wall, real_time_factor=m["sim_time_s"] / wall)
+    return m

@@ -1,0 +1,69 @@
+"""Regression tests of the paper's results (issue 5's fast subset), judged from ground truth.
+
+They run the shipped scenarios in the plain loop (`biped_bringup.loop_runner`: the graph's cores and timing
+without DDS, ~5x faster than the graph) and fail if a result regresses beyond the figure the README quotes
+for `biped loop <scenario>` by the margin stated at each bound. Torque and joint-speed limits (33.5 N m,
+21 rad/s) hold with zero violations in every one.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from biped_bringup.loop_runner import run_scenario_loop
+from biped_bringup.scenario import load_scenario
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "src" / "biped_bringup" / "scenarios"
+
+
+def run(name: str) -> dict:
+    m = run_scenario_loop(load_scenario(SCENARIOS / f"{name}.yaml"))
+    assert m["estimator"] == "kf" and m["sync"] == "plain_loop"
+    return m
+
+
+def test_ramp_fig9_velocity_tracking():
+    """Fig. 9 ramp: README 0.036 m/s largest deviation (paper 0.076); bound 0.05 m/s (issue 5's aim)."""
+    m = run("ramp_fig9")
+    assert not m["fell"]
+    assert m["vx_error_max_mps"] < 0.05
+    assert m["vx_error_rms_mps"] < 0.025  # README 0.015 + 0.01
+    assert m["torque_limit_violations"] == 0
+
+
+def test_walk_0p5_tracks_and_respects_limits():
+    """10 s at 0.5 m/s: README rms 0.007 m/s; bound 0.02. No torque or joint-speed violations."""
+    m = run("walk_0p5")
+    assert not m["fell"]
+    assert m["vx_error_rms_mps"] < 0.02
+    assert m["distance_x_m"] > 4.0  # 0.5 m/s for ~8.5 s after the ramp
+    assert m["torque_limit_violations"] == 0
+    assert m["joint_speed_limit_violations"] == 0
+    assert m["estimator_velocity_rms_error_mps"] < 0.05  # README 0.02 + 0.03
+
+
+def test_hop_in_place_has_flight_phases():
+    """Hopping (Fig. 13): README flight fraction 0.13 (both soles > 15 mm above ground); bound 0.08."""
+    m = run("hop_in_place")
+    assert not m["fell"]
+    assert m["flight_time_fraction"] > 0.08
+    assert m["torque_limit_violations"] == 0
+    assert m["joint_speed_limit_violations"] == 0
+
+
+def test_push_recovery():
+    """A lateral 30 N push for 0.1 s at 3 s while walking at 0.5 m/s: no fall."""
+    m = run("push_recovery")
+    assert not m["fell"]
+    assert m["torque_limit_violations"] == 0
+
+
+@pytest.mark.parametrize("name", ["pitch10_model3", "roll10_model3"])
+def test_model3_posture(name):
+    """Model 3 reaches a 10 deg pitch / roll target and holds it (README max 11.0 deg: overshoot < 1.5)."""
+    m = run(name)
+    assert not m["fell"]
+    key = "pitch_max_abs_deg" if "pitch" in name else "roll_max_abs_deg"
+    assert 9.0 < m[key] < 11.5
