@@ -11,7 +11,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-
 from biped_bringup.loop_runner import run_scenario_loop
 from biped_bringup.scenario import load_scenario
 

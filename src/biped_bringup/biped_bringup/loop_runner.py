@@ -37,16 +37,18 @@ def node_params(node: str, config_dir: Path | None = None) -> dict[str, Any]:
 
 def run_scenario_loop(scenario: Scenario, config_dir: Path | None = None) -> dict[str, Any]:
     """Simulate `scenario` with the controller in a plain loop; returns metrics.json's dict."""
-    from biped_mpc import params as P
     from biped_mpc.command import CommandFilter
     from biped_mpc.controller import BipedController, ControllerConfig
     from biped_sim.simulator import SimConfig, Simulator, pushes_from_list
     from biped_sim.terrain import terrain_from_dict
 
+    from biped_mpc import params as P
+
     mpc_p = {**node_params("mpc_node", config_dir), "model": scenario.model, "gait": scenario.gait}
     cfg = ControllerConfig(planner=P.planner_config(P.from_dict(mpc_p)),
                            lowlevel=P.lowlevel_config(P.from_dict(node_params("lowlevel_node", config_dir))),
-                           estimator=P.estimator_config(P.from_dict(node_params("estimator_node", config_dir))),
+                           estimator=P.estimator_config(
+                               P.from_dict(node_params("estimator_node", config_dir))),
                            use_ground_truth=scenario.estimator == "ground_truth")
     cmd_filter = CommandFilter(P.command_config(P.from_dict(mpc_p)))
     terrain = terrain_from_dict(dict(scenario.terrain) or None)
@@ -56,7 +58,8 @@ def run_scenario_loop(scenario: Scenario, config_dir: Path | None = None) -> dic
     n = int(round(scenario.duration * 1000))
     t_arr = np.zeros(n)
     pos, quat, vel, omega = (np.zeros((n, 3)), np.zeros((n, 4)), np.zeros((n, 3)), np.zeros((n, 3)))
-    cmd_arr, tau_arr, qd_arr, est_vel = np.zeros((n, 3)), np.zeros((n, 10)), np.zeros((n, 10)), np.zeros((n, 3))
+    cmd_arr, est_vel = np.zeros((n, 3)), np.zeros((n, 3))
+    tau_arr, qd_arr = np.zeros((n, 10)), np.zeros((n, 10))
     contact = np.zeros((n, 2), bool)
     solve_ms, success = [], []
     cmd = np.zeros(3)
@@ -89,7 +92,8 @@ def run_scenario_loop(scenario: Scenario, config_dir: Path | None = None) -> dic
             break
     sl = slice(0, k_end)
     series = RunSeries(t=t_arr[sl], pos=pos[sl], quat_wxyz=quat[sl], vel_world=vel[sl], cmd=cmd_arr[sl],
-                       omega_body=omega[sl], tau_t=t_arr[sl], tau=tau_arr[sl], qd_t=t_arr[sl], qd=qd_arr[sl],
+                       omega_body=omega[sl], tau_t=t_arr[sl], tau=tau_arr[sl], qd_t=t_arr[sl],
+                       qd=qd_arr[sl],
                        contact_t=t_arr[sl], contact=contact[sl], est_t=t_arr[sl], est_vel=est_vel[sl],
                        mpc_solve_ms=np.array(solve_ms), mpc_success=np.array(success, bool), fall_event_t=fall_t)
     m = compute_metrics(series)
