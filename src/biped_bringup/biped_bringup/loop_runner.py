@@ -95,7 +95,8 @@ def run_scenario_loop(scenario: Scenario, config_dir: Path | None = None) -> dic
                        omega_body=omega[sl], tau_t=t_arr[sl], tau=tau_arr[sl], qd_t=t_arr[sl],
                        qd=qd_arr[sl],
                        contact_t=t_arr[sl], contact=contact[sl], est_t=t_arr[sl], est_vel=est_vel[sl],
-                       mpc_solve_ms=np.array(solve_ms), mpc_success=np.array(success, bool), fall_event_t=fall_t)
+                       mpc_solve_ms=np.array(solve_ms), mpc_success=np.array(success, bool),
+                       fall_event_t=fall_t)
     m = compute_metrics(series)
     wall = time.perf_counter() - wall0
     m.update(scenario=scenario.name, model=scenario.model, gait=scenario.gait, sync="plain_loop",
