@@ -25,6 +25,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import array  # noqa: E402
 import json  # noqa: E402
+import signal  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 from typing import Any  # noqa: E402
@@ -384,6 +385,9 @@ def main(args: list[str] | None = None) -> None:
         pass
     finally:
         if node is not None:
+            # a stop signal while the video is being finalised would leave an MP4 without its index
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+            signal.signal(signal.SIGTERM, signal.SIG_IGN)
             node.close()
             if code in (0, 1):
                 time.sleep(0.2)  # let the last events/diagnostics leave before the publishers go

@@ -42,8 +42,9 @@ def test_masses_and_trunk_inertia(loaded):
     assert trunk.mass[0] == pytest.approx(9.84)
     np.testing.assert_allclose(trunk.inertia, [0.0443, 0.0535, 0.0214], atol=1e-9)
     box = [g for g in range(model.ngeom) if model.geom_bodyid[g] == trunk.id and model.geom_type[g] == 6]
-    assert len(box) == 1
-    np.testing.assert_allclose(2 * model.geom_size[box[0]], [0.114, 0.194, 0.247], atol=1e-9)
+    assert len(box) == 2  # the visual box and the collision box (it stops the trunk in a fall)
+    for g in box:
+        np.testing.assert_allclose(2 * model.geom_size[g], [0.114, 0.194, 0.247], atol=1e-9)
 
 
 @pytest.mark.parametrize("side", ["left", "right"])
