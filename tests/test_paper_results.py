@@ -2,8 +2,9 @@
 
 They run the shipped scenarios in the plain loop (`biped_bringup.loop_runner`: the graph's cores and timing
 without DDS, ~5x faster than the graph) and fail if a result regresses beyond the figure the README quotes
-for `biped loop <scenario>` by the margin stated at each bound. Torque and joint-speed limits (33.5 N m,
-21 rad/s) hold with zero violations in every one.
+for `biped loop <scenario>` by the margin stated at each bound. No torque-limit (33.5 N m) violation in any
+of them; the joint-speed limit (21 rad/s) holds in all but the stairs, where touch-down on a riser exceeds it
+(a known shortfall, README "Results").
 """
 
 from __future__ import annotations
@@ -66,3 +67,12 @@ def test_model3_posture(name):
     assert not m["fell"]
     key = "pitch_max_abs_deg" if "pitch" in name else "roll_max_abs_deg"
     assert 9.0 < m[key] < 11.5
+
+
+def test_paper_stairs_crossed_blind_at_0p5():
+    """The paper's 2.4 m of stairs, blind, at 0.5 m/s (a third of the paper's 1.6 m/s): README crosses,
+    4.36 m covered; bound: no fall and past the last stair (x > 3.4 m)."""
+    m = run("stairs_0p5")
+    assert not m["fell"]
+    assert m["distance_x_m"] > 3.4
+    assert m["torque_limit_violations"] == 0
