@@ -65,7 +65,8 @@ class EstimatorNode(Node):
         fast_subscription(self, Imu, "/imu", self.on_imu, CONTROL_QOS)
         fast_subscription(self, GaitState, "/gait_state", self.on_gait, CONTROL_QOS)
         if self.use_gt:
-            self.get_logger().warn("use_ground_truth is ON: the estimate is the simulator's ground truth (debug)")
+            self.get_logger().warn(
+                "use_ground_truth is ON: the estimate is the simulator's ground truth (debug)")
             fast_subscription(self, Odometry, "/ground_truth/odom", self.on_gt, CONTROL_QOS)
         self.create_timer(0.05, self.on_timer)
         self.last_tick = -1
@@ -97,7 +98,8 @@ class EstimatorNode(Node):
         if self.waiting_since is not None and time.monotonic() - self.waiting_since > self.gait_wait:
             self.gait_timeouts += 1
             self.try_process(force=True)
-        self.diag_pub.publish(diagnostic_array("estimator_node", max(self.last_tick, 0), self.gait_timeouts == 0,
+        ok = self.gait_timeouts == 0
+        self.diag_pub.publish(diagnostic_array("estimator_node", max(self.last_tick, 0), ok,
                                                "ok" if self.gait_timeouts == 0 else "gait state timeouts",
                                                {"tick": self.last_tick, "gait_timeouts": self.gait_timeouts,
                                                 "rejected": self.rejected, "source": self.msg.source}))
@@ -118,7 +120,8 @@ class EstimatorNode(Node):
                 self.gt_buf.pop(k, None)
                 continue
             need = self.period * ((k - 1) // self.period) if k >= 1 else -1
-            if self.lockstep and need >= 0 and self.gait_tick < need and not force and need != self.gave_up_need:
+            missing = need >= 0 and self.gait_tick < need and need != self.gave_up_need
+            if self.lockstep and missing and not force:
                 if self.waiting_since is None:
                     self.waiting_since = time.monotonic()
                 return
@@ -144,7 +147,8 @@ class EstimatorNode(Node):
                 gt.twist.twist.angular
             gq = np.array([q.w, q.x, q.y, q.z])
             est = BodyEstimate(k, np.array([p.x, p.y, p.z]), gq, np.array([v.x, v.y, v.z]),
-                               quat_to_rot(gq) @ np.array([av.x, av.y, av.z]), est.q, est.dq, est.foot_contact,
+                               quat_to_rot(gq) @ np.array([av.x, av.y, av.z]), est.q, est.dq,
+                               est.foot_contact,
                                "ground_truth")
         if not est.is_finite():
             self.get_logger().error(f"non-finite estimate at tick {k}: resetting the filter")

@@ -42,7 +42,8 @@ class LowLevelNode(Node):
         self.lockstep = declare(self, "sync", "lockstep", "lockstep | realtime") == "lockstep"
         self.period = mpc_period_ticks(declare(self, "mpc_dt", 0.03, "s, MPC period"), 0.001)
         self.plan_wait = declare(self, "plan_wait_timeout", 0.5, "s wall, longest lockstep wait for a plan")
-        self.state_timeout = declare(self, "state_timeout", 0.05, "s wall, realtime: state silence -> safe mode")
+        self.state_timeout = declare(self, "state_timeout", 0.05,
+                                     "s wall, realtime: state silence -> safe mode")
         self.kin = BipedKinematics()
         self.names = self.kin.joint_names
         self.ctl = LowLevelController(self.cfg, self.kin)
@@ -91,7 +92,9 @@ class LowLevelNode(Node):
         if tick == self.last_tick:  # re-published tick: answer again
             self.pub.publish(self.cmd)
             return
-        needs_plan = self.lockstep and tick % self.period == 0
+        # lockstep: every MPC tick waits for its own plan; realtime: only the very first state waits (the sim
+        # holds at tick 0 until the first command), so the controller never starts in the safe mode
+        needs_plan = (self.lockstep and tick % self.period == 0) or self.plan is None
         if needs_plan and (self.plan is None or self.plan.tick < tick):
             self.pending, self.pending_since = msg, time.monotonic()
             return
@@ -102,7 +105,8 @@ class LowLevelNode(Node):
         tau = self.ctl.step(msg_to_estimate(msg), self.plan)
         if self.ctl.mode == LowLevelController.MODE_SAFE and not was_safe:
             self.safe_entries += 1
-            self.get_logger().warn(f"safe mode (joint damping) at tick {msg.tick}: stale or invalid plan/state")
+            self.get_logger().warn(
+                f"safe mode (joint damping) at tick {msg.tick}: stale or invalid plan/state")
         if not np.all(np.isfinite(tau)):
             tau = np.zeros(10)
         command_msg(int(msg.tick), self.names, tau, self.ctl.mode, self.cmd)

@@ -73,7 +73,8 @@ class MpcNode(Node):
     def on_posture(self, msg: Vector3) -> None:
         roll, pitch = msg.x, msg.y
         if not (math.isfinite(roll) and math.isfinite(pitch)) or max(abs(roll), abs(pitch)) > 0.35:
-            self.get_logger().warn(f"refused posture ({roll}, {pitch}) rad: must be finite and within 0.35 rad")
+            self.get_logger().warn(
+                f"refused posture ({roll}, {pitch}) rad: must be finite and within 0.35 rad")
             return
         self.posture = np.array([roll, pitch])
 
@@ -110,7 +111,8 @@ class MpcNode(Node):
         self.fw_pub.publish(self.fw)
         d = self.diag
         tick_to_stamp(tick, d.header.stamp)
-        d.tick, d.model, d.success, d.status = tick, int(self.cfg.mpc.model), bool(res.success), str(res.status)
+        d.tick, d.model = tick, int(self.cfg.mpc.model)
+        d.success, d.status = bool(res.success), str(res.status)
         d.iterations = int(res.iterations)
         d.solve_time_ms, d.update_time_ms = float(res.solve_time_ms), float(res.update_time_ms)
         d.cost = float(res.cost) if math.isfinite(res.cost) else 0.0
@@ -118,7 +120,8 @@ class MpcNode(Node):
         self.updates += 1
         if not res.success:
             self.failures += 1
-            self.get_logger().warn(f"MPC solve failed at tick {tick} ({res.status}): fallback wrench published",
+            self.get_logger().warn(
+                f"MPC solve failed at tick {tick} ({res.status}): fallback wrench published",
                                    throttle_duration_sec=1.0)
         self.last_tick = tick
 
