@@ -15,10 +15,10 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
 
-from biped_mpc.command import CommandConfig, CommandFilter
+from biped_mpc.command import CommandFilter
 from biped_mpc.controller import mpc_period_ticks
 from biped_mpc.kinematics import BipedKinematics
-from biped_mpc.params import planner_config
+from biped_mpc.params import command_config, planner_config
 from biped_mpc.planner import LocomotionPlanner
 from biped_mpc.ros_io import (
     CONTROL_QOS,
@@ -40,11 +40,7 @@ class MpcNode(Node):
     def __init__(self) -> None:
         super().__init__("mpc_node", **NODE_OPTIONS)
         self.cfg = planner_config(lambda name, default, desc: declare(self, name, default, desc))
-        self.cmd_cfg = CommandConfig(
-            max_vx=declare(self, "max_vx", 2.0, "m/s"), max_vy=declare(self, "max_vy", 0.5, "m/s"),
-            max_wz=declare(self, "max_wz", 1.5, "rad/s"),
-            max_accel=tuple(declare(self, "max_accel", [1.5, 1.0, 3.0], "m/s^2, m/s^2, rad/s^2")),
-            timeout=declare(self, "cmd_timeout", 1.0, "s of sim time before a silent /cmd_vel goes to zero"))
+        self.cmd_cfg = command_config(lambda name, default, desc: declare(self, name, default, desc))
         self.period = mpc_period_ticks(self.cfg.mpc.dt, 0.001)
         self.planner = LocomotionPlanner(self.cfg, BipedKinematics())
         self.cmd = CommandFilter(self.cmd_cfg)
