@@ -12,6 +12,7 @@ Safe mode (watchdog: stale plan or stale state, or any non-finite input): joint 
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,6 +52,7 @@ class LowLevelController:
         self.mode = self.MODE_NORMAL
         self.safe_ticks = 0
         self.desired_foot = np.zeros((2, 3))
+        self._flight_swing = dataclasses.replace(cfg.swing, land_early=0.0)
 
     def safe_torques(self, dq: np.ndarray) -> np.ndarray:
         out = -self.cfg.safe_damping * np.nan_to_num(dq, nan=0.0, posinf=0.0, neginf=0.0)
@@ -77,7 +79,7 @@ class LowLevelController:
                 if not self.was_swing[i]:
                     self.liftoff[i] = ls.foot_pos
                 p_d, v_d = swing_trajectory(self.liftoff[i], plan.touchdown[i], float(phases[i]),
-                                            float(plan.swing_duration[i]), cfg.swing)
+                                            float(plan.swing_duration[i]), self._swing_cfg(plan.gait))
                 self.desired_foot[i] = p_d
                 force = (np.array(cfg.kp_swing) * (p_d - ls.foot_pos)
                          + np.array(cfg.kd_swing) * (v_d - ls.foot_vel))
@@ -94,6 +96,12 @@ class LowLevelController:
             self.mode = self.MODE_SAFE
             return self.safe_torques(est.dq)
         return np.clip(tau, -cfg.torque_limit, cfg.torque_limit)
+
+    def _swing_cfg(self, gait: str) -> SwingConfig:
+        """Gaits with flight phases (hop, run) land on time: landing early would eat the flight."""
+        if gait in ("hop", "run") and self.cfg.swing.land_early > 0:
+            return self._flight_swing
+        return self.cfg.swing
 
     def _foot_orientation_moment(self, rot: np.ndarray, omega: np.ndarray, yaw_des: float) -> np.ndarray:
         """(3,) world moment driving the swing foot flat (pitch 0) and to heading yaw_des."""
