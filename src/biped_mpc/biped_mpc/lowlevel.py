@@ -7,6 +7,8 @@ Swing leg (eq. 25-27): F = Kp (p_d - p) + Kd (v_d - v) on the foot point, plus a
 yaw
 (the leg's 5 joints are one more than the 3 of a point foot: without it the ankle and hip yaw would be limp),
 tau = J_v^T F + J_w^T M. Torques are clamped to +-tau_max and are always finite.
+A swing joint faster than `soft_speed_limit` is braked by `speed_brake` times the excess, which keeps the
+swing legs under the actuators' 21 rad/s at higher walking speeds.
 Safe mode (watchdog: stale plan or stale state, or any non-finite input): joint damping tau = -d dq.
 """
 
@@ -30,6 +32,8 @@ class LowLevelConfig:
     kd_foot_rot: float = 0.5  # N m s/rad
     torque_limit: float = 33.5  # N m
     safe_damping: float = 1.0  # N m s/rad, joint damping of the safe mode
+    soft_speed_limit: float = 15.0  # rad/s: swing joints faster than this are braked ...
+    speed_brake: float = 5.0  # N m s/rad ... by this damping on the excess (actuator limit 21 rad/s)
     max_plan_age: int = 90  # ticks (3 MPC periods of 30 ms) before the safe mode
     swing: SwingConfig = SwingConfig()
 
@@ -85,6 +89,9 @@ class LowLevelController:
                          + np.array(cfg.kd_swing) * (v_d - ls.foot_vel))
                 moment = self._foot_orientation_moment(ls.foot_rot, ls.foot_omega, plan.touchdown_yaw[i])
                 tau_leg = ls.jacobian[:3].T @ force + ls.jacobian[3:].T @ moment
+                dq_leg = est.dq[self.cols[i]]  # speed governor: brake joints nearing the actuator limit
+                excess = np.maximum(np.abs(dq_leg) - cfg.soft_speed_limit, 0.0)
+                tau_leg = tau_leg - cfg.speed_brake * np.sign(dq_leg) * excess
             elif plan.mpc_contact[i]:
                 tau_leg = -ls.jacobian.T @ plan.wrenches[i]
                 self.desired_foot[i] = ls.foot_pos

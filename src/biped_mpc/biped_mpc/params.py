@@ -71,6 +71,8 @@ def lowlevel_config(get: Getter) -> LowLevelConfig:
         torque_limit=get("torque_limit", 33.5, "N m, output clamp"),
         safe_damping=get("safe_damping", 1.0, "N m s/rad, joint damping in safe mode"),
         max_plan_age=get("max_plan_age", 90, "ticks, plan age that trips the safe mode"),
+        soft_speed_limit=get("soft_speed_limit", 15.0, "rad/s, swing joint speed above which it is braked"),
+        speed_brake=get("speed_brake", 5.0, "N m s/rad, damping on the speed above soft_speed_limit"),
         swing=swing_config(get),
     )
 
