@@ -50,7 +50,7 @@ class RecorderNode(Node):
         self.declare_parameter("segment_wall_seconds", 2.0, d(description="wall s per MCAP segment at most"))
         self.declare_parameter("custom_data", "", d(description="JSON object for metadata custom_data"))
         self.declare_parameter("reliable", True, d(description="reliable (true) or best-effort subs"))
-        self.declare_parameter("depth", 1000, d(description="subscription queue depth"))
+        self.declare_parameter("depth", 20000, d(description="queue depth (20 s at 1 kHz)"))
         names = ("bag_path", "topics", "segment_seconds", "segment_wall_seconds", "custom_data", "reliable",
                  "depth")
         p = {k: self.get_parameter(k).value for k in names}
