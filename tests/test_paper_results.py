@@ -1,10 +1,11 @@
 """Regression tests of the paper's results (issue 5's fast subset), judged from ground truth.
 
 They run the shipped scenarios in the plain loop (`biped_bringup.loop_runner`: the graph's cores and timing
-without DDS, ~5x faster than the graph) and fail if a result regresses beyond the figure the README quotes
-for `biped loop <scenario>` by the margin stated at each bound. No torque-limit (33.5 N m) violation in any
-of them; the joint-speed limit (21 rad/s) holds in all but the stairs, where touch-down on a riser exceeds it
-(a known shortfall, README "Results").
+without DDS, ~5x faster than the graph) and fail if a result regresses beyond the figure
+`biped loop <scenario>` gives today (quoted in each docstring as "loop: ...") by the margin stated at each
+bound; the README's table has the same scenarios on the node graph. No torque-limit (33.5 N m) violation in
+any of them; the joint-speed limit (21 rad/s) holds in all but the stairs, where touch-down on a riser
+exceeds it (a known shortfall, README "Results").
 """
 
 from __future__ import annotations
@@ -25,27 +26,28 @@ def run(name: str) -> dict:
 
 
 def test_ramp_fig9_velocity_tracking():
-    """Fig. 9 ramp: README 0.036 m/s largest deviation (paper 0.076); bound 0.05 m/s (issue 5's aim)."""
+    """Fig. 9 ramp: loop: 0.036 m/s largest deviation (graph 0.045, paper 0.076); bound 0.05 m/s (issue 5's
+    aim)."""
     m = run("ramp_fig9")
     assert not m["fell"]
     assert m["vx_error_max_mps"] < 0.05
-    assert m["vx_error_rms_mps"] < 0.025  # README 0.015 + 0.01
+    assert m["vx_error_rms_mps"] < 0.025  # loop: 0.015, + 0.01
     assert m["torque_limit_violations"] == 0
 
 
 def test_walk_0p5_tracks_and_respects_limits():
-    """10 s at 0.5 m/s: README rms 0.007 m/s; bound 0.02. No torque or joint-speed violations."""
+    """10 s at 0.5 m/s: loop: rms 0.005 m/s; bound 0.02. No torque or joint-speed violations."""
     m = run("walk_0p5")
     assert not m["fell"]
     assert m["vx_error_rms_mps"] < 0.02
     assert m["distance_x_m"] > 4.0  # 0.5 m/s for ~8.5 s after the ramp
     assert m["torque_limit_violations"] == 0
     assert m["joint_speed_limit_violations"] == 0
-    assert m["estimator_velocity_rms_error_mps"] < 0.05  # README 0.02 + 0.03
+    assert m["estimator_velocity_rms_error_mps"] < 0.05  # loop: 0.01-0.02, + 0.03
 
 
 def test_hop_in_place_has_flight_phases():
-    """Hopping (Fig. 13): README flight fraction 0.13 (both soles > 15 mm above ground); bound 0.08."""
+    """Hopping (Fig. 13): loop: flight fraction 0.13 (both soles > 15 mm above ground); bound 0.08."""
     m = run("hop_in_place")
     assert not m["fell"]
     assert m["flight_time_fraction"] > 0.08
@@ -62,7 +64,8 @@ def test_push_recovery():
 
 @pytest.mark.parametrize("name", ["pitch10_model3", "roll10_model3"])
 def test_model3_posture(name):
-    """Model 3 reaches a 10 deg pitch / roll target and holds it (README max 11.0 deg: overshoot < 1.5)."""
+    """Model 3 reaches a 10 deg pitch / roll target and holds it (loop: peak 11.0 deg; overshoot bound
+    1.5)."""
     m = run(name)
     assert not m["fell"]
     key = "pitch_max_abs_deg" if "pitch" in name else "roll_max_abs_deg"
@@ -70,8 +73,8 @@ def test_model3_posture(name):
 
 
 def test_paper_stairs_crossed_blind_at_0p5():
-    """The paper's 2.4 m of stairs, blind, at 0.5 m/s (a third of the paper's 1.6 m/s): README crosses,
-    4.36 m covered; bound: no fall and past the last stair (x > 3.4 m)."""
+    """The paper's 2.4 m of stairs, blind, at 0.5 m/s (a third of the paper's 1.6 m/s): loop: crosses,
+    4.37 m covered; bound: no fall and past the last stair (x > 3.4 m)."""
     m = run("stairs_0p5")
     assert not m["fell"]
     assert m["distance_x_m"] > 3.4
