@@ -202,13 +202,16 @@ def test_lowlevel_watchdog_when_mpc_dies(tmp_path: Path) -> None:
     helper, _ = _start_helper(tmp_path, env, "--exit-at", str(kill_at))
     watcher = None
     try:
+        # the order biped run uses: recorder, controller (idle until state arrives), then the sim, which
+        # holds at tick 0 until the estimator and the recorder match /joint_states; the controller's
+        # publishers have been up for seconds by then, so the recorder sees them from tick 0 as well
         launchers.append(Launcher(rec_specs, out_dir=logs, echo=quiet).start())
-        time.sleep(3.0)
-        sim = Launcher(graph[:1], out_dir=logs, echo=quiet).start()
-        launchers.append(sim)
         time.sleep(3.0)
         ctrl = Launcher(graph[1:], out_dir=logs, echo=quiet).start()
         launchers.append(ctrl)
+        time.sleep(3.0)
+        sim = Launcher(graph[:1], out_dir=logs, echo=quiet).start()
+        launchers.append(sim)
         helper.wait(timeout=120)  # sim time reached kill_at
         mpc = next(r for r in ctrl.running if r.spec.name == "mpc_node")
         os.killpg(mpc.proc.pid, signal.SIGKILL)
@@ -225,7 +228,7 @@ def test_lowlevel_watchdog_when_mpc_dies(tmp_path: Path) -> None:
         for p in (helper, watcher):
             if p is not None:
                 _stop(p)
-        for la in reversed(launchers):  # controller, sim, then the recorder closes the bag
+        for la in reversed(launchers):  # sim, controller, then the recorder closes the bag
             la.stop()
     bag = read_bag(out / "bag", topics=["/joint_command", "/joint_states", "/foot_wrenches", "/diagnostics"])
     cmds = {}

@@ -333,6 +333,7 @@ def build_specs(scenario: Scenario, out: Path, sync: str, video: bool) -> tuple[
     rec = NodeSpec("biped_bringup", "recorder_node", params_file=config_file("recorder_node"),
                    overrides={"bag_path": str((out / "bag").resolve()), "custom_data": json.dumps(custom)})
     sim_over = {"sync": sync, "terrain_file": terrain_file, "seed": scenario.seed,
+                "min_state_subscribers": 2,  # the estimator and the recorder: the bag starts at tick 0
                 "pushes": json.dumps([p.as_dict() for p in scenario.pushes]) if scenario.pushes else "",
                 "duration": scenario.duration}
     if video:
@@ -444,21 +445,23 @@ def run(scenario_path: str | Path, out_dir: str | Path, client: RunClient, sync:
                 client.poll()
                 time.sleep(0.1)
             time.sleep(0.5)
-            # the sim, then the controller once the sim's topics are discovered (by this client, and so very
-            # likely by the recorder too): in lockstep the sim does not step before the first /joint_command,
-            # so the bag starts at tick 0
+            # the controller first (idle: no state yet), then the sim once this client sees every
+            # controller publisher (and so, very likely, the recorder too); the sim holds at tick 0 until
+            # both the estimator and the recorder match /joint_states (min_state_subscribers = 2), so the
+            # bag starts at tick 0 on every topic
             with guard.critical():
                 sim = Launcher(graph_specs[:1], out_dir=logs, echo=quiet)
                 ctrl = Launcher(graph_specs[1:], out_dir=logs, echo=quiet)
-                sim.start()
+                ctrl.start()
             deadline = time.monotonic() + 30.0
-            while client.publisher_count("/ground_truth/odom") < 1 and time.monotonic() < deadline:
-                if sim.running[0].proc.poll() is not None:
-                    break
+            ctrl_topics = ("/state_estimate", "/foot_wrenches", "/gait_state", "/mpc/diagnostics",
+                           "/joint_command")
+            while (min(client.publisher_count(t) for t in ctrl_topics) < 1 and time.monotonic() < deadline
+                   and all(r.proc.poll() is None for r in ctrl.running)):
                 time.sleep(0.1)
             time.sleep(1.0)
             with guard.critical():
-                ctrl.start()
+                sim.start()
             last = [0.0]
             sim_start = [None]
 

@@ -92,6 +92,7 @@ class SimNode(Node):
         self.timeout: float = p["lockstep_timeout"]
         self.duration_ticks: int = round(p["duration"] / DT)
         self.diag_every: int = round(p["diagnostics_period"] / DT)
+        self.min_state_subscribers: int = int(p["min_state_subscribers"])
 
         self.sim = Simulator(self.config)
         self.names = list(self.sim.joint_names)
@@ -163,6 +164,7 @@ class SimNode(Node):
             ("render_fps", 30.0, "frames per second of sim time in the video"),
             ("duration", 0.0, "s of sim time, then a 'done' event and exit 0 (0 = run forever)"),
             ("diagnostics_period", 0.1, "s of sim time between /diagnostics messages"),
+            ("min_state_subscribers", 1, "hold at tick 0 until this many subscribers match /joint_states"),
         ]
         out: dict[str, Any] = {}
         for name, default, desc in spec:
@@ -193,7 +195,14 @@ class SimNode(Node):
         return out
 
     # ------------------------------------------------------------------ commands and stepping
+    def _subscribers_ready(self) -> bool:
+        """Before the first step: are `min_state_subscribers` matched on /joint_states (the estimator, and a
+        recorder if one is meant to see tick 0)? Until then the sim holds at tick 0 and re-publishes it."""
+        return self.pub_js.get_subscription_count() >= self.min_state_subscribers
+
     def _on_command(self, msg: JointCommand) -> None:
+        if not self.got_first and not self._subscribers_ready():
+            return
         if self.sync == "lockstep":
             if msg.tick != self.sim.tick:
                 self.stale_commands += 1
