@@ -39,6 +39,7 @@ def run_scenario_loop(scenario: Scenario, config_dir: Path | None = None) -> dic
     """Simulate `scenario` with the controller in a plain loop; returns metrics.json's dict."""
     from biped_mpc.command import CommandFilter
     from biped_mpc.controller import BipedController, ControllerConfig
+    from biped_mpc.state import quat_to_rot
     from biped_sim.simulator import SimConfig, Simulator, pushes_from_list
     from biped_sim.terrain import terrain_from_dict
 
@@ -73,8 +74,7 @@ def run_scenario_loop(scenario: Scenario, config_dir: Path | None = None) -> dic
             cmd_filter.receive(t, *scenario.command_at(t))
             cmd = cmd_filter.update(t)
         roll, pitch = scenario.posture_at(t)
-        r = ctl.estimate.rotation if ctl.estimate is not None else np.eye(3)
-        truth = (gt.pos, gt.quat, gt.linvel, r @ gt.angvel)
+        truth = (gt.pos, gt.quat, gt.linvel, quat_to_rot(gt.quat) @ gt.angvel)  # angular velocity to world
         tau = ctl.step(k, st.q, st.dq, st.quat, st.gyro, st.accel, cmd, (roll, pitch), truth)
         if k % ctl.n_period == 0 and ctl.planner.last_result is not None:
             solve_ms.append(ctl.planner.last_result.solve_time_ms)
