@@ -7,7 +7,8 @@ the first step's foot wrenches and the swing timing/targets for the low-level co
 Reference (Section III-B): over the horizon i = 1..k, yaw_i = yaw_des + wz i dt (yaw_des the yaw-rate command
 integrated, clamped to 0.3 rad from the yaw), v_i = R_z(yaw_i) [vx, vy, 0],
 p_i = p_des + sum v dt in x, y with p_des the
-command integrated over time (clamped to 0.1 m from p); z_i = ground + height where ground is the mean height
+command integrated over time (clamped to 0.1 m from p) or, while standing (every step of the horizon in
+double stance), the centre of the two feet (after a walk the integrated command can lie outside them); z_i = ground + height where ground is the mean height
 of the scheduled stance feet
 as estimated from kinematics (blind: no terrain map); roll/pitch from the posture command plus an integral
 of the roll/pitch error (the legs' weight, absent from the model, otherwise leaves a steady offset); omega_i
@@ -104,6 +105,8 @@ class LocomotionPlanner:
         v_yaw = rot_z(yaw).T @ est.linear_velocity
         self.placement_int = np.clip(self.placement_int + cfg.placement_ki * (v_yaw[:2] - np.array([vx, vy]))
                                      * dt_since, -cfg.placement_int_limit, cfg.placement_int_limit)
+        if contact.all():  # standing (no swing over the horizon): hold the CoM over the centre of support
+            self.p_des = feet[:, :2].mean(axis=0)  # the integrated command may lie outside the feet
         self.p_des = est.position[:2] + np.clip(self.p_des - est.position[:2], -cfg.max_position_lead,
                                                 cfg.max_position_lead)
         pos = np.array([*self.p_des, est.position[2]])
