@@ -15,7 +15,7 @@
     # state weights: roll pitch yaw, x y z, wx wy wz, vx vy vz (paper Section V)
     q_weights: [100.0, 100.0, 20.0, 50.0, 50.0, 100.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
     r_weight: 1.0e-5         # input weight per N^2 and (N m)^2
-    qp_solver: osqp          # osqp (default, as issue 3 asks) | daqp (exact active-set; see README Benchmarks)
+    qp_solver: daqp          # daqp (default: exact, meets the 1 ms p99 QP target) | osqp (see README Benchmarks)
     placement_velocity_gain: 0.10  # s, k in p_td = p_hip + v T/2 + k (v - v_cmd)
     placement_max_offset: 0.25     # m, foot target clamp around the hip
     placement_lateral_inset: 0.03  # m, foot target shifted toward the body centre line

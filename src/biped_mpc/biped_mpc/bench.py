@@ -260,8 +260,9 @@ def mpc_main(argv: Sequence[str]) -> int:
     p.add_argument("--load", help="replay problems from this .npz instead of recording a walk")
     p.add_argument("--solvers", default=",".join(OTHER_SOLVERS),
                    help="qpsolvers solvers, called cold on the default QP ('' for none)")
-    p.add_argument("--solver", default="osqp",
-                   help="ConvexMpc solver(s), comma-separated: osqp | daqp (MpcConfig.solver; default osqp)")
+    p.add_argument("--solver", default="daqp,osqp",
+                   help="ConvexMpc solver(s), comma-separated: daqp | osqp (MpcConfig.solver; default both, "
+                        "daqp first: the controller's default)")
     p.add_argument("--r-weight", type=float, default=MpcConfig().r_weight,
                    help="MpcConfig.r_weight of the ConvexMpc runs (default %(default)g)")
     p.add_argument("--polishing", action="store_true",

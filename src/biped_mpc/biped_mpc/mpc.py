@@ -60,7 +60,7 @@ class MpcConfig:
     eps_abs: float = 1e-5
     eps_rel: float = 1e-5
     max_iter: int = 4000  # OSQP iterations
-    solver: str = "osqp"  # "osqp" (set up once, update + warm start) | "daqp" (dense active set, cold)
+    solver: str = "daqp"  # "daqp" (dense dual active set, exact, cold) | "osqp" (set up once, update + warm start)
     polishing: bool = False  # OSQP solution polishing
 
     def __post_init__(self) -> None:

@@ -44,7 +44,7 @@ def planner_config(get: Getter) -> PlannerConfig:
         torque_constraint=get("torque_constraint", True, "apply eq. (16) |J^T u| <= tau_max"),
         q_weights=tuple(get("q_weights", DEFAULT_Q, "state weights roll pitch yaw x y z wx wy wz vx vy vz")),
         r_weight=get("r_weight", 1e-5, "input weight"),
-        solver=get("qp_solver", "osqp", "QP solver: osqp (set up once, updated, warm-started) | daqp"),
+        solver=get("qp_solver", "daqp", "QP solver: daqp (exact dual active set) | osqp (set up once, updated, warm-started)"),
     )
     return PlannerConfig(
         mpc=mpc,

@@ -55,8 +55,8 @@ def test_qpsolvers_problem_matches_the_osqp_form(rec):
 
 
 def test_bench_runs_and_solvers_agree(rec, tmp_path):
-    res = bench.run_mpc_bench(rec)
-    assert set(res["solvers"]) >= {"osqp", "daqp", "quadprog"}
+    res = bench.run_mpc_bench(rec, mpc_configs=[MpcConfig(), MpcConfig(solver="osqp")])
+    assert set(res["solvers"]) >= {"daqp in ConvexMpc", "osqp", "daqp", "quadprog"}
     for name, s in res["solvers"].items():
         assert s["n"] >= 119 and s["failures"] == 0, name
         assert 0 < s["p50_ms"] <= s["p99_ms"] <= s["max_ms"], name
@@ -65,6 +65,8 @@ def test_bench_runs_and_solvers_agree(rec, tmp_path):
     assert res["solvers"]["quadprog"]["max_dev"] < 0.1
     # OSQP (eps 1e-5) solves the same problems: its applied first-step wrench is close to the reference
     assert res["solvers"]["osqp"]["p50_dev_u0"] < 2.0
+    # the default (DAQP inside ConvexMpc, exact) agrees with the reference like the other active-set solvers
+    assert res["solvers"]["daqp in ConvexMpc"]["max_dev"] < 0.1
     assert res["mpc_update"]["n"] == 119
     json.dumps(res)  # serialisable as written by --json
 

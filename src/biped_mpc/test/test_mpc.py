@@ -306,4 +306,4 @@ def test_daqp_failure_goes_through_the_fallback(home_legs):
 def test_invalid_solver_is_refused():
     with pytest.raises(ValueError, match="osqp|daqp"):
         MpcConfig(solver="qpoases")
-    assert MpcConfig().solver == "osqp" and MpcConfig().r_weight == 1e-5 and not MpcConfig().polishing
+    assert MpcConfig().solver == "daqp" and MpcConfig().r_weight == 1e-5 and not MpcConfig().polishing
