@@ -11,11 +11,12 @@ subject to, for each step and each stance foot, in the foot's yaw frame:
 and u = 0 for a swing foot (eq. 19's equality, written as bounds l = u = 0). Model 1 applies the friction and
 F_z bounds at each of its toe/heel points; model 2 bounds M_x like M_y.
 
-OSQP solves it by default (MpcConfig.solver "osqp"): the problem structure is set up once, then values are
-updated and the solver warm-started each call. MpcConfig.solver "daqp" solves the same scaled dense QP with
-DAQP (dual active-set, exact up to round-off; rows with lower == upper as equalities, rows free on both
-sides dropped), cold each call. Decision variables are scaled (forces in 100 N, moments in 10 N m) for
-conditioning.
+DAQP solves it by default (MpcConfig.solver "daqp"): the scaled dense QP with DAQP (dual active-set, exact
+up to round-off; rows with lower == upper as equalities, rows free on both sides dropped), cold each call —
+on this QP it is ~4x faster than OSQP and exact (README Benchmarks, `biped bench mpc`). MpcConfig.solver
+"osqp" sets the problem structure up once, then updates values and warm-starts each call (ADMM: its answer
+is within eps of the optimum, its iteration count has a long tail on this ill-conditioned QP).
+Decision variables are scaled (forces in 100 N, moments in 10 N m) for conditioning.
 """
 
 from __future__ import annotations
