@@ -40,7 +40,7 @@ build: $(STAMPS)/venv
 	@touch $(STAMPS)/build
 
 test: setup
-	@source scripts/env.sh && python -m pytest $(PYTEST_ARGS) tests $$(ls -d src/*/test 2>/dev/null)
+	@source scripts/env.sh && BIPED_REQUIRE_INSTALL=1 python -m pytest $(PYTEST_ARGS) tests $$(ls -d src/*/test 2>/dev/null)
 
 demo: setup
 	@scripts/demo.sh

@@ -35,16 +35,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from installed import BIPED, ROOT, requires_install
 
-ROOT = Path(__file__).resolve().parents[1]
-INSTALL = ROOT / "ros2_ws/install"
-EXES = [INSTALL / p for p in ("biped_sim/lib/biped_sim/sim_node", "biped_mpc/lib/biped_mpc/estimator_node",
-                              "biped_mpc/lib/biped_mpc/mpc_node", "biped_mpc/lib/biped_mpc/lowlevel_node",
-                              "biped_bringup/lib/biped_bringup/recorder_node")]
-BIPED = ROOT / ".venv/bin/biped"
 SCENARIOS = ROOT / "tests/scenarios"
-missing = [str(e) for e in EXES + [BIPED] if not e.exists()]
-pytestmark = pytest.mark.skipif(bool(missing), reason=f"not installed yet: {missing}")
+pytestmark = requires_install()
 
 # bad /cmd_vel messages: (vx, vy, wz)
 BAD_CMDS = [(math.nan, 0.0, 0.0), (math.inf, 0.0, 0.0), (0.0, -math.inf, 0.0), (0.0, 0.0, math.nan),

@@ -21,11 +21,12 @@ import uuid
 from pathlib import Path
 
 import pytest
+from installed import requires_install
 
 ROOT = Path(__file__).resolve().parents[1]
 SIM = ROOT / "ros2_ws/install/biped_sim/lib/biped_sim/sim_node"
 
-pytestmark = pytest.mark.skipif(not SIM.exists(), reason="workspace not built (make setup)")
+pytestmark = requires_install(SIM)
 
 # A launcher driven through the API: sim_node, a second sim_node "sim_b", and (with 'stubborn') a process that
 # ignores SIGINT and SIGTERM and has a child in its group.

@@ -26,16 +26,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from installed import BIPED, ROOT, requires_install
 
-ROOT = Path(__file__).resolve().parents[1]
-INSTALL = ROOT / "ros2_ws/install"
-EXES = [INSTALL / p for p in ("biped_sim/lib/biped_sim/sim_node", "biped_mpc/lib/biped_mpc/estimator_node",
-                              "biped_mpc/lib/biped_mpc/mpc_node", "biped_mpc/lib/biped_mpc/lowlevel_node",
-                              "biped_bringup/lib/biped_bringup/recorder_node")]
-BIPED = ROOT / ".venv/bin/biped"
 SCENARIO = ROOT / "tests/scenarios/walk_in_place_1p5.yaml"
-missing = [str(e) for e in EXES + [BIPED] if not e.exists()]
-pytestmark = pytest.mark.skipif(bool(missing), reason=f"not installed yet: {missing}")
+pytestmark = requires_install()
 
 ATOL = 1e-9
 TOPICS = ["/joint_states", "/state_estimate", "/foot_wrenches", "/joint_command", "/sim/events",

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from installed import requires_install
 
 ROOT = Path(__file__).resolve().parents[1]
 RECORDER = ROOT / "ros2_ws/install/biped_bringup/lib/biped_bringup/recorder_node"
@@ -103,7 +104,7 @@ def _stop(p: subprocess.Popen, sig: int = signal.SIGINT, timeout: float = 20.0) 
     return out or ""
 
 
-pytestmark = pytest.mark.skipif(not RECORDER.exists(), reason=f"{RECORDER} not built (run make setup)")
+pytestmark = requires_install(RECORDER)
 
 
 def _publish(duration: float, env: dict[str, str]) -> int:

@@ -18,15 +18,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from installed import BIPED, requires_install
 
-ROOT = Path(__file__).resolve().parents[1]
-INSTALL = ROOT / "ros2_ws/install"
-EXES = [INSTALL / p for p in ("biped_sim/lib/biped_sim/sim_node", "biped_mpc/lib/biped_mpc/estimator_node",
-                              "biped_mpc/lib/biped_mpc/mpc_node", "biped_mpc/lib/biped_mpc/lowlevel_node",
-                              "biped_bringup/lib/biped_bringup/recorder_node")]
-BIPED = ROOT / ".venv/bin/biped"
-missing = [str(e) for e in EXES + [BIPED] if not e.exists()]
-pytestmark = pytest.mark.skipif(bool(missing), reason=f"not installed yet: {missing}")
+pytestmark = requires_install()
 
 # topic -> expected rate in Hz of sim time
 RATES = {"/clock": 1000.0, "/joint_states": 1000.0, "/imu": 1000.0, "/ground_truth/odom": 1000.0,

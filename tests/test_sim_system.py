@@ -18,14 +18,14 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
+from installed import requires_install
 
 ROOT = Path(__file__).resolve().parents[1]
 SIM = ROOT / "ros2_ws/install/biped_sim/lib/biped_sim/sim_node"
 RESPONDER = ROOT / "tests/sim_responder.py"
 PARAMS = ROOT / "src/biped_bringup/config/sim_node.yaml"
 
-pytestmark = pytest.mark.skipif(not SIM.exists(), reason="workspace not built (make setup)")
+pytestmark = requires_install(SIM)
 
 
 def run_sim(tmp_path: Path, mode: str, duration: float, tag: str, *params: str) -> dict:
