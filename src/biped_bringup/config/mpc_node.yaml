@@ -20,6 +20,9 @@
     placement_max_offset: 0.25     # m, foot target clamp around the hip
     placement_lateral_inset: 0.03  # m, foot target shifted toward the body centre line
     placement_ki: 0.1              # m per (m/s s), integral of the velocity error in the placement
+    leg_momentum: true             # predict the legs' angular momentum from the planned foot motion and give
+                                   # the MPC the trunk rotation it causes (biped_mpc/leg_momentum.py)
+    inertia: [0.0443, 0.0535, 0.0214]  # kg m^2, body inertia of the model (paper Table I)
     attitude_ki: 2.0               # 1/s, integral action on roll/pitch (legs' weight is outside the model)
     swing_apex_height: 0.08        # m, apex above the higher of lift-off and touch-down
     swing_apex_phase: 0.4          # swing phase at the apex

@@ -61,7 +61,7 @@ class MpcConfig:
     eps_abs: float = 1e-5
     eps_rel: float = 1e-5
     max_iter: int = 4000  # OSQP iterations
-    solver: str = "daqp"  # "daqp" (dense dual active set, exact, cold) | "osqp" (set up once, update + warm start)
+    solver: str = "daqp"  # "daqp" (dense dual active set, exact, cold) | "osqp" (set up once, warm start)
     polishing: bool = False  # OSQP solution polishing
 
     def __post_init__(self) -> None:
@@ -92,7 +92,9 @@ class MpcProblem:
     x0 (13,) current state; x_ref (k, 13) reference for steps 1..k; contact (k, 2) bool stance table;
     r_feet (k, 2, 3) m, foot point minus CoM per step (step 0 from the current state, later ones from the
     reference, eq. 13's exception); foot_yaw (k, 2) rad; leg_jacobians (2, 6, 5) current foot Jacobians for
-    the torque constraint (None: no torque rows); yaw_avg rad, average reference yaw for A.
+    the torque constraint (None: no torque rows); yaw_avg rad, average reference yaw for A; disturbance
+    (k, 13) or None, a known state increment per step the model's inputs do not cause (the planner's swing-
+    leg momentum, biped_mpc.leg_momentum), added to the prediction: X = A_qp x0 + B_qp U + D_qp (eq. 17 + D).
     """
 
     x0: np.ndarray
@@ -102,6 +104,7 @@ class MpcProblem:
     foot_yaw: np.ndarray
     leg_jacobians: np.ndarray | None
     yaw_avg: float
+    disturbance: np.ndarray | None = None  # (k, 13) known increments d_i: x_{i+1} = A x_i + B_i u_i + d_i
 
 
 @dataclass
@@ -255,6 +258,7 @@ class ConvexMpc:
         for step in range(k):
             power = a_d @ power
             a_qp[step * n:(step + 1) * n] = power
+        self._a_d = a_d
         # block (i, j) = A^(i-j) B_j for j <= i
         for j in range(k):
             block = b_steps[j]
@@ -271,7 +275,13 @@ class ConvexMpc:
         y = prob.x_ref.reshape(-1)
         bq = b_qp * self.q_diag[:, None]
         h = 2.0 * (b_qp.T @ bq + np.diag(self.r_diag))  # eq. (20)
-        f = 2.0 * bq.T @ (a_qp @ prob.x0 - y)  # eq. (21)
+        free = a_qp @ prob.x0  # the prediction without inputs (eq. 17) ...
+        if prob.disturbance is not None:  # ... plus the known increments, D_i = A D_(i-1) + d_i
+            d_acc = np.zeros(N_STATE)
+            for step, d in enumerate(np.asarray(prob.disturbance, float)):
+                d_acc = self._a_d @ d_acc + d
+                free[step * N_STATE:(step + 1) * N_STATE] += d_acc
+        f = 2.0 * bq.T @ (free - y)  # eq. (21)
         c, lo, hi = self._constraint_matrix(prob.foot_yaw, prob.leg_jacobians, prob.contact)
         s = self.scale
         return h * np.outer(s, s), f * s, c * s[None, :], lo, hi

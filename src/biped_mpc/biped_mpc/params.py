@@ -44,7 +44,8 @@ def planner_config(get: Getter) -> PlannerConfig:
         torque_constraint=get("torque_constraint", True, "apply eq. (16) |J^T u| <= tau_max"),
         q_weights=tuple(get("q_weights", DEFAULT_Q, "state weights roll pitch yaw x y z wx wy wz vx vy vz")),
         r_weight=get("r_weight", 1e-5, "input weight"),
-        solver=get("qp_solver", "daqp", "QP solver: daqp (exact dual active set) | osqp (set up once, updated, warm-started)"),
+        inertia=tuple(get("inertia", [0.0443, 0.0535, 0.0214], "kg m^2, body-frame diagonal inertia")),
+        solver=get("qp_solver", "daqp", "QP solver: daqp (exact dual active set) | osqp (warm-started ADMM)"),
     )
     return PlannerConfig(
         mpc=mpc,
@@ -58,6 +59,7 @@ def planner_config(get: Getter) -> PlannerConfig:
         height=get("height", 0.50, "m, trunk height above the stance feet"),
         placement_ki=get("placement_ki", 0.1, "m/(m/s s), integral of the velocity error in the placement"),
         attitude_ki=get("attitude_ki", 2.0, "1/s, integral action on roll and pitch"),
+        leg_momentum=get("leg_momentum", True, "MPC knows the trunk rotation the planned leg motion causes"),
     )
 
 

@@ -5,26 +5,28 @@ Every MPC tick (30 ms of sim time) `update()` takes the state estimate, the filt
 the first step's foot wrenches and the swing timing/targets for the low-level controller.
 
 Reference (Section III-B): over the horizon i = 1..k, yaw_i = yaw_des + wz i dt (yaw_des the yaw-rate command
-integrated, clamped to 0.3 rad from the yaw), v_i = R_z(yaw_i) [vx, vy, 0],
-p_i = p_des + sum v dt in x, y with p_des the
-command integrated over time (clamped to 0.1 m from p) or, while standing (every step of the horizon in
-double stance), the centre of the two feet (after a walk the integrated command can lie outside them); z_i = ground + height where ground is the mean height
-of the scheduled stance feet
-as estimated from kinematics (blind: no terrain map); roll/pitch from the posture command plus an integral
-of the roll/pitch error (the legs' weight, absent from the model, otherwise leaves a steady offset); omega_i
-= [0, 0, wz].
+integrated, clamped to 0.3 rad from the yaw), v_i = R_z(yaw_i) [vx, vy, 0], p_i = p_des + sum v dt in x, y
+with p_des the command integrated over time (clamped to 0.1 m from p) or, while standing (every step of the
+horizon in double stance), the centre of the two feet (after a walk the integrated command can lie outside
+them); z_i = ground + height where ground is the mean height of the scheduled stance feet as estimated from
+kinematics (blind: no terrain map); roll/pitch from the posture command plus an integral of the roll/pitch
+error (the legs' weight, absent from the model, otherwise leaves a steady offset); omega_i = [0, 0, wz].
+The legs' planned motion enters the MPC as a known disturbance of the trunk's angular velocity
+(biped_mpc.leg_momentum, PlannerConfig.leg_momentum).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
 from biped_gait.gait import GaitScheduler, make_pattern
-from biped_gait.swing import FootPlacementConfig, SwingConfig, foot_placement
+from biped_gait.swing import FootPlacementConfig, SwingConfig, foot_placement, swing_trajectory
 
 from biped_mpc.dynamics import rot_z
 from biped_mpc.kinematics import LEGS, BipedKinematics
+from biped_mpc.leg_momentum import LegMomentumModel, leg_angular_momentum, omega_increments
 from biped_mpc.mpc import ConvexMpc, MpcConfig, MpcProblem, MpcResult
 from biped_mpc.state import BodyEstimate, Plan, rot_to_rpy, yaw_of
 
@@ -47,6 +49,9 @@ class PlannerConfig:
     # the legs' mass the model ignores), which a proportional placement gain alone leaves as a speed deficit
     placement_ki: float = 0.1  # m per (m/s s)
     placement_int_limit: float = 0.08  # m
+    # predict the legs' angular momentum over the horizon from the planned foot motion and give the MPC the
+    # trunk rotation it causes as a known disturbance (biped_mpc.leg_momentum; the model ignores the legs)
+    leg_momentum: bool = True
 
     def __post_init__(self) -> None:
         make_pattern(self.gait, self.cycle_time)
@@ -71,6 +76,9 @@ class LocomotionPlanner:
         self.yaw_des: float | None = None  # rad, heading integrated from the yaw-rate command
         self._last_t: float | None = None
         self.last_result: MpcResult | None = None
+        self.momentum = LegMomentumModel(kinematics)
+        self.liftoff = np.zeros((2, 3))  # m, each foot's position last seen in stance (its swing's start)
+        self._flight_swing = dataclasses.replace(cfg.swing, land_early=0.0)  # as the low level: hop/run
 
     def request_gait(self, name: str, t: float) -> None:
         self.gait.request(name, t)
@@ -160,7 +168,12 @@ class LocomotionPlanner:
                 r_feet[i, f] = foot - p_c
                 foot_yaw[i, f] = td_yaw[f] if landed else foot_yaw_now[f]
         jac = np.array([legs[leg].jacobian for leg in LEGS]) if cfg.mpc.torque_constraint else None
-        prob = MpcProblem(x0, x_ref, contact, r_feet, foot_yaw, jac, float(np.mean(yaws)))
+        for f in range(2):
+            if stance_now[f]:
+                self.liftoff[f] = feet[f]
+        disturbance = self._leg_momentum_disturbance(t, est, legs, x_ref, touchdown, swing_start, swing_dur,
+                                                     float(np.mean(yaws))) if cfg.leg_momentum else None
+        prob = MpcProblem(x0, x_ref, contact, r_feet, foot_yaw, jac, float(np.mean(yaws)), disturbance)
         result = self.mpc.solve(prob)
         self.last_result = result
         return Plan(tick=int(round(t * 1000)), wrenches=result.wrenches, mpc_contact=contact[0].copy(),
@@ -168,3 +181,38 @@ class LocomotionPlanner:
                     swing_duration=swing_dur, touchdown=touchdown, touchdown_yaw=td_yaw,
                     apex_height=cfg.swing.apex_height, horizon_contact=contact, cycle_time=cfg.cycle_time,
                     foot_yaw=foot_yaw_now)
+
+    def _leg_momentum_disturbance(self, t: float, est: BodyEstimate, legs: dict, x_ref: np.ndarray,
+                                  touchdown: np.ndarray, swing_start: np.ndarray, swing_dur: np.ndarray,
+                                  yaw_avg: float) -> np.ndarray:
+        """(k, 13) known increments of the MPC state: the trunk's angular-velocity change over each step
+        caused by the legs' planned motion (biped_mpc.leg_momentum). A swing is the current or next one of
+        the leg (liftoff -> touchdown target); the following one (within the horizon) is assumed to repeat
+        it one stride ahead."""
+        cfg, k, dt = self.cfg, self.cfg.mpc.horizon, self.cfg.mpc.dt
+        swing_cfg = self._flight_swing if self.gait.pattern.name in ("hop", "run") else cfg.swing
+        cycle = self.gait.pattern.cycle_time
+        rel = np.zeros((k + 1, 2, 3))
+        for i in range(k + 1):
+            ti = t + i * dt
+            ref = x_ref[max(i - 1, 0)]
+            p_c, v_c, w_c = ref[3:6], ref[9:12], ref[6:9]
+            for f, leg in enumerate(LEGS):
+                p_foot, v_foot = legs[leg].foot_pos, np.zeros(3)
+                if swing_dur[f] > 0:
+                    p0, p1, s0 = self.liftoff[f], touchdown[f], swing_start[f]
+                    if ti >= s0 + cycle:  # the next swing: one stride further on
+                        stride = touchdown[f] - self.liftoff[f]
+                        p0, p1, s0 = touchdown[f], touchdown[f] + stride, s0 + cycle
+                    if s0 <= ti < s0 + swing_dur[f]:
+                        p_foot, v_foot = swing_trajectory(p0, p1, (ti - s0) / swing_dur[f],
+                                                          float(swing_dur[f]), swing_cfg)
+                    elif ti >= s0 + swing_dur[f]:
+                        p_foot = p1
+                rel[i, f] = v_foot - (v_c + np.cross(w_c, p_foot - p_c))
+        ag = self.momentum.centroidal_legs(est.position, est.quat, est.q)
+        jacs = np.array([legs[leg].jacobian for leg in LEGS])
+        h = leg_angular_momentum(ag, jacs, self.momentum.cols, rel)
+        d = np.zeros((k, 13))
+        d[:, 6:9] = omega_increments(h, self.momentum.composite_inertia)
+        return d

@@ -89,7 +89,7 @@ def command_at(t: float) -> tuple[str, np.ndarray]:
 def _copy_problem(p: MpcProblem) -> MpcProblem:
     return MpcProblem(np.array(p.x0), np.array(p.x_ref), np.array(p.contact), np.array(p.r_feet),
                       np.array(p.foot_yaw), None if p.leg_jacobians is None else np.array(p.leg_jacobians),
-                      float(p.yaw_avg))
+                      float(p.yaw_avg), None if p.disturbance is None else np.array(p.disturbance))
 
 
 def record_walk(n: int, progress: bool = False) -> Recording:
@@ -152,6 +152,7 @@ def save(path: str, rec: Recording) -> None:
         contact=np.array([p.contact for p in ps]), r_feet=np.array([p.r_feet for p in ps]),
         foot_yaw=np.array([p.foot_yaw for p in ps]), yaw_avg=np.array([p.yaw_avg for p in ps]),
         leg_jacobians=np.array([p.leg_jacobians for p in ps]) if has_j else np.zeros(0),
+        disturbance=np.array([p.disturbance for p in ps]) if ps[0].disturbance is not None else np.zeros(0),
         live=np.c_[rec.live_solve_ms, rec.live_update_ms, rec.live_iterations, rec.live_success],
         falls=rec.falls, sim_seconds=rec.sim_seconds)
 
@@ -160,8 +161,10 @@ def load(path: str) -> Recording:
     z = np.load(path)
     n = len(z["x0"])
     jac = z["leg_jacobians"]
+    dist = z["disturbance"] if "disturbance" in z.files else np.zeros(0)
     ps = [MpcProblem(z["x0"][i], z["x_ref"][i], z["contact"][i], z["r_feet"][i], z["foot_yaw"][i],
-                     jac[i] if jac.size else None, float(z["yaw_avg"][i])) for i in range(n)]
+                     jac[i] if jac.size else None, float(z["yaw_avg"][i]), dist[i] if dist.size else None)
+          for i in range(n)]
     live = z["live"]
     return Recording(ps, live[:, 0], live[:, 1], live[:, 2].astype(int), live[:, 3].astype(bool),
                      int(z["falls"]), float(z["sim_seconds"]))

@@ -307,3 +307,36 @@ def test_invalid_solver_is_refused():
     with pytest.raises(ValueError, match="osqp|daqp"):
         MpcConfig(solver="qpoases")
     assert MpcConfig().solver == "daqp" and MpcConfig().r_weight == 1e-5 and not MpcConfig().polishing
+
+
+@pytest.mark.parametrize("name", ["stand", "walk"])
+def test_known_disturbance_enters_the_cost_as_in_a_rollout(home_legs, name):
+    """With a known disturbance d (k, 13) the QP's cost 1/2 z'Hz + f'z equals, up to a constant, the tracking
+    cost of the rollout x_(i+1) = A x_i + B_i u_i + d_i: checked on the difference between two input
+    sequences, which removes the constant."""
+    cfg = MpcConfig()
+    mpc = ConvexMpc(cfg)
+    prob = build(home_legs, cfg, name)
+    rng = np.random.default_rng(3)
+    prob.disturbance = np.zeros((cfg.horizon, N_STATE))
+    prob.disturbance[:, 6:9] = rng.normal(scale=2.0, size=(cfg.horizon, 3))  # rad/s per step
+    h, f, _, _, _ = mpc.qp_matrices(prob)
+    mats = step_matrices(mpc, prob)
+    q = np.diag(mpc.q_diag[:N_STATE])
+
+    def rollout_cost(u: np.ndarray) -> float:
+        x, cost = prob.x0.copy(), float(u.reshape(-1) @ (mpc.r_diag * u.reshape(-1)))
+        for step, (ad, bd) in enumerate(mats):
+            x = ad @ x + bd @ u[step] + prob.disturbance[step]
+            e = x - prob.x_ref[step]
+            cost += float(e @ q @ e)
+        return cost
+
+    def qp_cost(u: np.ndarray) -> float:
+        z = u.reshape(-1) / mpc.scale
+        return float(0.5 * z @ h @ z + f @ z)
+
+    u1, u2 = (rng.normal(scale=20.0, size=(cfg.horizon, mpc.nu)) for _ in range(2))
+    np.testing.assert_allclose(qp_cost(u1) - qp_cost(u2), rollout_cost(u1) - rollout_cost(u2), rtol=1e-8)
+    no_d = build(home_legs, cfg, name)
+    assert not np.allclose(mpc.qp_matrices(no_d)[1], f)  # the disturbance does change the QP

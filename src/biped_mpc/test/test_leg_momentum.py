@@ -1,0 +1,74 @@
+"""The legs' angular momentum model (biped_mpc.leg_momentum) against MuJoCo, with the robot in free flight."""
+
+import mujoco
+import numpy as np
+import pytest
+from biped_mpc.kinematics import LEGS, BipedKinematics
+from biped_mpc.leg_momentum import LegMomentumModel, leg_angular_momentum, omega_increments
+
+from biped_sim import robot_model
+
+
+@pytest.fixture(scope="module")
+def flight():
+    """The robot 1 m up without gravity, legs driven by hip-pitch and knee torques for 60 ms (no contact)."""
+    model, data, r = robot_model.load()
+    model.opt.gravity[:] = 0.0
+    data.qpos[r.root_pos.start + 2] += 1.0
+    mujoco.mj_forward(model, data)
+    samples = []
+    for _ in range(60):
+        tau = np.zeros(model.nu)
+        tau[[2, 7]] = (8.0, -6.0)  # left hip pitch forward, right backward: pitch and yaw reactions
+        tau[[3, 8]] = (-5.0, 5.0)
+        data.ctrl[:] = tau
+        mujoco.mj_step(model, data)
+        rot = data.xmat[r.trunk_id].reshape(3, 3)
+        samples.append((data.qpos[r.root_pos].copy(), data.qpos[r.root_quat].copy(),
+                        data.qpos[r.qpos_idx].copy(), data.qvel[r.qvel_idx].copy(),
+                        rot @ data.qvel[r.root_angvel]))
+    return samples
+
+
+def test_composite_momentum_is_conserved_in_flight(flight):
+    """h = I_c omega + h_legs is constant in free flight although the trunk turns at several rad/s (to 3 %:
+    the rotors' armature, 0.005 kg m^2 per joint in the MJCF, carries momentum Pinocchio's model does not)."""
+    lm = LegMomentumModel(BipedKinematics())
+    h = []
+    for pos, quat, q, dq, omega in flight:
+        ag = lm.centroidal_legs(pos, quat, q)
+        h.append(lm.composite_inertia @ omega + ag @ dq)
+    h = np.array(h)
+    omegas = np.array([s[4] for s in flight])
+    assert np.abs(omegas).max() > 1.0  # the legs really turned the trunk
+    assert np.abs(h - h[0]).max() < 0.03 * np.abs(lm.composite_inertia @ omegas.T).max()
+
+
+def test_predicted_trunk_rotation_from_foot_velocities(flight):
+    """omega_increments from the feet's twists relative to the trunk (through J^+ and A_G at each end of the
+    flight) predicts the trunk's angular-velocity change over the flight within 10 %."""
+    kin = BipedKinematics()
+    lm = LegMomentumModel(kin)
+    h = []
+    for pos, quat, q, dq, _ in (flight[0], flight[-1]):
+        legs = kin.update(pos, quat, q)
+        jacs = np.array([legs[leg].jacobian for leg in LEGS])
+        twist = np.array([legs[leg].jacobian @ dq[kin.leg_columns(leg)] for leg in LEGS])[None]  # (1, 2, 6)
+        ag = lm.centroidal_legs(pos, quat, q)
+        h.append(leg_angular_momentum(ag, jacs, lm.cols, twist)[0])
+    d_omega = omega_increments(np.array(h), lm.composite_inertia)[0]
+    actual = flight[-1][4] - flight[0][4]
+    assert np.linalg.norm(actual) > 1.0
+    assert np.linalg.norm(d_omega - actual) < 0.1 * np.linalg.norm(actual)
+
+
+def test_momentum_of_planned_foot_velocities_is_linear_and_zero_at_rest():
+    rng = np.random.default_rng(0)
+    jacs = rng.normal(size=(2, 6, 5))
+    ag = rng.normal(size=(3, 10))
+    cols = [np.arange(5), np.arange(5, 10)]
+    v = rng.normal(size=(4, 2, 3))
+    h = leg_angular_momentum(ag, jacs, cols, v)
+    np.testing.assert_allclose(leg_angular_momentum(ag, jacs, cols, 2 * v), 2 * h)
+    np.testing.assert_allclose(leg_angular_momentum(ag, jacs, cols, np.zeros((1, 2, 3))), 0.0)
+    assert omega_increments(np.vstack([h, h[-1:]]), np.eye(3))[-1] == pytest.approx(np.zeros(3))
