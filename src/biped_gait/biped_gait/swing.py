@@ -13,6 +13,8 @@ smoothstep (or a quintic, minimum-jerk) blend — the cubic's lower peak speed k
 (peak at s = `apex_phase`),
 which lifts the toe before it moves forward much, then descends onto z1 with zero vertical velocity at
 touch-down. The cubic keeps the peak vertical foot speed (and so the knee speed) 20 % below a quintic's.
+`swing_acceleration` is the same curve's second derivative (m/s^2), the low level's inverse-dynamics
+feedforward.
 """
 
 from __future__ import annotations
@@ -41,16 +43,20 @@ def foot_placement(hip_at_touchdown: np.ndarray, velocity: np.ndarray, velocity_
     return np.array([hip_at_touchdown[0] + offset[0], hip_at_touchdown[1] + offset[1], liftoff_z])
 
 
-def _cubic(s: float) -> tuple[float, float]:
-    """Smoothstep blend b(s) = 3 s^2 - 2 s^3 and db/ds: peak speed 1.5x the mean (the quintic's is 1.875x)."""
-    s = min(max(s, 0.0), 1.0)
-    return 3 * s**2 - 2 * s**3, 6 * s - 6 * s**2
+def _cubic(s: float) -> tuple[float, float, float]:
+    """Smoothstep blend b(s) = 3 s^2 - 2 s^3, db/ds and d2b/ds2: peak speed 1.5x the mean (the quintic's is
+    1.875x). Outside [0, 1] the blend holds its end value (zero derivatives)."""
+    if s <= 0.0 or s >= 1.0:
+        return (0.0 if s <= 0.0 else 1.0), 0.0, 0.0
+    return 3 * s**2 - 2 * s**3, 6 * s - 6 * s**2, 6 - 12 * s
 
 
-def _quintic(s: float) -> tuple[float, float]:
-    """Minimum-jerk blend b(s) and its derivative db/ds, s in [0, 1]."""
-    s = min(max(s, 0.0), 1.0)
-    return 10 * s**3 - 15 * s**4 + 6 * s**5, 30 * s**2 - 60 * s**3 + 30 * s**4
+def _quintic(s: float) -> tuple[float, float, float]:
+    """Minimum-jerk blend b(s), db/ds and d2b/ds2, s in [0, 1]."""
+    if s <= 0.0 or s >= 1.0:
+        return (0.0 if s <= 0.0 else 1.0), 0.0, 0.0
+    return (10 * s**3 - 15 * s**4 + 6 * s**5, 30 * s**2 - 60 * s**3 + 30 * s**4,
+            60 * s - 180 * s**2 + 120 * s**3)
 
 
 @dataclass(frozen=True)
@@ -75,21 +81,37 @@ def swing_trajectory(p0: np.ndarray, p1: np.ndarray, phase: float, duration: flo
     """Desired foot position (3,) m and velocity (3,) m/s at swing `phase` in [0, 1] of `duration` s.
 
     The trajectory is run over the first (1 - land_early) of the swing and then holds p1."""
+    pos, vel, _acc = _swing(p0, p1, phase, duration, cfg)
+    return pos, vel
+
+
+def swing_acceleration(p0: np.ndarray, p1: np.ndarray, phase: float, duration: float,
+                       cfg: SwingConfig) -> np.ndarray:
+    """Desired foot acceleration (3,) m/s^2 of `swing_trajectory` at the same arguments (zero once on p1)."""
+    return _swing(p0, p1, phase, duration, cfg)[2]
+
+
+def _swing(p0: np.ndarray, p1: np.ndarray, phase: float, duration: float,
+           cfg: SwingConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Position (3,) m, velocity (3,) m/s and acceleration (3,) m/s^2 of the swing curve."""
     apex = cfg.apex_height * min(1.0, duration / cfg.apex_reference_duration)
     span = 1.0 - cfg.land_early
     phase = min(phase / span, 1.0)
     duration = duration * span
-    b, db = _cubic(phase) if cfg.horizontal_blend == "cubic" else _quintic(phase)
+    b, db, ddb = _cubic(phase) if cfg.horizontal_blend == "cubic" else _quintic(phase)
     pos = p0 + (p1 - p0) * b
     vel = (p1 - p0) * db / duration
+    acc = (p1 - p0) * ddb / duration**2
     top = max(p0[2], p1[2]) + apex
     a = cfg.apex_phase
     if phase < a:
-        bz, dbz = _cubic(phase / a)
+        bz, dbz, ddbz = _cubic(phase / a)
         pos[2] = p0[2] + (top - p0[2]) * bz
         vel[2] = (top - p0[2]) * dbz / (a * duration)
+        acc[2] = (top - p0[2]) * ddbz / (a * duration) ** 2
     else:
-        bz, dbz = _cubic((phase - a) / (1 - a))
+        bz, dbz, ddbz = _cubic((phase - a) / (1 - a))
         pos[2] = top + (p1[2] - top) * bz
         vel[2] = (p1[2] - top) * dbz / ((1 - a) * duration)
-    return pos, vel
+        acc[2] = (p1[2] - top) * ddbz / ((1 - a) * duration) ** 2
+    return pos, vel, acc

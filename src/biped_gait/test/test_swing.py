@@ -84,3 +84,21 @@ def test_bad_configs_refused():
         SwingConfig(apex_phase=0.95)
     with pytest.raises(ValueError):
         FootPlacementConfig(max_offset=0.0)
+
+
+@pytest.mark.parametrize("blend", ["cubic", "quintic"])
+def test_acceleration_is_the_velocity_derivative(blend):
+    """swing_acceleration is d/dt of swing_trajectory's velocity (central differences, away from the kinks of
+    z at the apex and of the land-early hold)."""
+    from biped_gait.swing import swing_acceleration
+
+    cfg = SwingConfig(horizontal_blend=blend)
+    h = 1e-6
+    for phase in np.linspace(0.02, 0.85, 30):
+        if abs(phase / (1 - cfg.land_early) - cfg.apex_phase) < 0.01:
+            continue
+        a = swing_acceleration(P0, P1, phase, DUR, cfg)
+        v0 = swing_trajectory(P0, P1, phase - h, DUR, cfg)[1]
+        v1 = swing_trajectory(P0, P1, phase + h, DUR, cfg)[1]
+        np.testing.assert_allclose(a, (v1 - v0) / (2 * h * DUR), rtol=1e-5, atol=1e-4)
+    np.testing.assert_allclose(swing_acceleration(P0, P1, 0.95, DUR, cfg), 0.0)  # holding the target

@@ -6,6 +6,9 @@ are (10,) in model order (left_hip_yaw ... right_ankle). Leg Jacobians are (6, 5
 the
 foot site in the world-aligned frame, columns the leg's own five joints (the trunk held fixed), which is the
 map of equations (22)-(23) and (25)-(27) of Li & Nguyen.
+`leg_dynamics()` gives a leg's joint-space mass matrix M_ll (5, 5), its Coriolis + gravity torques h_l (5,)
+and the foot's velocity-product acceleration dJ/dt dq (6,) [linear; angular] (the trunk's acceleration taken
+as zero), for the swing inverse-dynamics feedforward.
 """
 
 from __future__ import annotations
@@ -63,6 +66,8 @@ class BipedKinematics:
         self.mass = float(sum(self.model.inertias[i].mass for i in range(self.model.njoints)))
         self._q = pin.neutral(self.model)
         self._v = np.zeros(self.model.nv)
+        self._dyn_valid = False  # crba / nonLinearEffects of the current configuration computed
+        self._h = np.zeros(self.model.nv)
 
     def _site_frame_id(self, name: str) -> int:
         for i, f in enumerate(self.model.frames):
@@ -95,6 +100,7 @@ class BipedKinematics:
         if dq is not None:
             self._v[6:] = dq
         model, data = self.model, self.data
+        self._dyn_valid = False
         pin.forwardKinematics(model, data, self._q, self._v)
         pin.updateFramePlacements(model, data)
         pin.computeJointJacobians(model, data, self._q)
@@ -115,3 +121,22 @@ class BipedKinematics:
                 heel_pos=data.oMf[self._frame[f"{leg}_heel"]].translation.copy(),
             )
         return out
+
+    def _dynamics(self) -> None:
+        if not self._dyn_valid:
+            pin.crba(self.model, self.data, self._q)  # upper triangle of data.M
+            self.data.M[:] = np.triu(self.data.M) + np.triu(self.data.M, 1).T
+            self._h[:] = pin.nonLinearEffects(self.model, self.data, self._q, self._v)
+            self._dyn_valid = True
+
+    def leg_dynamics(self, leg: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """M_ll (5, 5) kg m^2, h_l (5,) N m and the foot point's dJ/dt dq (6,) (m/s^2, rad/s^2; world axes) of
+        the leg at the configuration of the last `update()`, the trunk's acceleration taken as zero:
+            M_ll ddq_l + h_l = tau_l,   a_foot = J ddq_l + dJ/dt dq."""
+        self._dynamics()
+        cols = self._leg_cols[leg]
+        model, data = self.model, self.data
+        pin.forwardKinematics(model, data, self._q, self._v, np.zeros(model.nv))
+        bias = pin.getFrameClassicalAcceleration(model, data, self._frame[f"{leg}_foot"],
+                                                 pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).vector
+        return data.M[np.ix_(cols, cols)].copy(), self._h[cols].copy(), bias.copy()

@@ -6,7 +6,12 @@ configuration.
 Swing leg (eq. 25-27): F = Kp (p_d - p) + Kd (v_d - v) on the foot point, plus a PD on the foot's pitch and
 yaw
 (the leg's 5 joints are one more than the 3 of a point foot: without it the ankle and hip yaw would be limp),
-tau = J_v^T F + J_w^T M. Torques are clamped to +-tau_max and are always finite.
+tau = J_v^T F + J_w^T M, plus the inverse-dynamics feedforward of the swing curve (gain k_ff)
+    tau_ff = k_ff M_ll ddq_d + h_l,   ddq_d = J5^+ ([a_d; 0; 0] - dJ5/dt dq)
+(M_ll, h_l the leg's mass matrix and Coriolis + gravity torques, a_d (3,) the swing curve's acceleration, J5
+the foot's linear rows and its pitch and yaw rows, J5^+ a damped pseudo-inverse), so that the PD does not lag
+the 0.15 s swing at high speed (PD alone: at 2 m/s walking the foot was still 3 cm up at the scheduled
+touch-down and hit the ground 14 ms late at 2.3 m/s). Torques are clamped to +-tau_max and are always finite.
 A swing joint faster than `soft_speed_limit` is braked by `speed_brake` times the excess, which keeps the
 swing legs under the actuators' 21 rad/s at higher walking speeds.
 Safe mode (watchdog: stale plan or stale state, or any non-finite input): joint damping tau = -d dq.
@@ -18,9 +23,9 @@ import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
-from biped_gait.swing import SwingConfig, swing_trajectory
+from biped_gait.swing import SwingConfig, swing_acceleration, swing_trajectory
 
-from biped_mpc.kinematics import LEGS, BipedKinematics
+from biped_mpc.kinematics import LEGS, BipedKinematics, LegState
 from biped_mpc.state import BodyEstimate, Plan
 
 
@@ -35,6 +40,8 @@ class LowLevelConfig:
     soft_speed_limit: float = 15.0  # rad/s: swing joints faster than this are braked ...
     speed_brake: float = 5.0  # N m s/rad ... by this damping on the excess (actuator limit 21 rad/s)
     max_plan_age: int = 90  # ticks (3 MPC periods of 30 ms) before the safe mode
+    swing_feedforward: float = 1.0  # k_ff, gain of the swing leg's inverse-dynamics feedforward (0: PD only)
+    feedforward_damping: float = 0.05  # damping of the pseudo-inverse J5^+ (near a straight knee)
     swing: SwingConfig = SwingConfig()
 
     def __post_init__(self) -> None:
@@ -82,13 +89,16 @@ class LowLevelController:
             if swinging[i]:
                 if not self.was_swing[i]:
                     self.liftoff[i] = ls.foot_pos
-                p_d, v_d = swing_trajectory(self.liftoff[i], plan.touchdown[i], float(phases[i]),
-                                            float(plan.swing_duration[i]), self._swing_cfg(plan.gait))
+                swing_args = (self.liftoff[i], plan.touchdown[i], float(phases[i]),
+                              float(plan.swing_duration[i]), self._swing_cfg(plan.gait))
+                p_d, v_d = swing_trajectory(*swing_args)
                 self.desired_foot[i] = p_d
                 force = (np.array(cfg.kp_swing) * (p_d - ls.foot_pos)
                          + np.array(cfg.kd_swing) * (v_d - ls.foot_vel))
                 moment = self._foot_orientation_moment(ls.foot_rot, ls.foot_omega, plan.touchdown_yaw[i])
                 tau_leg = ls.jacobian[:3].T @ force + ls.jacobian[3:].T @ moment
+                if cfg.swing_feedforward > 0:
+                    tau_leg = tau_leg + self._swing_feedforward(leg, ls, swing_acceleration(*swing_args))
                 dq_leg = est.dq[self.cols[i]]  # speed governor: brake joints nearing the actuator limit
                 excess = np.maximum(np.abs(dq_leg) - cfg.soft_speed_limit, 0.0)
                 tau_leg = tau_leg - cfg.speed_brake * np.sign(dq_leg) * excess
@@ -103,6 +113,18 @@ class LowLevelController:
             self.mode = self.MODE_SAFE
             return self.safe_torques(est.dq)
         return np.clip(tau, -cfg.torque_limit, cfg.torque_limit)
+
+    def _swing_feedforward(self, leg: str, ls: LegState, acc: np.ndarray) -> np.ndarray:
+        """(5,) N m: k_ff M_ll ddq_d + h_l for the foot acceleration acc (3,) m/s^2, foot not rotating."""
+        m_ll, h_l, bias = self.kin.leg_dynamics(leg)
+        x_axis = ls.foot_rot[:, 0]
+        yaw = np.arctan2(x_axis[1], x_axis[0])
+        lateral = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
+        j5 = np.vstack([ls.jacobian[:3], lateral @ ls.jacobian[3:], ls.jacobian[5]])  # (5, 5)
+        task = np.concatenate([acc - bias[:3], [-lateral @ bias[3:], -bias[5]]])
+        lam2 = self.cfg.feedforward_damping ** 2
+        ddq = j5.T @ np.linalg.solve(j5 @ j5.T + lam2 * np.eye(5), task)
+        return self.cfg.swing_feedforward * (m_ll @ ddq) + h_l
 
     def _swing_cfg(self, gait: str) -> SwingConfig:
         """Gaits with flight phases (hop, run) land on time: landing early would eat the flight."""

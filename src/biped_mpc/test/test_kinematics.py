@@ -104,3 +104,43 @@ def test_home_pose_feet_under_hips(setup):
         np.testing.assert_allclose(ls.foot_pos[:2], ls.hip_pos[:2], atol=1e-6)
         np.testing.assert_allclose(ls.foot_rot, np.eye(3), atol=1e-6)  # foot flat at home
     assert legs["left"].foot_pos[1] == pytest.approx(-legs["right"].foot_pos[1], abs=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_leg_dynamics_match_mujoco(setup, seed):
+    """M_ll (with the joints' armature) and h_l against MuJoCo's mass matrix and bias forces; dJ/dt dq of the
+    foot point against a finite difference of J(q) dq along dq (the joints only moving, no acceleration).
+    The trunk's linear velocity is zero here: MuJoCo's free-joint acceleration is the world acceleration of
+    the origin, Pinocchio's the spatial one (they differ by omega x v), so "trunk not accelerating" differs
+    between the two by that term."""
+    model, data, r, kin = setup
+    rng = np.random.default_rng(10 + seed)
+    qpos, qvel = random_state(model, r, rng)
+    qvel[r.root_linvel] = 0.0
+    data.qpos[:] = qpos
+    data.qvel[:] = qvel
+    mujoco.mj_forward(model, data)
+    full = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, full)
+    rot = data.xmat[r.trunk_id].reshape(3, 3)
+    args = (qpos[r.root_pos], qpos[r.root_quat], qpos[r.qpos_idx], qvel[r.root_linvel],
+            rot @ qvel[r.root_angvel], qvel[r.qvel_idx])
+    kin.update(*args)
+    for i, leg in enumerate(LEGS):
+        cols = r.qvel_idx[5 * i:5 * i + 5]
+        m_ll, h_l, bias = kin.leg_dynamics(leg)
+        np.testing.assert_allclose(m_ll, full[np.ix_(cols, cols)], atol=1e-9)
+        np.testing.assert_allclose(h_l, data.qfrc_bias[cols], atol=1e-8)
+    # finite difference with the trunk at rest and only the joints moving
+    dq = rng.normal(size=10)
+    eps = 1e-6
+    q0 = qpos[r.qpos_idx]
+    base = (qpos[r.root_pos], qpos[r.root_quat])
+    for leg in LEGS:
+        kin.update(*base, q0, np.zeros(3), np.zeros(3), dq)
+        _m, _h, bias = kin.leg_dynamics(leg)
+        v0 = kin.update(*base, q0 - eps * dq, np.zeros(3), np.zeros(3), dq)[leg]
+        v1 = kin.update(*base, q0 + eps * dq, np.zeros(3), np.zeros(3), dq)[leg]
+        np.testing.assert_allclose(bias[:3], (v1.foot_vel - v0.foot_vel) / (2 * eps), atol=1e-5)
+        np.testing.assert_allclose(bias[3:], (v1.foot_omega - v0.foot_omega) / (2 * eps), atol=1e-5)
+

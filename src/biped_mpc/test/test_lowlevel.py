@@ -179,11 +179,12 @@ def test_stale_plan_safe_mode_and_recovery(home):
 
 
 def test_swing_leg_pd(home):
-    """A swing leg at rest at its liftoff point gets (almost) nothing; mid-swing, tau = J_v^T Kp (p_d - p)."""
+    """A swing leg at rest at its liftoff point gets (almost) nothing; mid-swing, tau = J_v^T Kp (p_d - p)
+    (the PD alone: feedforward off)."""
     model, data, r, kin = home
     mujoco.mj_resetDataKeyframe(model, data, r.home_key_id)
     mujoco.mj_forward(model, data)
-    cfg = LowLevelConfig()
+    cfg = LowLevelConfig(swing_feedforward=0.0)
     ll = LowLevelController(cfg, kin)
     est = estimate(r, data, tick=600)
     legs = kin.update(est.position, est.quat, est.q)
@@ -206,3 +207,43 @@ def test_swing_leg_pd(home):
     expected = legs["right"].jacobian[:3].T @ force
     np.testing.assert_allclose(tau[5:], np.clip(expected, -LIMIT, LIMIT), atol=1e-6)
     np.testing.assert_allclose(ll.desired_foot[1], p_d, atol=1e-12)
+
+
+def _fixed_trunk_swing(home, feedforward: float) -> tuple[float, float]:
+    """Max and final swing-foot tracking error (m) of a fast swing (0.15 m forward, 0.05 m up, 0.15 s) with
+    the trunk held still 1 m up (no contact) in MuJoCo, for a feedforward gain."""
+    model, data, r, kin = home
+    mujoco.mj_resetDataKeyframe(model, data, r.home_key_id)
+    data.qpos[r.root_pos] = [0.0, 0.0, 1.0]
+    mujoco.mj_forward(model, data)
+    trunk_qpos = data.qpos[:7].copy()
+    ll = LowLevelController(LowLevelConfig(swing_feedforward=feedforward), kin)
+    legs = kin.update(data.qpos[r.root_pos].copy(), data.qpos[r.root_quat].copy(),
+                      data.qpos[r.qpos_idx].copy())
+    plan = stance_plan(np.zeros((2, 6)))
+    plan.gait = "walk"
+    plan.mpc_contact = np.array([True, False])
+    plan.swing_start = np.array([np.inf, 0.0])
+    plan.swing_duration = np.array([0.0, 0.15])
+    plan.touchdown = np.array([legs["left"].foot_pos, legs["right"].foot_pos + np.array([0.15, 0.0, 0.05])])
+    errors = []
+    for tick in range(150):
+        tau = ll.step(estimate(r, data, tick), plan)
+        foot = data.site_xpos[r.site_ids["right_foot"]]
+        errors.append(np.linalg.norm(ll.desired_foot[1] - foot))
+        data.ctrl[:] = tau
+        mujoco.mj_step(model, data)
+        data.qpos[:7] = trunk_qpos  # the trunk held still
+        data.qvel[:6] = 0.0
+    return max(errors[1:]), errors[-1]
+
+
+def test_swing_feedforward_removes_the_pd_lag(home):
+    """The inverse-dynamics feedforward (M_ll ddq_d + h_l) halves the lag of the PD alone on a fast swing:
+    measured max error 60 -> 30 mm, at the end 39 -> 21 mm (what remains: the curve's initial acceleration
+    step needs more than the 33.5 N m clamp, and the speed governor brakes above 15 rad/s)."""
+    pd_max, pd_end = _fixed_trunk_swing(home, 0.0)
+    ff_max, ff_end = _fixed_trunk_swing(home, 1.0)
+    assert pd_max > 0.04
+    assert ff_max < 0.6 * pd_max
+    assert ff_end < 0.7 * pd_end
