@@ -66,8 +66,10 @@ class SwingConfig:
     apex_reference_duration: float = 0.15  # s: shorter swings (a hop's flight) lift proportionally to the
     # duration, so the foot's vertical speed (and the knee speed) stays bounded
     horizontal_blend: str = "cubic"  # "cubic" (peak speed 1.5x the mean) | "quintic" (minimum jerk, 1.875x)
-    land_early: float = 0.1  # fraction of the swing left at the end with the foot already on its target, so a
-    # lagging foot is down when stance (and the MPC's force) begins
+    land_early: float = 0.05  # fraction of the swing left at the end with the foot already on its target, so
+    # a lagging foot is down when stance (and the MPC's force) begins; 0.10 suited the PD alone, with the low
+    # level's inverse-dynamics feedforward the foot lags less and the lift needs the time (a 1.6 m/s swing
+    # lifting 0.08 m in 0.4 of the curve drives the knee to the speed governor)
 
     def __post_init__(self) -> None:
         if self.apex_height < 0 or not 0.1 <= self.apex_phase <= 0.9 or not 0.0 <= self.land_early <= 0.5:

@@ -199,9 +199,11 @@ def test_swing_leg_pd(home):
     tau = ll.step(est, plan)
     np.testing.assert_allclose(tau[5:], 0.0, atol=1e-6)  # phase 0: p_d = p, v_d = 0, foot flat
     np.testing.assert_allclose(ll.liftoff[1], foot)
-    est.tick = 654  # phase 0.36 = 0.4 (1 - land_early): the apex
+    apex = cfg.swing.apex_phase * (1 - cfg.swing.land_early)  # 0.4 (1 - 0.05) = 0.38: the apex, tick 657
+    est.tick = 600 + round(apex * 150)
+    assert est.tick * 1e-3 == pytest.approx(0.6 + apex * 0.15, abs=1e-12)
     tau = ll.step(est, plan)
-    p_d, v_d = swing_trajectory(foot, plan.touchdown[1], 0.36, 0.15, cfg.swing)
+    p_d, v_d = swing_trajectory(foot, plan.touchdown[1], apex, 0.15, cfg.swing)
     assert p_d[2] == pytest.approx(foot[2] + cfg.swing.apex_height, abs=1e-12)
     force = np.array(cfg.kp_swing) * (p_d - foot) + np.array(cfg.kd_swing) * v_d
     expected = legs["right"].jacobian[:3].T @ force
