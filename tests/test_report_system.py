@@ -24,6 +24,7 @@ pytestmark = requires_install()
 
 # topic -> expected rate in Hz of sim time
 RATES = {"/clock": 1000.0, "/joint_states": 1000.0, "/imu": 1000.0, "/ground_truth/odom": 1000.0,
+         "/ground_truth/foot_contact": 1000.0,
          "/state_estimate": 1000.0, "/joint_command": 1000.0, "/foot_wrenches": 1000.0 / 30,
          "/gait_state": 1000.0 / 30, "/mpc/diagnostics": 1000.0 / 30, "/cmd_vel": 50.0}
 
@@ -56,6 +57,7 @@ def test_run_writes_everything(run_dir: Path) -> None:
     assert m["sim_time_s"] == pytest.approx(1.0, abs=0.01)
     assert m["fell"] is False and m["mpc_updates"] >= 20
     assert m["flight_time_fraction"] == 0.0  # standing: both feet down all the time
+    assert m["contact_source"] == "ground_truth_contact_forces"  # the simulator's contact forces
     pngs = {p.name for p in (run_dir / "plots").glob("*.png")}
     assert {"velocity_tracking.png", "com.png", "orientation.png", "mpc_wrenches.png", "joint_torques.png",
             "contact_schedule.png"} <= pngs

@@ -9,6 +9,7 @@ find_package(geometry_msgs REQUIRED)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/BipedState.msg"
   "msg/FootWrench.msg"
+  "msg/FootContacts.msg"
   "msg/FootWrenches.msg"
   "msg/GaitState.msg"
   "msg/JointCommand.msg"

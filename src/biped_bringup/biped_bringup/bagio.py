@@ -51,6 +51,7 @@ GRAPH_TOPICS: dict[str, str] = {
     "/joint_states": "sensor_msgs/msg/JointState",
     "/imu": "sensor_msgs/msg/Imu",
     "/ground_truth/odom": "nav_msgs/msg/Odometry",
+    "/ground_truth/foot_contact": "biped_msgs/msg/FootContacts",
     "/state_estimate": "biped_msgs/msg/BipedState",
     "/foot_wrenches": "biped_msgs/msg/FootWrenches",
     "/gait_state": "biped_msgs/msg/GaitState",

@@ -21,7 +21,6 @@ import numpy as np
 import yaml
 
 from biped_bringup.metrics import RunSeries, compute_metrics
-from biped_bringup.runner import CONTACT_HEIGHT_M
 from biped_bringup.scenario import Scenario
 
 CONFIG_DIR = Path(__file__).resolve().parent / "config"
@@ -40,7 +39,7 @@ def run_scenario_loop(scenario: Scenario, config_dir: Path | None = None) -> dic
     from biped_mpc.command import CommandFilter
     from biped_mpc.controller import BipedController, ControllerConfig
     from biped_mpc.state import quat_to_rot
-    from biped_sim.simulator import SimConfig, Simulator, pushes_from_list
+    from biped_sim.simulator import CONTACT_FORCE_N, SimConfig, Simulator, pushes_from_list
     from biped_sim.terrain import terrain_from_dict
 
     from biped_mpc import params as P
@@ -82,9 +81,7 @@ def run_scenario_loop(scenario: Scenario, config_dir: Path | None = None) -> dic
         t_arr[k], pos[k], quat[k], vel[k], omega[k] = t, gt.pos, gt.quat, gt.linvel, gt.angvel
         cmd_arr[k], tau_arr[k], qd_arr[k] = scenario.command_at(t), tau, st.dq
         est_vel[k] = ctl.estimate.linear_velocity
-        for f, leg in enumerate(("left", "right")):  # as runner.fk_contact: sole within 15 mm of the terrain
-            x, _, z = sim.site_pos(f"{leg}_foot")
-            contact[k, f] = z - terrain.height_at(float(x)) < CONTACT_HEIGHT_M
+        contact[k] = sim.foot_contact_forces()[:, 2] > CONTACT_FORCE_N  # as /ground_truth/foot_contact
         sim.step(tau)
         if sim.fallen and fall_t is None:
             fall_t = sim.t
@@ -100,5 +97,6 @@ def run_scenario_loop(scenario: Scenario, config_dir: Path | None = None) -> dic
     m = compute_metrics(series)
     wall = time.perf_counter() - wall0
     m.update(scenario=scenario.name, model=scenario.model, gait=scenario.gait, sync="plain_loop",
-             estimator=scenario.estimator, wall_time_s=wall, real_time_factor=m["sim_time_s"] / wall)
+             estimator=scenario.estimator, contact_source="ground_truth_contact_forces",
+             wall_time_s=wall, real_time_factor=m["sim_time_s"] / wall)
     return m

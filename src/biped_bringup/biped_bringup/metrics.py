@@ -36,7 +36,8 @@ frame rotated by ``yaw`` about z.
 - ``estimator_velocity_rms_error_mps``: ``sqrt(mean_j |v_est_j - v_gt(t_j)|^2)`` over the estimate samples j
   in the evaluated span, ``v_gt`` linearly interpolated at the estimate's time stamp (world frame, m/s).
 - ``flight_time_fraction``: share of the evaluated span's contact samples in which neither foot is in
-  contact (time-weighted by the sample spacing, so irregular sampling does not bias it).
+  contact (time-weighted by the sample spacing, so irregular sampling does not bias it); contact is the
+  simulator's: MuJoCo's normal force on the foot above 1 N (``contact_source``, see runner.py).
 """
 
 from __future__ import annotations

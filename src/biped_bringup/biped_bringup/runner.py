@@ -17,9 +17,11 @@ positions), /state_estimate, /mpc/diagnostics, /foot_wrenches, /gait_state, /sim
 /posture_cmd, and the metadata custom_data the runner stores (``biped.scenario``: the scenario YAML,
 ``biped.sync``; ``recorder.wall_time_s``). The commanded velocity at each ground-truth sample is the
 scenario's profile when the bag carries the scenario, else the last /cmd_vel received (sample and hold).
-Foot contact: sole site height from forward kinematics (MuJoCo model of biped_sim, ground-truth pose and
-measured joint angles) within ``CONTACT_HEIGHT_M`` of the terrain; if biped_sim is not importable, the
-estimator's assumed contact (/state_estimate foot_contact); metrics.json says which (``contact_source``).
+Foot contact: the simulator's contact forces (/ground_truth/foot_contact: MuJoCo's normal force on the foot
+above 1 N); in a bag without that topic, the sole site height from forward kinematics (MuJoCo model of
+biped_sim, ground-truth pose and measured joint angles) within ``CONTACT_HEIGHT_M`` of the terrain; if
+biped_sim is not importable either, the estimator's assumed contact (/state_estimate foot_contact);
+metrics.json says which (``contact_source``).
 """
 
 from __future__ import annotations
@@ -206,8 +208,13 @@ def bag_data(bag: dict[str, list[tuple[float, Any]]], scenario: Scenario | None)
         d.events.append(ev)
         if ev.get("event") == "fall" and d.fall_event_t is None:
             d.fall_event_t = float(ev.get("t", math.nan))
-    fk = fk_contact(d, dict(scenario.terrain) if scenario is not None else {})
-    if fk is not None:
+    fc = bag.get("/ground_truth/foot_contact", [])
+    fk = None if fc else fk_contact(d, dict(scenario.terrain) if scenario is not None else {})
+    if fc:  # the simulator's contact forces (MuJoCo), the ground truth of contact
+        d.contact_t = np.array([_stamp(m.header) for _, m in fc])
+        d.contact = np.array([np.asarray(m.in_contact, bool) for _, m in fc])
+        d.contact_source = "ground_truth_contact_forces"
+    elif fk is not None:
         d.contact_t, d.contact = fk
         d.contact_source = "ground_truth_kinematics"
     elif len(d.est_t):

@@ -44,9 +44,10 @@ from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import Imu, JointState  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
-from biped_msgs.msg import JointCommand  # noqa: E402
+from biped_msgs.msg import FootContacts, JointCommand  # noqa: E402
 from biped_sim.ros_io import spin  # noqa: E402
 from biped_sim.simulator import (  # noqa: E402
+    CONTACT_FORCE_N,
     DEFAULT_FALL_HEIGHT,
     DEFAULT_FALL_TILT_DEG,
     DT,
@@ -109,6 +110,8 @@ class SimNode(Node):
         self.pub_js = self.create_publisher(JointState, "/joint_states", qos, event_callbacks=pev)
         self.pub_imu = self.create_publisher(Imu, "/imu", qos, event_callbacks=pev)
         self.pub_odom = self.create_publisher(Odometry, "/ground_truth/odom", qos, event_callbacks=pev)
+        self.pub_contact = self.create_publisher(FootContacts, "/ground_truth/foot_contact", qos,
+                                                 event_callbacks=pev)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos, event_callbacks=pev)
         self.pub_events = self.create_publisher(String, "/sim/events", qos, event_callbacks=pev)
         self.create_subscription(JointCommand, "/joint_command", self._on_command, qos,
@@ -123,6 +126,8 @@ class SimNode(Node):
         self.m_odom = Odometry()
         self.m_odom.header.frame_id = "world"
         self.m_odom.child_frame_id = "trunk"
+        self.m_contact = FootContacts()
+        self.m_contact.contact_threshold = CONTACT_FORCE_N
         self.m_event = String()
 
         self.timeouts = 0
@@ -340,6 +345,16 @@ class SimNode(Node):
         av = od.twist.twist.angular
         av.x, av.y, av.z = (float(v) for v in gt.angvel)
         self.pub_odom.publish(od)
+
+        fc = self.m_contact
+        fc.header.stamp.sec, fc.header.stamp.nanosec = sec, nsec
+        fc.tick = k
+        forces = sim.foot_contact_forces()
+        for f in range(2):
+            v = fc.force[f]
+            v.x, v.y, v.z = (float(x) for x in forces[f])
+        fc.in_contact = [bool(z > CONTACT_FORCE_N) for z in forces[:, 2]]
+        self.pub_contact.publish(fc)
 
     def _publish_diagnostics(self) -> None:
         c = self.sim.counters

@@ -33,6 +33,7 @@ from biped_sim.terrain import FLAT, TerrainConfig
 DT: float = 0.001  # s, physics step (one tick)
 DEFAULT_FALL_HEIGHT: float = 0.25  # m, trunk CoM height below which the robot has fallen (standing: 0.5 m)
 DEFAULT_FALL_TILT_DEG: float = 60.0  # deg, angle between the trunk z axis and the world z axis
+CONTACT_FORCE_N: float = 1.0  # N, normal force above which a foot counts as touching (foot_contact_forces)
 
 
 class SimulatorError(RuntimeError):
@@ -188,6 +189,8 @@ class Simulator:
     def __init__(self, config: SimConfig | None = None) -> None:
         self.config = config or SimConfig()
         self.model, self.data, self.robot = robot_model.load(self.config.terrain)
+        self._foot_geoms = tuple(mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, f"{leg}_foot")
+                                 for leg in ("left", "right"))
         if abs(self.model.opt.timestep - DT) > 1e-12:
             raise SimulatorError(f"model timestep {self.model.opt.timestep} s != {DT} s")
         # MuJoCo resets the state silently on bad accelerations unless told not to.
@@ -412,6 +415,22 @@ class Simulator:
             linvel=d.qvel[r.root_linvel].copy(),
             angvel=d.qvel[r.root_angvel].copy(),
         )
+
+    def foot_contact_forces(self) -> np.ndarray:
+        """(2, 3) N, world frame: the total contact force the ground (or a stair) exerts on each foot geom
+        [left, right] at the current tick, from MuJoCo's contact solver (evaluation only, like
+        ground_truth()). A foot touches when its normal (z) force exceeds CONTACT_FORCE_N."""
+        d, m = self.data, self.model
+        out = np.zeros((2, 3))
+        f6 = np.zeros(6)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            for f, gid in enumerate(self._foot_geoms):
+                if gid in (c.geom1, c.geom2):
+                    mujoco.mj_contactForce(m, d, i, f6)
+                    world = c.frame.reshape(3, 3).T @ f6[:3]  # contact frame rows -> world
+                    out[f] += world if gid == c.geom2 else -world  # the force acts on geom2 (+) / geom1 (-)
+        return out
 
     def site_pos(self, name: str) -> np.ndarray:
         """m, world position of a named site (e.g. 'left_foot') at the current tick."""

@@ -188,3 +188,23 @@ def test_speed_violations_counted(sim):
     sim.data.qvel[sim.robot.qvel_idx[0]] = 30.0
     sim.step(np.zeros(10))
     assert sim.counters.speed_violations >= 1
+
+
+def test_foot_contact_forces_carry_the_weight_and_vanish_in_the_air(sim):
+    """Held in its home pose for 0.3 s the robot stands on both feet: the terrain's forces on the feet sum to
+    the weight (the trunk does not touch) and point up; lifted 0.2 m, no foot has a contact force."""
+    from biped_sim.simulator import CONTACT_FORCE_N
+
+    for _ in range(300):
+        sim.step(hold_pose_torques(sim))
+    f = sim.foot_contact_forces()
+    weight = float(sim.model.body_mass.sum()) * 9.81
+    assert f.shape == (2, 3)
+    assert np.all(f[:, 2] > CONTACT_FORCE_N)
+    assert f[:, 2].sum() == pytest.approx(weight, rel=0.03)
+    assert np.abs(f[:, :2]).max() < 0.1 * weight
+    sim.data.qpos[sim.robot.root_pos.start + 2] += 0.2
+    import mujoco
+
+    mujoco.mj_forward(sim.model, sim.data)
+    assert np.all(sim.foot_contact_forces() == 0.0)
