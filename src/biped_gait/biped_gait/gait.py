@@ -98,6 +98,11 @@ class GaitScheduler:
         cycles = math.ceil((t - self.start_time) / self.pattern.cycle_time - 1e-9)
         self._pending = (new, self.start_time + max(cycles, 0) * self.pattern.cycle_time)
 
+    @property
+    def pending_gait(self) -> str | None:
+        """Name of the gait requested to start at the next cycle boundary, if any."""
+        return self._pending[0].name if self._pending is not None else None
+
     def _advance(self, t: float) -> None:
         if self._pending is not None and t >= self._pending[1] - 1e-9:
             self.pattern, self.start_time = self._pending

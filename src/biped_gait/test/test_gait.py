@@ -126,3 +126,14 @@ def test_stand_to_walk_then_run_keeps_swings_whole():
 def test_bad_gait_name_refused():
     with pytest.raises(ValueError, match="stand|walk|hop|run"):
         make_pattern("gallop")
+
+
+def test_pending_gait_names_the_requested_change_until_it_starts():
+    g = GaitScheduler(make_pattern("walk"), 0.0)
+    assert g.pending_gait is None
+    g.request("stand", 0.10)  # starts at the next cycle boundary, 0.30 s
+    assert g.pending_gait == "stand"
+    g.phase(0.29)
+    assert g.pending_gait == "stand"
+    g.phase(0.30)
+    assert g.pending_gait is None and g.pattern.name == "stand"

@@ -149,7 +149,10 @@ class LocomotionPlanner:
             hip_rel = self.nominal_hip[i].copy()  # trunk-fixed hip offset in the yaw frame (no roll feedback)
             hip_rel[1] -= np.sign(hip_rel[1]) * cfg.placement.lateral_inset
             v_xy = np.array([est.linear_velocity[0], est.linear_velocity[1], 0.0])
-            shift = np.array([*self.placement_int, 0.0])
+            # the integral shift keeps walking at speed; the last steps before a stand land under the hips,
+            # so the CoM stands over the middle of the feet (with the shift it could end behind the heels)
+            stopping = self.gait.pending_gait == "stand"
+            shift = np.zeros(3) if stopping else np.array([*self.placement_int, 0.0])
             hip_td = est.position + v_xy * lead + rot_z(yaw_td) @ (hip_rel + shift)
             v_est = est.linear_velocity
             touchdown[i] = foot_placement(hip_td, v_est, rot_z(yaw_td) @ np.array([vx, vy, 0.0]),
