@@ -4,7 +4,7 @@ They run the shipped scenarios in the plain loop (`biped_bringup.loop_runner`: t
 without DDS, ~5x faster than the graph) and fail if a result regresses beyond the figure
 `biped loop <scenario>` gives today (quoted in each docstring as "loop: ...") by the margin stated at each
 bound; the README's table has the same scenarios on the node graph. No torque-limit (33.5 N m) violation in
-any of them; the joint-speed limit (21 rad/s) holds in all but the stairs, where touch-down on a riser
+any of them; the joint-speed limit (21 rad/s) holds in all but the stairs, where touch-down on a stair edge
 exceeds it (a known shortfall, README "Results").
 """
 
@@ -26,12 +26,13 @@ def run(name: str) -> dict:
 
 
 def test_ramp_fig9_velocity_tracking():
-    """Fig. 9 ramp: loop: 0.036 m/s largest deviation (graph 0.045, paper 0.076); bound 0.05 m/s (issue 5's
+    """Fig. 9 ramp: loop: 0.020 m/s largest deviation (graph 0.028, paper 0.076); bound 0.05 m/s (issue 5's
     aim)."""
     m = run("ramp_fig9")
     assert not m["fell"]
     assert m["vx_error_max_mps"] < 0.05
-    assert m["vx_error_rms_mps"] < 0.025  # loop: 0.015, + 0.01
+    assert m["vx_error_rms_mps"] < 0.02  # loop: 0.008, + 0.01
+    assert m["joint_speed_limit_violations"] == 0
     assert m["torque_limit_violations"] == 0
 
 
@@ -47,19 +48,53 @@ def test_walk_0p5_tracks_and_respects_limits():
 
 
 def test_hop_in_place_has_flight_phases():
-    """Hopping (Fig. 13): loop: flight fraction 0.13 (both soles > 15 mm above ground); bound 0.08."""
+    """Hopping (Fig. 13): loop: flight fraction 0.23 (no contact force on either foot; the schedule's flight
+    is 0.25); bound 0.15."""
     m = run("hop_in_place")
     assert not m["fell"]
-    assert m["flight_time_fraction"] > 0.08
+    assert m["contact_source"] == "ground_truth_contact_forces"
+    assert m["flight_time_fraction"] > 0.15
     assert m["torque_limit_violations"] == 0
     assert m["joint_speed_limit_violations"] == 0
 
 
+def test_run_1p5_has_flight_phases_and_tracks():
+    """Running at 1.5 m/s: loop: flight fraction 0.24 (schedule 0.30), largest deviation 0.040 m/s, no limit
+    violated; bounds: flight > 0.15, deviation < 0.08."""
+    m = run("run_1p5")
+    assert not m["fell"]
+    assert m["flight_time_fraction"] > 0.15
+    assert m["vx_error_max_mps"] < 0.08
+    assert m["torque_limit_violations"] == 0
+    assert m["joint_speed_limit_violations"] == 0
+
+
+def test_walk_2p0_beyond_the_paper():
+    """2.0 m/s on flat ground: loop: no fall, largest deviation 0.064 m/s, max 17.4 rad/s; bounds: deviation
+    < 0.1, no torque or joint-speed violation."""
+    m = run("walk_2p0")
+    assert not m["fell"]
+    assert m["vx_error_max_mps"] < 0.1
+    assert m["torque_limit_violations"] == 0
+    assert m["joint_speed_limit_violations"] == 0
+
+
+def test_paper_stairs_at_1p6_in_the_plain_loop():
+    """The paper's stairs, blind, at the paper's 1.6 m/s: loop: crosses (5.80 m, no fall; 95 samples above
+    21 rad/s). A pass on a knife's edge: the graph run of the same scenario falls at 2.5 s (README Results),
+    so this guards the plain-loop result only."""
+    m = run("stairs_1p6")
+    assert not m["fell"]
+    assert m["distance_x_m"] > 3.4
+    assert m["torque_limit_violations"] == 0
+
+
 def test_push_recovery():
-    """A lateral 30 N push for 0.1 s at 3 s while walking at 0.5 m/s: no fall."""
+    """A lateral 30 N push for 0.1 s at 3 s while walking at 0.5 m/s: no fall (loop: max 15.6 rad/s)."""
     m = run("push_recovery")
     assert not m["fell"]
     assert m["torque_limit_violations"] == 0
+    assert m["joint_speed_limit_violations"] == 0
 
 
 @pytest.mark.parametrize("name", ["pitch10_model3", "roll10_model3"])
@@ -73,9 +108,10 @@ def test_model3_posture(name):
 
 
 def test_paper_stairs_crossed_blind_at_0p5():
-    """The paper's 2.4 m of stairs, blind, at 0.5 m/s (a third of the paper's 1.6 m/s): loop: crosses,
-    4.37 m covered; bound: no fall and past the last stair (x > 3.4 m)."""
+    """The paper's 2.4 m of stairs, blind, at 0.5 m/s: loop: crosses, 4.35 m covered, 18 samples above
+    21 rad/s; bounds: no fall, past the last stair (x > 3.4 m), fewer than 50 samples above 21 rad/s."""
     m = run("stairs_0p5")
     assert not m["fell"]
     assert m["distance_x_m"] > 3.4
     assert m["torque_limit_violations"] == 0
+    assert m["joint_speed_limit_violations"] < 50
