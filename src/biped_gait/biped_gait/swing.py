@@ -19,6 +19,8 @@ feedforward.
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -76,6 +78,18 @@ class SwingConfig:
             raise ValueError("apex_height must be >= 0 m, apex_phase in [0.1, 0.9], land_early in [0, 0.5]")
         if self.horizontal_blend not in ("cubic", "quintic"):
             raise ValueError(f"horizontal_blend: {self.horizontal_blend!r} is not one of cubic|quintic")
+
+
+FLIGHT_GAITS = ("hop", "run")
+
+
+@functools.lru_cache(maxsize=8)
+def swing_config_for_gait(cfg: SwingConfig, gait: str) -> SwingConfig:
+    """The swing configuration a gait uses: gaits with flight phases (hop, run) land on time (land_early 0),
+    since landing early would eat the flight; the others use `cfg` as it is."""
+    if gait in FLIGHT_GAITS and cfg.land_early > 0:
+        return dataclasses.replace(cfg, land_early=0.0)
+    return cfg
 
 
 def swing_trajectory(p0: np.ndarray, p1: np.ndarray, phase: float, duration: float,

@@ -102,3 +102,14 @@ def test_acceleration_is_the_velocity_derivative(blend):
         v1 = swing_trajectory(P0, P1, phase + h, DUR, cfg)[1]
         np.testing.assert_allclose(a, (v1 - v0) / (2 * h * DUR), rtol=1e-5, atol=1e-4)
     np.testing.assert_allclose(swing_acceleration(P0, P1, 0.95, DUR, cfg), 0.0)  # holding the target
+
+
+def test_flight_gaits_land_on_time():
+    """Hop and run swing without the early landing (it would eat the flight); walking keeps it."""
+    from biped_gait.swing import swing_config_for_gait
+
+    cfg = SwingConfig(land_early=0.05)
+    assert swing_config_for_gait(cfg, "walk") == cfg  # (cached: an equal config, maybe not this object)
+    for gait in ("hop", "run"):
+        flight = swing_config_for_gait(cfg, gait)
+        assert flight.land_early == 0.0 and flight.apex_height == cfg.apex_height

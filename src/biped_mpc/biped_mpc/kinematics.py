@@ -67,6 +67,7 @@ class BipedKinematics:
         self._q = pin.neutral(self.model)
         self._v = np.zeros(self.model.nv)
         self._dyn_valid = False  # crba / nonLinearEffects of the current configuration computed
+        self._centroidal_data = self.model.createData()  # computeCentroidalMap's own workspace
         self._h = np.zeros(self.model.nv)
 
     def _site_frame_id(self, name: str) -> int:
@@ -121,6 +122,15 @@ class BipedKinematics:
                 heel_pos=data.oMf[self._frame[f"{leg}_heel"]].translation.copy(),
             )
         return out
+
+    def centroidal_legs(self) -> tuple[np.ndarray, np.ndarray]:
+        """At the configuration of the last `update()`, from Pinocchio's centroidal map A_G (world axes, about
+        the CoM): its angular rows for the 10 leg joints, (3, 10) N m s per rad/s (h_legs = A dq), and the
+        composite inertia I_c (3, 3) kg m^2 of the whole robot with its joints locked (h = I_c omega +
+        h_legs, omega the trunk's world angular velocity)."""
+        ag = pin.computeCentroidalMap(self.model, self._centroidal_data, self._q)
+        rot = pin.Quaternion(*self._q[[6, 3, 4, 5]]).toRotationMatrix()  # (w, x, y, z) of the trunk
+        return np.array(ag[3:6, 6:]), np.array(ag[3:6, 3:6]) @ rot.T
 
     def _dynamics(self) -> None:
         if not self._dyn_valid:

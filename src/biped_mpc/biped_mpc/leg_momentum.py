@@ -3,7 +3,7 @@
 The single rigid body of Li & Nguyen's model (eq. 1-4) ignores the legs. With legs of 1 kg each against a
 trunk of 0.05 kg m^2 in pitch, a leg swung forward turns the trunk back by more than its own angle: about the
 CoM the total angular momentum obeys dh/dt = sum_i r_i x F_i + M_i (the ground wrenches), and
-    h = I_c omega + h_legs,   h_legs = A_G,ang[:, legs] dq_legs      (A_G: Pinocchio's centroidal map)
+    h = I_c omega + h_legs,   h_legs = A_G,ang[:, legs] dq_legs      (BipedKinematics.centroidal_legs)
 with I_c the composite inertia (joints locked; 0.19 kg m^2 in pitch at home, the trunk alone 0.05), so the
 trunk's omega changes by -I_c^-1 (h_legs(t_(i+1)) - h_legs(t_i)) over MPC step i beyond what the wrenches
 cause (checked in MuJoCo: I_c omega + h_legs stays constant to 0.003 N m s through a hop's flight). In a
@@ -21,37 +21,12 @@ The same plan gives h at t_0, so the increments are those the plan itself causes
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
-import pinocchio as pin
-
-from biped_mpc.kinematics import LEGS, BipedKinematics
-from biped_mpc.state import quat_to_rot
 
 
-class LegMomentumModel:
-    """Centroidal map of the legs from the robot model; `rates_to_momentum` per configuration."""
-
-    def __init__(self, kinematics: BipedKinematics) -> None:
-        self.kin = kinematics
-        self.data = kinematics.model.createData()
-        self.cols = [kinematics.leg_columns(leg) for leg in LEGS]
-        self._q = pin.neutral(kinematics.model)
-        self.composite_inertia = np.eye(3)
-
-    def centroidal_legs(self, position: np.ndarray, quat_wxyz: np.ndarray, q: np.ndarray) -> np.ndarray:
-        """(3, 10) world-frame angular rows of A_G for the 10 leg joints (N m s per rad/s) at a configuration.
-        Also sets `composite_inertia` (3, 3) kg m^2, world frame: the whole robot's rotational inertia about
-        its CoM with the joints locked (h = I_c omega + h_legs)."""
-        w, x, y, z = quat_wxyz
-        self._q[:3] = position
-        self._q[3:7] = (x, y, z, w)
-        self._q[7:] = q
-        ag = pin.computeCentroidalMap(self.kin.model, self.data, self._q)
-        self.composite_inertia = np.array(ag[3:6, 3:6]) @ quat_to_rot(quat_wxyz).T
-        return np.array(ag[3:6, 6:])
-
-
-def leg_angular_momentum(ag_legs: np.ndarray, jacobians: np.ndarray, cols: list[np.ndarray],
+def leg_angular_momentum(ag_legs: np.ndarray, jacobians: np.ndarray, cols: Sequence[np.ndarray],
                          foot_rel_vel: np.ndarray) -> np.ndarray:
     """(n, 3) h_legs (N m s) for n samples of both feet's velocity relative to the trunk, foot_rel_vel
     (n, 2, 3) m/s (the foot's relative angular velocity taken as 0) or (n, 2, 6) full twists [v; w], with

@@ -19,11 +19,10 @@ Safe mode (watchdog: stale plan or stale state, or any non-finite input): joint 
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
-from biped_gait.swing import SwingConfig, swing_acceleration, swing_trajectory
+from biped_gait.swing import SwingConfig, swing_acceleration, swing_config_for_gait, swing_trajectory
 
 from biped_mpc.kinematics import LEGS, BipedKinematics, LegState
 from biped_mpc.state import BodyEstimate, Plan
@@ -63,7 +62,6 @@ class LowLevelController:
         self.mode = self.MODE_NORMAL
         self.safe_ticks = 0
         self.desired_foot = np.zeros((2, 3))
-        self._flight_swing = dataclasses.replace(cfg.swing, land_early=0.0)
 
     def safe_torques(self, dq: np.ndarray) -> np.ndarray:
         out = -self.cfg.safe_damping * np.nan_to_num(dq, nan=0.0, posinf=0.0, neginf=0.0)
@@ -90,7 +88,7 @@ class LowLevelController:
                 if not self.was_swing[i]:
                     self.liftoff[i] = ls.foot_pos
                 swing_args = (self.liftoff[i], plan.touchdown[i], float(phases[i]),
-                              float(plan.swing_duration[i]), self._swing_cfg(plan.gait))
+                              float(plan.swing_duration[i]), swing_config_for_gait(cfg.swing, plan.gait))
                 p_d, v_d = swing_trajectory(*swing_args)
                 self.desired_foot[i] = p_d
                 force = (np.array(cfg.kp_swing) * (p_d - ls.foot_pos)
@@ -125,12 +123,6 @@ class LowLevelController:
         lam2 = self.cfg.feedforward_damping ** 2
         ddq = j5.T @ np.linalg.solve(j5 @ j5.T + lam2 * np.eye(5), task)
         return self.cfg.swing_feedforward * (m_ll @ ddq) + h_l
-
-    def _swing_cfg(self, gait: str) -> SwingConfig:
-        """Gaits with flight phases (hop, run) land on time: landing early would eat the flight."""
-        if gait in ("hop", "run") and self.cfg.swing.land_early > 0:
-            return self._flight_swing
-        return self.cfg.swing
 
     def _foot_orientation_moment(self, rot: np.ndarray, omega: np.ndarray, yaw_des: float) -> np.ndarray:
         """(3,) world moment driving the swing foot flat (pitch 0) and to heading yaw_des."""

@@ -13,9 +13,10 @@ F_z bounds at each of its toe/heel points; model 2 bounds M_x like M_y.
 
 DAQP solves it by default (MpcConfig.solver "daqp"): the scaled dense QP with DAQP (dual active-set, exact
 up to round-off; rows with lower == upper as equalities, rows free on both sides dropped), cold each call —
-on this QP it is ~4x faster than OSQP and exact (README Benchmarks, `biped bench mpc`). MpcConfig.solver
-"osqp" sets the problem structure up once, then updates values and warm-starts each call (ADMM: its answer
-is within eps of the optimum, its iteration count has a long tail on this ill-conditioned QP).
+on this QP several times faster than OSQP, and exact (README Benchmarks, `biped bench mpc`).
+MpcConfig.solver "osqp" sets the problem structure up once, then updates values and warm-starts each call
+(ADMM: its answer is within eps of the optimum, its iteration count has a long tail on this ill-conditioned
+QP).
 Decision variables are scaled (forces in 100 N, moments in 10 N m) for conditioning.
 """
 
@@ -258,7 +259,6 @@ class ConvexMpc:
         for step in range(k):
             power = a_d @ power
             a_qp[step * n:(step + 1) * n] = power
-        self._a_d = a_d
         # block (i, j) = A^(i-j) B_j for j <= i
         for j in range(k):
             block = b_steps[j]
@@ -277,9 +277,10 @@ class ConvexMpc:
         h = 2.0 * (b_qp.T @ bq + np.diag(self.r_diag))  # eq. (20)
         free = a_qp @ prob.x0  # the prediction without inputs (eq. 17) ...
         if prob.disturbance is not None:  # ... plus the known increments, D_i = A D_(i-1) + d_i
+            a_d = a_qp[:N_STATE]  # A_qp's first block is A itself
             d_acc = np.zeros(N_STATE)
             for step, d in enumerate(np.asarray(prob.disturbance, float)):
-                d_acc = self._a_d @ d_acc + d
+                d_acc = a_d @ d_acc + d
                 free[step * N_STATE:(step + 1) * N_STATE] += d_acc
         f = 2.0 * bq.T @ (free - y)  # eq. (21)
         c, lo, hi = self._constraint_matrix(prob.foot_yaw, prob.leg_jacobians, prob.contact)

@@ -17,16 +17,21 @@ The legs' planned motion enters the MPC as a known disturbance of the trunk's an
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
 from biped_gait.gait import GaitScheduler, make_pattern
-from biped_gait.swing import FootPlacementConfig, SwingConfig, foot_placement, swing_trajectory
+from biped_gait.swing import (
+    FootPlacementConfig,
+    SwingConfig,
+    foot_placement,
+    swing_config_for_gait,
+    swing_trajectory,
+)
 
 from biped_mpc.dynamics import rot_z
 from biped_mpc.kinematics import LEGS, BipedKinematics
-from biped_mpc.leg_momentum import LegMomentumModel, leg_angular_momentum, omega_increments
+from biped_mpc.leg_momentum import leg_angular_momentum, omega_increments
 from biped_mpc.mpc import ConvexMpc, MpcConfig, MpcProblem, MpcResult
 from biped_mpc.state import BodyEstimate, Plan, rot_to_rpy, yaw_of
 
@@ -76,9 +81,8 @@ class LocomotionPlanner:
         self.yaw_des: float | None = None  # rad, heading integrated from the yaw-rate command
         self._last_t: float | None = None
         self.last_result: MpcResult | None = None
-        self.momentum = LegMomentumModel(kinematics)
+        self.leg_cols = [kinematics.leg_columns(leg) for leg in LEGS]
         self.liftoff = np.zeros((2, 3))  # m, each foot's position last seen in stance (its swing's start)
-        self._flight_swing = dataclasses.replace(cfg.swing, land_early=0.0)  # as the low level: hop/run
 
     def request_gait(self, name: str, t: float) -> None:
         self.gait.request(name, t)
@@ -174,8 +178,8 @@ class LocomotionPlanner:
         for f in range(2):
             if stance_now[f]:
                 self.liftoff[f] = feet[f]
-        disturbance = self._leg_momentum_disturbance(t, est, legs, x_ref, touchdown, swing_start, swing_dur,
-                                                     float(np.mean(yaws))) if cfg.leg_momentum else None
+        disturbance = self._leg_momentum_disturbance(t, legs, x_ref, touchdown, swing_start, swing_dur) \
+            if cfg.leg_momentum else None
         prob = MpcProblem(x0, x_ref, contact, r_feet, foot_yaw, jac, float(np.mean(yaws)), disturbance)
         result = self.mpc.solve(prob)
         self.last_result = result
@@ -185,15 +189,14 @@ class LocomotionPlanner:
                     apex_height=cfg.swing.apex_height, horizon_contact=contact, cycle_time=cfg.cycle_time,
                     foot_yaw=foot_yaw_now)
 
-    def _leg_momentum_disturbance(self, t: float, est: BodyEstimate, legs: dict, x_ref: np.ndarray,
-                                  touchdown: np.ndarray, swing_start: np.ndarray, swing_dur: np.ndarray,
-                                  yaw_avg: float) -> np.ndarray:
+    def _leg_momentum_disturbance(self, t: float, legs: dict, x_ref: np.ndarray, touchdown: np.ndarray,
+                                  swing_start: np.ndarray, swing_dur: np.ndarray) -> np.ndarray:
         """(k, 13) known increments of the MPC state: the trunk's angular-velocity change over each step
         caused by the legs' planned motion (biped_mpc.leg_momentum). A swing is the current or next one of
         the leg (liftoff -> touchdown target); the following one (within the horizon) is assumed to repeat
-        it one stride ahead."""
+        it one stride ahead. `legs` is this update's kinematics (self.kin at the estimate)."""
         cfg, k, dt = self.cfg, self.cfg.mpc.horizon, self.cfg.mpc.dt
-        swing_cfg = self._flight_swing if self.gait.pattern.name in ("hop", "run") else cfg.swing
+        swing_cfg = swing_config_for_gait(cfg.swing, self.gait.pattern.name)
         cycle = self.gait.pattern.cycle_time
         rel = np.zeros((k + 1, 2, 3))
         for i in range(k + 1):
@@ -213,9 +216,9 @@ class LocomotionPlanner:
                     elif ti >= s0 + swing_dur[f]:
                         p_foot = p1
                 rel[i, f] = v_foot - (v_c + np.cross(w_c, p_foot - p_c))
-        ag = self.momentum.centroidal_legs(est.position, est.quat, est.q)
+        ag, inertia_c = self.kin.centroidal_legs()
         jacs = np.array([legs[leg].jacobian for leg in LEGS])
-        h = leg_angular_momentum(ag, jacs, self.momentum.cols, rel)
+        h = leg_angular_momentum(ag, jacs, self.leg_cols, rel)
         d = np.zeros((k, 13))
-        d[:, 6:9] = omega_increments(h, self.momentum.composite_inertia)
+        d[:, 6:9] = omega_increments(h, inertia_c)
         return d

@@ -1,10 +1,11 @@
-"""The legs' angular momentum model (biped_mpc.leg_momentum) against MuJoCo, with the robot in free flight."""
+"""The legs' angular momentum model (biped_mpc.leg_momentum, BipedKinematics.centroidal_legs) against
+MuJoCo, with the robot in free flight."""
 
 import mujoco
 import numpy as np
 import pytest
 from biped_mpc.kinematics import LEGS, BipedKinematics
-from biped_mpc.leg_momentum import LegMomentumModel, leg_angular_momentum, omega_increments
+from biped_mpc.leg_momentum import leg_angular_momentum, omega_increments
 
 from biped_sim import robot_model
 
@@ -33,30 +34,31 @@ def flight():
 def test_composite_momentum_is_conserved_in_flight(flight):
     """h = I_c omega + h_legs is constant in free flight although the trunk turns at several rad/s (to 3 %:
     the rotors' armature, 0.005 kg m^2 per joint in the MJCF, carries momentum Pinocchio's model does not)."""
-    lm = LegMomentumModel(BipedKinematics())
+    kin = BipedKinematics()
     h = []
     for pos, quat, q, dq, omega in flight:
-        ag = lm.centroidal_legs(pos, quat, q)
-        h.append(lm.composite_inertia @ omega + ag @ dq)
+        kin.update(pos, quat, q)
+        ag, inertia_c = kin.centroidal_legs()
+        h.append(inertia_c @ omega + ag @ dq)
     h = np.array(h)
     omegas = np.array([s[4] for s in flight])
     assert np.abs(omegas).max() > 1.0  # the legs really turned the trunk
-    assert np.abs(h - h[0]).max() < 0.03 * np.abs(lm.composite_inertia @ omegas.T).max()
+    assert np.abs(h - h[0]).max() < 0.03 * np.abs(inertia_c @ omegas.T).max()
 
 
 def test_predicted_trunk_rotation_from_foot_velocities(flight):
     """omega_increments from the feet's twists relative to the trunk (through J^+ and A_G at each end of the
     flight) predicts the trunk's angular-velocity change over the flight within 10 %."""
     kin = BipedKinematics()
-    lm = LegMomentumModel(kin)
+    cols = [kin.leg_columns(leg) for leg in LEGS]
     h = []
     for pos, quat, q, dq, _ in (flight[0], flight[-1]):
         legs = kin.update(pos, quat, q)
         jacs = np.array([legs[leg].jacobian for leg in LEGS])
         twist = np.array([legs[leg].jacobian @ dq[kin.leg_columns(leg)] for leg in LEGS])[None]  # (1, 2, 6)
-        ag = lm.centroidal_legs(pos, quat, q)
-        h.append(leg_angular_momentum(ag, jacs, lm.cols, twist)[0])
-    d_omega = omega_increments(np.array(h), lm.composite_inertia)[0]
+        ag, inertia_c = kin.centroidal_legs()
+        h.append(leg_angular_momentum(ag, jacs, cols, twist)[0])
+    d_omega = omega_increments(np.array(h), inertia_c)[0]
     actual = flight[-1][4] - flight[0][4]
     assert np.linalg.norm(actual) > 1.0
     assert np.linalg.norm(d_omega - actual) < 0.1 * np.linalg.norm(actual)
