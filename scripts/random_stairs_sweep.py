@@ -1,31 +1,68 @@
 """Blind walking over random stairs within the paper's bounds, for several seeds, in the plain loop.
 
-Usage: python scripts/random_stairs_sweep.py [VX=0.5] [SEEDS=10]   (after `source scripts/env.sh`)
+Usage (after `source scripts/env.sh`):
+    python scripts/random_stairs_sweep.py [VX=0.5] [SEEDS=10] [--first N] [--set NODE.PARAM=VALUE ...]
+                                          [--touchdowns]
 Each seed: 2.4 m of stairs 0.020-0.075 m high, at most 0.055 m between neighbours (biped_sim.terrain
 .random_stairs) from x = 1.0 m, walking ramped to VX m/s over 0.5-2.0 s; the run passes when it does not fall
 and the trunk ends beyond the last stair (x > 3.4 m). Prints one line per seed and the pass count.
+--set overrides a controller parameter of config/<NODE>.yaml for every seed (value parsed as YAML, e.g.
+--set mpc_node.attitude_int_limit=0.1). --touchdowns classifies every landing on the stairs from ground
+truth (biped_bringup.touchdowns) and prints the counts, and those in the 0.6 s before each fall.
 """
 
-import sys
+import argparse
+import collections
 
+import yaml
 from biped_bringup.loop_runner import run_scenario_loop
 from biped_bringup.scenario import scenario_from_dict
+from biped_bringup.touchdowns import TouchdownLog
+from biped_sim.terrain import terrain_from_dict
 
-vx = float(sys.argv[1]) if len(sys.argv) > 1 else 0.5
-seeds = int(sys.argv[2]) if len(sys.argv) > 2 else 10
-duration = 2.0 + 4.0 / vx  # s: long enough to end well past the last stair (x = 3.4 m)
+ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+ap.add_argument("vx", nargs="?", type=float, default=0.5, help="m/s, walking speed")
+ap.add_argument("seeds", nargs="?", type=int, default=10, help="number of seeds")
+ap.add_argument("--first", type=int, default=0, help="first seed")
+ap.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE")
+ap.add_argument("--touchdowns", action="store_true", help="classify the landings (ground truth)")
+args = ap.parse_args()
+overrides: dict[str, dict] = collections.defaultdict(dict)
+for item in args.set:
+    key, sep, value = item.partition("=")
+    node, dot, param = key.partition(".")
+    if not sep or not dot:
+        ap.error(f"--set {item!r}: expected NODE.PARAM=VALUE")
+    overrides[node][param] = yaml.safe_load(value)
+
+duration = 2.0 + 4.0 / args.vx  # s: long enough to end well past the last stair (x = 3.4 m)
 passed = 0
-for seed in range(seeds):
+all_kinds: collections.Counter = collections.Counter()
+fall_kinds: collections.Counter = collections.Counter()
+for seed in range(args.first, args.first + args.seeds):
     sc = scenario_from_dict({
         "name": f"random_stairs_{seed}", "duration": round(duration, 1), "gait": "walk", "model": 3,
         "terrain": {"random_stairs": {"seed": seed, "start_x": 1.0}},
-        "commands": [{"t": 0.0, "vx": 0.0}, {"t": 0.5, "vx": 0.0}, {"t": 2.0, "vx": vx}], "seed": seed})
-    m = run_scenario_loop(sc)
+        "commands": [{"t": 0.0, "vx": 0.0}, {"t": 0.5, "vx": 0.0}, {"t": 2.0, "vx": args.vx}], "seed": seed})
+    log = TouchdownLog(terrain_from_dict(dict(sc.terrain))) if args.touchdowns else None
+    m = run_scenario_loop(sc, overrides=overrides, observer=log)
     ok = not m["fell"] and m["distance_x_m"] > 3.4
     passed += ok
     verdict = "pass" if ok else "FAIL"
     tau = f"{m['max_abs_torque_nm']:.1f} N m ({m['torque_limit_violations']})"
     speed = f"{m['max_abs_joint_speed_radps']:.1f} rad/s ({m['joint_speed_limit_violations']})"
-    print(f"seed {seed}: {verdict}  fell={m['fell']} ({m['fall_time_s']})  x={m['distance_x_m']:.2f} m"
-          f"  max tau {tau}  max joint speed {speed}", flush=True)
-print(f"{passed}/{seeds} seeds crossed at {vx} m/s")
+    line = (f"seed {seed}: {verdict}  fell={m['fell']} ({m['fall_time_s']})  x={m['distance_x_m']:.2f} m"
+            f"  max tau {tau}  max joint speed {speed}")
+    if log is not None:
+        all_kinds.update(td.kind for td in log.touchdowns)
+        if m["fell"]:
+            before = [td.kind for td in log.before(m["fall_time_s"])]
+            fall_kinds.update(before)
+            line += f"  landings before the fall: {', '.join(before) or 'none'}"
+    print(line, flush=True)
+print(f"{passed}/{args.seeds} seeds crossed at {args.vx} m/s")
+if args.touchdowns:
+    total = sum(all_kinds.values())
+    print(f"landings on the stairs ({total}):",
+          ", ".join(f"{k} {n} ({100 * n / total:.0f} %)" for k, n in all_kinds.most_common()))
+    print("in the 0.6 s before a fall:", ", ".join(f"{k} {n}" for k, n in fall_kinds.most_common()) or "none")

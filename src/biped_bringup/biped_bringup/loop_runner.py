@@ -9,11 +9,17 @@ use it for sweeps and for the regression tests of the paper's results.
 
     from biped_bringup.loop_runner import run_scenario_loop
     metrics = run_scenario_loop(load_scenario("stairs_1p6.yaml"))
+
+`overrides` changes node parameters for one run ({"mpc_node": {"attitude_int_limit": 0.1}}), as a params file
+would in the graph; `observer(tick, sim, controller)` is called every tick after the controller answered and
+before the simulator steps (diagnostics that read the simulator's ground truth, e.g.
+scripts/stairs_touchdowns.py; it must not change either object).
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -34,7 +40,9 @@ def node_params(node: str, config_dir: Path | None = None) -> dict[str, Any]:
     raise FileNotFoundError(f"no {node}.yaml in {config_dir or CONFIG_DIR}")
 
 
-def run_scenario_loop(scenario: Scenario, config_dir: Path | None = None) -> dict[str, Any]:
+def run_scenario_loop(scenario: Scenario, config_dir: Path | None = None,
+                      overrides: Mapping[str, Mapping[str, Any]] | None = None,
+                      observer: Callable[[int, Any, Any], None] | None = None) -> dict[str, Any]:
     """Simulate `scenario` with the controller in a plain loop; returns metrics.json's dict."""
     from biped_mpc.command import CommandFilter
     from biped_mpc.controller import BipedController, ControllerConfig
@@ -44,11 +52,23 @@ def run_scenario_loop(scenario: Scenario, config_dir: Path | None = None) -> dic
 
     from biped_mpc import params as P
 
-    mpc_p = {**node_params("mpc_node", config_dir), "model": scenario.model, "gait": scenario.gait}
+    overrides = dict(overrides or {})
+    unknown = set(overrides) - {"mpc_node", "lowlevel_node", "estimator_node"}
+    if unknown:
+        raise ValueError(f"overrides: no controller node named {sorted(unknown)}")
+
+    def params(node: str) -> dict[str, Any]:
+        base = node_params(node, config_dir)
+        extra = dict(overrides.get(node, {}))
+        missing = set(extra) - set(base)
+        if missing:
+            raise ValueError(f"overrides: {node} has no parameter {sorted(missing)}")
+        return {**base, **extra}
+
+    mpc_p = {**params("mpc_node"), "model": scenario.model, "gait": scenario.gait}
     cfg = ControllerConfig(planner=P.planner_config(P.from_dict(mpc_p)),
-                           lowlevel=P.lowlevel_config(P.from_dict(node_params("lowlevel_node", config_dir))),
-                           estimator=P.estimator_config(
-                               P.from_dict(node_params("estimator_node", config_dir))),
+                           lowlevel=P.lowlevel_config(P.from_dict(params("lowlevel_node"))),
+                           estimator=P.estimator_config(P.from_dict(params("estimator_node"))),
                            use_ground_truth=scenario.estimator == "ground_truth")
     cmd_filter = CommandFilter(P.command_config(P.from_dict(mpc_p)))
     terrain = terrain_from_dict(dict(scenario.terrain) or None)
@@ -82,6 +102,8 @@ def run_scenario_loop(scenario: Scenario, config_dir: Path | None = None) -> dic
         cmd_arr[k], tau_arr[k], qd_arr[k] = scenario.command_at(t), tau, st.dq
         est_vel[k] = ctl.estimate.linear_velocity
         contact[k] = sim.foot_contact_forces()[:, 2] > CONTACT_FORCE_N  # as /ground_truth/foot_contact
+        if observer is not None:
+            observer(k, sim, ctl)
         sim.step(tau)
         if sim.fallen and fall_t is None:
             fall_t = sim.t

@@ -1,0 +1,55 @@
+"""biped_bringup.touchdowns: the landing labels, and the plain loop's parameter overrides it is used with."""
+
+import pytest
+from biped_bringup.loop_runner import run_scenario_loop
+from biped_bringup.scenario import scenario_from_dict
+from biped_bringup.touchdowns import EARLY_S, LATE_S, TILT_DEG, Touchdown, TouchdownLog, classify
+
+
+def test_flat_on_time_level_landing():
+    assert classify(0.04, 0.04, 0.0, 0.0) == "flat"
+
+
+def test_toe_over_the_higher_stair_is_straddle_up():
+    assert classify(0.06, 0.02, 0.0, 0.0) == "straddle-up"
+    assert classify(0.02, 0.06, 0.0, 0.0) == "straddle-down"
+
+
+def test_timing_labels_use_the_stated_thresholds():
+    assert classify(0.0, 0.0, -EARLY_S - 1e-3, 0.0) == "flat+early"
+    assert classify(0.0, 0.0, -EARLY_S + 1e-3, 0.0) == "flat"
+    assert classify(0.0, 0.0, LATE_S + 1e-3, 0.0) == "flat+late"
+    assert classify(0.0, 0.0, None, 0.0) == "flat+late"  # no contact yet when classified
+
+
+def test_tilt_label_either_sign():
+    assert classify(0.06, 0.02, -0.03, TILT_DEG + 1) == "straddle-up+early+tilted"
+    assert classify(0.0, 0.0, 0.0, -TILT_DEG - 1) == "flat+tilted"
+
+
+def test_before_selects_the_window():
+    log = TouchdownLog(terrain=None)
+    log.touchdowns = [Touchdown(1.0, "left", "flat"), Touchdown(1.5, "right", "flat+late")]
+    assert [td.t for td in log.before(1.7)] == [1.5]
+    assert [td.t for td in log.before(1.7, window=1.0)] == [1.0, 1.5]
+
+
+def _short_walk():
+    return scenario_from_dict({"name": "w", "duration": 0.05, "gait": "walk", "model": 3,
+                               "commands": [{"t": 0.0}]})
+
+
+def test_overrides_reject_unknown_nodes_and_parameters():
+    with pytest.raises(ValueError, match="no controller node"):
+        run_scenario_loop(_short_walk(), overrides={"sim_node": {"seed": 1}})
+    with pytest.raises(ValueError, match="has no parameter"):
+        run_scenario_loop(_short_walk(), overrides={"mpc_node": {"attitude_int_limt": 0.1}})
+
+
+def test_overrides_change_the_run_and_observer_sees_every_tick():
+    ticks = []
+    m = run_scenario_loop(_short_walk(), overrides={"mpc_node": {"height": 0.45}},
+                          observer=lambda k, sim, ctl: ticks.append((k, ctl.planner.cfg.height)))
+    assert [k for k, _ in ticks] == list(range(50))
+    assert all(h == 0.45 for _, h in ticks)
+    assert m["sim_time_s"] == pytest.approx(0.05, abs=2e-3)
