@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 from biped_bringup.loop_runner import run_scenario_loop
-from biped_bringup.scenario import load_scenario
+from biped_bringup.scenario import load_scenario, scenario_from_dict
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "src" / "biped_bringup" / "scenarios"
 
@@ -59,34 +59,45 @@ def test_hop_in_place_has_flight_phases():
 
 
 def test_run_1p5_has_flight_phases_and_tracks():
-    """Running at 1.5 m/s: loop: flight fraction 0.24 (schedule 0.30), largest deviation 0.040 m/s, no limit
-    violated; bounds: flight > 0.15, deviation < 0.08."""
+    """Running at 1.5 m/s: loop: flight fraction 0.23 (schedule 0.30), largest deviation 0.040 m/s, trunk
+    pitch at most 8.7 deg, no limit violated; bounds: flight > 0.15, deviation < 0.08, pitch < 11 deg (with
+    the attitude integral clamped at 0.10 rad instead of 0.2 it was 11.8)."""
     m = run("run_1p5")
     assert not m["fell"]
     assert m["flight_time_fraction"] > 0.15
     assert m["vx_error_max_mps"] < 0.08
+    assert m["pitch_max_abs_deg"] < 11.0
     assert m["torque_limit_violations"] == 0
     assert m["joint_speed_limit_violations"] == 0
 
 
 def test_walk_2p0_beyond_the_paper():
-    """2.0 m/s on flat ground: loop: no fall, largest deviation 0.064 m/s, max 17.4 rad/s; bounds: deviation
-    < 0.1, no torque or joint-speed violation."""
+    """2.0 m/s on flat ground: loop: no fall, largest deviation 0.068 m/s, max 17.6 rad/s, trunk pitch at
+    most 9.1 deg; bounds: deviation < 0.1, pitch < 11.5 deg (with the attitude integral clamped at 0.10 rad
+    the trunk pitched 13.4 deg nose-down), no torque or joint-speed violation."""
     m = run("walk_2p0")
     assert not m["fell"]
     assert m["vx_error_max_mps"] < 0.1
+    assert m["pitch_max_abs_deg"] < 11.5
     assert m["torque_limit_violations"] == 0
     assert m["joint_speed_limit_violations"] == 0
 
 
-def test_paper_stairs_at_1p6_in_the_plain_loop():
-    """The paper's stairs, blind, at the paper's 1.6 m/s: loop: crosses (5.80 m, no fall; 95 samples above
-    21 rad/s). A pass on a knife's edge: the graph run of the same scenario falls at 2.5 s (README Results),
-    so this guards the plain-loop result only."""
-    m = run("stairs_1p6")
-    assert not m["fell"]
-    assert m["distance_x_m"] > 3.4
-    assert m["torque_limit_violations"] == 0
+def test_random_stairs_at_1p6_pass_rate():
+    """Blind at the paper's 1.6 m/s over random stairs within the paper's bounds, seeds 0-9 (the figure of
+    `python scripts/random_stairs_sweep.py 1.6 10`): loop: 8/10 cross; bound: at least 6. Over 60 seeds the
+    pass rate is ~70 % (README Results). A pass rate, not one terrain: the shipped stairs_1p6 terrain is a
+    knife's edge (it crosses or falls depending on one landing; README), so it guards nothing on its own."""
+    passed = 0
+    for seed in range(10):
+        sc = scenario_from_dict({
+            "name": f"random_stairs_{seed}", "duration": 4.5, "gait": "walk", "model": 3,
+            "terrain": {"random_stairs": {"seed": seed, "start_x": 1.0}},
+            "commands": [{"t": 0.0, "vx": 0.0}, {"t": 0.5, "vx": 0.0}, {"t": 2.0, "vx": 1.6}], "seed": seed})
+        m = run_scenario_loop(sc)
+        passed += (not m["fell"]) and m["distance_x_m"] > 3.4
+        assert m["torque_limit_violations"] == 0
+    assert passed >= 6
 
 
 def test_push_recovery():
@@ -108,7 +119,7 @@ def test_model3_posture(name):
 
 
 def test_paper_stairs_crossed_blind_at_0p5():
-    """The paper's 2.4 m of stairs, blind, at 0.5 m/s: loop: crosses, 4.35 m covered, 18 samples above
+    """The paper's 2.4 m of stairs, blind, at 0.5 m/s: loop: crosses, 4.35 m covered, 26 samples above
     21 rad/s; bounds: no fall, past the last stair (x > 3.4 m), fewer than 50 samples above 21 rad/s."""
     m = run("stairs_0p5")
     assert not m["fell"]

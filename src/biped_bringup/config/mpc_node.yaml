@@ -24,6 +24,9 @@
                                    # the MPC the trunk rotation it causes (biped_mpc/leg_momentum.py)
     inertia: [0.0443, 0.0535, 0.0214]  # kg m^2, body inertia of the model (paper Table I)
     attitude_ki: 2.0               # 1/s, integral action on roll/pitch (legs' weight is outside the model)
+    attitude_int_limit: 0.2        # rad, clamp of that integral's reference shift (at 1.6 m/s it settles at 0.20;
+                                   # a 0.10 clamp left the trunk 5-9 deg nose-down at 1.6-2.0 m/s; 0.3: the
+                                   # forward hop fell)
     swing_apex_height: 0.08        # m, apex above the higher of lift-off and touch-down
     swing_apex_phase: 0.4          # swing phase at the apex
     max_vx: 2.0              # m/s, /cmd_vel clamp

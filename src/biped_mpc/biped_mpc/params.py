@@ -59,6 +59,7 @@ def planner_config(get: Getter) -> PlannerConfig:
         height=get("height", 0.50, "m, trunk height above the stance feet"),
         placement_ki=get("placement_ki", 0.1, "m/(m/s s), integral of the velocity error in the placement"),
         attitude_ki=get("attitude_ki", 2.0, "1/s, integral action on roll and pitch"),
+        attitude_int_limit=get("attitude_int_limit", 0.2, "rad, clamp of the roll/pitch integral's shift"),
         leg_momentum=get("leg_momentum", True, "MPC knows the trunk rotation the planned leg motion causes"),
     )
 
