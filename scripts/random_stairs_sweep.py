@@ -14,8 +14,7 @@ truth (biped_bringup.touchdowns) and prints the counts, and those in the 0.6 s b
 import argparse
 import collections
 
-import yaml
-from biped_bringup.loop_runner import run_scenario_loop
+from biped_bringup.loop_runner import parse_overrides, run_scenario_loop
 from biped_bringup.scenario import scenario_from_dict
 from biped_bringup.touchdowns import TouchdownLog
 from biped_sim.terrain import terrain_from_dict
@@ -27,13 +26,10 @@ ap.add_argument("--first", type=int, default=0, help="first seed")
 ap.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE")
 ap.add_argument("--touchdowns", action="store_true", help="classify the landings (ground truth)")
 args = ap.parse_args()
-overrides: dict[str, dict] = collections.defaultdict(dict)
-for item in args.set:
-    key, sep, value = item.partition("=")
-    node, dot, param = key.partition(".")
-    if not sep or not dot:
-        ap.error(f"--set {item!r}: expected NODE.PARAM=VALUE")
-    overrides[node][param] = yaml.safe_load(value)
+try:
+    overrides = parse_overrides(args.set)
+except ValueError as e:
+    ap.error(str(e))
 
 duration = 2.0 + 4.0 / args.vx  # s: long enough to end well past the last stair (x = 3.4 m)
 passed = 0
@@ -45,7 +41,10 @@ for seed in range(args.first, args.first + args.seeds):
         "terrain": {"random_stairs": {"seed": seed, "start_x": 1.0}},
         "commands": [{"t": 0.0, "vx": 0.0}, {"t": 0.5, "vx": 0.0}, {"t": 2.0, "vx": args.vx}], "seed": seed})
     log = TouchdownLog(terrain_from_dict(dict(sc.terrain))) if args.touchdowns else None
-    m = run_scenario_loop(sc, overrides=overrides, observer=log)
+    try:
+        m = run_scenario_loop(sc, overrides=overrides, observer=log)
+    except ValueError as e:  # an unknown --set parameter
+        ap.error(str(e))
     ok = not m["fell"] and m["distance_x_m"] > 3.4
     passed += ok
     verdict = "pass" if ok else "FAIL"

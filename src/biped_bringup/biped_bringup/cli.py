@@ -148,6 +148,9 @@ def _parser() -> argparse.ArgumentParser:
     lp = sub.add_parser("loop", help="run a scenario in a plain loop (same cores, no DDS; fast sweeps)")
     lp.add_argument("scenario")
     lp.add_argument("--out", help="write DIR/metrics.json")
+    lp.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
+                    help="override a parameter of config/<NODE>.yaml for this run (repeatable), e.g. "
+                         "--set mpc_node.attitude_int_limit=0.1")
     v = sub.add_parser("validate", help="check scenario files")
     v.add_argument("scenarios", nargs="+")
     sub.add_parser("bench", help="benchmarks (biped_mpc.bench)", add_help=False)
@@ -184,10 +187,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             import json
             from pathlib import Path
 
-            from biped_bringup.loop_runner import run_scenario_loop
+            from biped_bringup.loop_runner import parse_overrides, run_scenario_loop
             from biped_bringup.runner import summary_table
 
-            m = run_scenario_loop(load_scenario(a.scenario))
+            m = run_scenario_loop(load_scenario(a.scenario), overrides=parse_overrides(a.set))
             print(summary_table(m))
             if a.out:
                 Path(a.out).mkdir(parents=True, exist_ok=True)

@@ -40,6 +40,19 @@ def node_params(node: str, config_dir: Path | None = None) -> dict[str, Any]:
     raise FileNotFoundError(f"no {node}.yaml in {config_dir or CONFIG_DIR}")
 
 
+def parse_overrides(items: list[str]) -> dict[str, dict[str, Any]]:
+    """["mpc_node.attitude_int_limit=0.1", ...] -> {"mpc_node": {"attitude_int_limit": 0.1}} (values parsed as
+    YAML: numbers, booleans, lists); ValueError on an item that is not NODE.PARAM=VALUE."""
+    out: dict[str, dict[str, Any]] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        node, dot, param = key.partition(".")
+        if not sep or not dot or not node or not param:
+            raise ValueError(f"--set {item!r}: expected NODE.PARAM=VALUE, e.g. mpc_node.height=0.48")
+        out.setdefault(node, {})[param] = yaml.safe_load(value)
+    return out
+
+
 def run_scenario_loop(scenario: Scenario, config_dir: Path | None = None,
                       overrides: Mapping[str, Mapping[str, Any]] | None = None,
                       observer: Callable[[int, Any, Any], None] | None = None) -> dict[str, Any]:

@@ -25,6 +25,9 @@ frame rotated by ``yaw`` about z.
 - ``height_mean_m``, ``height_min_m``: mean / min of the trunk's world z over the evaluated span (m; on
   stairs this includes the terrain height).
 - ``roll_max_abs_deg``, ``pitch_max_abs_deg``: max |roll|, |pitch| over the evaluated span, deg.
+- ``roll_mean_deg``, ``pitch_mean_deg``: mean roll, pitch over the second half of the evaluated span
+  (samples with ``t >= (t[0] + t_end_eval) / 2``), deg: the trunk's steady lean in a scenario that holds its
+  command there (pitch > 0: nose down).
 - ``max_abs_torque_nm``: max |tau| over all joints and samples of the torque series (the runner passes the
   controller's commanded torques, /joint_command, before the simulator's saturation), N m;
   ``torque_limit_violations``: number of torque samples (ticks) in which any joint has
@@ -241,6 +244,9 @@ def compute_metrics(s: RunSeries, cfg: MetricsConfig | None = None) -> dict[str,
         "roll_max_abs_deg": float(np.degrees(np.max(np.abs(eul[ev, 0])))),
         "pitch_max_abs_deg": float(np.degrees(np.max(np.abs(eul[ev, 1])))),
     }
+    late = ev & (t >= (t[0] + t_end) / 2)
+    out["roll_mean_deg"] = float(np.degrees(np.mean(eul[late, 0])))
+    out["pitch_mean_deg"] = float(np.degrees(np.mean(eul[late, 1])))
     if s.tau.size:
         a = np.abs(s.tau)
         out["max_abs_torque_nm"] = float(a.max())

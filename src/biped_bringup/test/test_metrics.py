@@ -112,6 +112,17 @@ def test_roll_pitch_from_quaternion() -> None:
     assert m["roll_max_abs_deg"] == pytest.approx(0.0, abs=1e-9)
 
 
+def test_mean_lean_is_over_the_second_half() -> None:
+    s = straight(duration=2.0)
+    quat = s.quat_wxyz.copy()
+    late = s.t >= 1.0
+    quat[late] = [math.cos(math.radians(2)), 0, math.sin(math.radians(2)), 0]  # 4 deg nose down from t = 1 s
+    quat[:100] = [math.cos(math.radians(10)), 0, math.sin(math.radians(10)), 0]  # early transient: ignored
+    m = compute_metrics(RunSeries(t=s.t, pos=s.pos, quat_wxyz=quat, vel_world=s.vel_world, cmd=s.cmd))
+    assert m["pitch_mean_deg"] == pytest.approx(4.0)
+    assert m["roll_mean_deg"] == pytest.approx(0.0, abs=1e-9)
+
+
 def test_torque_speed_limits_counted_per_sample() -> None:
     tau = np.zeros((100, 10))
     tau[3, 2] = 40.0

@@ -1,7 +1,7 @@
 """biped_bringup.touchdowns: the landing labels, and the plain loop's parameter overrides it is used with."""
 
 import pytest
-from biped_bringup.loop_runner import run_scenario_loop
+from biped_bringup.loop_runner import parse_overrides, run_scenario_loop
 from biped_bringup.scenario import scenario_from_dict
 from biped_bringup.touchdowns import EARLY_S, LATE_S, TILT_DEG, Touchdown, TouchdownLog, classify
 
@@ -53,3 +53,13 @@ def test_overrides_change_the_run_and_observer_sees_every_tick():
     assert [k for k, _ in ticks] == list(range(50))
     assert all(h == 0.45 for _, h in ticks)
     assert m["sim_time_s"] == pytest.approx(0.05, abs=2e-3)
+
+
+def test_parse_overrides():
+    assert parse_overrides(["mpc_node.attitude_int_limit=0.1", "mpc_node.leg_momentum=false",
+                            "lowlevel_node.kp_swing=[1, 2, 3]"]) == {
+        "mpc_node": {"attitude_int_limit": 0.1, "leg_momentum": False},
+        "lowlevel_node": {"kp_swing": [1, 2, 3]}}
+    for bad in ("mpc_node.height", "height=0.5", ".height=0.5", "mpc_node.=1"):
+        with pytest.raises(ValueError, match="NODE.PARAM=VALUE"):
+            parse_overrides([bad])
