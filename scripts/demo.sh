@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
-# `make demo`: the stairs demo when its pieces exist; until then an honest account of what exists.
+# `make demo`: the stairs demo (the paper's stairs at 1.0 m/s; at 1.6 m/s see README Results) when its pieces exist; until then an honest account of what exists.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
-SCENARIO=src/biped_bringup/scenarios/stairs_1p6.yaml
+SCENARIO=src/biped_bringup/scenarios/stairs_1p0.yaml
 CLI=src/biped_bringup/biped_bringup/cli.py
 
 if [ -f "$SCENARIO" ] && [ -f "$CLI" ] && [ -x .venv/bin/biped ]; then
