@@ -185,7 +185,9 @@ def test_lowlevel_watchdog_when_mpc_dies(tmp_path: Path) -> None:
     # shorter lockstep waits once the MPC is gone (the watchdog under test is the plan age, not these waits):
     # the estimator waits for the missing /gait_state on EVERY tick, so with its default 0.5 s the graph
     # would crawl at ~2 ticks/s wall; the sim's own lockstep timeout (1 s) stays above the sum of both waits
-    waits = {"estimator_node": {"gait_wait_timeout": 0.05}, "lowlevel_node": {"plan_wait_timeout": 0.1}}
+    # and no stamped commands: the helper below is not the runner's command client
+    waits = {"estimator_node": {"gait_wait_timeout": 0.05}, "lowlevel_node": {"plan_wait_timeout": 0.1},
+             "mpc_node": {"scripted_commands": False}}
     rec_specs, graph = ([dataclasses.replace(s, env={**s.env, "ROS_DOMAIN_ID": domain},
                                              overrides={**s.overrides, **waits.get(s.name, {})})
                          for s in specs] for specs in (rec_specs, graph))

@@ -1,18 +1,22 @@
 """System test: the same cores give the same trajectory in a plain loop and in the node graph.
 
-1. ``biped run tests/scenarios/walk_in_place_1p5.yaml`` (the real multi-process graph in lockstep, own
+1. ``biped run tests/scenarios/<scenario>.yaml`` (the real multi-process graph in lockstep, own
    ROS_DOMAIN_ID) records /joint_states, /state_estimate, /foot_wrenches and /joint_command in the bag;
-   walking in place (not standing) so the estimator's contact timing from /gait_state matters; a constant zero
-   command, so the run does not depend on when a /cmd_vel message arrives.
+   walking (not standing) so the estimator's contact timing from /gait_state matters. Two scenarios:
+   walk_in_place_1p5 (a constant zero command) and walk_ramp_turn_1p5 (command and posture change), which
+   holds only because the runner's commands are stamped and mpc_node waits for those of each MPC tick
+   (/cmd_vel_stamped, /posture_cmd_stamped).
 2. ``biped_mpc.controller.BipedController`` + ``biped_sim.simulator.Simulator`` in a plain loop, configured
    from the same parameter files the runner gives the nodes (src/biped_bringup/config/*.yaml, the installed
-   copies when present), with the same zero command.
+   copies when present), with the command through mpc_node's command filter (``CommandFilter``) fed the
+   scenario's profile at each MPC tick, as ``biped_bringup.loop_runner`` does.
 3. Tick by tick, every joint position/velocity, state estimate, MPC wrench and joint torque agrees to 1e-9
    (in practice bit for bit: every message field is float64). On a mismatch the failure names the first
    quantity and tick that differ, which localises the culprit (sim -> estimator -> MPC -> low level).
 
 The lockstep must have held for the comparison to mean anything: no sim lockstep timeout, no estimator
-gait-wait timeout and no low-level plan-wait timeout (each would make the graph step on stale data).
+gait-wait timeout, no low-level plan-wait timeout and no mpc_node wait for stamped commands that timed out
+(each would make the graph step on stale data).
 Skipped ONLY when the executables are not installed (make setup not run). ~25 s wall (graph) + ~6 s (loop).
 """
 
@@ -28,7 +32,7 @@ import pytest
 import yaml
 from installed import BIPED, ROOT, requires_install
 
-SCENARIO = ROOT / "tests/scenarios/walk_in_place_1p5.yaml"
+SCENARIOS = ["walk_in_place_1p5", "walk_ramp_turn_1p5"]
 pytestmark = requires_install()
 
 ATOL = 1e-9
@@ -93,20 +97,22 @@ def first_by_tick(msgs, key, value) -> dict[int, np.ndarray]:
     return out
 
 
-@pytest.fixture(scope="module")
-def graph_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, dict]:
+@pytest.fixture(scope="module", params=SCENARIOS)
+def graph_run(request: pytest.FixtureRequest,
+              tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, dict, Path]:
     from biped_bringup.bagio import read_bag
 
+    scenario = ROOT / "tests/scenarios" / f"{request.param}.yaml"
     out = tmp_path_factory.mktemp("loop_vs_graph") / "r"
     env = dict(os.environ, ROS_DOMAIN_ID=str(90 + os.getpid() % 9))
-    p = subprocess.run([str(BIPED), "run", str(SCENARIO), "--out", str(out), "--no-plots"], env=env,
+    p = subprocess.run([str(BIPED), "run", str(scenario), "--out", str(out), "--no-plots"], env=env,
                        capture_output=True, text=True, timeout=400)
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
-    return read_bag(out / "bag", topics=TOPICS), json.loads((out / "metrics.json").read_text())
+    return read_bag(out / "bag", topics=TOPICS), json.loads((out / "metrics.json").read_text()), scenario
 
 
-def test_lockstep_held(graph_run: tuple[dict, dict]) -> None:
-    bag, metrics = graph_run
+def test_lockstep_held(graph_run: tuple[dict, dict, Path]) -> None:
+    bag, metrics, _ = graph_run
     assert metrics["fell"] is False
     events = [json.loads(m.data) for _, m in bag["/sim/events"]]
     assert not [e for e in events if e.get("event") == "timeout"], f"sim lockstep timeouts: {events}"
@@ -116,20 +122,22 @@ def test_lockstep_held(graph_run: tuple[dict, dict]) -> None:
             last[st.name] = {kv.key: kv.value for kv in st.values}
     assert last["estimator_node"]["gait_timeouts"] == "0", last["estimator_node"]
     assert last["lowlevel_node"]["plan_timeouts"] == "0", last["lowlevel_node"]
+    assert last["mpc_node"]["scripted_timeouts"] == "0", last["mpc_node"]
     sim = next(v for k, v in last.items() if k.startswith("sim_node"))
     assert sim["timeouts"] == "0" and sim["refused_commands"] == "0" and sim["stale_commands"] == "0", sim
 
 
-def test_plain_loop_matches_graph_tick_by_tick(graph_run: tuple[dict, dict]) -> None:
+def test_plain_loop_matches_graph_tick_by_tick(graph_run: tuple[dict, dict, Path]) -> None:
     from biped_bringup.scenario import load_scenario
+    from biped_mpc.command import CommandFilter
     from biped_mpc.controller import BipedController
     from biped_sim.simulator import Simulator
 
-    bag, _ = graph_run
-    scen = load_scenario(SCENARIO)
+    from biped_mpc import params as P
+
+    bag, _, scenario = graph_run
+    scen = load_scenario(scenario)
     n = round(scen.duration * 1000)
-    assert not scen.posture
-    assert all(scen.command_at(0.001 * k) == (0.0, 0.0, 0.0) for k in range(0, n + 1, 10))
     js_q = first_by_tick(bag["/joint_states"], _tick, lambda m: m.position)
     js_dq = first_by_tick(bag["/joint_states"], _tick, lambda m: m.velocity)
     est = first_by_tick(bag["/state_estimate"], lambda m: m.tick,
@@ -146,7 +154,9 @@ def test_plain_loop_matches_graph_tick_by_tick(graph_run: tuple[dict, dict]) -> 
         assert len(d) >= 0.8 * expect, (name, len(d), expect)
 
     ctl = BipedController(controller_config(scen.gait, scen.model))
+    cmd_filter = CommandFilter(P.command_config(P.from_dict(params("mpc_node"))))
     sim = Simulator(sim_config())
+    cmd = np.zeros(3)
     mismatches: list[str] = []
 
     def check(name: str, k: int, graph: dict[int, np.ndarray], loop: np.ndarray) -> None:
@@ -165,7 +175,10 @@ def test_plain_loop_matches_graph_tick_by_tick(graph_run: tuple[dict, dict]) -> 
         exact &= bool(np.array_equal(js_q[k], st.q))
         if k == n or mismatches:
             break
-        tau = ctl.step(k, st.q, st.dq, st.quat, st.gyro, st.accel, np.zeros(3), np.zeros(2))
+        if k % ctl.n_period == 0:  # as mpc_node applies the stamped samples <= t at its tick t
+            cmd_filter.receive(k * 1e-3, *scen.command_at(k * 1e-3))
+            cmd = cmd_filter.update(k * 1e-3)
+        tau = ctl.step(k, st.q, st.dq, st.quat, st.gyro, st.accel, cmd, scen.posture_at(k * 1e-3))
         e = ctl.estimate
         check("/state_estimate (p, v, omega)", k, est,
               np.concatenate([e.position, e.linear_velocity, e.angular_velocity]))

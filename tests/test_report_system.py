@@ -26,7 +26,9 @@ pytestmark = requires_install()
 RATES = {"/clock": 1000.0, "/joint_states": 1000.0, "/imu": 1000.0, "/ground_truth/odom": 1000.0,
          "/ground_truth/foot_contact": 1000.0,
          "/state_estimate": 1000.0, "/joint_command": 1000.0, "/foot_wrenches": 1000.0 / 30,
-         "/gait_state": 1000.0 / 30, "/mpc/diagnostics": 1000.0 / 30, "/cmd_vel": 50.0}
+         "/gait_state": 1000.0 / 30, "/mpc/diagnostics": 1000.0 / 30}
+STAMPED = ("/cmd_vel_stamped", "/posture_cmd_stamped")  # the runner's commands: a sample every 10 ms of sim
+# time, stamped with the time it applies from and published ahead of /clock
 
 
 @pytest.fixture(scope="module")
@@ -82,6 +84,13 @@ def test_bag_has_every_topic_at_its_rate(run_dir: Path) -> None:
         assert abs(len(t) - hz * span) <= max(2, 0.03 * hz * span), (topic, len(t), hz, span)
     t = np.array([x[0] for x in d["/diagnostics"]])
     assert np.sum((t > 0) & (t <= 1.0)) >= 9  # 10 Hz of sim time per node
+    from biped_bringup.runner import CMD_STEP_MS
+
+    stamped = read_bag(run_dir / "bag", topics=list(STAMPED))
+    for topic in STAMPED:
+        ticks = [m.header.stamp.sec * 1000 + m.header.stamp.nanosec // 1_000_000 for _, m in stamped[topic]]
+        first_second = sorted(k for k in ticks if k <= 1000)
+        assert first_second == list(range(0, 1001, CMD_STEP_MS)), (topic, first_second[:5], len(first_second))
 
 
 def test_report_reproduces_runner_metrics(run_dir: Path, tmp_path: Path) -> None:

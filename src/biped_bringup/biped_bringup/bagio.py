@@ -48,6 +48,8 @@ GRAPH_TOPICS: dict[str, str] = {
     "/clock": "rosgraph_msgs/msg/Clock",
     "/cmd_vel": "geometry_msgs/msg/Twist",
     "/posture_cmd": "geometry_msgs/msg/Vector3",
+    "/cmd_vel_stamped": "geometry_msgs/msg/TwistStamped",
+    "/posture_cmd_stamped": "geometry_msgs/msg/Vector3Stamped",
     "/joint_states": "sensor_msgs/msg/JointState",
     "/imu": "sensor_msgs/msg/Imu",
     "/ground_truth/odom": "nav_msgs/msg/Odometry",
@@ -60,6 +62,11 @@ GRAPH_TOPICS: dict[str, str] = {
     "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
     "/sim/events": "std_msgs/msg/String",
 }
+
+
+# Topics whose publisher keeps its history for late subscribers (transient local: the runner's stamped
+# commands, published before the recorder has matched): the recorder subscribes to them transient local too.
+TRANSIENT_LOCAL_TOPICS: frozenset[str] = frozenset({"/cmd_vel_stamped", "/posture_cmd_stamped"})
 
 
 class BagError(RuntimeError):

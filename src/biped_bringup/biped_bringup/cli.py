@@ -7,8 +7,10 @@
   biped launch ...     -> biped_bringup.launcher:launch_main(argv)
 
 This file is a shell: the only ROS code is :class:`RosRunClient`, the client that publishes a scenario's
-command profile on /cmd_vel (geometry_msgs/Twist) and its posture on /posture_cmd (geometry_msgs/Vector3:
-x = roll rad, y = pitch rad) at 50 Hz of sim time, following /clock, and watches /sim/events.
+command profile on /cmd_vel_stamped (geometry_msgs/TwistStamped) and its posture on /posture_cmd_stamped
+(geometry_msgs/Vector3Stamped: x = roll rad, y = pitch rad), each sample stamped with the sim time from which
+it applies, every 10 ms of sim time and 0.3 s ahead of /clock (runner.CMD_STEP_MS, CMD_LEAD_MS), and watches
+/sim/events. Users' own commands go to /cmd_vel and /posture_cmd, which apply when they arrive.
 """
 
 from __future__ import annotations
@@ -29,42 +31,53 @@ class RosRunClient:
     def __init__(self) -> None:
         self._node = None
         self._t = 0.0
-        self._next_cmd = 0.0
+        self._next_cmd_ms = 0  # ms of sim time: the next stamped sample to publish
         self._fell = False
         self._done = False
         self._lock = threading.Lock()
 
     def start(self, scenario: Scenario) -> None:
         import rclpy
-        from geometry_msgs.msg import Twist, Vector3
+        from geometry_msgs.msg import TwistStamped, Vector3Stamped
         from rclpy.executors import SingleThreadedExecutor
-        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from rosgraph_msgs.msg import Clock
         from std_msgs.msg import String
 
-        from biped_bringup.runner import CMD_RATE_HZ
+        from biped_bringup.runner import CMD_LEAD_MS, CMD_STEP_MS
 
         rclpy.init(args=None, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
         node = rclpy.create_node("biped_run_client")
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        pub_cmd = node.create_publisher(Twist, "/cmd_vel", qos)
-        pub_post = node.create_publisher(Vector3, "/posture_cmd", qos)
-        twist, post = Twist(), Vector3()
-        period = 1.0 / CMD_RATE_HZ
+        # transient local: samples published before the MPC node has matched still reach it
+        scripted_qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        pub_cmd = node.create_publisher(TwistStamped, "/cmd_vel_stamped", scripted_qos)
+        pub_post = node.create_publisher(Vector3Stamped, "/posture_cmd_stamped", scripted_qos)
+        twist, post = TwistStamped(), Vector3Stamped()
+
+        def publish_until(now_ms: int) -> None:
+            with self._lock:
+                first = self._next_cmd_ms
+                last = (now_ms + CMD_LEAD_MS) // CMD_STEP_MS * CMD_STEP_MS
+                self._next_cmd_ms = max(first, last + CMD_STEP_MS)
+            for tick in range(first, last + 1, CMD_STEP_MS):  # the profile, ahead of the clock
+                ts = tick * 1e-3  # the same float as the plain loop's t = k * 1e-3
+                vx, vy, wz = scenario.command_at(ts)
+                twist.header.stamp.sec, twist.header.stamp.nanosec = tick // 1000, (tick % 1000) * 1_000_000
+                twist.twist.linear.x, twist.twist.linear.y, twist.twist.angular.z = vx, vy, wz
+                pub_cmd.publish(twist)
+                post.header.stamp = twist.header.stamp
+                post.vector.x, post.vector.y = scenario.posture_at(ts)
+                pub_post.publish(post)
 
         def on_clock(msg: Clock) -> None:
             t = msg.clock.sec + 1e-9 * msg.clock.nanosec
             with self._lock:
                 self._t = t
-                due = t >= self._next_cmd
-                if due:
-                    self._next_cmd = t + period - 1e-9
-            if due:
-                vx, vy, wz = scenario.command_at(t)
-                twist.linear.x, twist.linear.y, twist.angular.z = vx, vy, wz
-                pub_cmd.publish(twist)
-                post.x, post.y = scenario.posture_at(t)
-                pub_post.publish(post)
+            publish_until(round(t * 1000))
+
+        publish_until(0)  # the first samples before any /clock: kept (transient local) for the MPC node
 
         def on_event(msg: String) -> None:
             try:

@@ -29,9 +29,15 @@ import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from biped_bringup.bagio import GRAPH_TOPICS, SegmentedBagWriter, StampedRecorder, normalize_type
+from biped_bringup.bagio import (
+    GRAPH_TOPICS,
+    TRANSIENT_LOCAL_TOPICS,
+    SegmentedBagWriter,
+    StampedRecorder,
+    normalize_type,
+)
 
 
 def _msg_class(msgtype: str):
@@ -109,7 +115,11 @@ class RecorderNode(Node):
                     self._on_clock(data)
                 self.rec.on_message(name, data)
 
-            self.subs[name] = self.create_subscription(cls, name, cb, self.qos, raw=True)
+            qos = self.qos
+            if name in TRANSIENT_LOCAL_TOPICS:
+                qos = QoSProfile(depth=self.qos.depth, reliability=self.qos.reliability,
+                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
+            self.subs[name] = self.create_subscription(cls, name, cb, qos, raw=True)
 
     def _stamp_custom_data(self) -> None:
         if self.wall_first is not None:

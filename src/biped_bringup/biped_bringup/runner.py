@@ -1,22 +1,25 @@
 """`biped run` and `biped report`: run a scenario on the real node graph, and measure / draw a bag.
 
-No rclpy here (the ROS client that publishes /cmd_vel lives in the shell, ``cli.py``); the launcher starts
+No rclpy here (the ROS client that publishes the commands lives in the shell, ``cli.py``); the launcher starts
 the nodes as separate processes.
 
 ``run``: writes ``DIR/scenario.yaml`` (resolved), ``DIR/terrain.yaml``, starts recorder_node (first, so it
 is subscribed before the sim steps), then estimator_node, mpc_node, lowlevel_node and sim_node from the
 install space with ``--params-file src/biped_bringup/config/<node>.yaml`` (the installed share copy when
-present) plus the scenario's overrides; the client publishes the command profile on /cmd_vel and the
-posture on /posture_cmd at 50 Hz of sim time; the run ends when the sim reports ``done`` (its
+present) plus the scenario's overrides; the client publishes the command profile and the posture as samples
+stamped with the sim time from which each applies, every CMD_STEP_MS of sim time and CMD_LEAD_MS ahead of
+/clock, on /cmd_vel_stamped and /posture_cmd_stamped (in lockstep the MPC node waits for the samples of each
+MPC tick, so a run does not depend on when a message arrives); the run ends when the sim reports ``done`` (its
 ``duration`` parameter) or a fall, then the recorder closes the bag and :func:`report` computes
 ``DIR/metrics.json`` and ``DIR/plots/*.png`` from the bag, the same code ``biped report`` runs.
 
 What the report reads from the bag (topics of docs/DESIGN.md): /ground_truth/odom (pose, world linear
 velocity, body angular velocity), /joint_command (commanded torques), /joint_states (joint velocities and
 positions), /state_estimate, /mpc/diagnostics, /foot_wrenches, /gait_state, /sim/events, /cmd_vel,
-/posture_cmd, and the metadata custom_data the runner stores (``biped.scenario``: the scenario YAML,
-``biped.sync``; ``recorder.wall_time_s``). The commanded velocity at each ground-truth sample is the
-scenario's profile when the bag carries the scenario, else the last /cmd_vel received (sample and hold).
+/posture_cmd (when a user published them), and the metadata custom_data the runner stores
+(``biped.scenario``: the scenario YAML, ``biped.sync``; ``recorder.wall_time_s``). The commanded velocity at
+each ground-truth sample is the scenario's profile when the bag carries the scenario, else the last /cmd_vel
+received (sample and hold).
 Foot contact: the simulator's contact forces (/ground_truth/foot_contact: MuJoCo's normal force on the foot
 above 1 N); in a bag without that topic, the sole site height from forward kinematics (MuJoCo model of
 biped_sim, ground-truth pose and measured joint angles) within ``CONTACT_HEIGHT_M`` of the terrain; if
@@ -44,7 +47,8 @@ from biped_bringup.metrics import RunSeries, compute_metrics
 from biped_bringup.scenario import Scenario, load_scenario, scenario_from_dict
 
 CONTACT_HEIGHT_M = 0.015  # m, a sole site this close to the terrain counts as in contact
-CMD_RATE_HZ = 50.0  # Hz of sim time, /cmd_vel and /posture_cmd
+CMD_STEP_MS = 10  # ms of sim time between the client's stamped samples (a divisor of the 30 ms MPC period)
+CMD_LEAD_MS = 300  # ms: the client publishes the profile this far ahead of /clock
 ROOT = Path(__file__).resolve().parents[1]  # src/biped_bringup in the source tree
 
 
@@ -351,7 +355,8 @@ def build_specs(scenario: Scenario, out: Path, sync: str, video: bool) -> tuple[
         NodeSpec("biped_mpc", "estimator_node", params_file=config_file("estimator_node"),
                  overrides={"sync": sync, "use_ground_truth": scenario.estimator == "ground_truth"}),
         NodeSpec("biped_mpc", "mpc_node", params_file=config_file("mpc_node"),
-                 overrides={"model": scenario.model, "gait": scenario.gait}),
+                 overrides={"model": scenario.model, "gait": scenario.gait,
+                            "scripted_commands": sync == "lockstep"}),
         NodeSpec("biped_mpc", "lowlevel_node", params_file=config_file("lowlevel_node"),
                  overrides={"sync": sync}),
     ]

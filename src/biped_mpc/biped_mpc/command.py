@@ -3,6 +3,7 @@ silence timeout. Time is passed in (sim seconds)."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -58,3 +59,43 @@ class CommandFilter:
         """Bypass the ramp (plain-loop scripted runs that already follow a smooth profile)."""
         self.current = np.asarray(cmd, float).copy()
         self.target = self.current.copy()
+
+
+class StampedCommands:
+    """Commands stamped with the sim time from which each applies (/cmd_vel_stamped, /posture_cmd_stamped),
+    for scripted runs that must not depend on when a message arrives: the MPC applies, at its tick t, every
+    sample stamped <= t in stamp order, and in lockstep waits until a sample stamped >= t has arrived
+    (`covers`).
+    Samples are tuples of floats; a non-finite stamp or value is refused (counted), never stored."""
+
+    def __init__(self) -> None:
+        self._samples: list[tuple[float, tuple[float, ...]]] = []
+        self.latest_stamp = -math.inf  # s, newest stamp received
+        self.refused = 0
+
+    @property
+    def active(self) -> bool:
+        """True once any sample has arrived."""
+        return self.latest_stamp > -math.inf
+
+    def add(self, stamp: float, values: tuple[float, ...]) -> bool:
+        if not (math.isfinite(stamp) and all(math.isfinite(v) for v in values)):
+            self.refused += 1
+            return False
+        self._samples.append((stamp, tuple(values)))
+        if stamp < self.latest_stamp:  # out of order (reliable DDS keeps order; be safe anyway)
+            self._samples.sort(key=lambda s: s[0])
+        self.latest_stamp = max(self.latest_stamp, stamp)
+        return True
+
+    def covers(self, t: float) -> bool:
+        """A sample stamped at or after t (s) has arrived, so every sample <= t is here."""
+        return self.latest_stamp >= t - 1e-9
+
+    def pop_due(self, t: float) -> list[tuple[float, tuple[float, ...]]]:
+        """The samples stamped <= t (s), oldest first, removed from the buffer."""
+        n = 0
+        while n < len(self._samples) and self._samples[n][0] <= t + 1e-9:
+            n += 1
+        due, self._samples = self._samples[:n], self._samples[n:]
+        return due

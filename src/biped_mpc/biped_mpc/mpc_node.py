@@ -1,21 +1,30 @@
 """mpc_node: every MPC period of sim time, /state_estimate + /cmd_vel + posture + gait -> /foot_wrenches,
-/gait_state and /mpc/diagnostics. Thin shell around biped_mpc.planner.LocomotionPlanner."""
+/gait_state and /mpc/diagnostics. Thin shell around biped_mpc.planner.LocomotionPlanner.
+
+Commands: /cmd_vel (geometry_msgs/Twist) and /posture_cmd (Vector3, roll/pitch rad) apply when they arrive.
+Scripted runs (`biped run`) send /cmd_vel_stamped (TwistStamped) and /posture_cmd_stamped (Vector3Stamped)
+instead, each stamped with the sim time from which it applies: at MPC tick t every sample stamped <= t is
+applied in stamp order, and with `scripted_commands: true` (lockstep runs) the node waits, at most
+`scripted_wait_timeout` s wall, until samples stamped >= t have arrived on both, so the run does not depend on
+when a message arrives (biped_mpc.command.StampedCommands)."""
 
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 import rclpy
 from biped_gait.gait import GAITS
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import Twist, Vector3
+from geometry_msgs.msg import Twist, TwistStamped, Vector3, Vector3Stamped
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
 
-from biped_mpc.command import CommandFilter
+from biped_mpc.command import CommandFilter, StampedCommands
 from biped_mpc.controller import mpc_period_ticks
 from biped_mpc.kinematics import BipedKinematics
 from biped_mpc.params import command_config, planner_config
@@ -31,6 +40,7 @@ from biped_mpc.ros_io import (
     plan_to_msgs,
     raw_header_tick,
     spin_node,
+    stamp_to_seconds,
     tick_to_stamp,
 )
 from biped_msgs.msg import BipedState, FootWrenches, GaitState, MpcDiagnostics
@@ -60,6 +70,56 @@ class MpcNode(Node):
         fast_subscription(self, Vector3, "/posture_cmd", self.on_posture, 10)
         fast_subscription(self, String, "/gait_cmd", self.on_gait, 10)
         self.create_timer(1.0, self.on_diag_timer)
+        self.scripted = bool(declare(self, "scripted_commands", False,
+                                     "lockstep: wait for stamped commands covering each MPC tick"))
+        self.scripted_wait = float(declare(self, "scripted_wait_timeout", 0.5,
+                                           "s wall, longest wait for the stamped commands of an MPC tick"))
+        self.stamped_cmd, self.stamped_posture = StampedCommands(), StampedCommands()
+        self.pending: BipedState | None = None
+        self.pending_since = 0.0
+        self.scripted_timeouts = 0
+        scripted_qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        fast_subscription(self, TwistStamped, "/cmd_vel_stamped", self.on_cmd_stamped, scripted_qos)
+        fast_subscription(self, Vector3Stamped, "/posture_cmd_stamped", self.on_posture_stamped, scripted_qos)
+        self.create_timer(0.02, self.on_wait_timer)
+
+    def on_cmd_stamped(self, msg: TwistStamped) -> None:
+        tw = msg.twist
+        if not self.stamped_cmd.add(stamp_to_seconds(msg.header.stamp), (tw.linear.x, tw.linear.y,
+                                                                          tw.angular.z)):
+            self.get_logger().warn("refused a non-finite /cmd_vel_stamped", throttle_duration_sec=2.0)
+        self._resume_if_covered()
+
+    def on_posture_stamped(self, msg: Vector3Stamped) -> None:
+        if not self.stamped_posture.add(stamp_to_seconds(msg.header.stamp), (msg.vector.x, msg.vector.y)):
+            self.get_logger().warn("refused a non-finite /posture_cmd_stamped", throttle_duration_sec=2.0)
+        self._resume_if_covered()
+
+    def _covered(self, t: float) -> bool:
+        return self.stamped_cmd.covers(t) and self.stamped_posture.covers(t)
+
+    def _resume_if_covered(self) -> None:
+        if self.pending is not None and self._covered(int(self.pending.tick) * 1e-3):
+            msg, self.pending = self.pending, None
+            self.on_state(msg)
+
+    def on_wait_timer(self) -> None:
+        # the first tick also waits for discovery of the command publisher: up to 10x longer
+        limit = self.scripted_wait * (10.0 if self.pending is not None and self.pending.tick == 0 else 1.0)
+        if self.pending is not None and time.monotonic() - self.pending_since > limit:
+            self.scripted_timeouts += 1
+            self.get_logger().warn(f"no stamped command covering tick {self.pending.tick}: planning "
+                                   "without it", throttle_duration_sec=2.0)
+            msg, self.pending = self.pending, None
+            self.on_state(msg, waited=True)
+
+    def _apply_stamped(self, t: float) -> None:
+        """Every stamped command and posture <= t (s), oldest first, as if each arrived at its stamp."""
+        for stamp, (vx, vy, wz) in self.stamped_cmd.pop_due(t):
+            self.cmd.receive(stamp, vx, vy, wz)
+        for _stamp, (roll, pitch) in self.stamped_posture.pop_due(t):
+            self._set_posture(roll, pitch)
 
     def on_cmd(self, msg: Twist) -> None:
         if not self.cmd.receive(self.t_now, msg.linear.x, msg.linear.y, msg.angular.z):
@@ -67,7 +127,9 @@ class MpcNode(Node):
                                    throttle_duration_sec=2.0)
 
     def on_posture(self, msg: Vector3) -> None:
-        roll, pitch = msg.x, msg.y
+        self._set_posture(msg.x, msg.y)
+
+    def _set_posture(self, roll: float, pitch: float) -> None:
         if not (math.isfinite(roll) and math.isfinite(pitch)) or max(abs(roll), abs(pitch)) > 0.35:
             self.get_logger().warn(
                 f"refused posture ({roll}, {pitch}) rad: must be finite and within 0.35 rad")
@@ -86,7 +148,7 @@ class MpcNode(Node):
         if tick % self.period == 0:
             self.on_state(deserialize_message(data, BipedState))
 
-    def on_state(self, msg: BipedState) -> None:
+    def on_state(self, msg: BipedState, waited: bool = False) -> None:
         tick = int(msg.tick)
         self.t_now = tick * 1e-3
         if tick % self.period != 0:
@@ -95,6 +157,11 @@ class MpcNode(Node):
             self.gs_pub.publish(self.gs)
             self.fw_pub.publish(self.fw)
             return
+        if self.scripted and not waited and not self._covered(self.t_now):
+            if self.pending is None or int(self.pending.tick) != tick:
+                self.pending, self.pending_since = msg, time.monotonic()
+            return
+        self._apply_stamped(self.t_now)
         est = msg_to_estimate(msg)
         if not est.is_finite():
             self.get_logger().error(f"non-finite state estimate at tick {tick}: skipped")
@@ -126,7 +193,9 @@ class MpcNode(Node):
         self.ros_diag_pub.publish(diagnostic_array(
             "mpc_node", max(self.last_tick, 0), ok, "ok" if ok else "solver failures",
             {"updates": self.updates, "failures": self.failures, "model": self.cfg.mpc.model,
-             "gait": self.planner.gait.pattern.name, "cmd_refused": self.cmd.refused}))
+             "gait": self.planner.gait.pattern.name, "cmd_refused": self.cmd.refused,
+             "stamped_refused": self.stamped_cmd.refused + self.stamped_posture.refused,
+             "scripted_timeouts": self.scripted_timeouts}))
 
 
 def main() -> None:

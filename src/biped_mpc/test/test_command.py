@@ -82,3 +82,30 @@ def test_no_message_ever_is_zero():
 def test_bad_config_refused():
     with pytest.raises(ValueError):
         CommandConfig(timeout=0.0)
+
+
+def test_stamped_commands_apply_in_stamp_order_up_to_t():
+    from biped_mpc.command import StampedCommands
+
+    sc = StampedCommands()
+    assert not sc.active and not sc.covers(0.0)
+    for t, v in ((0.00, 0.0), (0.01, 0.1), (0.02, 0.2), (0.03, 0.3), (0.04, 0.4)):
+        assert sc.add(t, (v, 0.0, 0.0))
+    assert sc.active and sc.covers(0.03) and sc.covers(0.04) and not sc.covers(0.05)
+    due = sc.pop_due(0.03)
+    assert [s for s, _ in due] == [0.0, 0.01, 0.02, 0.03]
+    assert due[-1][1] == (0.3, 0.0, 0.0)
+    assert sc.pop_due(0.03) == []  # consumed
+    assert [s for s, _ in sc.pop_due(1.0)] == [0.04]
+
+
+def test_stamped_commands_refuse_non_finite_and_sort_late_samples():
+    from biped_mpc.command import StampedCommands
+
+    sc = StampedCommands()
+    assert not sc.add(float("nan"), (0.0,)) and not sc.add(0.0, (float("inf"),))
+    assert sc.refused == 2 and not sc.active
+    sc.add(0.02, (2.0,))
+    sc.add(0.01, (1.0,))
+    assert [v for _, v in sc.pop_due(0.02)] == [(1.0,), (2.0,)]
+    assert sc.latest_stamp == 0.02

@@ -132,7 +132,10 @@ class SimNode(Node):
 
         self.timeouts = 0
         self.late_ticks = 0
-        self.stale_commands = 0  # commands whose tick is not the one awaited (lockstep)
+        self.stale_commands = 0  # commands whose tick is not the one awaited (lockstep) ...
+        # ... apart from repeated answers to the re-published state of the tick just stepped (the controller
+        # answers every copy of tick 0 the sim re-publishes while it waits at the start)
+        self.repeated_commands = 0
         self.got_first = False
         self.wait_since = time.monotonic()
         self.last_cmd = np.zeros(self.sim.n)
@@ -210,7 +213,10 @@ class SimNode(Node):
             return
         if self.sync == "lockstep":
             if msg.tick != self.sim.tick:
-                self.stale_commands += 1
+                if msg.tick == self.sim.tick - 1:
+                    self.repeated_commands += 1
+                else:
+                    self.stale_commands += 1
                 return
             self.got_first = True
 
@@ -365,6 +371,7 @@ class SimNode(Node):
             "timeouts": self.timeouts,
             "refused_commands": c.refused_commands,
             "stale_commands": self.stale_commands,
+            "repeated_commands": self.repeated_commands,
             "torque_saturations": c.saturated,
             "speed_violations": c.speed_violations,
             "late_ticks": self.late_ticks,
