@@ -34,3 +34,6 @@
     max_wz: 1.5              # rad/s
     max_accel: [1.5, 1.0, 3.0]   # m/s^2, m/s^2, rad/s^2 command acceleration limit
     cmd_timeout: 1.0         # s of sim time without /cmd_vel -> command ramps to zero
+    scripted_commands: false # lockstep: wait at each MPC tick for /cmd_vel_stamped and /posture_cmd_stamped samples
+                             # covering it (biped run sets true: its runs then do not depend on message timing)
+    scripted_wait_timeout: 0.5  # s wall, longest such wait (10x at tick 0, for discovery); counted in /diagnostics
