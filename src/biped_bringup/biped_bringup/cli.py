@@ -9,7 +9,7 @@
 This file is a shell: the only ROS code is :class:`RosRunClient`, the client that publishes a scenario's
 command profile on /cmd_vel_stamped (geometry_msgs/TwistStamped) and its posture on /posture_cmd_stamped
 (geometry_msgs/Vector3Stamped: x = roll rad, y = pitch rad), each sample stamped with the sim time from which
-it applies, every 10 ms of sim time and 0.3 s ahead of /clock (runner.CMD_STEP_MS, CMD_LEAD_MS), and watches
+it applies, every 10 ms of sim time and 1 s ahead of /clock (runner.CMD_STEP_MS, CMD_LEAD_MS), and watches
 /sim/events. Users' own commands go to /cmd_vel and /posture_cmd, which apply when they arrive.
 """
 
@@ -44,7 +44,7 @@ class RosRunClient:
         from rosgraph_msgs.msg import Clock
         from std_msgs.msg import String
 
-        from biped_bringup.runner import CMD_LEAD_MS, CMD_STEP_MS
+        from biped_bringup.runner import CMD_LEAD_MS, CMD_START_MS, CMD_STEP_MS
 
         rclpy.init(args=None, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
         node = rclpy.create_node("biped_run_client")
@@ -56,10 +56,10 @@ class RosRunClient:
         pub_post = node.create_publisher(Vector3Stamped, "/posture_cmd_stamped", scripted_qos)
         twist, post = TwistStamped(), Vector3Stamped()
 
-        def publish_until(now_ms: int) -> None:
+        def publish_until(until_ms: int) -> None:
             with self._lock:
                 first = self._next_cmd_ms
-                last = (now_ms + CMD_LEAD_MS) // CMD_STEP_MS * CMD_STEP_MS
+                last = until_ms // CMD_STEP_MS * CMD_STEP_MS
                 self._next_cmd_ms = max(first, last + CMD_STEP_MS)
             for tick in range(first, last + 1, CMD_STEP_MS):  # the profile, ahead of the clock
                 ts = tick * 1e-3  # the same float as the plain loop's t = k * 1e-3
@@ -75,9 +75,9 @@ class RosRunClient:
             t = msg.clock.sec + 1e-9 * msg.clock.nanosec
             with self._lock:
                 self._t = t
-            publish_until(round(t * 1000))
+            publish_until(round(t * 1000) + CMD_LEAD_MS)
 
-        publish_until(0)  # the first samples before any /clock: kept (transient local) for the MPC node
+        publish_until(CMD_START_MS)  # before any /clock: kept (transient local) for the MPC node
 
         def on_event(msg: String) -> None:
             try:

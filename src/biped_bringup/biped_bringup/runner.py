@@ -48,7 +48,10 @@ from biped_bringup.scenario import Scenario, load_scenario, scenario_from_dict
 
 CONTACT_HEIGHT_M = 0.015  # m, a sole site this close to the terrain counts as in contact
 CMD_STEP_MS = 10  # ms of sim time between the client's stamped samples (a divisor of the 30 ms MPC period)
-CMD_LEAD_MS = 300  # ms: the client publishes the profile this far ahead of /clock
+CMD_LEAD_MS = 1000  # ms: the client publishes the profile this far ahead of /clock ...
+# ms: ... and this much of it at its start, before it has matched /clock (the sim may step before the client's
+# /clock subscription is discovered: a 300 ms start window once ran out at tick 330)
+CMD_START_MS = 2000
 ROOT = Path(__file__).resolve().parents[1]  # src/biped_bringup in the source tree
 
 
