@@ -3,9 +3,9 @@
 They run the shipped scenarios in the plain loop (`biped_bringup.loop_runner`: the graph's cores and timing
 without DDS, ~5x faster than the graph) and fail if a result regresses beyond the figure
 `biped loop <scenario>` gives today (quoted in each docstring as "loop: ...") by the margin stated at each
-bound; the README's table has the same scenarios on the node graph. No torque-limit (33.5 N m) violation in
-any of them; the joint-speed limit (21 rad/s) holds in all but the stairs, where touch-down on a stair edge
-exceeds it (a known shortfall, README "Results").
+bound; the README's table has the same scenarios on the node graph (the same runs: commands are stamped).
+No torque-limit (33.5 N m) violation in any of them; the joint-speed limit (21 rad/s) holds in all but the
+stairs, where touch-down on a stair edge exceeds it (a known shortfall, README "Results").
 """
 
 from __future__ import annotations
@@ -26,8 +26,8 @@ def run(name: str) -> dict:
 
 
 def test_ramp_fig9_velocity_tracking():
-    """Fig. 9 ramp: loop: 0.020 m/s largest deviation (graph 0.028, paper 0.076); bound 0.05 m/s (issue 5's
-    aim)."""
+    """Fig. 9 ramp: loop: 0.020 m/s largest deviation (the graph the same, paper 0.076); bound 0.05 m/s
+    (issue 5's aim)."""
     m = run("ramp_fig9")
     assert not m["fell"]
     assert m["vx_error_max_mps"] < 0.05
