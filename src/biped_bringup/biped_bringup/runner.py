@@ -286,6 +286,7 @@ def summary_table(m: dict[str, Any]) -> str:
         ("distance x [m]", m.get("distance_x_m")),
         ("height mean / min [m]", (m.get("height_mean_m"), m.get("height_min_m"))),
         ("roll / pitch max [deg]", (m.get("roll_max_abs_deg"), m.get("pitch_max_abs_deg"))),
+        ("roll / pitch mean, 2nd half [deg]", (m.get("roll_mean_deg"), m.get("pitch_mean_deg"))),
         ("max torque [N m] (violations)",
          f"{_f(m.get('max_abs_torque_nm'))} ({m.get('torque_limit_violations')})"),
         ("max joint speed [rad/s] (viol.)",
