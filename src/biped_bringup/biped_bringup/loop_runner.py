@@ -2,10 +2,11 @@
 
 The same cores as the node graph, configured from the same `config/<node>.yaml` files through
 `biped_mpc.params`, with the graph's lockstep timing (`BipedController`), so a run here is the graph's run
-without the processes (tests/test_loop_vs_graph.py shows the two agree bit for bit on a fixed command).
-Differences from `biped run`: the command profile goes through the MPC node's command filter at every MPC
-tick instead of arriving as 50 Hz messages; nothing is recorded as a bag. It is ~5-10x faster than the graph:
-use it for sweeps and for the regression tests of the paper's results.
+without the processes (tests/test_loop_vs_graph.py shows the two agree bit for bit, on a fixed and on a
+changing command: the graph's commands are stamped). Here the command profile goes through the MPC node's
+command filter at every MPC tick, as mpc_node applies the stamped samples of that tick; nothing is recorded
+as a bag. It is ~5-10x faster than the graph: use it for sweeps and for the regression tests of the paper's
+results.
 
     from biped_bringup.loop_runner import run_scenario_loop
     metrics = run_scenario_loop(load_scenario("stairs_1p6.yaml"))
@@ -13,7 +14,7 @@ use it for sweeps and for the regression tests of the paper's results.
 `overrides` changes node parameters for one run ({"mpc_node": {"attitude_int_limit": 0.1}}), as a params file
 would in the graph; `observer(tick, sim, controller)` is called every tick after the controller answered and
 before the simulator steps (diagnostics that read the simulator's ground truth, e.g.
-scripts/stairs_touchdowns.py; it must not change either object).
+`scripts/random_stairs_sweep.py --touchdowns`; it must not change either object).
 """
 
 from __future__ import annotations
@@ -49,7 +50,13 @@ def parse_overrides(items: list[str]) -> dict[str, dict[str, Any]]:
         node, dot, param = key.partition(".")
         if not sep or not dot or not node or not param:
             raise ValueError(f"--set {item!r}: expected NODE.PARAM=VALUE, e.g. mpc_node.height=0.48")
-        out.setdefault(node, {})[param] = yaml.safe_load(value)
+        parsed = yaml.safe_load(value)
+        if isinstance(parsed, str):  # YAML 1.1 reads 1e-3 as a string
+            try:
+                parsed = float(parsed)
+            except ValueError:
+                pass
+        out.setdefault(node, {})[param] = parsed
     return out
 
 

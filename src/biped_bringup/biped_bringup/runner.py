@@ -339,6 +339,11 @@ def build_specs(scenario: Scenario, out: Path, sync: str, video: bool) -> tuple[
     """(recorder specs, graph specs) for the launcher."""
     from biped_bringup.launcher import NodeSpec
 
+    mpc_file = config_file("mpc_node")
+    mpc_dt = yaml.safe_load(Path(mpc_file).read_text())["/mpc_node"]["ros__parameters"].get("mpc_dt", 0.03) \
+        if mpc_file else 0.03
+    if round(mpc_dt * 1000) % CMD_STEP_MS:  # every MPC tick must have its own stamped sample
+        raise ValueError(f"mpc_dt {mpc_dt} s is not a multiple of the command step {CMD_STEP_MS} ms")
     terrain_file = ""
     if scenario.terrain:
         terrain_file = str((out / "terrain.yaml").resolve())

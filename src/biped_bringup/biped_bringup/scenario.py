@@ -52,6 +52,7 @@ TOP_KEYS: tuple[str, ...] = (
 )
 COMMAND_KEYS: tuple[str, ...] = ("t", "vx", "vy", "wz")
 POSTURE_KEYS: tuple[str, ...] = ("t", "roll_deg", "pitch_deg")
+POSTURE_LIMIT_DEG: float = 20.0  # deg: mpc_node refuses a posture beyond 0.35 rad
 PUSH_KEYS: tuple[str, ...] = ("t", "force", "duration")
 TERRAIN_KEYS: tuple[str, ...] = ("stairs", "random_stairs", "type")
 RANDOM_STAIRS_KEYS: tuple[str, ...] = ("seed", "start_x", "width", "total_length")
@@ -127,8 +128,8 @@ class PosturePoint:
         if not (math.isfinite(self.t) and self.t >= 0.0):
             raise _err("posture.t", f"{self.t!r} must be a finite time >= 0 s")
         for k in ("roll_deg", "pitch_deg"):
-            if abs(getattr(self, k)) > 45.0:
-                raise _err(f"posture.{k}", f"{getattr(self, k)!r} must be within +-45 deg")
+            if abs(getattr(self, k)) > POSTURE_LIMIT_DEG:  # mpc_node refuses more (0.35 rad)
+                raise _err(f"posture.{k}", f"{getattr(self, k)!r} must be within +-{POSTURE_LIMIT_DEG} deg")
 
 
 @dataclass(frozen=True)

@@ -36,4 +36,5 @@
     cmd_timeout: 1.0         # s of sim time without /cmd_vel -> command ramps to zero
     scripted_commands: false # lockstep: wait at each MPC tick for /cmd_vel_stamped and /posture_cmd_stamped samples
                              # covering it (biped run sets true: its runs then do not depend on message timing)
-    scripted_wait_timeout: 0.5  # s wall, longest such wait (10x at tick 0, for discovery); counted in /diagnostics
+    scripted_wait_timeout: 0.2  # s wall, longest such wait (10x at tick 0, for discovery; below lowlevel_node's
+                                # plan_wait_timeout, so the plan still comes first); counted in /diagnostics

@@ -72,12 +72,13 @@ class MpcNode(Node):
         self.create_timer(1.0, self.on_diag_timer)
         self.scripted = bool(declare(self, "scripted_commands", False,
                                      "lockstep: wait for stamped commands covering each MPC tick"))
-        self.scripted_wait = float(declare(self, "scripted_wait_timeout", 0.5,
+        self.scripted_wait = float(declare(self, "scripted_wait_timeout", 0.2,
                                            "s wall, longest wait for the stamped commands of an MPC tick"))
         self.stamped_cmd, self.stamped_posture = StampedCommands(), StampedCommands()
         self.pending: BipedState | None = None
         self.pending_since = 0.0
         self.scripted_timeouts = 0
+        self.posture_refused = 0
         scripted_qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                                   durability=DurabilityPolicy.TRANSIENT_LOCAL)
         fast_subscription(self, TwistStamped, "/cmd_vel_stamped", self.on_cmd_stamped, scripted_qos)
@@ -131,8 +132,10 @@ class MpcNode(Node):
 
     def _set_posture(self, roll: float, pitch: float) -> None:
         if not (math.isfinite(roll) and math.isfinite(pitch)) or max(abs(roll), abs(pitch)) > 0.35:
+            self.posture_refused += 1
             self.get_logger().warn(
-                f"refused posture ({roll}, {pitch}) rad: must be finite and within 0.35 rad")
+                f"refused posture ({roll}, {pitch}) rad: must be finite and within 0.35 rad",
+                throttle_duration_sec=2.0)
             return
         self.posture = np.array([roll, pitch])
 
@@ -158,8 +161,10 @@ class MpcNode(Node):
             self.fw_pub.publish(self.fw)
             return
         if self.scripted and not waited and not self._covered(self.t_now):
-            if self.pending is None or int(self.pending.tick) != tick:
+            if self.pending is None:
                 self.pending, self.pending_since = msg, time.monotonic()
+            elif int(self.pending.tick) != tick:  # a newer tick while waiting (realtime): the wait's clock
+                self.pending = msg  # keeps running from the first one
             return
         self._apply_stamped(self.t_now)
         est = msg_to_estimate(msg)
@@ -195,7 +200,7 @@ class MpcNode(Node):
             {"updates": self.updates, "failures": self.failures, "model": self.cfg.mpc.model,
              "gait": self.planner.gait.pattern.name, "cmd_refused": self.cmd.refused,
              "stamped_refused": self.stamped_cmd.refused + self.stamped_posture.refused,
-             "scripted_timeouts": self.scripted_timeouts}))
+             "scripted_timeouts": self.scripted_timeouts, "posture_refused": self.posture_refused}))
 
 
 def main() -> None:

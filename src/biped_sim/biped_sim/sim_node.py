@@ -213,7 +213,7 @@ class SimNode(Node):
             return
         if self.sync == "lockstep":
             if msg.tick != self.sim.tick:
-                if msg.tick == self.sim.tick - 1:
+                if msg.tick == 0 and self.sim.tick == 1:
                     self.repeated_commands += 1
                 else:
                     self.stale_commands += 1
