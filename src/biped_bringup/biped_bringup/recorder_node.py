@@ -14,7 +14,9 @@ Parameters:
   reliable (bool): reliable subscriptions (default; the graph's publishers are reliable) or best effort.
   depth (int): subscription queue depth.
 
-SIGINT / SIGTERM: the bag is closed properly (last segment footer + metadata.yaml). SIGKILL: the closed
+SIGINT / SIGTERM: the recorder first drains what is still queued (it keeps taking messages until none came
+for DRAIN_QUIET_S, at most DRAIN_MAX_S: a recorder behind the graph at the end of a run would otherwise lose
+its last ticks), then closes the bag properly (last segment footer + metadata.yaml). SIGKILL: the closed
 segments stay listed in metadata.yaml and readable; the open one (at most segment_seconds of sim time or
 segment_wall_seconds of wall time) is lost.
 """
@@ -23,6 +25,7 @@ from __future__ import annotations
 
 import importlib
 import json
+import signal
 import time
 
 import rclpy
@@ -76,6 +79,7 @@ class RecorderNode(Node):
             name, _, typ = entry.partition(":")
             self.wanted[name] = typ or GRAPH_TOPICS.get(name)
         self.subs: dict[str, object] = {}
+        self.last_msg_wall = 0.0  # time.monotonic() of the last message taken
         self.wall_first: float | None = None
         self.wall_last = 0.0
         self.sim_first_ns = 0
@@ -114,6 +118,7 @@ class RecorderNode(Node):
                 if name == "/clock":
                     self._on_clock(data)
                 self.rec.on_message(name, data)
+                self.last_msg_wall = time.monotonic()
 
             qos = self.qos
             if name in TRANSIENT_LOCAL_TOPICS:
@@ -138,12 +143,25 @@ class RecorderNode(Node):
         self.get_logger().info(f"closed {self.writer.path}: {self.rec.counts}")
 
 
+DRAIN_QUIET_S = 0.5  # s wall without a message: the queues are empty
+DRAIN_MAX_S = 4.0  # s wall, longest drain (below the launcher's 5 s grace before SIGTERM)
+
+
 def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
+    rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    stop = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, frame: stop.append(signum))
     node = None
     try:
         node = RecorderNode()
-        rclpy.spin(node)
+        while not stop and rclpy.ok():
+            rclpy.spin_once(node, timeout_sec=0.1)
+        t0 = time.monotonic()  # drain: take what is still queued before closing
+        node.last_msg_wall = max(node.last_msg_wall, t0)
+        while (rclpy.ok() and time.monotonic() - node.last_msg_wall < DRAIN_QUIET_S
+               and time.monotonic() - t0 < DRAIN_MAX_S):
+            rclpy.spin_once(node, timeout_sec=0.05)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
