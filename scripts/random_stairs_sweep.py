@@ -15,7 +15,7 @@ import argparse
 import collections
 
 from biped_bringup.loop_runner import parse_overrides, run_scenario_loop
-from biped_bringup.scenario import scenario_from_dict
+from biped_bringup.scenario import RANDOM_STAIRS_END_X, random_stairs_walk
 from biped_bringup.touchdowns import TouchdownLog
 from biped_sim.terrain import terrain_from_dict
 
@@ -31,21 +31,17 @@ try:
 except ValueError as e:
     ap.error(str(e))
 
-duration = 2.0 + 4.0 / args.vx  # s: long enough to end well past the last stair (x = 3.4 m)
 passed = 0
 all_kinds: collections.Counter = collections.Counter()
 fall_kinds: collections.Counter = collections.Counter()
 for seed in range(args.first, args.first + args.seeds):
-    sc = scenario_from_dict({
-        "name": f"random_stairs_{seed}", "duration": round(duration, 1), "gait": "walk", "model": 3,
-        "terrain": {"random_stairs": {"seed": seed, "start_x": 1.0}},
-        "commands": [{"t": 0.0, "vx": 0.0}, {"t": 0.5, "vx": 0.0}, {"t": 2.0, "vx": args.vx}], "seed": seed})
+    sc = random_stairs_walk(seed, args.vx)
     log = TouchdownLog(terrain_from_dict(dict(sc.terrain))) if args.touchdowns else None
     try:
         m = run_scenario_loop(sc, overrides=overrides, observer=log)
     except ValueError as e:  # an unknown --set parameter
         ap.error(str(e))
-    ok = not m["fell"] and m["distance_x_m"] > 3.4
+    ok = not m["fell"] and m["distance_x_m"] > RANDOM_STAIRS_END_X
     passed += ok
     verdict = "pass" if ok else "FAIL"
     tau = f"{m['max_abs_torque_nm']:.1f} N m ({m['torque_limit_violations']})"

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 from biped_bringup.loop_runner import run_scenario_loop
-from biped_bringup.scenario import load_scenario, scenario_from_dict
+from biped_bringup.scenario import RANDOM_STAIRS_END_X, load_scenario, random_stairs_walk
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "src" / "biped_bringup" / "scenarios"
 
@@ -90,12 +90,8 @@ def test_random_stairs_at_1p6_pass_rate():
     knife's edge (it crosses or falls depending on one landing; README), so it guards nothing on its own."""
     passed = 0
     for seed in range(10):
-        sc = scenario_from_dict({
-            "name": f"random_stairs_{seed}", "duration": 4.5, "gait": "walk", "model": 3,
-            "terrain": {"random_stairs": {"seed": seed, "start_x": 1.0}},
-            "commands": [{"t": 0.0, "vx": 0.0}, {"t": 0.5, "vx": 0.0}, {"t": 2.0, "vx": 1.6}], "seed": seed})
-        m = run_scenario_loop(sc)
-        passed += (not m["fell"]) and m["distance_x_m"] > 3.4
+        m = run_scenario_loop(random_stairs_walk(seed, 1.6))
+        passed += (not m["fell"]) and m["distance_x_m"] > RANDOM_STAIRS_END_X
         assert m["torque_limit_violations"] == 0
     assert passed >= 6
 

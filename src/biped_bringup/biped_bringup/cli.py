@@ -38,6 +38,7 @@ class RosRunClient:
 
     def start(self, scenario: Scenario) -> None:
         import rclpy
+        from biped_mpc.ros_io import tick_to_stamp
         from geometry_msgs.msg import TwistStamped, Vector3Stamped
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -64,7 +65,7 @@ class RosRunClient:
             for tick in range(first, last + 1, CMD_STEP_MS):  # the profile, ahead of the clock
                 ts = tick * 1e-3  # the same float as the plain loop's t = k * 1e-3
                 vx, vy, wz = scenario.command_at(ts)
-                twist.header.stamp.sec, twist.header.stamp.nanosec = tick // 1000, (tick % 1000) * 1_000_000
+                tick_to_stamp(tick, twist.header.stamp)
                 twist.twist.linear.x, twist.twist.linear.y, twist.twist.angular.z = vx, vy, wz
                 pub_cmd.publish(twist)
                 post.header.stamp = twist.header.stamp

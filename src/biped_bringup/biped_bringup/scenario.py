@@ -367,6 +367,19 @@ def scenario_from_dict(d: Any, default_name: str = "scenario") -> Scenario:
     )
 
 
+RANDOM_STAIRS_END_X = 3.4  # m: a random-stairs walk has crossed when its trunk ends beyond the last stair
+
+
+def random_stairs_walk(seed: int, vx: float) -> Scenario:
+    """Blind walking over random stairs within the paper's bounds (terrain seed `seed`, from x = 1.0 m),
+    ramped to `vx` m/s over 0.5-2.0 s and held long enough to end well past the last stair: the run of
+    scripts/random_stairs_sweep.py. It has crossed when it did not fall and x > RANDOM_STAIRS_END_X."""
+    return scenario_from_dict({
+        "name": f"random_stairs_{seed}", "duration": round(2.0 + 4.0 / vx, 1), "gait": "walk", "model": 3,
+        "terrain": {"random_stairs": {"seed": seed, "start_x": 1.0}},
+        "commands": [{"t": 0.0, "vx": 0.0}, {"t": 0.5, "vx": 0.0}, {"t": 2.0, "vx": vx}], "seed": seed})
+
+
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario YAML file. Errors are ScenarioError prefixed with the file name."""
     import yaml

@@ -73,11 +73,6 @@ class StampedCommands:
         self.latest_stamp = -math.inf  # s, newest stamp received
         self.refused = 0
 
-    @property
-    def active(self) -> bool:
-        """True once any sample has arrived."""
-        return self.latest_stamp > -math.inf
-
     def add(self, stamp: float, values: tuple[float, ...]) -> bool:
         if not (math.isfinite(stamp) and all(math.isfinite(v) for v in values)):
             self.refused += 1

@@ -40,7 +40,7 @@ from biped_mpc.ros_io import (
     plan_to_msgs,
     raw_header_tick,
     spin_node,
-    stamp_to_seconds,
+    stamp_to_tick,
     tick_to_stamp,
 )
 from biped_msgs.msg import BipedState, FootWrenches, GaitState, MpcDiagnostics
@@ -87,13 +87,14 @@ class MpcNode(Node):
 
     def on_cmd_stamped(self, msg: TwistStamped) -> None:
         tw = msg.twist
-        if not self.stamped_cmd.add(stamp_to_seconds(msg.header.stamp), (tw.linear.x, tw.linear.y,
-                                                                          tw.angular.z)):
+        # the stamp's tick * 1e-3: the same float as the MPC's t
+        if not self.stamped_cmd.add(stamp_to_tick(msg.header.stamp) * 1e-3, (tw.linear.x, tw.linear.y,
+                                                                              tw.angular.z)):
             self.get_logger().warn("refused a non-finite /cmd_vel_stamped", throttle_duration_sec=2.0)
         self._resume_if_covered()
 
     def on_posture_stamped(self, msg: Vector3Stamped) -> None:
-        if not self.stamped_posture.add(stamp_to_seconds(msg.header.stamp), (msg.vector.x, msg.vector.y)):
+        if not self.stamped_posture.add(stamp_to_tick(msg.header.stamp) * 1e-3, (msg.vector.x, msg.vector.y)):
             self.get_logger().warn("refused a non-finite /posture_cmd_stamped", throttle_duration_sec=2.0)
         self._resume_if_covered()
 

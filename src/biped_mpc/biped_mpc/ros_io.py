@@ -17,11 +17,6 @@ CONTROL_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=History
 LEGS = ("left", "right")
 
 
-def stamp_to_seconds(stamp: Time) -> float:
-    """Sim time (s) of a header stamp, rounded to the 1 ms tick (the same float as `tick * 1e-3`)."""
-    return round(stamp.sec * 1000 + stamp.nanosec * 1e-6) * 1e-3
-
-
 def tick_to_stamp(tick: int, stamp: Time | None = None) -> Time:
     """Header stamp of sim tick `tick` (1 ms)."""
     stamp = stamp or Time()

@@ -1,5 +1,7 @@
 """The /cmd_vel conditioning: limits, acceleration limit, refusal of non-finite input, silence timeout."""
 
+import math
+
 import numpy as np
 import pytest
 from biped_mpc.command import CommandConfig, CommandFilter
@@ -88,10 +90,10 @@ def test_stamped_commands_apply_in_stamp_order_up_to_t():
     from biped_mpc.command import StampedCommands
 
     sc = StampedCommands()
-    assert not sc.active and not sc.covers(0.0)
+    assert sc.latest_stamp == -math.inf and not sc.covers(0.0)
     for t, v in ((0.00, 0.0), (0.01, 0.1), (0.02, 0.2), (0.03, 0.3), (0.04, 0.4)):
         assert sc.add(t, (v, 0.0, 0.0))
-    assert sc.active and sc.covers(0.03) and sc.covers(0.04) and not sc.covers(0.05)
+    assert sc.latest_stamp == 0.04 and sc.covers(0.03) and sc.covers(0.04) and not sc.covers(0.05)
     due = sc.pop_due(0.03)
     assert [s for s, _ in due] == [0.0, 0.01, 0.02, 0.03]
     assert due[-1][1] == (0.3, 0.0, 0.0)
@@ -104,7 +106,7 @@ def test_stamped_commands_refuse_non_finite_and_sort_late_samples():
 
     sc = StampedCommands()
     assert not sc.add(float("nan"), (0.0,)) and not sc.add(0.0, (float("inf"),))
-    assert sc.refused == 2 and not sc.active
+    assert sc.refused == 2 and sc.latest_stamp == -math.inf
     sc.add(0.02, (2.0,))
     sc.add(0.01, (1.0,))
     assert [v for _, v in sc.pop_due(0.02)] == [(1.0,), (2.0,)]
