@@ -35,6 +35,7 @@ class RosRunClient:
         self._fell = False
         self._done = False
         self._lock = threading.Lock()
+        self._rclpy_started = False
 
     def start(self, scenario: Scenario) -> None:
         import rclpy
@@ -48,6 +49,7 @@ class RosRunClient:
         from biped_bringup.runner import CMD_LEAD_MS, CMD_START_MS, CMD_STEP_MS
 
         rclpy.init(args=None, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+        self._rclpy_started = True
         node = rclpy.create_node("biped_run_client")
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         # transient local: samples published before the MPC node has matched still reach it
@@ -127,6 +129,8 @@ class RosRunClient:
         return self._node.count_publishers(topic) if self._node is not None else 0
 
     def close(self) -> None:
+        if not self._rclpy_started:  # interrupted before rclpy.init (maybe inside its import: importing it
+            return  # again would fail with "type ... is already registered"); nothing to shut down
         import rclpy
 
         executor = getattr(self, "_executor", None)
