@@ -8,7 +8,9 @@ separate processes, lockstep, each test on a ROS_DOMAIN_ID of its own), judged f
   No fall, mean forward velocity over the last 1.5 s within 0.05 m/s of 0.3 (from /ground_truth/odom),
   trunk height in [0.45, 0.55] m, no torque limit violation, no MPC failure, estimator "kf".
 - NaN / inf on /cmd_vel during a standing run: refused (mpc_node's /diagnostics ``cmd_refused`` counts every
-  one), the robot keeps standing, nothing non-finite on /joint_command or /foot_wrenches.
+  one), the robot keeps standing, nothing non-finite on /joint_command or /foot_wrenches. A /cmd_vel_stamped
+  stamped 60 s ahead is refused (``stamped_refused``) and a volatile publisher on that transient-local topic
+  is reported in mpc_node's log.
 - the low-level watchdog: mpc_node is SIGKILLed mid-run; the low level keeps answering every tick (its
   lockstep plan wait times out), goes to JointCommand.MODE_SAFE_DAMPING exactly when the last plan is older
   than max_plan_age (90 ticks), publishes damping torques -d*dq (finite, within the limit) and says
@@ -148,9 +150,13 @@ def test_bad_cmd_vel_refused(tmp_path: Path) -> None:
     from biped_bringup.bagio import read_bag
 
     times = ["0.6", "0.8", "1.0", "1.2", "1.4"]
-    run, m, helper = biped_run(tmp_path, SCENARIOS / "stand_2s.yaml", _domain(1), "--bad-cmd", *times)
+    run, m, helper = biped_run(tmp_path, SCENARIOS / "stand_2s.yaml", _domain(1), "--bad-cmd", *times,
+                               "--future-stamped", "0.7")
     sent = helper["bad_sent"]
     assert len(sent) == len(BAD_CMDS), helper
+    # a /cmd_vel_stamped 60 s ahead: refused (it would turn the lockstep wait off), and a volatile publisher
+    # on the transient-local topic: not connected, which mpc_node says in its log
+    assert helper["future_sent"] and helper["future_sent"][1] >= 1, helper
     assert m["fell"] is False and m["mpc_failures"] == 0 and m["torque_limit_violations"] == 0, m
     assert 0.49 <= m["height_min_m"] and m["height_mean_m"] <= 0.51, m
     bag = read_bag(run / "bag", topics=["/cmd_vel", "/joint_command", "/foot_wrenches", "/diagnostics",
@@ -164,6 +170,9 @@ def test_bad_cmd_vel_refused(tmp_path: Path) -> None:
     assert after, diag[-3:]
     assert int(after[-1]["cmd_refused"]) == len(BAD_CMDS), after[-1]
     assert int(diag[0][2]["cmd_refused"]) <= int(after[-1]["cmd_refused"])
+    assert int(after[-1]["stamped_refused"]) == 1 and int(after[-1]["scripted_timeouts"]) == 0, after[-1]
+    mpc_log = (run / "logs/mpc_node.log").read_text()
+    assert "incompatible QoS" in mpc_log and "/cmd_vel_stamped" in mpc_log, mpc_log[-2000:]
     assert_finite_outputs(bag)
     assert all(c.mode == 0 for _, c in bag["/joint_command"])  # never the safe mode
     xy = np.array([[o.pose.pose.position.x, o.pose.pose.position.y] for _, o in bag["/ground_truth/odom"]])
@@ -262,6 +271,8 @@ def helper_main(argv: list[str]) -> int:
     ap.add_argument("out")
     ap.add_argument("--gait", nargs=3, metavar=("T0", "T1", "NAME"))
     ap.add_argument("--bad-cmd", nargs="*", type=float, default=[])
+    ap.add_argument("--future-stamped", type=float, help="at this sim time publish /cmd_vel_stamped stamped 60 s "
+                    "ahead (transient local, refused by mpc_node) and one from a volatile publisher (not connected)")
     ap.add_argument("--exit-at", type=float)
     ap.add_argument("--until-safe", type=int, help="exit after this many /joint_command in MODE_SAFE_DAMPING")
     ap.add_argument("--timeout", type=float, default=300.0)
@@ -278,7 +289,14 @@ def helper_main(argv: list[str]) -> int:
     qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
     pub_gait = node.create_publisher(String, "/gait_cmd", qos)
     pub_cmd = node.create_publisher(Twist, "/cmd_vel", qos)
-    rec: dict = {"gait_sent": [], "bad_sent": [], "t_last": 0.0, "events": []}
+    if a.future_stamped is not None:
+        from geometry_msgs.msg import TwistStamped
+        from rclpy.qos import DurabilityPolicy
+
+        pub_future = node.create_publisher(TwistStamped, "/cmd_vel_stamped", QoSProfile(
+            depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        pub_volatile = node.create_publisher(TwistStamped, "/cmd_vel_stamped", qos)
+    rec: dict = {"gait_sent": [], "bad_sent": [], "t_last": 0.0, "events": [], "future_sent": []}
     bad = sorted(a.bad_cmd)
     state = {"finished": False, "next_gait": float(a.gait[0]) if a.gait else math.inf}
 
@@ -296,6 +314,13 @@ def helper_main(argv: list[str]) -> int:
             tw.linear.x, tw.linear.y, tw.angular.z = vx, vy, wz
             pub_cmd.publish(tw)
             rec["bad_sent"].append([t, vx, vy, wz, pub_cmd.get_subscription_count()])
+        if a.future_stamped is not None and t >= a.future_stamped and not rec["future_sent"]:
+            far = TwistStamped()
+            far.header.stamp.sec = int(t) + 60
+            far.twist.linear.x = 1.0
+            pub_future.publish(far)
+            pub_volatile.publish(far)
+            rec["future_sent"] = [t, pub_future.get_subscription_count(), pub_volatile.get_subscription_count()]
         if a.exit_at is not None and t >= a.exit_at:
             state["finished"] = True
 

@@ -66,15 +66,22 @@ class StampedCommands:
     for scripted runs that must not depend on when a message arrives: the MPC applies, at its tick t, every
     sample stamped <= t in stamp order, and in lockstep waits until a sample stamped >= t has arrived
     (`covers`).
-    Samples are tuples of floats; a non-finite stamp or value is refused (counted), never stored."""
+    Samples are tuples of floats; a non-finite stamp or value, or a stamp more than `max_lead` s ahead of the
+    time `now` it arrives at, is refused (counted), never stored: a far-future stamp would otherwise make
+    `covers` true for every tick until then (turning the lockstep wait off) and lets the buffer grow without
+    bound. `biped run` publishes at most 2 s ahead (runner.CMD_START_MS)."""
 
-    def __init__(self) -> None:
+    def __init__(self, max_lead: float = 10.0) -> None:
+        if not max_lead > 0:
+            raise ValueError(f"max_lead must be > 0 s, got {max_lead}")
+        self.max_lead = max_lead  # s
         self._samples: list[tuple[float, tuple[float, ...]]] = []
         self.latest_stamp = -math.inf  # s, newest stamp received
         self.refused = 0
 
-    def add(self, stamp: float, values: tuple[float, ...]) -> bool:
-        if not (math.isfinite(stamp) and all(math.isfinite(v) for v in values)):
+    def add(self, stamp: float, values: tuple[float, ...], now: float = 0.0) -> bool:
+        """Store the sample stamped `stamp` (s) received at sim time `now` (s); False if refused."""
+        if not (math.isfinite(stamp) and all(math.isfinite(v) for v in values)) or stamp > now + self.max_lead:
             self.refused += 1
             return False
         self._samples.append((stamp, tuple(values)))

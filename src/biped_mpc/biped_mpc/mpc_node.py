@@ -81,21 +81,35 @@ class MpcNode(Node):
         self.posture_refused = 0
         scripted_qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                                   durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        fast_subscription(self, TwistStamped, "/cmd_vel_stamped", self.on_cmd_stamped, scripted_qos)
-        fast_subscription(self, Vector3Stamped, "/posture_cmd_stamped", self.on_posture_stamped, scripted_qos)
+        # transient local: a volatile publisher does not connect; say so instead of dropping it silently
+        for msg_type, topic, callback in ((TwistStamped, "/cmd_vel_stamped", self.on_cmd_stamped),
+                                          (Vector3Stamped, "/posture_cmd_stamped", self.on_posture_stamped)):
+            events = SubscriptionEventCallbacks(incompatible_qos=self._incompatible_qos(topic),
+                                                use_default_callbacks=False)
+            self.create_subscription(msg_type, topic, callback, scripted_qos, event_callbacks=events)
         self.create_timer(0.02, self.on_wait_timer)
+
+    def _incompatible_qos(self, topic: str):
+        def warn(_event) -> None:
+            self.get_logger().error(
+                f"a publisher on {topic} has an incompatible QoS and is not connected: publish it reliable "
+                "and transient local (depth >= the samples ahead of /clock)", throttle_duration_sec=5.0)
+        return warn
 
     def on_cmd_stamped(self, msg: TwistStamped) -> None:
         tw = msg.twist
         # the stamp's tick * 1e-3: the same float as the MPC's t
-        if not self.stamped_cmd.add(stamp_to_tick(msg.header.stamp) * 1e-3, (tw.linear.x, tw.linear.y,
-                                                                              tw.angular.z)):
-            self.get_logger().warn("refused a non-finite /cmd_vel_stamped", throttle_duration_sec=2.0)
+        if not self.stamped_cmd.add(stamp_to_tick(msg.header.stamp) * 1e-3,
+                                    (tw.linear.x, tw.linear.y, tw.angular.z), self.t_now):
+            self.get_logger().warn("refused a /cmd_vel_stamped: non-finite, or stamped more than "
+                                   f"{self.stamped_cmd.max_lead} s ahead", throttle_duration_sec=2.0)
         self._resume_if_covered()
 
     def on_posture_stamped(self, msg: Vector3Stamped) -> None:
-        if not self.stamped_posture.add(stamp_to_tick(msg.header.stamp) * 1e-3, (msg.vector.x, msg.vector.y)):
-            self.get_logger().warn("refused a non-finite /posture_cmd_stamped", throttle_duration_sec=2.0)
+        if not self.stamped_posture.add(stamp_to_tick(msg.header.stamp) * 1e-3, (msg.vector.x, msg.vector.y),
+                                        self.t_now):
+            self.get_logger().warn("refused a /posture_cmd_stamped: non-finite, or stamped more than "
+                                   f"{self.stamped_posture.max_lead} s ahead", throttle_duration_sec=2.0)
         self._resume_if_covered()
 
     def _covered(self, t: float) -> bool:

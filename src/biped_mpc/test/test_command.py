@@ -111,3 +111,14 @@ def test_stamped_commands_refuse_non_finite_and_sort_late_samples():
     sc.add(0.01, (1.0,))
     assert [v for _, v in sc.pop_due(0.02)] == [(1.0,), (2.0,)]
     assert sc.latest_stamp == 0.02
+
+
+def test_stamped_commands_refuse_stamps_far_ahead_of_now():
+    from biped_mpc.command import StampedCommands
+
+    sc = StampedCommands(max_lead=10.0)
+    assert sc.add(12.0, (1.0,), now=2.5)  # within the lead
+    assert not sc.add(12.6, (1.0,), now=2.5)  # would make covers() true until t = 12.6 s
+    assert sc.refused == 1 and sc.latest_stamp == 12.0 and not sc.covers(12.5)
+    with pytest.raises(ValueError):
+        StampedCommands(max_lead=0.0)
