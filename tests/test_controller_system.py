@@ -271,8 +271,9 @@ def helper_main(argv: list[str]) -> int:
     ap.add_argument("out")
     ap.add_argument("--gait", nargs=3, metavar=("T0", "T1", "NAME"))
     ap.add_argument("--bad-cmd", nargs="*", type=float, default=[])
-    ap.add_argument("--future-stamped", type=float, help="at this sim time publish /cmd_vel_stamped stamped 60 s "
-                    "ahead (transient local, refused by mpc_node) and one from a volatile publisher (not connected)")
+    ap.add_argument("--future-stamped", type=float,
+                    help="at this sim time publish /cmd_vel_stamped stamped 60 s ahead (transient local, "
+                    "refused by mpc_node) and one from a volatile publisher (not connected)")
     ap.add_argument("--exit-at", type=float)
     ap.add_argument("--until-safe", type=int, help="exit after this many /joint_command in MODE_SAFE_DAMPING")
     ap.add_argument("--timeout", type=float, default=300.0)
@@ -320,7 +321,8 @@ def helper_main(argv: list[str]) -> int:
             far.twist.linear.x = 1.0
             pub_future.publish(far)
             pub_volatile.publish(far)
-            rec["future_sent"] = [t, pub_future.get_subscription_count(), pub_volatile.get_subscription_count()]
+            rec["future_sent"] = [t, pub_future.get_subscription_count(),
+                                  pub_volatile.get_subscription_count()]
         if a.exit_at is not None and t >= a.exit_at:
             state["finished"] = True
 

@@ -73,9 +73,10 @@ def run_scenario_loop(scenario: Scenario, config_dir: Path | None = None,
     from biped_mpc import params as P
 
     overrides = dict(overrides or {})
-    unknown = set(overrides) - {"mpc_node", "lowlevel_node", "estimator_node"}
+    unknown = set(overrides) - {"mpc_node", "lowlevel_node", "estimator_node", "sim_node"}
     if unknown:
-        raise ValueError(f"overrides: no controller node named {sorted(unknown)}")
+        raise ValueError(f"overrides: no node named {sorted(unknown)} (mpc_node, lowlevel_node, "
+                         "estimator_node, sim_node)")
 
     def params(node: str) -> dict[str, Any]:
         base = node_params(node, config_dir)
@@ -92,8 +93,9 @@ def run_scenario_loop(scenario: Scenario, config_dir: Path | None = None,
                            use_ground_truth=scenario.estimator == "ground_truth")
     cmd_filter = CommandFilter(P.command_config(P.from_dict(mpc_p)))
     terrain = terrain_from_dict(dict(scenario.terrain) or None)
-    sim = Simulator(SimConfig(terrain=terrain, seed=scenario.seed,
-                              pushes=pushes_from_list([p.as_dict() for p in scenario.pushes])))
+    # sim_node.yaml's IMU noise and fall thresholds, the scenario's seed, terrain and pushes (as biped run)
+    sim = Simulator(SimConfig.from_params({**params("sim_node"), "seed": scenario.seed}, terrain,
+                                          pushes_from_list([p.as_dict() for p in scenario.pushes])))
     ctl = BipedController(cfg)
     n = int(round(scenario.duration * 1000))
     t_arr = np.zeros(n)

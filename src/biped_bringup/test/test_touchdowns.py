@@ -40,8 +40,10 @@ def _short_walk():
 
 
 def test_overrides_reject_unknown_nodes_and_parameters():
-    with pytest.raises(ValueError, match="no controller node"):
-        run_scenario_loop(_short_walk(), overrides={"sim_node": {"seed": 1}})
+    with pytest.raises(ValueError, match="no node named"):
+        run_scenario_loop(_short_walk(), overrides={"recorder_node": {"bag_path": "x"}})
+    with pytest.raises(ValueError, match="has no parameter"):
+        run_scenario_loop(_short_walk(), overrides={"sim_node": {"imu_noise": 0.1}})
     with pytest.raises(ValueError, match="has no parameter"):
         run_scenario_loop(_short_walk(), overrides={"mpc_node": {"attitude_int_limt": 0.1}})
 
@@ -63,3 +65,13 @@ def test_parse_overrides():
     for bad in ("mpc_node.height", "height=0.5", ".height=0.5", "mpc_node.=1"):
         with pytest.raises(ValueError, match="NODE.PARAM=VALUE"):
             parse_overrides([bad])
+
+
+def test_sim_node_parameters_reach_the_plain_loops_simulator():
+    """sim_node.yaml's IMU noise and fall thresholds apply in the plain loop as in the graph's sim_node."""
+    seen = []
+    run_scenario_loop(_short_walk(), overrides={"sim_node": {"imu_noise_gyro": 0.02, "fall_height": 0.3}},
+                      observer=lambda k, sim, ctl: seen.append(sim.config))
+    assert seen[0].imu_noise.gyro == 0.02 and seen[0].fall_height == 0.3
+    run_scenario_loop(_short_walk(), observer=lambda k, sim, ctl: seen.append(sim.config))
+    assert seen[-1].imu_noise.gyro == 0.0 and seen[-1].fall_height == 0.25  # config/sim_node.yaml

@@ -81,7 +81,8 @@ class StampedCommands:
 
     def add(self, stamp: float, values: tuple[float, ...], now: float = 0.0) -> bool:
         """Store the sample stamped `stamp` (s) received at sim time `now` (s); False if refused."""
-        if not (math.isfinite(stamp) and all(math.isfinite(v) for v in values)) or stamp > now + self.max_lead:
+        finite = math.isfinite(stamp) and all(math.isfinite(v) for v in values)
+        if not finite or stamp > now + self.max_lead:
             self.refused += 1
             return False
         self._samples.append((stamp, tuple(values)))

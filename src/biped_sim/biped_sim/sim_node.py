@@ -52,7 +52,6 @@ from biped_sim.simulator import (  # noqa: E402
     DEFAULT_FALL_TILT_DEG,
     DT,
     CommandStatus,
-    ImuNoise,
     SimConfig,
     SimulationDiverged,
     Simulator,
@@ -187,19 +186,8 @@ class SimNode(Node):
         if not (DT <= out["diagnostics_period"] <= 10.0):
             period = out["diagnostics_period"]
             raise ValueError(f"parameter 'diagnostics_period' = {period}: allowed [1e-3, 10] s")
-        self.config = SimConfig(
-            terrain=load_terrain(out["terrain_file"]),
-            seed=int(out["seed"]),
-            imu_noise=ImuNoise(
-                orientation=float(out["imu_noise_orientation"]),
-                gyro=float(out["imu_noise_gyro"]),
-                accel=float(out["imu_noise_accel"]),
-            ),
-            fall_height=float(out["fall_height"]),
-            fall_tilt_deg=float(out["fall_tilt_deg"]),
-            pushes=pushes_from_list(_parse_pushes(out["pushes"])),
-            hold_last_valid=bool(out["hold_last_valid"]),
-        )
+        self.config = SimConfig.from_params(out, load_terrain(out["terrain_file"]),
+                                            pushes_from_list(_parse_pushes(out["pushes"])))
         return out
 
     # ------------------------------------------------------------------ commands and stepping

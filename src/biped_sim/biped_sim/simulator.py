@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import enum
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -131,6 +131,18 @@ class SimConfig:
     fall_tilt_deg: float = DEFAULT_FALL_TILT_DEG  # deg
     pushes: tuple[Push, ...] = ()
     hold_last_valid: bool = True
+
+    @classmethod
+    def from_params(cls, p: Mapping[str, Any], terrain: TerrainConfig = FLAT,
+                    pushes: tuple[Push, ...] = ()) -> SimConfig:
+        """The configuration sim_node's parameters `p` (config/sim_node.yaml's names) describe; the terrain
+        and pushes come parsed (sim_node reads them from files or YAML strings, the plain loop from the
+        scenario)."""
+        return cls(terrain=terrain, seed=int(p["seed"]),
+                   imu_noise=ImuNoise(orientation=float(p["imu_noise_orientation"]),
+                                      gyro=float(p["imu_noise_gyro"]), accel=float(p["imu_noise_accel"])),
+                   fall_height=float(p["fall_height"]), fall_tilt_deg=float(p["fall_tilt_deg"]),
+                   pushes=pushes, hold_last_valid=bool(p["hold_last_valid"]))
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.fall_height) and 0.0 <= self.fall_height <= 1.0):
