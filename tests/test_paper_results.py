@@ -4,8 +4,8 @@ They run the shipped scenarios in the plain loop (`biped_bringup.loop_runner`: t
 without DDS, ~5x faster than the graph) and fail if a result regresses beyond the figure
 `biped loop <scenario>` gives today (quoted in each docstring as "loop: ...") by the margin stated at each
 bound; the README's table has the same scenarios on the node graph (the same runs: commands are stamped).
-No torque-limit (33.5 N m) violation in any of them; the joint-speed limit (21 rad/s) holds in all but the
-stairs, where touch-down on a stair edge exceeds it (a known shortfall, README "Results").
+No torque-limit (33.5 N m) and no joint-speed (21 rad/s) violation in any of them: on stairs too, where a foot
+landing on a stair edge pivots (the low level's stance speed brake keeps its ankle under the limit).
 """
 
 from __future__ import annotations
@@ -85,15 +85,30 @@ def test_walk_2p0_beyond_the_paper():
 
 def test_random_stairs_at_1p6_pass_rate():
     """Blind at the paper's 1.6 m/s over random stairs within the paper's bounds, seeds 0-9 (the figure of
-    `python scripts/random_stairs_sweep.py 1.6 10`): loop: 8/10 cross; bound: at least 6. Over 60 seeds the
-    pass rate is ~70 % (README Results). A pass rate, not one terrain: the shipped stairs_1p6 terrain is a
-    knife's edge (it crosses or falls depending on one landing; README), so it guards nothing on its own."""
-    passed = 0
+    `python scripts/random_stairs_sweep.py 1.6 10`): loop: 8/10 cross, the crossing runs with no sample above
+    21 rad/s; bounds: at least 6 cross, together fewer than 10 samples above 21 rad/s. Over 60 seeds 49
+    cross (README Results)."""
+    passed, fast = 0, 0
     for seed in range(10):
         m = run_scenario_loop(random_stairs_walk(seed, 1.6))
-        passed += (not m["fell"]) and m["distance_x_m"] > RANDOM_STAIRS_END_X
+        crossed = (not m["fell"]) and m["distance_x_m"] > RANDOM_STAIRS_END_X
+        passed += crossed
+        fast += m["joint_speed_limit_violations"] if crossed else 0
         assert m["torque_limit_violations"] == 0
     assert passed >= 6
+    assert fast < 10
+
+
+def test_paper_stairs_crossed_blind_at_1p6():
+    """The paper's headline: its 2.4 m of stairs (config/terrain_paper_stairs.yaml), blind, at 1.6 m/s: loop:
+    crosses, max joint speed 18.4 rad/s, largest forward-velocity deviation 0.150 m/s; bounds: no fall, past
+    the last stair (x > 3.4 m), no torque or joint-speed violation. One terrain is decided by a few landings
+    (it fell before the stance speed brake), hence also the pass rate above."""
+    m = run("stairs_1p6")
+    assert not m["fell"]
+    assert m["distance_x_m"] > 3.4
+    assert m["torque_limit_violations"] == 0
+    assert m["joint_speed_limit_violations"] == 0
 
 
 def test_push_recovery():
@@ -115,10 +130,10 @@ def test_model3_posture(name):
 
 
 def test_paper_stairs_crossed_blind_at_0p5():
-    """The paper's 2.4 m of stairs, blind, at 0.5 m/s: loop: crosses, 4.35 m covered, 26 samples above
-    21 rad/s; bounds: no fall, past the last stair (x > 3.4 m), fewer than 50 samples above 21 rad/s."""
+    """The paper's 2.4 m of stairs, blind, at 0.5 m/s: loop: crosses, max joint speed 16.2 rad/s; bounds: no
+    fall, past the last stair (x > 3.4 m), no torque or joint-speed violation."""
     m = run("stairs_0p5")
     assert not m["fell"]
     assert m["distance_x_m"] > 3.4
     assert m["torque_limit_violations"] == 0
-    assert m["joint_speed_limit_violations"] < 50
+    assert m["joint_speed_limit_violations"] == 0

@@ -13,7 +13,8 @@ the foot's linear rows and its pitch and yaw rows, J5^+ a damped pseudo-inverse)
 the 0.15 s swing at high speed (PD alone: at 2 m/s walking the foot was still 3 cm up at the scheduled
 touch-down and hit the ground 14 ms late at 2.3 m/s). Torques are clamped to +-tau_max and are always finite.
 A swing joint faster than `soft_speed_limit` is braked by `speed_brake` times the excess, which keeps the
-swing legs under the actuators' 21 rad/s at higher walking speeds.
+swing legs under the actuators' 21 rad/s at higher walking speeds; a stance joint by `stance_speed_brake`
+(a foot pivoting on a stair edge: its ankle spun past 21 rad/s).
 Safe mode (watchdog: stale plan or stale state, or any non-finite input): joint damping tau = -d dq.
 """
 
@@ -38,6 +39,11 @@ class LowLevelConfig:
     safe_damping: float = 1.0  # N m s/rad, joint damping of the safe mode
     soft_speed_limit: float = 15.0  # rad/s: swing joints faster than this are braked ...
     speed_brake: float = 5.0  # N m s/rad ... by this damping on the excess (actuator limit 21 rad/s)
+    # N m s/rad, the same brake on stance joints above soft_speed_limit: a foot landing on a stair edge pivots
+    # freely and the ankle torque of the MPC's moment, which the edge cannot resist, spun it up to 30-110 rad/s
+    # (at 1.6 m/s over random stairs: 49/60 seeds cross and 0 samples over 21 rad/s with 10, 43/60 and
+    # every run over 21 rad/s without); stance joints under the limit keep exactly -J^T W
+    stance_speed_brake: float = 10.0
     max_plan_age: int = 90  # ticks (3 MPC periods of 30 ms) before the safe mode
     swing_feedforward: float = 1.0  # k_ff, gain of the swing leg's inverse-dynamics feedforward (0: PD only)
     feedforward_damping: float = 0.05  # damping of the pseudo-inverse J5^+ (near a straight knee)
@@ -103,6 +109,10 @@ class LowLevelController:
             elif plan.mpc_contact[i]:
                 tau_leg = -ls.jacobian.T @ plan.wrenches[i]
                 self.desired_foot[i] = ls.foot_pos
+                if cfg.stance_speed_brake > 0:
+                    dq_leg = est.dq[self.cols[i]]
+                    excess = np.maximum(np.abs(dq_leg) - cfg.soft_speed_limit, 0.0)
+                    tau_leg = tau_leg - cfg.stance_speed_brake * np.sign(dq_leg) * excess
             else:  # scheduled stance the MPC planned as swing (touch-down between MPC ticks): hold the leg
                 tau_leg = -cfg.safe_damping * est.dq[self.cols[i]]
             self.was_swing[i] = swinging[i]

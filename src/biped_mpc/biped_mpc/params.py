@@ -76,6 +76,7 @@ def lowlevel_config(get: Getter) -> LowLevelConfig:
         max_plan_age=get("max_plan_age", 90, "ticks, plan age that trips the safe mode"),
         soft_speed_limit=get("soft_speed_limit", 15.0, "rad/s, swing joint speed above which it is braked"),
         speed_brake=get("speed_brake", 5.0, "N m s/rad, damping on the speed above soft_speed_limit"),
+        stance_speed_brake=get("stance_speed_brake", 10.0, "N m s/rad, the same brake on stance joints"),
         swing_feedforward=get("swing_feedforward", 1.0, "gain of the swing inverse-dynamics feedforward"),
         feedforward_damping=get("feedforward_damping", 0.05, "damping of the feedforward's pseudo-inverse"),
         swing=swing_config(get),

@@ -249,3 +249,23 @@ def test_swing_feedforward_removes_the_pd_lag(home):
     assert pd_max > 0.04
     assert ff_max < 0.6 * pd_max
     assert ff_end < 0.7 * pd_end
+
+
+def test_stance_speed_brake_acts_only_above_the_soft_limit(home):
+    """A stance joint faster than soft_speed_limit (a foot pivoting on a stair edge) is braked by
+    stance_speed_brake times the excess, on top of -J^T W; slower joints keep exactly -J^T W."""
+    model, data, r, kin = home
+    mujoco.mj_resetDataKeyframe(model, data, r.home_key_id)
+    mujoco.mj_forward(model, data)
+    w = np.zeros((2, 6))
+    w[:, 2] = 58.0
+    est = estimate(r, data)
+    dq = np.zeros(10)
+    dq[4], dq[8], dq[9] = 25.0, -14.0, -18.0  # left ankle 10 rad/s over, right knee under, right ankle 3 over
+    est = BodyEstimate(est.tick, est.position, est.quat, est.linear_velocity, est.angular_velocity, est.q, dq)
+    plain = LowLevelController(LowLevelConfig(stance_speed_brake=0.0), kin).step(est, stance_plan(w))
+    braked = LowLevelController(LowLevelConfig(stance_speed_brake=5.0), kin).step(est, stance_plan(w))
+    expected = np.zeros(10)
+    expected[4], expected[9] = -5.0 * 10.0, 5.0 * 3.0
+    np.testing.assert_allclose(braked, np.clip(plain + expected, -LIMIT, LIMIT), atol=1e-9)
+    assert braked[4] < plain[4] and braked[9] > plain[9]
