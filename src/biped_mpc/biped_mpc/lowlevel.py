@@ -39,10 +39,10 @@ class LowLevelConfig:
     safe_damping: float = 1.0  # N m s/rad, joint damping of the safe mode
     soft_speed_limit: float = 15.0  # rad/s: swing joints faster than this are braked ...
     speed_brake: float = 5.0  # N m s/rad ... by this damping on the excess (actuator limit 21 rad/s)
-    # N m s/rad, the same brake on stance joints above soft_speed_limit: a foot landing on a stair edge pivots
-    # freely and the ankle torque of the MPC's moment, which the edge cannot resist, spun it up to 30-110 rad/s
-    # (at 1.6 m/s over random stairs: 49/60 seeds cross and 0 samples over 21 rad/s with 10, 43/60 and
-    # every run over 21 rad/s without); stance joints under the limit keep exactly -J^T W
+    # N m s/rad, the same brake on stance joints above soft_speed_limit: a foot landing on a stair edge
+    # pivots freely and the ankle torque of the MPC's moment, which the edge cannot resist, spun it up to
+    # 30-110 rad/s (at 1.6 m/s over random stairs: 49/60 seeds cross and 0 samples over 21 rad/s with 10,
+    # 43/60 and every run over 21 rad/s without); stance joints under the limit keep exactly -J^T W
     stance_speed_brake: float = 10.0
     max_plan_age: int = 90  # ticks (3 MPC periods of 30 ms) before the safe mode
     swing_feedforward: float = 1.0  # k_ff, gain of the swing leg's inverse-dynamics feedforward (0: PD only)
