@@ -6,10 +6,9 @@
    walk_in_place_1p5 (a constant zero command) and walk_ramp_turn_1p5 (command and posture change), which
    holds only because the runner's commands are stamped and mpc_node waits for those of each MPC tick
    (/cmd_vel_stamped, /posture_cmd_stamped).
-2. ``biped_mpc.controller.BipedController`` + ``biped_sim.simulator.Simulator`` in a plain loop, configured
-   from the same parameter files the runner gives the nodes (src/biped_bringup/config/*.yaml, the installed
-   copies when present), with the command through mpc_node's command filter (``CommandFilter``) fed the
-   scenario's profile at each MPC tick, as ``biped_bringup.loop_runner`` does.
+2. ``biped_bringup.loop_runner.run_scenario_loop`` (what ``biped loop`` and the sweeps run): the simulator
+   and controller cores in a plain loop, configured from the same parameter files
+   (src/biped_bringup/config/*.yaml), with its observer comparing each tick with the bag.
 3. Tick by tick, every joint position/velocity, state estimate, MPC wrench and joint torque agrees to 1e-9
    (in practice bit for bit: every message field is float64). On a mismatch the failure names the first
    quantity and tick that differ, which localises the culprit (sim -> estimator -> MPC -> low level).
@@ -29,7 +28,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 from installed import BIPED, ROOT, requires_install
 
 SCENARIOS = ["walk_in_place_1p5", "walk_ramp_turn_1p5"]
@@ -38,47 +36,6 @@ pytestmark = requires_install()
 ATOL = 1e-9
 TOPICS = ["/joint_states", "/state_estimate", "/foot_wrenches", "/joint_command", "/sim/events",
           "/diagnostics"]
-
-
-def params(node: str) -> dict:
-    """ros__parameters of a node's params file, the same file the runner passes to that node."""
-    from biped_bringup.runner import config_file
-
-    path = config_file(node)
-    assert path, f"no params file for {node}"
-    return yaml.safe_load(Path(path).read_text())[f"/{node}"]["ros__parameters"]
-
-
-def controller_config(gait: str, model: int):
-    """ControllerConfig built from the params files exactly as mpc_node / lowlevel_node / estimator_node read
-    them (their declare() names and defaults; the scenario overrides gait and model as the runner does)."""
-    from biped_mpc.controller import ControllerConfig
-
-    from biped_mpc import params as P
-
-    m, low, est = params("mpc_node"), params("lowlevel_node"), params("estimator_node")
-    assert m.get("mpc_dt", 0.03) == low.get("mpc_dt", 0.03) == est.get("mpc_dt", 0.03)
-    assert not est.get("use_ground_truth", False)
-    # the nodes build their configs with these same functions (biped_mpc/params.py)
-    planner = P.planner_config(P.from_dict({**m, "model": model, "gait": gait}))
-    lowlevel = P.lowlevel_config(P.from_dict(low))
-    estimator = P.estimator_config(P.from_dict(est))
-    return ControllerConfig(planner=planner, lowlevel=lowlevel, estimator=estimator)
-
-
-def sim_config():
-    """SimConfig as sim_node builds it from its params file (flat terrain: the scenario has none)."""
-    from biped_sim.simulator import ImuNoise, SimConfig
-
-    p = params("sim_node")
-    assert not p.get("terrain_file") and not p.get("pushes")
-    return SimConfig(seed=int(p.get("seed", 0)),
-                     imu_noise=ImuNoise(orientation=float(p.get("imu_noise_orientation", 0.0)),
-                                        gyro=float(p.get("imu_noise_gyro", 0.0)),
-                                        accel=float(p.get("imu_noise_accel", 0.0))),
-                     fall_height=float(p.get("fall_height", 0.25)),
-                     fall_tilt_deg=float(p.get("fall_tilt_deg", 60.0)),
-                     hold_last_valid=bool(p.get("hold_last_valid", True)))
 
 
 def _tick(m) -> int:
@@ -128,12 +85,8 @@ def test_lockstep_held(graph_run: tuple[dict, dict, Path]) -> None:
 
 
 def test_plain_loop_matches_graph_tick_by_tick(graph_run: tuple[dict, dict, Path]) -> None:
+    from biped_bringup.loop_runner import run_scenario_loop
     from biped_bringup.scenario import load_scenario
-    from biped_mpc.command import CommandFilter
-    from biped_mpc.controller import BipedController
-    from biped_sim.simulator import Simulator
-
-    from biped_mpc import params as P
 
     bag, _, scenario = graph_run
     scen = load_scenario(scenario)
@@ -153,10 +106,6 @@ def test_plain_loop_matches_graph_tick_by_tick(graph_run: tuple[dict, dict, Path
                             ("/foot_wrenches", fw, n // 30 + 1)):
         assert len(d) >= 0.8 * expect, (name, len(d), expect)
 
-    ctl = BipedController(controller_config(scen.gait, scen.model))
-    cmd_filter = CommandFilter(P.command_config(P.from_dict(params("mpc_node"))))
-    sim = Simulator(sim_config())
-    cmd = np.zeros(3)
     mismatches: list[str] = []
 
     def check(name: str, k: int, graph: dict[int, np.ndarray], loop: np.ndarray) -> None:
@@ -166,26 +115,33 @@ def test_plain_loop_matches_graph_tick_by_tick(graph_run: tuple[dict, dict, Path
                 g, lo = np.round(graph[k], 9).tolist(), np.round(loop, 9).tolist()
                 mismatches.append(f"{name} differs first at tick {k}: max |graph - loop| = {err.max():.3g} "
                                   f"(graph {g}, loop {lo})")
+                raise Mismatch(mismatches[0])
 
-    exact = True
-    for k in range(n + 1):
+    exact = []
+    ticks = []
+
+    def observe(k: int, sim, ctl) -> None:  # after the controller answered tick k, before the sim steps
         st = sim.state()
         check("/joint_states position", k, js_q, st.q)
         check("/joint_states velocity", k, js_dq, st.dq)
-        exact &= bool(np.array_equal(js_q[k], st.q))
-        if k == n or mismatches:
-            break
-        if k % ctl.n_period == 0:  # as mpc_node applies the stamped samples <= t at its tick t
-            cmd_filter.receive(k * 1e-3, *scen.command_at(k * 1e-3))
-            cmd = cmd_filter.update(k * 1e-3)
-        tau = ctl.step(k, st.q, st.dq, st.quat, st.gyro, st.accel, cmd, scen.posture_at(k * 1e-3))
+        exact.append(bool(np.array_equal(js_q[k], st.q)))
         e = ctl.estimate
         check("/state_estimate (p, v, omega)", k, est,
               np.concatenate([e.position, e.linear_velocity, e.angular_velocity]))
         if k % ctl.n_period == 0:
             check("/foot_wrenches", k, fw, ctl.plan.wrenches.reshape(-1))
-        check("/joint_command effort", k, jc, tau)
-        sim.step(tau)
+        check("/joint_command effort", k, jc, ctl.torque)
+        ticks.append(k)
+
+    try:
+        metrics = run_scenario_loop(scen, observer=observe)
+    except Mismatch:
+        pass
     assert not mismatches, mismatches[0]
-    assert exact, "joint positions agree within 1e-9 but not bit for bit"
-    assert not sim.fallen
+    assert ticks == list(range(n)), (ticks[:3], ticks[-3:], n)
+    assert all(exact), "joint positions agree within 1e-9 but not bit for bit"
+    assert metrics["fell"] is False and metrics["sync"] == "plain_loop"
+
+
+class Mismatch(Exception):
+    """Stops the plain loop at the first tick that differs from the bag."""

@@ -80,6 +80,7 @@ class BipedController:
         self.lowlevel = LowLevelController(cfg.lowlevel, self.kin)
         self.plan: Plan | None = None
         self.estimate: BodyEstimate | None = None
+        self.torque = np.zeros(10)  # N m, the answer of the latest step()
         self.n_period = cfg.mpc_period_ticks
 
     def estimate_state(self, tick: int, q, dq, imu_quat, gyro, accel, ground_truth=None) -> BodyEstimate:
@@ -98,4 +99,5 @@ class BipedController:
         if tick % self.n_period == 0:
             self.plan = self.planner.update(tick * 1e-3, est, np.asarray(cmd, float),
                                             np.asarray(posture, float))
-        return self.lowlevel.step(est, self.plan)
+        self.torque = self.lowlevel.step(est, self.plan)
+        return self.torque
