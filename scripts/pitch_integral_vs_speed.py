@@ -36,6 +36,9 @@ for vx in speeds:
             limit.append(ctl.planner.cfg.attitude_int_limit)
 
     m = run_scenario_loop(scenario, overrides=overrides, observer=observe)
+    if not shifts:
+        print(f"{vx:.2f} m/s: FELL at {m['fall_time_s']} s, before the measured window (4-6 s)", flush=True)
+        continue
     s = np.array(shifts)
     on_clamp = np.mean(np.abs(s) >= np.array(limit) - 1e-9)
     print(f"{vx:.2f} m/s: pitch shift mean {s.mean():+.3f} rad, most negative {s.min():+.3f} "

@@ -156,7 +156,7 @@ def test_bad_cmd_vel_refused(tmp_path: Path) -> None:
     assert len(sent) == len(BAD_CMDS), helper
     # a /cmd_vel_stamped 60 s ahead: refused (it would turn the lockstep wait off), and a volatile publisher
     # on the transient-local topic: not connected, which mpc_node says in its log
-    assert helper["future_sent"] and helper["future_sent"][1] >= 1, helper
+    assert helper["future_sent"] and helper["future_sent"][1] >= 1 and helper["future_sent"][2] == 0, helper
     assert m["fell"] is False and m["mpc_failures"] == 0 and m["torque_limit_violations"] == 0, m
     assert 0.49 <= m["height_min_m"] and m["height_mean_m"] <= 0.51, m
     bag = read_bag(run / "bag", topics=["/cmd_vel", "/joint_command", "/foot_wrenches", "/diagnostics",

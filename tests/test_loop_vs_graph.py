@@ -9,7 +9,8 @@
 2. ``biped_bringup.loop_runner.run_scenario_loop`` (what ``biped loop`` and the sweeps run): the simulator
    and controller cores in a plain loop, configured from the same parameter files
    (src/biped_bringup/config/*.yaml), with its observer comparing each tick with the bag.
-3. Tick by tick, every joint position/velocity, state estimate, MPC wrench and joint torque agrees to 1e-9
+3. Tick by tick (ticks 0 .. n-1: the observer runs before each step, so the bag's final state n is not
+   compared), every joint position/velocity, state estimate, MPC wrench and joint torque agrees to 1e-9
    (in practice bit for bit: every message field is float64). On a mismatch the failure names the first
    quantity and tick that differ, which localises the culprit (sim -> estimator -> MPC -> low level).
 

@@ -9,8 +9,8 @@
     kd_foot_rot: 0.5               # N m s/rad
     torque_limit: 33.5             # N m, output clamp
     safe_damping: 1.0              # N m s/rad, joint damping of the safe mode
-    soft_speed_limit: 15.0         # rad/s, a swing joint faster than this is braked ...
-    speed_brake: 5.0               # N m s/rad ... by this damping on the excess (actuators: 21 rad/s)
+    soft_speed_limit: 15.0         # rad/s, a joint faster than this is braked ...
+    speed_brake: 5.0               # N m s/rad ... in swing by this damping on the excess (actuators: 21 rad/s)
     stance_speed_brake: 10.0       # N m s/rad, the same brake on stance joints (a foot pivoting on a stair edge)
     max_plan_age: 90               # ticks (3 MPC periods) before the safe mode
     plan_wait_timeout: 0.5         # s wall, longest lockstep wait for the plan of an MPC tick

@@ -44,6 +44,8 @@ def test_overrides_reject_unknown_nodes_and_parameters():
         run_scenario_loop(_short_walk(), overrides={"recorder_node": {"bag_path": "x"}})
     with pytest.raises(ValueError, match="has no parameter"):
         run_scenario_loop(_short_walk(), overrides={"sim_node": {"imu_noise": 0.1}})
+    with pytest.raises(ValueError, match="does not use sim_node's"):  # the scenario's seed applies
+        run_scenario_loop(_short_walk(), overrides={"sim_node": {"seed": 3}})
     with pytest.raises(ValueError, match="has no parameter"):
         run_scenario_loop(_short_walk(), overrides={"mpc_node": {"attitude_int_limt": 0.1}})
 

@@ -37,12 +37,12 @@ class LowLevelConfig:
     kd_foot_rot: float = 0.5  # N m s/rad
     torque_limit: float = 33.5  # N m
     safe_damping: float = 1.0  # N m s/rad, joint damping of the safe mode
-    soft_speed_limit: float = 15.0  # rad/s: swing joints faster than this are braked ...
-    speed_brake: float = 5.0  # N m s/rad ... by this damping on the excess (actuator limit 21 rad/s)
+    soft_speed_limit: float = 15.0  # rad/s: joints faster than this are braked ...
+    speed_brake: float = 5.0  # N m s/rad ... in swing by this damping on the excess (actuator limit 21 rad/s)
     # N m s/rad, the same brake on stance joints above soft_speed_limit: a foot landing on a stair edge
     # pivots freely and the ankle torque of the MPC's moment, which the edge cannot resist, spun it up to
-    # 30-110 rad/s (at 1.6 m/s over random stairs: 49/60 seeds cross and 0 samples over 21 rad/s with 10,
-    # 43/60 and every run over 21 rad/s without); stance joints under the limit keep exactly -J^T W
+    # 30-110 rad/s (at 1.6 m/s over random stairs, 60 seeds: with 10, 49 cross and no crossing run goes
+    # over 21 rad/s; without, 43 and every run did); stance joints under the limit keep exactly -J^T W
     stance_speed_brake: float = 10.0
     max_plan_age: int = 90  # ticks (3 MPC periods of 30 ms) before the safe mode
     swing_feedforward: float = 1.0  # k_ff, gain of the swing leg's inverse-dynamics feedforward (0: PD only)
@@ -52,6 +52,9 @@ class LowLevelConfig:
     def __post_init__(self) -> None:
         if self.torque_limit <= 0 or self.max_plan_age < 1:
             raise ValueError("torque_limit must be > 0 N m and max_plan_age >= 1 tick")
+        if min(self.speed_brake, self.stance_speed_brake) < 0 or self.soft_speed_limit <= 0:
+            raise ValueError("speed_brake and stance_speed_brake must be >= 0 N m s/rad, "
+                             "soft_speed_limit > 0 rad/s")
 
 
 class LowLevelController:

@@ -135,14 +135,14 @@ class SimConfig:
     @classmethod
     def from_params(cls, p: Mapping[str, Any], terrain: TerrainConfig = FLAT,
                     pushes: tuple[Push, ...] = ()) -> SimConfig:
-        """The configuration sim_node's parameters `p` (config/sim_node.yaml's names) describe; the terrain
-        and pushes come parsed (sim_node reads them from files or YAML strings, the plain loop from the
-        scenario)."""
-        return cls(terrain=terrain, seed=int(p["seed"]),
-                   imu_noise=ImuNoise(orientation=float(p["imu_noise_orientation"]),
-                                      gyro=float(p["imu_noise_gyro"]), accel=float(p["imu_noise_accel"])),
-                   fall_height=float(p["fall_height"]), fall_tilt_deg=float(p["fall_tilt_deg"]),
-                   pushes=pushes, hold_last_valid=bool(p["hold_last_valid"]))
+        """The configuration sim_node's parameters `p` (config/sim_node.yaml's names, the defaults for absent
+        ones) describe; the terrain and pushes come parsed (sim_node reads them from files or YAML strings,
+        the plain loop from the scenario)."""
+        noise = {k: float(p.get(f"imu_noise_{k}", 0.0)) for k in ("orientation", "gyro", "accel")}
+        return cls(terrain=terrain, seed=int(p.get("seed", 0)), imu_noise=ImuNoise(**noise),
+                   fall_height=float(p.get("fall_height", DEFAULT_FALL_HEIGHT)),
+                   fall_tilt_deg=float(p.get("fall_tilt_deg", DEFAULT_FALL_TILT_DEG)),
+                   pushes=pushes, hold_last_valid=bool(p.get("hold_last_valid", True)))
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.fall_height) and 0.0 <= self.fall_height <= 1.0):
