@@ -17,5 +17,6 @@
     state_timeout: 0.05            # s wall, realtime: state silence that trips the safe mode
     swing_apex_height: 0.08        # m, must match mpc_node
     swing_apex_phase: 0.4
+    swing_apex_hold: 0.0           # fraction of the swing held at the apex before the descent
     swing_feedforward: 1.0         # gain of the swing leg's inverse-dynamics feedforward (M ddq + h)
     feedforward_damping: 0.05      # damping of that feedforward's pseudo-inverse

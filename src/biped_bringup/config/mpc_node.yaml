@@ -29,6 +29,7 @@
                                    # forward hop fell)
     swing_apex_height: 0.08        # m, apex above the higher of lift-off and touch-down
     swing_apex_phase: 0.4          # swing phase at the apex
+    swing_apex_hold: 0.0           # fraction of the swing held at the apex before the descent
     max_vx: 2.0              # m/s, /cmd_vel clamp
     max_vy: 0.5              # m/s
     max_wz: 1.5              # rad/s

@@ -65,6 +65,7 @@ def _quintic(s: float) -> tuple[float, float, float]:
 class SwingConfig:
     apex_height: float = 0.08  # m above the higher of liftoff and touch-down (clears a 0.075 m riser)
     apex_phase: float = 0.4  # swing phase of the apex
+    apex_hold: float = 0.0  # fraction of the swing the foot stays at the apex before it descends
     apex_reference_duration: float = 0.15  # s: shorter swings (a hop's flight) lift proportionally to the
     # duration, so the foot's vertical speed (and the knee speed) stays bounded
     horizontal_blend: str = "cubic"  # "cubic" (peak speed 1.5x the mean) | "quintic" (minimum jerk, 1.875x)
@@ -76,6 +77,8 @@ class SwingConfig:
     def __post_init__(self) -> None:
         if self.apex_height < 0 or not 0.1 <= self.apex_phase <= 0.9 or not 0.0 <= self.land_early <= 0.5:
             raise ValueError("apex_height must be >= 0 m, apex_phase in [0.1, 0.9], land_early in [0, 0.5]")
+        if not 0.0 <= self.apex_hold <= 0.9 - self.apex_phase:
+            raise ValueError(f"apex_hold must be in [0, 0.9 - apex_phase], got {self.apex_hold}")
         if self.horizontal_blend not in ("cubic", "quintic"):
             raise ValueError(f"horizontal_blend: {self.horizontal_blend!r} is not one of cubic|quintic")
 
@@ -119,15 +122,18 @@ def _swing(p0: np.ndarray, p1: np.ndarray, phase: float, duration: float,
     vel = (p1 - p0) * db / duration
     acc = (p1 - p0) * ddb / duration**2
     top = max(p0[2], p1[2]) + apex
-    a = cfg.apex_phase
-    if phase < a:
+    a, hold = cfg.apex_phase, cfg.apex_hold
+    if a <= phase < a + hold:
+        pos[2], vel[2], acc[2] = top, 0.0, 0.0
+    elif phase < a:
         bz, dbz, ddbz = _cubic(phase / a)
         pos[2] = p0[2] + (top - p0[2]) * bz
         vel[2] = (top - p0[2]) * dbz / (a * duration)
         acc[2] = (top - p0[2]) * ddbz / (a * duration) ** 2
     else:
-        bz, dbz, ddbz = _cubic((phase - a) / (1 - a))
+        d = 1 - a - hold  # the descent's share of the curve
+        bz, dbz, ddbz = _cubic((phase - a - hold) / d)
         pos[2] = top + (p1[2] - top) * bz
-        vel[2] = (p1[2] - top) * dbz / ((1 - a) * duration)
-        acc[2] = (p1[2] - top) * ddbz / ((1 - a) * duration) ** 2
+        vel[2] = (p1[2] - top) * dbz / (d * duration)
+        acc[2] = (p1[2] - top) * ddbz / (d * duration) ** 2
     return pos, vel, acc

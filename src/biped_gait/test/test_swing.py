@@ -113,3 +113,23 @@ def test_flight_gaits_land_on_time():
     for gait in ("hop", "run"):
         flight = swing_config_for_gait(cfg, gait)
         assert flight.land_early == 0.0 and flight.apex_height == cfg.apex_height
+
+
+def test_apex_hold_keeps_the_foot_at_the_apex_then_descends_to_the_target():
+    cfg = SwingConfig(apex_phase=0.3, apex_hold=0.2)
+    span = 1 - cfg.land_early
+    top = max(P0[2], P1[2]) + cfg.apex_height
+    for s in (0.3, 0.35, 0.4, 0.4999):
+        p, v = swing_trajectory(P0, P1, s * span, DUR, cfg)
+        assert p[2] == pytest.approx(top, abs=1e-12) and v[2] == 0.0
+    assert swing_trajectory(P0, P1, 0.6 * span, DUR, cfg)[0][2] < top - 1e-4  # descending
+    p, v = swing_trajectory(P0, P1, 1.0, DUR, cfg)
+    np.testing.assert_allclose(p, P1, atol=1e-15)
+    np.testing.assert_allclose(v, 0.0, atol=1e-15)
+    h = 1e-6  # the velocity is the position's derivative on the descent as well
+    for s in np.linspace(0.52, 0.9, 9):
+        _, v = swing_trajectory(P0, P1, s, DUR, cfg)
+        fd = (swing_trajectory(P0, P1, s + h, DUR, cfg)[0] - swing_trajectory(P0, P1, s - h, DUR, cfg)[0])
+        np.testing.assert_allclose(v, fd / (2 * h * DUR), atol=1e-6)
+    with pytest.raises(ValueError):
+        SwingConfig(apex_phase=0.5, apex_hold=0.5)

@@ -28,7 +28,8 @@ def from_dict(values: dict[str, Any]) -> Getter:
 
 def swing_config(get: Getter) -> SwingConfig:
     return SwingConfig(apex_height=get("swing_apex_height", 0.08, "m, swing apex above lift-off/touch-down"),
-                       apex_phase=get("swing_apex_phase", 0.4, "swing phase of the apex"))
+                       apex_phase=get("swing_apex_phase", 0.4, "swing phase of the apex"),
+                       apex_hold=get("swing_apex_hold", 0.0, "fraction of the swing held at the apex"))
 
 
 def planner_config(get: Getter) -> PlannerConfig:
