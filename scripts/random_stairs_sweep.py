@@ -8,7 +8,8 @@ Each seed: 2.4 m of stairs 0.020-0.075 m high, at most 0.055 m between neighbour
 and the trunk ends beyond the last stair (x > 3.4 m). Prints one line per seed and the pass count.
 --set overrides a controller parameter of config/<NODE>.yaml for every seed (value parsed as YAML, e.g.
 --set mpc_node.attitude_int_limit=0.1). --touchdowns classifies every landing on the stairs from ground
-truth (biped_bringup.touchdowns) and prints the counts, and those in the 0.6 s before each fall.
+truth (biped_bringup.touchdowns) and prints the counts, those in the 0.6 s before each fall, and the swing
+feet touching the ground mid-swing in the 0.1 s before it.
 """
 
 import argparse
@@ -31,7 +32,7 @@ try:
 except ValueError as e:
     ap.error(str(e))
 
-passed = 0
+passed = falls = falls_scuffed = scuff_count = 0
 all_kinds: collections.Counter = collections.Counter()
 fall_kinds: collections.Counter = collections.Counter()
 for seed in range(args.first, args.first + args.seeds):
@@ -54,6 +55,12 @@ for seed in range(args.first, args.first + args.seeds):
             before = [td.kind for td in log.before(m["fall_time_s"])]
             fall_kinds.update(before)
             line += f"  landings before the fall: {', '.join(before) or 'none'}"
+            scuffs = log.scuffs_before(m["fall_time_s"])
+            falls += 1
+            falls_scuffed += bool(scuffs)
+            line += "; mid-swing contacts in the last 0.1 s: " + (
+                ", ".join(f"{sc.leg} at {sc.t:.3f} s (phase {sc.phase:.2f})" for sc in scuffs) or "none")
+        scuff_count += len(log.scuffs)
     print(line, flush=True)
 print(f"{passed}/{args.seeds} seeds crossed at {args.vx} m/s")
 if args.touchdowns:
@@ -61,3 +68,5 @@ if args.touchdowns:
     print(f"landings on the stairs ({total}):",
           ", ".join(f"{k} {n} ({100 * n / total:.0f} %)" for k, n in all_kinds.most_common()))
     print("in the 0.6 s before a fall:", ", ".join(f"{k} {n}" for k, n in fall_kinds.most_common()) or "none")
+    print(f"mid-swing contacts (scuffs): {scuff_count} in all; {falls_scuffed} of the {falls} falls had one "
+          "in the 0.1 s before the fall")

@@ -7,6 +7,9 @@ touch-down of a foot over the stairs it records one `Touchdown`:
 - when it touched: `early` (more than EARLY_S before the schedule: it met a stair higher than the blind
   target, or stubbed the riser on the way), `late` (more than LATE_S after: the stair is lower), else on time;
 - `tilted`: the sole pitched more than TILT_DEG from level (the foot rests on an edge, or rolled).
+It also records each `Scuff`: a swing foot touching the terrain in the middle of its swing (phase
+SCUFF_PHASE, after it lifted): a toe stubbed on a riser, or a trunk pitched so far that the swing cannot
+clear.
 The controller is blind: these labels use the terrain, which only the simulator knows.
 """
 
@@ -22,6 +25,7 @@ TILT_DEG = 8.0  # deg of sole pitch
 TOUCH_N = 5.0  # N of normal contact force: the foot touches
 LIFTED_N = 1.0  # N: below this in swing the foot has left the ground
 SAMPLE_AFTER_S = 0.015  # s after the scheduled touch-down: when the landing is classified
+SCUFF_PHASE = (0.1, 0.85)  # swing phases between which a contact is a scuff
 LEGS = ("left", "right")
 
 
@@ -30,6 +34,13 @@ class Touchdown:
     t: float  # s, when it was classified
     leg: str
     kind: str  # e.g. "straddle-up+early+tilted"
+
+
+@dataclass(frozen=True)
+class Scuff:
+    t: float  # s, when the swing foot touched
+    leg: str
+    phase: float  # swing phase then
 
 
 def classify(toe_ground: float, heel_ground: float, contact_lag: float | None, pitch_deg: float) -> str:
@@ -56,6 +67,8 @@ class TouchdownLog:
     terrain: object  # biped_sim.terrain.TerrainConfig
     dt: float = 0.001  # s, physics tick
     touchdowns: list[Touchdown] = field(default_factory=list)
+    scuffs: list[Scuff] = field(default_factory=list)
+    _scuffing: np.ndarray = field(default_factory=lambda: np.zeros(2, bool))
     _was_swing: np.ndarray = field(default_factory=lambda: np.zeros(2, bool))
     _lifted: np.ndarray = field(default_factory=lambda: np.zeros(2, bool))
     _scheduled: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
@@ -76,6 +89,12 @@ class TouchdownLog:
                 self._lifted[i] = True
             if self._lifted[i] and np.isnan(self._contact[i]) and fz[i] > TOUCH_N:
                 self._contact[i] = t
+            phase = float(plan.swing_phase(t)[i])
+            mid_swing = SCUFF_PHASE[0] < phase < SCUFF_PHASE[1]
+            scuff = bool(swing[i] and self._lifted[i] and mid_swing and fz[i] > TOUCH_N)
+            if scuff and not self._scuffing[i]:
+                self.scuffs.append(Scuff(t, leg, phase))
+            self._scuffing[i] = scuff
             due = self._scheduled[i] + SAMPLE_AFTER_S
             if not np.isnan(due) and abs(t - due) < self.dt / 2:
                 self._record(t, i, leg, sim)
@@ -94,3 +113,7 @@ class TouchdownLog:
     def before(self, t: float, window: float = 0.6) -> list[Touchdown]:
         """The landings in the `window` s before time t (e.g. a fall)."""
         return [td for td in self.touchdowns if 0.0 <= t - td.t < window]
+
+    def scuffs_before(self, t: float, window: float = 0.1) -> list[Scuff]:
+        """The scuffs in the `window` s before time t."""
+        return [sc for sc in self.scuffs if 0.0 <= t - sc.t < window]

@@ -1,5 +1,6 @@
 """biped_bringup.touchdowns: the landing labels, and the plain loop's parameter overrides it is used with."""
 
+import numpy as np
 import pytest
 from biped_bringup.loop_runner import parse_overrides, run_scenario_loop
 from biped_bringup.scenario import scenario_from_dict
@@ -77,3 +78,41 @@ def test_sim_node_parameters_reach_the_plain_loops_simulator():
     assert seen[0].imu_noise.gyro == 0.02 and seen[0].fall_height == 0.3
     run_scenario_loop(_short_walk(), observer=lambda k, sim, ctl: seen.append(sim.config))
     assert seen[-1].imu_noise.gyro == 0.0 and seen[-1].fall_height == 0.25  # config/sim_node.yaml
+
+
+class _FakePlan:
+    """The left foot swings over [0, 0.15) s; the right one stands."""
+
+    swing_start, swing_duration = np.array([0.0, 1.0]), np.array([0.15, 0.15])
+
+    def in_swing(self, t):
+        return np.array([t < 0.15, False])
+
+    def swing_phase(self, t):
+        return np.array([min(t / 0.15, 1.0), 0.0])
+
+
+class _FakeSim:
+    def __init__(self):
+        self.fz = 0.0
+
+    def foot_contact_forces(self):
+        return np.array([[0.0, 0.0, self.fz], [0.0, 0.0, 100.0]])
+
+    def site_pos(self, name):
+        return np.array([10.0, 0.0, 0.0])  # off the stairs: no landing is classified
+
+
+def test_scuffs_are_mid_swing_contacts_after_lift_off():
+    from types import SimpleNamespace
+
+    log = TouchdownLog(terrain=SimpleNamespace(start_x=0.0, end_x=1.0))
+    sim, ctl = _FakeSim(), SimpleNamespace(plan=_FakePlan())
+    for tick in range(150):
+        t = tick * 1e-3
+        # still on the ground at lift-off (not a scuff), airborne, a 5 ms contact at 60 ms, and the landing
+        sim.fz = 50.0 if t < 0.005 or 0.060 <= t < 0.065 or t >= 0.140 else 0.0
+        log(tick, sim, ctl)
+    assert [(sc.leg, round(sc.t, 3)) for sc in log.scuffs] == [("left", 0.06)]
+    assert log.scuffs[0].phase == pytest.approx(0.4)
+    assert log.scuffs_before(0.1) == log.scuffs and log.scuffs_before(0.2) == []
