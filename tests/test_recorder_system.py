@@ -155,7 +155,7 @@ def test_sigint_closes_bag_with_every_topic_at_its_rate(tmp_path: Path) -> None:
 
 
 def test_sigkill_leaves_closed_segments_readable(tmp_path: Path) -> None:
-    from biped_bringup.bagio import read_bag
+    from biped_bringup.bagio import OPEN_DIR, read_bag
 
     bag, env = tmp_path / "bag", _env()
     rec = _start_recorder(bag, env, segment_seconds=0.5)
@@ -164,7 +164,10 @@ def test_sigkill_leaves_closed_segments_readable(tmp_path: Path) -> None:
                                stderr=subprocess.DEVNULL)
         try:
             deadline = time.monotonic() + 60.0
-            while len(list(bag.glob("*.mcap"))) < 3 and time.monotonic() < deadline:
+            # 3 closed segments and the next one open: killed between a close and the next open, nothing
+            # would be unclosed (a fresh-clone CI run hit that window once)
+            while (len(list(bag.glob("*.mcap"))) < 3 or not any((bag / OPEN_DIR).glob("*"))) \
+                    and time.monotonic() < deadline:
                 time.sleep(0.1)
             os.kill(rec.pid, signal.SIGKILL)
             rec.wait(timeout=10)
@@ -175,7 +178,10 @@ def test_sigkill_leaves_closed_segments_readable(tmp_path: Path) -> None:
     assert rec.returncode == -signal.SIGKILL
     closed = len(list(bag.glob("*.mcap")))
     assert closed >= 3
-    with pytest.warns(UserWarning, match="unclosed"):
+    if any((bag / OPEN_DIR).glob("*")):  # the open segment is lost, with a warning
+        with pytest.warns(UserWarning, match="unclosed"):
+            d = read_bag(bag)
+    else:  # killed in the microseconds between a close and the next open (waited against above)
         d = read_bag(bag)
     t = np.array([x[0] for x in d["/clock"]])
     assert len(t) >= 3 * 100  # at least 3 closed segments of 0.5 s at 200 Hz
