@@ -31,9 +31,6 @@ from biped_bringup.metrics import RunSeries, compute_metrics
 from biped_bringup.scenario import Scenario
 
 CONFIG_DIR = Path(__file__).resolve().parent / "config"
-# sim_node parameters the plain loop's simulator takes (SimConfig.from_params; the scenario gives the rest)
-SIM_LOOP_PARAMS = {"imu_noise_orientation", "imu_noise_gyro", "imu_noise_accel", "fall_height",
-                   "fall_tilt_deg", "hold_last_valid"}
 
 
 def node_params(node: str, config_dir: Path | None = None) -> dict[str, Any]:
@@ -75,6 +72,7 @@ def run_scenario_loop(scenario: Scenario, config_dir: Path | None = None,
 
     from biped_mpc import params as P
 
+    sim_loop_params = set(SimConfig.PARAM_NAMES) - {"seed"}  # what the loop's simulator takes from sim_node
     overrides = dict(overrides or {})
     unknown = set(overrides) - {"mpc_node", "lowlevel_node", "estimator_node", "sim_node"}
     if unknown:
@@ -87,10 +85,10 @@ def run_scenario_loop(scenario: Scenario, config_dir: Path | None = None,
         missing = set(extra) - set(base)
         if missing:
             raise ValueError(f"overrides: {node} has no parameter {sorted(missing)}")
-        ignored = set(extra) - SIM_LOOP_PARAMS if node == "sim_node" else set()
+        ignored = set(extra) - sim_loop_params if node == "sim_node" else set()
         if ignored:  # the scenario sets them (terrain, pushes, seed, duration), or the loop has none (sync)
             raise ValueError(f"overrides: the plain loop does not use sim_node's {sorted(ignored)}; it takes "
-                             f"{sorted(SIM_LOOP_PARAMS)}")
+                             f"{sorted(sim_loop_params)}")
         return {**base, **extra}
 
     mpc_p = {**params("mpc_node"), "model": scenario.model, "gait": scenario.gait}

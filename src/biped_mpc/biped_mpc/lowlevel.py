@@ -106,16 +106,11 @@ class LowLevelController:
                 tau_leg = ls.jacobian[:3].T @ force + ls.jacobian[3:].T @ moment
                 if cfg.swing_feedforward > 0:
                     tau_leg = tau_leg + self._swing_feedforward(leg, ls, swing_acceleration(*swing_args))
-                dq_leg = est.dq[self.cols[i]]  # speed governor: brake joints nearing the actuator limit
-                excess = np.maximum(np.abs(dq_leg) - cfg.soft_speed_limit, 0.0)
-                tau_leg = tau_leg - cfg.speed_brake * np.sign(dq_leg) * excess
+                tau_leg = tau_leg - self._speed_brake(est.dq[self.cols[i]], cfg.speed_brake)
             elif plan.mpc_contact[i]:
                 tau_leg = -ls.jacobian.T @ plan.wrenches[i]
                 self.desired_foot[i] = ls.foot_pos
-                if cfg.stance_speed_brake > 0:
-                    dq_leg = est.dq[self.cols[i]]
-                    excess = np.maximum(np.abs(dq_leg) - cfg.soft_speed_limit, 0.0)
-                    tau_leg = tau_leg - cfg.stance_speed_brake * np.sign(dq_leg) * excess
+                tau_leg = tau_leg - self._speed_brake(est.dq[self.cols[i]], cfg.stance_speed_brake)
             else:  # scheduled stance the MPC planned as swing (touch-down between MPC ticks): hold the leg
                 tau_leg = -cfg.safe_damping * est.dq[self.cols[i]]
             self.was_swing[i] = swinging[i]
@@ -124,6 +119,12 @@ class LowLevelController:
             self.mode = self.MODE_SAFE
             return self.safe_torques(est.dq)
         return np.clip(tau, -cfg.torque_limit, cfg.torque_limit)
+
+    def _speed_brake(self, dq_leg: np.ndarray, gain: float) -> np.ndarray:
+        """(5,) N m, the speed governor: gain (N m s/rad) times each joint's speed beyond soft_speed_limit,
+        along its motion (zero for joints under the limit), which keeps them under the actuators' 21 rad/s."""
+        excess = np.maximum(np.abs(dq_leg) - self.cfg.soft_speed_limit, 0.0)
+        return gain * np.sign(dq_leg) * excess
 
     def _swing_feedforward(self, leg: str, ls: LegState, acc: np.ndarray) -> np.ndarray:
         """(5,) N m: k_ff M_ll ddq_d + h_l for the foot acceleration acc (3,) m/s^2, foot not rotating."""

@@ -98,18 +98,18 @@ class MpcNode(Node):
 
     def on_cmd_stamped(self, msg: TwistStamped) -> None:
         tw = msg.twist
-        # the stamp's tick * 1e-3: the same float as the MPC's t
-        if not self.stamped_cmd.add(stamp_to_tick(msg.header.stamp) * 1e-3,
-                                    (tw.linear.x, tw.linear.y, tw.angular.z), self.t_now):
-            self.get_logger().warn("refused a /cmd_vel_stamped: non-finite, or stamped more than "
-                                   f"{self.stamped_cmd.max_lead} s ahead", throttle_duration_sec=2.0)
-        self._resume_if_covered()
+        self._add_stamped(self.stamped_cmd, "/cmd_vel_stamped", msg.header.stamp,
+                          (tw.linear.x, tw.linear.y, tw.angular.z))
 
     def on_posture_stamped(self, msg: Vector3Stamped) -> None:
-        if not self.stamped_posture.add(stamp_to_tick(msg.header.stamp) * 1e-3, (msg.vector.x, msg.vector.y),
-                                        self.t_now):
-            self.get_logger().warn("refused a /posture_cmd_stamped: non-finite, or stamped more than "
-                                   f"{self.stamped_posture.max_lead} s ahead", throttle_duration_sec=2.0)
+        self._add_stamped(self.stamped_posture, "/posture_cmd_stamped", msg.header.stamp,
+                          (msg.vector.x, msg.vector.y))
+
+    def _add_stamped(self, buffer: StampedCommands, topic: str, stamp, values: tuple[float, ...]) -> None:
+        # the stamp's tick * 1e-3: the same float as the MPC's t
+        if not buffer.add(stamp_to_tick(stamp) * 1e-3, values, self.t_now):
+            self.get_logger().warn(f"refused a {topic}: non-finite, or stamped more than {buffer.max_lead} s "
+                                   "ahead", throttle_duration_sec=2.0)
         self._resume_if_covered()
 
     def _covered(self, t: float) -> bool:

@@ -48,9 +48,9 @@ class PlannerConfig:
     # integral action on roll and pitch: the simplified model ignores the legs, so a posture held away
     # from upright needs a moment the model does not predict; the reference is shifted by Ki * integral
     attitude_ki: float = 2.0  # 1/s
-    # rad, clamp of the reference shift. Walking fast needs a large one: at 1.6 m/s the shift settles at
-    # 0.20 rad (mean trunk pitch +0.4 deg; a 0.10 clamp left +5.3 deg nose-down), 2.0 m/s would need ~0.28
-    # (+3.9 deg at this clamp, +8.6 at 0.10); a 0.3 clamp made the forward hop fall
+    # rad, clamp of the reference shift. Walking fast needs a large one (scripts/pitch_integral_vs_speed.py):
+    # at 1.6 m/s the shift settles at 0.20 rad (a 0.10 clamp left the trunk +5.3 deg nose-down), 2.0 m/s would
+    # need 0.29 (+4.0 deg at this clamp, +8.6 at 0.10); a 0.3 clamp made the forward hop fall
     attitude_int_limit: float = 0.2
     max_yaw_lead: float = 0.3  # rad, clamp of |yaw_des - yaw|
     # integral of the velocity error in the foot placement: each step loses some momentum (swing-leg impact,

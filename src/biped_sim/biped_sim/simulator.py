@@ -21,7 +21,7 @@ import enum
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 import mujoco
 import numpy as np
@@ -131,6 +131,11 @@ class SimConfig:
     fall_tilt_deg: float = DEFAULT_FALL_TILT_DEG  # deg
     pushes: tuple[Push, ...] = ()
     hold_last_valid: bool = True
+
+    # sim_node's parameters (config/sim_node.yaml names) that from_params reads
+    PARAM_NAMES: ClassVar[tuple[str, ...]] = ("seed", "imu_noise_orientation", "imu_noise_gyro",
+                                              "imu_noise_accel", "fall_height", "fall_tilt_deg",
+                                              "hold_last_valid")
 
     @classmethod
     def from_params(cls, p: Mapping[str, Any], terrain: TerrainConfig = FLAT,
