@@ -17,6 +17,8 @@
   <exec_depend>biped_sim</exec_depend>
   <exec_depend>biped_gait</exec_depend>
   <exec_depend>biped_mpc</exec_depend>
+  <exec_depend>biped_core</exec_depend>
+  <exec_depend>biped_ros</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

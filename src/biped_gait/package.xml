@@ -8,6 +8,8 @@
   <license>Apache-2.0</license>
 
 
+  <exec_depend>biped_core</exec_depend>
+
   <test_depend>python3-pytest</test_depend>
 
   <export>

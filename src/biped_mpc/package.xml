@@ -14,6 +14,9 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>biped_msgs</exec_depend>
   <exec_depend>biped_gait</exec_depend>
+  <exec_depend>biped_core</exec_depend>
+  <exec_depend>biped_ros</exec_depend>
+  <exec_depend>biped_sim</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 
