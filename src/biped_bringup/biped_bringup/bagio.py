@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from biped_core.config import param
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
@@ -67,6 +68,26 @@ GRAPH_TOPICS: dict[str, str] = {
 # Topics whose publisher keeps its history for late subscribers (transient local: the runner's stamped
 # commands, published before the recorder has matched): the recorder subscribes to them transient local too.
 TRANSIENT_LOCAL_TOPICS: frozenset[str] = frozenset({"/cmd_vel_stamped", "/posture_cmd_stamped"})
+
+
+@dataclass(frozen=True)
+class RecorderConfig:
+    """recorder_node's parameters."""
+
+    bag_path: str = param("", "", "output bag folder ('' = ./bag_<wall time>)")
+    topics: tuple[str, ...] = param(tuple(GRAPH_TOPICS), "", "topics to record: 'name' or "
+                                    "'name:pkg/msg/Type' (default: every topic of the graph)")
+    segment_seconds: float = param(2.0, "s", "sim time per MCAP segment (a SIGKILL loses at most the open "
+                                   "one)")
+    segment_wall_seconds: float = param(2.0, "s wall", "wall time per MCAP segment at most")
+    custom_data: str = param("", "", "JSON object stored as the bag metadata's custom_data")
+    reliable: bool = param(True, "", "reliable (true) or best-effort subscriptions")
+    depth: int = param(20000, "messages", "subscription queue depth: 20 s of a 1 kHz topic, so a recorder "
+                       "that falls behind for a while loses nothing")
+
+    def __post_init__(self) -> None:
+        if not self.segment_seconds > 0 or not self.segment_wall_seconds > 0 or self.depth < 1:
+            raise ValueError("recorder_node: segment_seconds, segment_wall_seconds > 0, depth >= 1 needed")
 
 
 class BagError(RuntimeError):

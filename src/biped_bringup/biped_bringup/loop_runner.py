@@ -26,19 +26,10 @@ from typing import Any
 
 import numpy as np
 import yaml
+from biped_core.config import param_specs
 
 from biped_bringup.metrics import RunSeries, compute_metrics
 from biped_bringup.scenario import Scenario
-
-CONFIG_DIR = Path(__file__).resolve().parent / "config"
-
-
-def node_params(node: str, config_dir: Path | None = None) -> dict[str, Any]:
-    """The ros__parameters of `config/<node>.yaml` (package data, else the source tree's config/)."""
-    for d in (config_dir, CONFIG_DIR, Path(__file__).resolve().parents[1] / "config"):
-        if d is not None and (d / f"{node}.yaml").is_file():
-            return yaml.safe_load((d / f"{node}.yaml").read_text())[f"/{node}"]["ros__parameters"]
-    raise FileNotFoundError(f"no {node}.yaml in {config_dir or CONFIG_DIR}")
 
 
 def parse_overrides(items: list[str]) -> dict[str, dict[str, Any]]:
@@ -67,40 +58,39 @@ def run_scenario_loop(scenario: Scenario, config_dir: Path | None = None,
     from biped_mpc.command import CommandFilter
     from biped_mpc.controller import BipedController, ControllerConfig
     from biped_mpc.state import quat_to_rot
-    from biped_sim.simulator import CONTACT_FORCE_N, SimConfig, Simulator, pushes_from_list
+    from biped_sim.node_config import PLAIN_LOOP_PARAMS
+    from biped_sim.simulator import CONTACT_FORCE_N, Simulator, pushes_from_list
     from biped_sim.terrain import terrain_from_dict
 
-    from biped_mpc import params as P
+    from biped_bringup.config_files import node_config, node_config_classes
 
-    sim_loop_params = set(SimConfig.PARAM_NAMES) - {"seed"}  # what the loop's simulator takes from sim_node
     overrides = dict(overrides or {})
     unknown = set(overrides) - {"mpc_node", "lowlevel_node", "estimator_node", "sim_node"}
     if unknown:
         raise ValueError(f"overrides: no node named {sorted(unknown)} (mpc_node, lowlevel_node, "
                          "estimator_node, sim_node)")
 
-    def params(node: str) -> dict[str, Any]:
-        base = node_params(node, config_dir)
+    def config(node: str, **fixed: Any) -> Any:
+        """The node's config from its params files, `overrides` and the scenario's values `fixed`."""
         extra = dict(overrides.get(node, {}))
-        missing = set(extra) - set(base)
+        missing = set(extra) - {s.name for s in param_specs(node_config_classes()[node])}
         if missing:
             raise ValueError(f"overrides: {node} has no parameter {sorted(missing)}")
-        ignored = set(extra) - sim_loop_params if node == "sim_node" else set()
+        ignored = set(extra) - set(PLAIN_LOOP_PARAMS) if node == "sim_node" else set()
         if ignored:  # the scenario sets them (terrain, pushes, seed, duration), or the loop has none (sync)
             raise ValueError(f"overrides: the plain loop does not use sim_node's {sorted(ignored)}; it takes "
-                             f"{sorted(sim_loop_params)}")
-        return {**base, **extra}
+                             f"{sorted(PLAIN_LOOP_PARAMS)}")
+        return node_config(node, {**extra, **fixed}, config_dir)
 
-    mpc_p = {**params("mpc_node"), "model": scenario.model, "gait": scenario.gait}
-    cfg = ControllerConfig(planner=P.planner_config(P.from_dict(mpc_p)),
-                           lowlevel=P.lowlevel_config(P.from_dict(params("lowlevel_node"))),
-                           estimator=P.estimator_config(P.from_dict(params("estimator_node"))),
+    mpc = config("mpc_node", model=scenario.model, gait=scenario.gait)
+    cfg = ControllerConfig(planner=mpc.planner, lowlevel=config("lowlevel_node").lowlevel,
+                           estimator=config("estimator_node").estimator,
                            use_ground_truth=scenario.estimator == "ground_truth")
-    cmd_filter = CommandFilter(P.command_config(P.from_dict(mpc_p)))
+    cmd_filter = CommandFilter(mpc.command)
     terrain = terrain_from_dict(dict(scenario.terrain) or None)
-    # sim_node.yaml's IMU noise and fall thresholds, the scenario's seed, terrain and pushes (as biped run)
-    sim = Simulator(SimConfig.from_params({**params("sim_node"), "seed": scenario.seed}, terrain,
-                                          pushes_from_list([p.as_dict() for p in scenario.pushes])))
+    # sim_node's IMU noise and fall thresholds, the scenario's seed, terrain and pushes (as biped run)
+    sim = Simulator(config("sim_node", seed=scenario.seed).sim_config(
+        terrain, pushes_from_list([p.as_dict() for p in scenario.pushes])))
     ctl = BipedController(cfg)
     n = int(round(scenario.duration * 1000))
     t_arr = np.zeros(n)

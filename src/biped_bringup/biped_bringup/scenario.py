@@ -43,8 +43,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-GAITS: tuple[str, ...] = ("stand", "walk", "hop", "run")
-MODELS: tuple[int, ...] = (1, 2, 3)
+from biped_gait.gait import GAITS
+from biped_mpc.command import CommandConfig
+from biped_mpc.dynamics import MODELS
+
 ESTIMATORS: tuple[str, ...] = ("kf", "ground_truth")
 TOP_KEYS: tuple[str, ...] = (
     "name", "description", "duration", "gait", "model", "estimator", "terrain", "commands", "posture",
@@ -52,7 +54,7 @@ TOP_KEYS: tuple[str, ...] = (
 )
 COMMAND_KEYS: tuple[str, ...] = ("t", "vx", "vy", "wz")
 POSTURE_KEYS: tuple[str, ...] = ("t", "roll_deg", "pitch_deg")
-POSTURE_LIMIT_DEG: float = 20.0  # deg: mpc_node refuses a posture beyond 0.35 rad
+POSTURE_LIMIT_DEG: float = math.degrees(CommandConfig().max_posture)  # deg: what mpc_node accepts
 PUSH_KEYS: tuple[str, ...] = ("t", "force", "duration")
 TERRAIN_KEYS: tuple[str, ...] = ("stairs", "random_stairs", "type")
 RANDOM_STAIRS_KEYS: tuple[str, ...] = ("seed", "start_x", "width", "total_length")
@@ -128,8 +130,9 @@ class PosturePoint:
         if not (math.isfinite(self.t) and self.t >= 0.0):
             raise _err("posture.t", f"{self.t!r} must be a finite time >= 0 s")
         for k in ("roll_deg", "pitch_deg"):
-            if abs(getattr(self, k)) > POSTURE_LIMIT_DEG:  # mpc_node refuses more (0.35 rad)
-                raise _err(f"posture.{k}", f"{getattr(self, k)!r} must be within +-{POSTURE_LIMIT_DEG} deg")
+            if abs(getattr(self, k)) > POSTURE_LIMIT_DEG:  # mpc_node's max_posture
+                raise _err(f"posture.{k}",
+                           f"{getattr(self, k)!r} must be within +-{POSTURE_LIMIT_DEG:.2f} deg")
 
 
 @dataclass(frozen=True)
@@ -337,7 +340,8 @@ def scenario_from_dict(d: Any, default_name: str = "scenario") -> Scenario:
         p = _mapping(w, p, POSTURE_KEYS, ("t",))
         posture.append(PosturePoint(
             t=_number(f"{w}.t", p["t"], 0.0),
-            **{k: _number(f"{w}.{k}", p.get(k, 0.0), -45.0, 45.0) for k in ("roll_deg", "pitch_deg")},
+            **{k: _number(f"{w}.{k}", p.get(k, 0.0), -POSTURE_LIMIT_DEG, POSTURE_LIMIT_DEG)
+               for k in ("roll_deg", "pitch_deg")},
         ))
     ts = [p.t for p in posture]
     if ts != sorted(ts):

@@ -24,13 +24,19 @@ import functools
 from dataclasses import dataclass
 
 import numpy as np
+from biped_core.config import param
 
 
 @dataclass(frozen=True)
 class FootPlacementConfig:
-    velocity_gain: float = 0.10  # s, k_v of the feedback term
-    max_offset: float = 0.25  # m, clamp of |p_td - p_hip| in x and in y
-    lateral_inset: float = 0.03  # m, shift of the target toward the body centre (+) per leg
+    """Raibert foot placement (eq. 26 + velocity feedback); mpc_node parameters."""
+
+    velocity_gain: float = param(0.10, "s", "k_v in p_td = p_hip + v T/2 + k_v (v - v_cmd)",
+                                 name="placement_velocity_gain")
+    max_offset: float = param(0.25, "m", "clamp of the foot target around the hip, in x and in y",
+                              name="placement_max_offset")
+    lateral_inset: float = param(0.03, "m", "foot target shifted toward the body centre line, per leg",
+                                 name="placement_lateral_inset")
 
     def __post_init__(self) -> None:
         if self.velocity_gain < 0 or self.max_offset <= 0:
@@ -63,16 +69,23 @@ def _quintic(s: float) -> tuple[float, float, float]:
 
 @dataclass(frozen=True)
 class SwingConfig:
-    apex_height: float = 0.08  # m above the higher of liftoff and touch-down (clears a 0.075 m riser)
-    apex_phase: float = 0.4  # swing phase of the apex
-    apex_hold: float = 0.0  # fraction of the swing the foot stays at the apex before it descends
-    apex_reference_duration: float = 0.15  # s: shorter swings (a hop's flight) lift proportionally to the
-    # duration, so the foot's vertical speed (and the knee speed) stays bounded
-    horizontal_blend: str = "cubic"  # "cubic" (peak speed 1.5x the mean) | "quintic" (minimum jerk, 1.875x)
-    land_early: float = 0.05  # fraction of the swing left at the end with the foot already on its target, so
-    # a lagging foot is down when stance (and the MPC's force) begins; 0.10 suited the PD alone, with the low
-    # level's inverse-dynamics feedforward the foot lags less and the lift needs the time (a 1.6 m/s swing
-    # lifting 0.08 m in 0.4 of the curve drives the knee to the speed governor)
+    """The swing curve; read by mpc_node (touch-down timing) and lowlevel_node (the curve it tracks), so its
+    parameters are set once for both in config/shared.yaml."""
+
+    apex_height: float = param(0.08, "m", "swing apex above the higher of lift-off and touch-down (clears "
+                               "a 0.075 m riser)", name="swing_apex_height")
+    apex_phase: float = param(0.4, "", "swing phase of the apex, in [0.1, 0.9]", name="swing_apex_phase")
+    apex_hold: float = param(0.0, "", "fraction of the swing held at the apex before the descent",
+                             name="swing_apex_hold")
+    apex_reference_duration: float = param(
+        0.15, "s", "swings shorter than this (a hop's flight) lift proportionally less, which bounds the "
+        "foot's vertical speed and so the knee's", name="swing_apex_reference_duration")
+    horizontal_blend: str = param("cubic", "", "x, y blend: cubic (peak speed 1.5x the mean) or quintic "
+                                  "(minimum jerk, 1.875x)", choices=("cubic", "quintic"),
+                                  name="swing_horizontal_blend")
+    land_early: float = param(0.05, "", "fraction of a walking swing left at the end with the foot already "
+                              "on its target, so a lagging foot is down when stance begins",
+                              name="swing_land_early")
 
     def __post_init__(self) -> None:
         if self.apex_height < 0 or not 0.1 <= self.apex_phase <= 0.9 or not 0.0 <= self.land_early <= 0.5:

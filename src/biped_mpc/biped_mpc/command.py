@@ -7,19 +7,27 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from biped_core.config import param
 
 
 @dataclass(frozen=True)
 class CommandConfig:
-    max_vx: float = 2.0  # m/s
-    max_vy: float = 0.5  # m/s
-    max_wz: float = 1.5  # rad/s
-    max_accel: tuple[float, float, float] = (1.5, 1.0, 3.0)  # m/s^2, m/s^2, rad/s^2
-    timeout: float = 1.0  # s of sim time without a message -> command decays to zero
+    """mpc_node's conditioning of /cmd_vel and /posture_cmd."""
+
+    max_vx: float = param(2.0, "m/s", "/cmd_vel forward speed clamp")
+    max_vy: float = param(0.5, "m/s", "/cmd_vel lateral speed clamp")
+    max_wz: float = param(1.5, "rad/s", "/cmd_vel yaw rate clamp")
+    max_accel: tuple[float, float, float] = param((1.5, 1.0, 3.0), "m/s^2, m/s^2, rad/s^2",
+                                                  "acceleration limit of the command, vx vy wz")
+    timeout: float = param(1.0, "s", "sim time without /cmd_vel after which the command ramps to zero",
+                           name="cmd_timeout")
+    max_posture: float = param(0.35, "rad", "largest |roll| and |pitch| a posture command may ask for")
 
     def __post_init__(self) -> None:
         if min(self.max_vx, self.max_vy, self.max_wz, self.timeout, *self.max_accel) <= 0:
             raise ValueError("command limits, accelerations and timeout must all be > 0")
+        if not 0.0 < self.max_posture <= 0.5:
+            raise ValueError(f"max_posture must be in (0, 0.5] rad, got {self.max_posture}")
 
 
 class CommandFilter:

@@ -21,8 +21,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from biped_sim.robot_model import robot_constants
 
 N_STATE = 13
+MODELS = (1, 2, 3)  # the simplified dynamics models of Section III-A
 L_MAP = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])  # eq. (4): (My, Mz) -> 3-D moment
 
 
@@ -42,11 +44,11 @@ class ModelSpec:
     """Which simplified model, and the foot geometry it needs."""
 
     model: int = 3
-    l_toe: float = 0.09  # m, toe ahead of the foot point
-    l_heel: float = 0.05  # m, heel behind the foot point
+    l_toe: float = robot_constants().l_toe  # m, toe ahead of the foot point (MJCF)
+    l_heel: float = robot_constants().l_heel  # m, heel behind the foot point (MJCF)
 
     def __post_init__(self) -> None:
-        if self.model not in (1, 2, 3):
+        if self.model not in MODELS:
             raise ValueError(f"model: {self.model!r} is not one of 1|2|3")
 
     @property

@@ -20,6 +20,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from biped_core.config import param
+from biped_core.ticks import PHYSICS_DT
 
 from biped_mpc.kinematics import LEGS, BipedKinematics
 from biped_mpc.state import BodyEstimate, quat_to_rot
@@ -29,15 +31,18 @@ GRAVITY = np.array([0.0, 0.0, -9.81])
 
 @dataclass(frozen=True)
 class EstimatorConfig:
-    dt: float = 0.001  # s, sensor period
-    accel_noise: float = 0.5  # m/s^2, std of the IMU acceleration (process)
-    foot_noise_stance: float = 0.002  # m/sqrt(s), foot random walk in stance
-    foot_noise_swing: float = 10.0  # m/sqrt(s), foot random walk in swing
-    kin_pos_noise: float = 0.003  # m, std of the foot-position kinematics measurement
-    kin_vel_noise: float = 0.05  # m/s, std of the stance-foot velocity measurement
-    swing_noise_scale: float = 1e4  # measurement std multiplier for swing feet
-    slip_gate: float = 16.3  # chi-square (3 dof, 99.9 %) gate on a stance foot's velocity innovation: a foot
-    # outside it is not trusted as an anchor this tick (it has not landed yet, or it slips)
+    """estimator_node's Kalman filter."""
+
+    dt: float = PHYSICS_DT  # s, sensor period (one tick)
+    accel_noise: float = param(0.5, "m/s^2", "std of the IMU acceleration (process noise)")
+    foot_noise_stance: float = param(0.002, "m/sqrt(s)", "foot random walk in stance")
+    foot_noise_swing: float = param(10.0, "m/sqrt(s)", "foot random walk in swing")
+    kin_pos_noise: float = param(0.003, "m", "std of the foot-position kinematics measurement")
+    kin_vel_noise: float = param(0.05, "m/s", "std of the stance-foot velocity measurement")
+    swing_noise_scale: float = param(1e4, "", "measurement std multiplier for swing feet")
+    # a foot outside the gate is not trusted as an anchor this tick (it has not landed yet, or it slips)
+    slip_gate: float = param(16.3, "", "chi-square gate (3 dof, 99.9 %) on a stance foot's velocity "
+                             "innovation")
 
     def __post_init__(self) -> None:
         if self.dt <= 0:

@@ -23,7 +23,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from biped_core.config import nested, param
 from biped_gait.swing import SwingConfig, swing_acceleration, swing_config_for_gait, swing_trajectory
+from biped_sim.robot_model import robot_constants
 
 from biped_mpc.kinematics import LEGS, BipedKinematics, LegState
 from biped_mpc.state import BodyEstimate, Plan
@@ -31,23 +33,27 @@ from biped_mpc.state import BodyEstimate, Plan
 
 @dataclass(frozen=True)
 class LowLevelConfig:
-    kp_swing: tuple[float, float, float] = (1000.0, 1000.0, 1000.0)  # N/m, world x y z
-    kd_swing: tuple[float, float, float] = (25.0, 25.0, 25.0)  # N s/m
-    kp_foot_rot: float = 15.0  # N m/rad, swing foot pitch/yaw
-    kd_foot_rot: float = 0.5  # N m s/rad
-    torque_limit: float = 33.5  # N m
-    safe_damping: float = 1.0  # N m s/rad, joint damping of the safe mode
-    soft_speed_limit: float = 15.0  # rad/s: joints faster than this are braked ...
-    speed_brake: float = 5.0  # N m s/rad ... in swing by this damping on the excess (actuator limit 21 rad/s)
-    # N m s/rad, the same brake on stance joints above soft_speed_limit: a foot landing on a stair edge
-    # pivots freely and the ankle torque of the MPC's moment, which the edge cannot resist, spun it up to
-    # 30-110 rad/s (at 1.6 m/s over random stairs, 60 seeds: with 10, 49 cross and no crossing run goes
-    # over 21 rad/s; without, 43 and every run did); stance joints under the limit keep exactly -J^T W
-    stance_speed_brake: float = 10.0
-    max_plan_age: int = 90  # ticks (3 MPC periods of 30 ms) before the safe mode
-    swing_feedforward: float = 1.0  # k_ff, gain of the swing leg's inverse-dynamics feedforward (0: PD only)
-    feedforward_damping: float = 0.05  # damping of the pseudo-inverse J5^+ (near a straight knee)
-    swing: SwingConfig = SwingConfig()
+    """lowlevel_node's controller (eq. 22-27)."""
+
+    kp_swing: tuple[float, float, float] = param((1000.0, 1000.0, 1000.0), "N/m",
+                                                 "swing foot PD stiffness, world x y z (eq. 25)")
+    kd_swing: tuple[float, float, float] = param((25.0, 25.0, 25.0), "N s/m", "swing foot PD damping, x y z")
+    kp_foot_rot: float = param(15.0, "N m/rad", "swing foot pitch and yaw stiffness")
+    kd_foot_rot: float = param(0.5, "N m s/rad", "swing foot pitch and yaw damping")
+    torque_limit: float = robot_constants().torque_limit  # N m, output clamp: the actuators' limit (MJCF)
+    safe_damping: float = param(1.0, "N m s/rad", "joint damping of the safe mode")
+    soft_speed_limit: float = param(15.0, "rad/s", "a joint faster than this is braked (the actuators' "
+                                    "limit is 21 rad/s)")
+    speed_brake: float = param(5.0, "N m s/rad", "swing joints: damping on the speed above soft_speed_limit")
+    # a foot landing on a stair edge pivots freely, and the ankle torque of the MPC's moment, which the edge
+    # cannot resist, spins it up; stance joints under the limit keep exactly -J^T W
+    stance_speed_brake: float = param(10.0, "N m s/rad", "stance joints: the same brake")
+    max_plan_age: int = param(90, "ticks", "plan age that trips the safe mode (3 MPC periods)")
+    swing_feedforward: float = param(1.0, "", "gain k_ff of the swing leg's inverse-dynamics feedforward "
+                                     "(0: PD only)")
+    feedforward_damping: float = param(0.05, "", "damping of the feedforward's pseudo-inverse J5^+ (near a "
+                                       "straight knee)")
+    swing: SwingConfig = nested(SwingConfig)
 
     def __post_init__(self) -> None:
         if self.torque_limit <= 0 or self.max_plan_age < 1:

@@ -28,11 +28,23 @@ from dataclasses import dataclass, field
 import numpy as np
 import osqp
 import scipy.sparse as sp
+from biped_core.config import mpc_dt_param, param
+from biped_sim.robot_model import robot_constants
 
-from biped_mpc.dynamics import N_STATE, ModelSpec, continuous_a, continuous_b, discretize, rot_z, wrench_map
+from biped_mpc.dynamics import (
+    MODELS,
+    N_STATE,
+    ModelSpec,
+    continuous_a,
+    continuous_b,
+    discretize,
+    rot_z,
+    wrench_map,
+)
 
 INF = 1e20
 SOLVERS = ("osqp", "daqp")
+_ROBOT = robot_constants()
 DAQP_INF = 1e30  # DAQP's own infinity
 # DAQP exit flags (daqp/include/constants.h)
 DAQP_STATUS = {2: "soft_optimal", 1: "optimal", -1: "infeasible", -2: "cycling", -3: "unbounded",
@@ -44,26 +56,30 @@ class MpcConfig:
     """MPC parameters (defaults: the paper's Section V, plus the authors' later code where the paper is
     silent)."""
 
-    horizon: int = 10  # steps
-    dt: float = 0.03  # s, MPC step
-    model: int = 3  # simplified dynamics model 1 | 2 | 3
-    mass: float = 11.84  # kg
-    inertia: tuple[float, float, float] = (0.0443, 0.0535, 0.0214)  # kg m^2, body-frame diagonal
-    mu: float = 0.5  # friction coefficient of the pyramid
-    fz_min: float = 1.0  # N, per stance foot
-    fz_max: float = 250.0  # N, per stance foot
-    torque_limit: float = 33.5  # N m
-    torque_constraint: bool = True  # eq. (16) inside the QP
-    l_toe: float = 0.09  # m
-    l_heel: float = 0.05  # m
-    # state weights [roll pitch yaw, x y z, wx wy wz, vx vy vz] (Section V); gravity state weight 0
-    q_weights: tuple[float, ...] = (100, 100, 20, 50, 50, 100, 1, 1, 1, 1, 1, 1)
-    r_weight: float = 1e-5  # input weight (per N^2 / (N m)^2)
-    eps_abs: float = 1e-5
-    eps_rel: float = 1e-5
-    max_iter: int = 4000  # OSQP iterations
-    solver: str = "daqp"  # "daqp" (dense dual active set, exact, cold) | "osqp" (set up once, warm start)
-    polishing: bool = False  # OSQP solution polishing
+    horizon: int = param(10, "steps", "MPC horizon")
+    dt: float = mpc_dt_param()
+    model: int = param(3, "", "simplified dynamics model (Section III-A): 1 toe and heel forces, 2 force and "
+                       "3-D moment, 3 force and the moments about the foot's y and z", choices=MODELS)
+    # the single rigid body: the whole robot's mass, the trunk's inertia (paper Table I), from the MJCF
+    mass: float = _ROBOT.mass  # kg
+    inertia: tuple[float, float, float] = _ROBOT.trunk_inertia  # kg m^2, body-frame diagonal
+    mu: float = param(0.5, "", "friction coefficient of the pyramid (the authors' later code)")
+    fz_min: float = param(1.0, "N", "least normal force of a stance foot")
+    fz_max: float = param(250.0, "N", "largest normal force of a stance foot")
+    torque_limit: float = _ROBOT.torque_limit  # N m, |J^T u| bound of eq. (16), the actuators' limit
+    torque_constraint: bool = param(True, "", "apply the joint torque bound |J^T u| <= tau_max in the QP")
+    l_toe: float = _ROBOT.l_toe  # m, toe ahead of the foot point (MJCF)
+    l_heel: float = _ROBOT.l_heel  # m, heel behind the foot point (MJCF)
+    q_weights: tuple[float, ...] = param(
+        (100.0, 100.0, 20.0, 50.0, 50.0, 100.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0), "",
+        "state weights: roll pitch yaw, x y z, wx wy wz, vx vy vz (paper Section V)")
+    r_weight: float = param(1e-5, "1/N^2", "input weight, per N^2 and (N m)^2")
+    eps_abs: float = param(1e-5, "", "OSQP absolute tolerance")
+    eps_rel: float = param(1e-5, "", "OSQP relative tolerance")
+    max_iter: int = param(4000, "", "OSQP iteration limit")
+    solver: str = param("daqp", "", "QP solver: daqp (exact dual active set, cold) or osqp (warm-started "
+                        "ADMM, set up once)", choices=SOLVERS, name="qp_solver")
+    polishing: bool = param(False, "", "OSQP solution polishing")
 
     def __post_init__(self) -> None:
         if self.solver not in SOLVERS:
@@ -72,7 +88,7 @@ class MpcConfig:
             raise ValueError(f"horizon must be >= 1, got {self.horizon}")
         if self.dt <= 0:
             raise ValueError(f"dt must be > 0 s, got {self.dt}")
-        if self.model not in (1, 2, 3):
+        if self.model not in MODELS:
             raise ValueError(f"model: {self.model!r} is not one of 1|2|3")
         if not 0 < self.mu <= 2:
             raise ValueError(f"mu must be in (0, 2], got {self.mu}")

@@ -17,10 +17,11 @@ The legs' planned motion enters the MPC as a known disturbance of the trunk's an
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
-from biped_gait.gait import GaitScheduler, make_pattern
+from biped_core.config import nested, param
+from biped_gait.gait import GAITS, GaitScheduler, make_pattern
 from biped_gait.swing import (
     FootPlacementConfig,
     SwingConfig,
@@ -38,28 +39,28 @@ from biped_mpc.state import BodyEstimate, Plan, rot_to_rpy, yaw_of
 
 @dataclass(frozen=True)
 class PlannerConfig:
-    mpc: MpcConfig = field(default_factory=MpcConfig)
-    placement: FootPlacementConfig = field(default_factory=FootPlacementConfig)
-    swing: SwingConfig = field(default_factory=SwingConfig)
-    gait: str = "walk"
-    cycle_time: float = 0.30  # s
-    height: float = 0.50  # m, trunk CoM above the stance feet
-    max_position_lead: float = 0.10  # m, clamp of |p_des - p| in x, y
+    """mpc_node's planner: the MPC, the foot placement, the swing curve and the reference."""
+
+    mpc: MpcConfig = nested(MpcConfig)
+    placement: FootPlacementConfig = nested(FootPlacementConfig)
+    swing: SwingConfig = nested(SwingConfig)
+    gait: str = param("stand", "", "gait at start; changes at run time on /gait_cmd", choices=GAITS)
+    cycle_time: float = param(0.30, "s", "gait cycle")
+    height: float = param(0.50, "m", "trunk CoM above the stance feet, in [0.3, 0.6]")
+    max_position_lead: float = param(0.10, "m", "clamp of the position reference around the estimate, x y")
     # integral action on roll and pitch: the simplified model ignores the legs, so a posture held away
     # from upright needs a moment the model does not predict; the reference is shifted by Ki * integral
-    attitude_ki: float = 2.0  # 1/s
-    # rad, clamp of the reference shift. Walking fast needs a large one (scripts/pitch_integral_vs_speed.py):
-    # at 1.6 m/s the shift settles at 0.20 rad (a 0.10 clamp left the trunk +5.3 deg nose-down), 2.0 m/s would
-    # need 0.29 (+4.0 deg at this clamp, +8.6 at 0.10); a 0.3 clamp made the forward hop fall
-    attitude_int_limit: float = 0.2
-    max_yaw_lead: float = 0.3  # rad, clamp of |yaw_des - yaw|
-    # integral of the velocity error in the foot placement: each step loses some momentum (swing-leg impact,
-    # the legs' mass the model ignores), which a proportional placement gain alone leaves as a speed deficit
-    placement_ki: float = 0.1  # m per (m/s s)
-    placement_int_limit: float = 0.08  # m
-    # predict the legs' angular momentum over the horizon from the planned foot motion and give the MPC the
-    # trunk rotation it causes as a known disturbance (biped_mpc.leg_momentum; the model ignores the legs)
-    leg_momentum: bool = True
+    attitude_ki: float = param(2.0, "1/s", "integral action on roll and pitch (the legs' weight is outside "
+                               "the model)")
+    # walking fast needs a large clamp: the shift grows with speed (scripts/pitch_integral_vs_speed.py)
+    attitude_int_limit: float = param(0.2, "rad", "clamp of the roll/pitch integral's reference shift")
+    max_yaw_lead: float = param(0.3, "rad", "clamp of the yaw reference around the estimate")
+    # each step loses some momentum (swing-leg impact, the legs' mass the model ignores), which a
+    # proportional placement gain alone leaves as a speed deficit
+    placement_ki: float = param(0.1, "m/(m/s s)", "integral of the velocity error in the foot placement")
+    placement_int_limit: float = param(0.08, "m", "clamp of that integral's placement shift")
+    leg_momentum: bool = param(True, "", "give the MPC the trunk rotation the planned leg motion causes "
+                               "(biped_mpc/leg_momentum.py)")
 
     def __post_init__(self) -> None:
         make_pattern(self.gait, self.cycle_time)

@@ -31,9 +31,6 @@ MODELS_DIR: Path = Path(__file__).resolve().parent / "models"
 ROBOT_XML: Path = MODELS_DIR / "biped.xml"
 SCENE_XML: Path = MODELS_DIR / "scene.xml"
 
-TORQUE_LIMIT: float = 33.5  # N m, Unitree A1 actuator peak torque (paper Table II)
-SPEED_LIMIT: float = 21.0  # rad/s, Unitree A1 joint speed limit (paper Table II)
-
 TRUNK_BODY: str = "trunk"
 ROOT_JOINT: str = "root"
 IMU_SITE: str = "imu"
@@ -48,6 +45,7 @@ FOOT_SITES: tuple[str, ...] = (
     "right_heel",
 )
 IMU_SENSORS: tuple[str, str, str] = ("imu_quat", "imu_gyro", "imu_acc")
+SPEED_LIMIT_NUMERIC: str = "joint_speed_limit"
 
 
 class ModelError(RuntimeError):
@@ -148,6 +146,57 @@ class RobotModel:
         return data.sensordata[s.adr : s.adr + s.dim]
 
 
+@dataclass(frozen=True)
+class RobotConstants:
+    """The physical constants the controller and the metrics use, read from the MJCF (never typed again).
+
+    mass: kg, the whole robot (the MPC's single rigid body carries it all, paper Table I);
+    trunk_inertia: (3,) kg m^2, the trunk's principal inertia in its body frame (the MPC's body inertia);
+    torque_limit: N m, the actuators' |ctrlrange| (the same for every joint);
+    speed_limit: rad/s, the custom numeric `joint_speed_limit`;
+    l_toe, l_heel: m, the toe site ahead of and the heel site behind the ankle's foot point (the line foot).
+    """
+
+    mass: float
+    trunk_inertia: tuple[float, float, float]
+    torque_limit: float
+    speed_limit: float
+    l_toe: float
+    l_heel: float
+
+
+def robot_constants_of(model: mujoco.MjModel) -> RobotConstants:
+    """RobotConstants of a compiled model; ModelError where the model does not say it unambiguously."""
+    robot = RobotModel(model)
+    if not np.allclose(model.body_iquat[robot.trunk_id], [1.0, 0.0, 0.0, 0.0]):
+        raise ModelError("the trunk's principal axes are not its body axes: give it a diaginertia")
+    ranges = model.actuator_ctrlrange[robot.actuator_idx]
+    if not (np.all(model.actuator_ctrllimited[robot.actuator_idx]) and np.all(ranges[:, 1] == ranges[0, 1])
+            and np.all(ranges[:, 0] == -ranges[0, 1])):
+        raise ModelError("every actuator needs the same symmetric ctrlrange (the joint torque limit)")
+    nid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, SPEED_LIMIT_NUMERIC)
+    if nid < 0:
+        raise ModelError(f"model has no custom numeric {SPEED_LIMIT_NUMERIC!r} (rad/s)")
+    speed = float(model.numeric_data[model.numeric_adr[nid]])
+    site = model.site_pos
+    toe, heel, foot = (site[robot.site_ids[f"left_{s}"]] for s in ("toe", "heel", "foot"))
+    return RobotConstants(mass=float(model.body_subtreemass[robot.trunk_id]),
+                          trunk_inertia=tuple(float(v) for v in model.body_inertia[robot.trunk_id]),
+                          torque_limit=float(ranges[0, 1]), speed_limit=speed,
+                          l_toe=float(toe[0] - foot[0]), l_heel=float(foot[0] - heel[0]))
+
+
+def robot_constants() -> RobotConstants:
+    """RobotConstants of the shipped MJCF (models/biped.xml), read once."""
+    global _CONSTANTS
+    if _CONSTANTS is None:
+        _CONSTANTS = robot_constants_of(mujoco.MjModel.from_xml_path(str(ROBOT_XML)))
+    return _CONSTANTS
+
+
+_CONSTANTS: RobotConstants | None = None
+
+
 def load_model(terrain: TerrainConfig | None = None) -> mujoco.MjModel:
     """Compile the scene: the flat floor of ``scene.xml``, plus one box geom per terrain step when given
     (added through ``mujoco.MjSpec``, with the floor's contact parameters; see ``terrain.py``)."""
@@ -166,3 +215,7 @@ def load(terrain: TerrainConfig | None = None) -> tuple[mujoco.MjModel, mujoco.M
     robot = RobotModel(model)
     robot.reset_home(data)
     return model, data, robot
+
+
+TORQUE_LIMIT: float = robot_constants().torque_limit  # N m, from the MJCF's actuator ctrlrange
+SPEED_LIMIT: float = robot_constants().speed_limit  # rad/s, from the MJCF's custom numeric

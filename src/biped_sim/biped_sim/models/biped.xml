@@ -13,6 +13,12 @@
   <compiler angle="radian" autolimits="true"/>
   <option timestep="0.001" integrator="implicitfast"/>
 
+  <custom>
+    <!-- rad/s, the actuators' joint speed limit (Unitree A1, paper Table II); MuJoCo itself does not bound
+         joint speeds: the simulator counts violations and the metrics report them -->
+    <numeric name="joint_speed_limit" data="21"/>
+  </custom>
+
   <default>
     <default class="biped">
       <joint damping="0.01" armature="0.005" frictionloss="0.0"/>

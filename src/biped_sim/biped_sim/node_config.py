@@ -1,0 +1,77 @@
+"""sim_node's parameters: one config dataclass (each default, unit and description written once).
+
+The node declares exactly these (biped_ros.params.declare_config); the plain loop reads the subset that
+describes the simulated robot (IMU noise, fall thresholds, hold_last_valid: `PLAIN_LOOP_PARAMS`) from the
+same params files, and takes the terrain, pushes and seed from its scenario instead.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from biped_core.config import param, sync_param
+from biped_core.ticks import PHYSICS_DT
+
+from biped_sim.simulator import (
+    DEFAULT_FALL_HEIGHT,
+    DEFAULT_FALL_TILT_DEG,
+    ImuNoise,
+    Push,
+    SimConfig,
+)
+from biped_sim.terrain import FLAT, TerrainConfig
+
+
+@dataclass(frozen=True)
+class SimNodeConfig:
+    """sim_node: the simulator (SimConfig, given the terrain and pushes it loads) and the node's timing."""
+
+    sync: str = sync_param()
+    lockstep_timeout: float = param(1.0, "s wall", "wait this long for a tick's /joint_command, then step "
+                                    "with the last valid one (counted); 0 = never")
+    terrain_file: str = param("", "", "terrain YAML path ('' = flat floor), e.g. "
+                              "src/biped_bringup/config/terrain_paper_stairs.yaml")
+    imu_noise_orientation: float = param(0.0, "rad", "std of a random small rotation of the IMU orientation")
+    imu_noise_gyro: float = param(0.0, "rad/s", "std of the gyro noise (body frame)")
+    imu_noise_accel: float = param(0.0, "m/s^2", "std of the accelerometer noise (body frame)")
+    seed: int = param(0, "", "seed of the IMU noise generator")
+    pushes: str = param("", "", "'' or a YAML/JSON list of {t: s, force: [N, N, N] world frame, "
+                        "duration: s}, or the path of a YAML file holding one")
+    fall_height: float = param(DEFAULT_FALL_HEIGHT, "m", "trunk CoM height below which the robot has fallen "
+                               "(standing: 0.5 m)")
+    fall_tilt_deg: float = param(DEFAULT_FALL_TILT_DEG, "deg", "trunk tilt from vertical beyond which the "
+                                 "robot has fallen")
+    hold_last_valid: bool = param(True, "", "a refused command applies the last valid one (false: zero "
+                                  "torque)")
+    render_video: str = param("", "", "MP4 path of a headless rendering ('' = off; ~30-40 ms wall per frame)")
+    render_fps: float = param(30.0, "1/s", "frames per second of sim time in the video")
+    duration: float = param(0.0, "s", "sim time, then a 'done' event on /sim/events and exit 0 (0 = forever)")
+    diagnostics_period: float = param(0.1, "s", "sim time between /diagnostics messages")
+    min_state_subscribers: int = param(1, "", "hold at tick 0 until this many subscribers match "
+                                       "/joint_states (biped run: 2, the estimator and the recorder)")
+
+    def __post_init__(self) -> None:
+        if not (0.0 <= self.lockstep_timeout <= 3600.0):
+            raise ValueError(f"parameter 'lockstep_timeout' = {self.lockstep_timeout}: allowed [0, 3600] s")
+        if not (0.0 <= self.duration <= 1e6):
+            raise ValueError(f"parameter 'duration' = {self.duration}: allowed [0, 1e6] s")
+        if not (PHYSICS_DT <= self.diagnostics_period <= 10.0):
+            raise ValueError(f"parameter 'diagnostics_period' = {self.diagnostics_period}: "
+                             "allowed [1e-3, 10] s")
+        if not (math.isfinite(self.render_fps) and 0.0 < self.render_fps <= 1000.0):
+            raise ValueError(f"parameter 'render_fps' = {self.render_fps}: allowed (0, 1000]")
+        self.sim_config()  # the simulator's own checks (IMU noise, fall thresholds, seed)
+
+    def sim_config(self, terrain: TerrainConfig = FLAT, pushes: tuple[Push, ...] = ()) -> SimConfig:
+        """The simulator's configuration, with the terrain and pushes parsed by the caller."""
+        return SimConfig(terrain=terrain, seed=self.seed,
+                         imu_noise=ImuNoise(self.imu_noise_orientation, self.imu_noise_gyro,
+                                            self.imu_noise_accel),
+                         fall_height=self.fall_height, fall_tilt_deg=self.fall_tilt_deg, pushes=pushes,
+                         hold_last_valid=self.hold_last_valid)
+
+
+# what the plain loop's simulator takes from sim_node's parameters (the scenario gives terrain, pushes, seed)
+PLAIN_LOOP_PARAMS: tuple[str, ...] = ("imu_noise_orientation", "imu_noise_gyro", "imu_noise_accel",
+                                      "fall_height", "fall_tilt_deg", "hold_last_valid")
