@@ -6,7 +6,7 @@ duration in fractions of the cycle. Time is always passed in (sim seconds); noth
 Gaits (cycle 0.30 s as in the paper):
 - stand: both legs in stance all the time;
 - walk:  left stance [0, 0.5), right stance [0.5, 1.0): alternating single support;
-- hop:   both legs in stance [0, 0.75), flight in the last quarter (Section V-D);
+- hop:   both legs in stance [0, 0.75), flight in the last quarter (Section IV-D);
 - run:   left stance [0, 0.35), right stance [0.5, 0.85): single stance separated by flight phases.
 
 A gait change requested at time t takes effect at the next cycle boundary of the running gait, so a leg is

@@ -1,20 +1,20 @@
-"""Swing-foot planning: Raibert-style foot placement (Li & Nguyen eq. 26) and the swing trajectory.
+"""Swing-foot planning: Raibert-style foot placement (Li & Nguyen eq. (29)) and the swing trajectory.
 
 Foot placement, world frame, at touch-down:
-    p_td = p_hip,td + v T_stance / 2 + k_v (v - v_cmd)                                  (eq. 26 + feedback)
+    p_td = p_hip,td + v T_stance / 2 + k_v (v - v_cmd)                                (eq. (29) + feedback)
 where p_hip,td is the hip position predicted at touch-down (current hip moved by the commanded velocity),
 v (3,) the body velocity estimate, v_cmd (3,) the commanded velocity, T_stance (s) the stance duration. The
 offset from the hip is clamped to `max_offset` (m). The height of the target is the liftoff height: the
 controller is blind, it knows nothing of the terrain.
 
-Swing trajectory from liftoff p0 to touch-down p1 over swing phase s in [0, 1]: x, y follow a cubic
-smoothstep (or a quintic, minimum-jerk) blend — the cubic's lower peak speed keeps the swing hip under the
-21 rad/s joint-speed limit at higher walking speeds; z rises with a cubic smoothstep to max(z0, z1) + apex
-(peak at s = `apex_phase`),
-which lifts the toe before it moves forward much, then descends onto z1 with zero vertical velocity at
-touch-down. The cubic keeps the peak vertical foot speed (and so the knee speed) 20 % below a quintic's.
+Swing trajectory from liftoff p0 to touch-down p1 over swing phase s in [0, 1]: x, y follow a cubic smoothstep
+(or a quintic, minimum-jerk) blend — the cubic's lower peak speed keeps the swing hip under the 21 rad/s
+joint-speed limit at higher walking speeds; z rises with a cubic smoothstep to max(z0, z1) + apex (peak at s =
+`apex_phase`), which lifts the toe before it moves forward much, then descends onto z1 with zero vertical
+velocity at touch-down. The cubic keeps the peak vertical foot speed (and so the knee speed) 20 % below a
+quintic's.
 `swing_acceleration` is the same curve's second derivative (m/s^2), the low level's inverse-dynamics
-feedforward.
+feedforward. The paper gives no swing curve: it is the p_foot_d(t) the swing PD of eq. (30) tracks.
 """
 
 from __future__ import annotations
@@ -39,7 +39,11 @@ class FootPlacementConfig:
 
 def foot_placement(hip_at_touchdown: np.ndarray, velocity: np.ndarray, velocity_cmd: np.ndarray,
                    stance_time: float, liftoff_z: float, cfg: FootPlacementConfig) -> np.ndarray:
-    """Touch-down target (3,) m in the world frame (eq. 26 with velocity feedback)."""
+    """Touch-down target (3,) m in the world frame: eq. (29), p_hip + v dt_stance / 2, plus the velocity
+    feedback k_v (v - v_cmd), the offset clamped to max_offset.
+
+    hip_at_touchdown (3,) m world; velocity, velocity_cmd (3,) m/s world (x, y used); stance_time s;
+    liftoff_z m, the target's height (blind: no terrain)."""
     offset = velocity[:2] * stance_time / 2.0 + cfg.velocity_gain * (velocity[:2] - velocity_cmd[:2])
     offset = np.clip(offset, -cfg.max_offset, cfg.max_offset)
     return np.array([hip_at_touchdown[0] + offset[0], hip_at_touchdown[1] + offset[1], liftoff_z])
@@ -97,7 +101,8 @@ def swing_config_for_gait(cfg: SwingConfig, gait: str) -> SwingConfig:
 
 def swing_trajectory(p0: np.ndarray, p1: np.ndarray, phase: float, duration: float,
                      cfg: SwingConfig) -> tuple[np.ndarray, np.ndarray]:
-    """Desired foot position (3,) m and velocity (3,) m/s at swing `phase` in [0, 1] of `duration` s.
+    """Desired foot position (3,) m and velocity (3,) m/s at swing `phase` in [0, 1] of `duration` s: the
+    p_foot_d and its rate that the swing PD of eq. (30) tracks; p0, p1 (3,) m world.
 
     The trajectory is run over the first (1 - land_early) of the swing and then holds p1."""
     pos, vel, _acc = _swing(p0, p1, phase, duration, cfg)

@@ -1,4 +1,4 @@
-"""Swing trajectory and foot placement (Li & Nguyen eq. 26)."""
+"""Swing trajectory and foot placement (Li & Nguyen eq. (29))."""
 
 import numpy as np
 import pytest

@@ -3,11 +3,10 @@
 It follows exactly the data flow and timing of the node graph in lockstep, so a plain loop with the simulator
 and the DDS graph produce the same trajectory:
 - at tick k the estimator takes the sensor data of tick k and the contact timing of the latest plan made
-before
-  tick k (the plan of tick 30 floor((k-1)/30)); at k = 0 both feet are assumed in stance;
+  before tick k (the plan of tick 30 floor((k-1)/30)); at k = 0 both feet are assumed in stance;
 - on ticks with k % mpc_period == 0 the planner solves on the estimate of tick k;
-- the low level answers tick k with the estimate of tick k and the plan of tick mpc_period
-floor(k/mpc_period).
+- the low level answers tick k with the estimate of tick k and the plan of tick
+  mpc_period floor(k/mpc_period).
 """
 
 from __future__ import annotations

@@ -1,19 +1,20 @@
-"""Simplified rigid-body dynamics of the biped (Li & Nguyen, Section III-A, equations (1)-(11)).
+"""Simplified rigid-body dynamics of the biped (Li & Nguyen, Section III-A, eq. (1)-(11), and the
+discretisation of eq. (12)).
 
 State x (13,) = [Theta (roll, pitch, yaw) rad, p_c (3,) m, omega (3,) rad/s world, p_c_dot (3,) m/s, g m/s^2].
-Inputs per foot depend on the model:
+Inputs per foot depend on the model (Fig. 2 of the paper):
 - model 1: toe and heel points, a 3-D force at each: u_f = [F_toe (3), F_heel (3)]            (6 per foot)
 - model 2: one point, 3-D force and 3-D moment:        u_f = [F (3), M (3)]                    (6 per foot)
 - model 3: one point, 3-D force and moments My, Mz:     u_f = [F (3), My, Mz]                   (5 per foot)
 All forces are ground reaction forces on the robot in the world frame; model-2/3 moments are expressed in the
-foot's yaw frame (eq. 4's L, rotated by the foot yaw), so the formulation holds while turning.
+foot's yaw frame (eq. (4)'s L, rotated by the foot yaw), so the formulation holds while turning. The inputs
+are ordered per foot, [u_left, u_right], not [F_1, F_2, M_1, M_2] as in eq. (1).
 
 Every model is written through a per-foot wrench map W_f (6, n_f): wrench [F; M] at the foot point (world
-frame)
-= W_f u_f. Then the continuous dynamics (eq. 8-11) are
-    Theta_dot = R_z(psi)^T-approx omega,  p_dot = v,  omega_dot = I_G^-1 sum (r_i x F_i + M_i),
-    v_dot = sum F_i / m - g e_z,
-with I_G = R_z I_b R_z^T (eq. 12) and r_i = p_i - p_c.
+frame) = W_f u_f. Then the continuous dynamics (eq. (7)-(11)) are
+    Theta_dot = R_z(psi)^T omega (eq. (5), small roll and pitch),  p_dot = v,
+    omega_dot = I_G^-1 sum (r_i x F_i + M_i)  (H_dot ~= I_G omega_dot),  v_dot = sum F_i / m - g e_z,
+with I_G = R_z I_b R_z^T (eq. (10)) and r_i = p_i - p_c.
 """
 
 from __future__ import annotations
@@ -23,11 +24,11 @@ from dataclasses import dataclass
 import numpy as np
 
 N_STATE = 13
-L_MAP = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])  # eq. (4): (My, Mz) -> 3-D moment
+L_MAP = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])  # L (3, 2) of eq. (4): (My, Mz) -> 3-D moment
 
 
 def skew(v: np.ndarray) -> np.ndarray:
-    """(3, 3) cross-product matrix [v]x."""
+    """(3, 3) cross-product matrix [v]x of v (3,): the (p_i - p_c)x of eq. (3)."""
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
@@ -55,7 +56,10 @@ class ModelSpec:
 
 
 def wrench_map(spec: ModelSpec, foot_yaw: float) -> np.ndarray:
-    """W_f (6, n_f): the foot's inputs -> [F; M] (world frame, about the foot point)."""
+    """W_f (6, n_f): the foot's inputs -> [F (N); M (N m)] (world frame, about the foot point).
+
+    Model 3: [I_3, 0; 0, R_z(foot_yaw) L], the foot's columns of D_1 and D_2 in eq. (2)-(4) before the
+    lever arm; foot_yaw in rad. Also the J_w^T L of eq. (27) when the low level maps u to torques."""
     rz = rot_z(foot_yaw)
     n = spec.inputs_per_foot
     w = np.zeros((6, n))
@@ -76,9 +80,9 @@ def wrench_map(spec: ModelSpec, foot_yaw: float) -> np.ndarray:
 
 
 def continuous_a(yaw: float) -> np.ndarray:
-    """A_c(psi) (13, 13) of eq. (9), gravity as the 13th state."""
+    """A_c(psi) (13, 13) of eq. (8) and (11), gravity as the 13th state; yaw psi in rad."""
     a = np.zeros((N_STATE, N_STATE))
-    a[0:3, 6:9] = rot_z(yaw).T  # eq. (6): Theta_dot ~= R_z(psi)^T omega
+    a[0:3, 6:9] = rot_z(yaw).T  # eq. (5): Theta_dot ~= R_z(psi)^T omega ((6) prints R_z, not R_z^T)
     a[3:6, 9:12] = np.eye(3)
     a[11, 12] = -1.0
     return a
@@ -86,12 +90,12 @@ def continuous_a(yaw: float) -> np.ndarray:
 
 def continuous_b(spec: ModelSpec, mass: float, inertia_body: np.ndarray, yaw: float,
                  r_feet: np.ndarray, foot_yaws: np.ndarray) -> np.ndarray:
-    """B_c (13, 2 n_f) of eq. (10) for both feet.
+    """B_c (13, 2 n_f) of eq. (9) and (11) for both feet.
 
     r_feet (2, 3): p_i - p_c in m (world); foot_yaws (2,) rad; inertia_body (3, 3) kg m^2.
     """
     rz = rot_z(yaw)
-    inv_i = np.linalg.inv(rz @ inertia_body @ rz.T)  # eq. (12)
+    inv_i = np.linalg.inv(rz @ inertia_body @ rz.T)  # I_G^-1, eq. (10)
     n = spec.inputs_per_foot
     b = np.zeros((N_STATE, 2 * n))
     for i in range(2):
@@ -105,7 +109,8 @@ def continuous_b(spec: ModelSpec, mass: float, inertia_body: np.ndarray, yaw: fl
 
 
 def discretize(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Exact zero-order-hold discretisation (eq. 13). A_c is nilpotent (A^3 = 0), so
+    """Exact zero-order-hold discretisation of eq. (12): A_d (13, 13) and B_d (13, n_u) of a (13, 13) and
+    b (13, n_u) over dt s. A_c is nilpotent (A^3 = 0), so
     A_d = I + A dt + A^2 dt^2/2 and B_d = (I dt + A dt^2/2 + A^2 dt^3/6) B."""
     a2 = a @ a
     eye = np.eye(a.shape[0])

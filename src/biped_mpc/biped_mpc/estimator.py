@@ -1,18 +1,16 @@
 """State estimator: orientation from the IMU, position and velocity from a linear Kalman filter that fuses
 the IMU acceleration with the leg kinematics of the stance feet (the MIT Cheetah 3 estimator, Bledt et al.
-2018).
+2018; not part of Li & Nguyen, whose simulation feeds the controller the true state).
 
 KF state s (12,) = [p (3) m, v (3) m/s, p_left_foot (3) m, p_right_foot (3) m], world frame.
 Process (dt s, a = R f_imu + g the world acceleration from the accelerometer's specific force f_imu):
     p+ = p + v dt + a dt^2/2,  v+ = v + a dt,  feet+ = feet    (foot noise raised while the foot swings)
 Measurements per foot i (6,): p_i - p = R r_i(q)  (kinematics) and, for a stance foot, -v = v_rel,i(q, dq,
-omega)
-(the foot is at rest). Swing feet get a large measurement noise, so only stance feet anchor the body; so
-does a scheduled stance foot whose velocity innovation fails a chi-square gate (it has not landed yet, or it
-slips): a moving foot taken as an anchor biases the velocity estimate. The gate uses the filter's own
+omega) (the foot is at rest). Swing feet get a large measurement noise, so only stance feet anchor the body;
+so does a scheduled stance foot whose velocity innovation fails a chi-square gate (it has not landed yet, or
+it slips): a moving foot taken as an anchor biases the velocity estimate. The gate uses the filter's own
 velocity covariance, so a filter that is unsure of its velocity still accepts the feet and converges. No
-height
-or terrain measurement is used: the estimator knows nothing of the ground.
+height or terrain measurement is used: the estimator knows nothing of the ground.
 """
 
 from __future__ import annotations
@@ -75,9 +73,9 @@ class StateEstimator:
 
     def update(self, tick: int, q: np.ndarray, dq: np.ndarray, imu_quat: np.ndarray, gyro: np.ndarray,
                accel: np.ndarray, contact: np.ndarray, initial_height: float = 0.5) -> BodyEstimate:
-        """One filter step. q, dq (10,); imu_quat (4,) wxyz; gyro, accel (3,) body frame;
-        contact (2,) trust in [0, 1]
-        that each foot is a fixed anchor (0: swing, 1: firm stance)."""
+        """One filter step. q (10,) rad, dq (10,) rad/s; imu_quat (4,) wxyz; gyro (3,) rad/s and accel (3,)
+        m/s^2, body frame; contact (2,) trust in [0, 1] that each foot is a fixed anchor (0: swing, 1: firm
+        stance)."""
         cfg = self.cfg
         rot = quat_to_rot(imu_quat)
         omega = rot @ gyro

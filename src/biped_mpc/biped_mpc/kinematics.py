@@ -2,10 +2,10 @@
 
 Conventions: world frame z up; the trunk pose is given as position (3,) and a MuJoCo-order quaternion
 (w, x, y, z); the trunk twist as world-frame linear (3,) and world-frame angular (3,) velocity. Joint vectors
-are (10,) in model order (left_hip_yaw ... right_ankle). Leg Jacobians are (6, 5): rows [linear; angular] of
-the
-foot site in the world-aligned frame, columns the leg's own five joints (the trunk held fixed), which is the
-map of equations (22)-(23) and (25)-(27) of Li & Nguyen.
+are (10,) in model order (left_hip_yaw ... right_ankle). Leg Jacobians are (6, 5): rows [linear; angular]
+[J_v; J_w] of the foot site in the world-aligned frame, columns the leg's own five joints (the trunk held
+fixed): the J_i of Li & Nguyen eq. (26)-(27) (stance torques), (28) (foot velocity, here J q_dot) and (31)
+(swing torques).
 `leg_dynamics()` gives a leg's joint-space mass matrix M_ll (5, 5), its Coriolis + gravity torques h_l (5,)
 and the foot's velocity-product acceleration dJ/dt dq (6,) [linear; angular] (the trunk's acceleration taken
 as zero), for the swing inverse-dynamics feedforward.
@@ -83,10 +83,11 @@ class BipedKinematics:
     def update(self, base_pos: np.ndarray, base_quat_wxyz: np.ndarray, q: np.ndarray,
                base_lin_vel: np.ndarray | None = None, base_ang_vel: np.ndarray | None = None,
                dq: np.ndarray | None = None) -> dict[str, LegState]:
-        """Compute both legs' kinematics at a configuration.
+        """Compute both legs' kinematics at a configuration: forward kinematics, the foot Jacobian J (6, 5)
+        of eq. (27) and the foot's world velocity J_full v (eq. (28), the trunk's twist included).
 
-        base_pos (3,) m; base_quat_wxyz (4,); q (10,) rad; base_lin_vel, base_ang_vel (3,) world frame;
-        dq (10,) rad/s. Returns {leg: LegState}.
+        base_pos (3,) m; base_quat_wxyz (4,); q (10,) rad; base_lin_vel (3,) m/s, base_ang_vel (3,) rad/s,
+        world frame; dq (10,) rad/s. Returns {leg: LegState}.
         """
         w, x, y, z = base_quat_wxyz
         self._q[:3] = base_pos

@@ -1,8 +1,9 @@
 """The legs' share of the angular momentum, predicted over the MPC horizon from the planned foot motion.
 
-The single rigid body of Li & Nguyen's model (eq. 1-4) ignores the legs. With legs of 1 kg each against a
-trunk of 0.05 kg m^2 in pitch, a leg swung forward turns the trunk back by more than its own angle: about the
-CoM the total angular momentum obeys dh/dt = sum_i r_i x F_i + M_i (the ground wrenches), and
+The single rigid body of Li & Nguyen's model (eq. (1)-(4), H_dot ~= I_G omega_dot) ignores the legs. With
+legs of 1 kg each against a trunk of 0.05 kg m^2 in pitch, a leg swung forward turns the trunk back by more
+than its own angle: about the CoM the total angular momentum obeys dh/dt = sum_i r_i x F_i + M_i (the ground
+wrenches), and
     h = I_c omega + h_legs,   h_legs = A_G,ang[:, legs] dq_legs      (BipedKinematics.centroidal_legs)
 with I_c the composite inertia (joints locked; 0.19 kg m^2 in pitch at home, the trunk alone 0.05), so the
 trunk's omega changes by -I_c^-1 (h_legs(t_(i+1)) - h_legs(t_i)) over MPC step i beyond what the wrenches

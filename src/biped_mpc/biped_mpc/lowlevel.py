@@ -1,20 +1,19 @@
 """Low-level controller (1 kHz): foot wrenches and swing PD mapped to joint torques.
 
-Stance leg i (Li & Nguyen eq. 22-23): tau_i = -J_i^T [F_i; M_i], the minus because the MPC's wrench is the
-ground's action on the robot while the leg pushes the ground. J_i (6, 5) from Pinocchio at the current
+Stance leg i (Li & Nguyen eq. (26)-(27)): tau_i = -J_i^T [F_i; M_i], the minus because the MPC's wrench is
+the ground's action on the robot while the leg pushes the ground. J_i (6, 5) from Pinocchio at the current
 configuration.
-Swing leg (eq. 25-27): F = Kp (p_d - p) + Kd (v_d - v) on the foot point, plus a PD on the foot's pitch and
-yaw
-(the leg's 5 joints are one more than the 3 of a point foot: without it the ankle and hip yaw would be limp),
-tau = J_v^T F + J_w^T M, plus the inverse-dynamics feedforward of the swing curve (gain k_ff)
+Swing leg (eq. (30)-(31)): F = Kp (p_d - p) + Kd (v_d - v) on the foot point, plus a PD on the foot's pitch
+and yaw (the leg's 5 joints are two more than the 3 of a point foot: without it the ankle and hip yaw would
+be limp), tau = J_v^T F + J_w^T M, plus the inverse-dynamics feedforward of the swing curve (gain k_ff)
     tau_ff = k_ff M_ll ddq_d + h_l,   ddq_d = J5^+ ([a_d; 0; 0] - dJ5/dt dq)
 (M_ll, h_l the leg's mass matrix and Coriolis + gravity torques, a_d (3,) the swing curve's acceleration, J5
-the foot's linear rows and its pitch and yaw rows, J5^+ a damped pseudo-inverse), so that the PD does not lag
-the 0.15 s swing at high speed (PD alone: at 2 m/s walking the foot was still 3 cm up at the scheduled
-touch-down and hit the ground 14 ms late at 2.3 m/s). Torques are clamped to +-tau_max and are always finite.
+the foot's linear rows and its pitch and yaw rows, J5^+ a damped pseudo-inverse), so that the foot keeps up
+with a short swing at high speed instead of lagging behind the PD's set point (docs/NOTES.md, lowlevel).
+Torques are clamped to +-tau_max and are always finite.
 A swing joint faster than `soft_speed_limit` is braked by `speed_brake` times the excess, which keeps the
 swing legs under the actuators' 21 rad/s at higher walking speeds; a stance joint by `stance_speed_brake`
-(a foot pivoting on a stair edge: its ankle spun past 21 rad/s).
+(a foot pivoting on a stair edge, which the MPC's moment would otherwise spin up).
 Safe mode (watchdog: stale plan or stale state, or any non-finite input): joint damping tau = -d dq.
 """
 
@@ -73,11 +72,14 @@ class LowLevelController:
         self.desired_foot = np.zeros((2, 3))
 
     def safe_torques(self, dq: np.ndarray) -> np.ndarray:
+        """(10,) N m of the safe mode: tau = -safe_damping dq for dq (10,) rad/s, non-finite speeds as 0."""
         out = -self.cfg.safe_damping * np.nan_to_num(dq, nan=0.0, posinf=0.0, neginf=0.0)
         return np.clip(out, -self.cfg.torque_limit, self.cfg.torque_limit)
 
     def step(self, est: BodyEstimate, plan: Plan | None) -> np.ndarray:
-        """(10,) joint torques (N m) for the state estimate of tick est.tick."""
+        """(10,) joint torques (N m) for the state estimate of tick est.tick: a stance leg -J^T [F; M]
+        (eq. (26)), a swing leg the Cartesian PD J_v^T F (eq. (30)-(31)) with the foot-orientation PD, the
+        feedforward and the speed brake; the safe mode's damping without a fresh, finite plan."""
         cfg = self.cfg
         if plan is None or est.tick - plan.tick > cfg.max_plan_age or not est.is_finite() \
                 or not np.all(np.isfinite(plan.wrenches)):

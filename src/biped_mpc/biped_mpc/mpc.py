@@ -1,15 +1,16 @@
-"""Condensed convex MPC on the simplified dynamics (Li & Nguyen, Section III-B/C, equations (13)-(21)).
+"""Condensed convex MPC on the simplified dynamics (Li & Nguyen, Section III-B/C, eq. (12)-(25)).
 
-Over a horizon of k steps of dt (default 10 x 30 ms), with X = A_qp x0 + B_qp U (eq. 17) the QP is
-    min_U 1/2 U^T H U + U^T f,   H = 2 (B_qp^T M B_qp + K),  f = 2 B_qp^T M (A_qp x0 - y)     (eq. 18, 20, 21)
+Over a horizon of k steps of dt (default 10 x 30 ms), the cost of eq. (13) under the dynamics of eq. (14),
+condensed with X = A_qp x0 + B_qp U (eq. (20)), is the QP (eq. (21), (24), (25); M = Q tiled, K = R)
+    min_U 1/2 U^T H U + U^T f,   H = 2 (B_qp^T M B_qp + K),  f = 2 B_qp^T M (A_qp x0 - y)
 subject to, for each step and each stance foot, in the foot's yaw frame:
-    |F_x|, |F_y| <= mu F_z                         friction pyramid                              (eq. 14)
-    F_min <= F_z <= F_max                                                                        (eq. 15)
-    -l_toe F_z <= M_y <= l_heel F_z                centre of pressure on the line foot
-    |M_z| <= mu l_foot/2 F_z                       yaw moment within torsional friction
-    |tau| = |J^T W u| <= tau_max                   joint torques through the linearised J^T map  (eq. 16)
-and u = 0 for a swing foot (eq. 19's equality, written as bounds l = u = 0). Model 1 applies the friction and
-F_z bounds at each of its toe/heel points; model 2 bounds M_x like M_y.
+    |F_x|, |F_y| <= mu F_z            friction pyramid                                   (eq. (17))
+    F_min <= F_z <= F_max                                                                (eq. (18))
+    -l_toe F_z <= M_y <= l_heel F_z   centre of pressure on the line foot                (not in the paper)
+    |M_z| <= mu l_foot/2 F_z          yaw moment within torsional friction               (not in the paper)
+    |tau| = |-J^T W u| <= tau_max     joint torques through the linearised map           (eq. (19), (26))
+and u = 0 for a swing foot (the equality of eq. (16) and (23), written as bounds l = u = 0). Model 1 applies
+the friction and F_z bounds at each of its toe/heel points; model 2 bounds M_x like M_y.
 
 DAQP solves it by default (MpcConfig.solver "daqp"): the scaled dense QP with DAQP (dual active-set, exact
 up to round-off; rows with lower == upper as equalities, rows free on both sides dropped), cold each call —
@@ -92,10 +93,11 @@ class MpcProblem:
 
     x0 (13,) current state; x_ref (k, 13) reference for steps 1..k; contact (k, 2) bool stance table;
     r_feet (k, 2, 3) m, foot point minus CoM per step (step 0 from the current state, later ones from the
-    reference, eq. 13's exception); foot_yaw (k, 2) rad; leg_jacobians (2, 6, 5) current foot Jacobians for
-    the torque constraint (None: no torque rows); yaw_avg rad, average reference yaw for A; disturbance
+    reference: the exception of eq. (12)); foot_yaw (k, 2) rad; leg_jacobians (2, 6, 5) current foot Jacobians
+    for the torque constraint (None: no torque rows); yaw_avg rad, average reference yaw for A; disturbance
     (k, 13) or None, a known state increment per step the model's inputs do not cause (the planner's swing-
-    leg momentum, biped_mpc.leg_momentum), added to the prediction: X = A_qp x0 + B_qp U + D_qp (eq. 17 + D).
+    leg momentum, biped_mpc.leg_momentum), added to the prediction: X = A_qp x0 + B_qp U + D_qp (eq. (20)
+    + D).
     """
 
     x0: np.ndarray
@@ -132,7 +134,7 @@ class MpcResult:
 
 
 class ConvexMpc:
-    """The condensed QP of eq. (17)-(21), built once and updated each call."""
+    """The condensed QP of eq. (20)-(25), built once and updated each call."""
 
     def __init__(self, cfg: MpcConfig) -> None:
         self.cfg = cfg
@@ -159,7 +161,9 @@ class ConvexMpc:
     # --- constraints -------------------------------------------------------------------------------------
     def _foot_rows(self, yaw: float, jac: np.ndarray | None, stance: bool
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Constraint rows (n_rows, n_f) on one foot's inputs and their bounds (n_rows,) each."""
+        """Constraint rows (n_rows, n_f) on one foot's inputs and their bounds (n_rows,) each: friction
+        (eq. (17)), F_z (eq. (18)), centre of pressure and torsion, joint torques (eq. (19)) and, for a swing
+        foot, u = 0 (eq. (16)). yaw rad, the foot's; jac (6, 5) or None (no torque bound)."""
         cfg, nf = self.cfg, self.nf
         rz_t = rot_z(yaw).T
         rows, lo, hi = [], [], []
@@ -206,11 +210,11 @@ class ConvexMpc:
                 add(mx + cfg.l_heel * fz, 0.0, INF)
         if cfg.torque_constraint:
             w = wrench_map(self.spec, yaw)
-            tau_map = -(jac.T @ w) if jac is not None else np.zeros((5, nf))  # tau = -J^T W u (eq. 22)
+            tau_map = -(jac.T @ w) if jac is not None else np.zeros((5, nf))  # tau = -J^T W u (eq. (26))
             lim = cfg.torque_limit if jac is not None else INF
             for r in tau_map:
                 add(r, -lim, lim)
-        for i in range(nf):  # eq. (19): a swing foot exerts nothing
+        for i in range(nf):  # eq. (16): a swing foot exerts nothing
             e = np.zeros(nf)
             e[i] = 1.0
             rows.append(e)
@@ -243,7 +247,8 @@ class ConvexMpc:
 
     # --- condensing --------------------------------------------------------------------------------------
     def condense(self, prob: MpcProblem) -> tuple[np.ndarray, np.ndarray]:
-        """A_qp (13k, 13) and B_qp (13k, k n_u) of eq. (17)."""
+        """A_qp (13k, 13) and B_qp (13k, k n_u) of eq. (20): A_d from the average reference yaw, B_d of each
+        step from that step's foot positions (eq. (12)), discretised over cfg.dt s."""
         cfg = self.cfg
         k, n = cfg.horizon, N_STATE
         a_c = continuous_a(prob.yaw_avg)
@@ -269,20 +274,20 @@ class ConvexMpc:
 
     def qp_matrices(self, prob: MpcProblem
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Scaled QP data: H (n, n), f (n,), C (m, n), lower (m,), upper (m,) in the variable
-        z = U / scale."""
+        """Scaled QP data of eq. (21)-(25): H (n, n), f (n,), C (m, n), lower (m,), upper (m,) in the variable
+        z = U / scale (n = k n_u inputs, m constraint rows)."""
         a_qp, b_qp = self.condense(prob)
         y = prob.x_ref.reshape(-1)
         bq = b_qp * self.q_diag[:, None]
-        h = 2.0 * (b_qp.T @ bq + np.diag(self.r_diag))  # eq. (20)
-        free = a_qp @ prob.x0  # the prediction without inputs (eq. 17) ...
+        h = 2.0 * (b_qp.T @ bq + np.diag(self.r_diag))  # eq. (24)
+        free = a_qp @ prob.x0  # the prediction without inputs (eq. (20)) ...
         if prob.disturbance is not None:  # ... plus the known increments, D_i = A D_(i-1) + d_i
             a_d = a_qp[:N_STATE]  # A_qp's first block is A itself
             d_acc = np.zeros(N_STATE)
             for step, d in enumerate(np.asarray(prob.disturbance, float)):
                 d_acc = a_d @ d_acc + d
                 free[step * N_STATE:(step + 1) * N_STATE] += d_acc
-        f = 2.0 * bq.T @ (free - y)  # eq. (21)
+        f = 2.0 * bq.T @ (free - y)  # eq. (25)
         c, lo, hi = self._constraint_matrix(prob.foot_yaw, prob.leg_jacobians, prob.contact)
         s = self.scale
         return h * np.outer(s, s), f * s, c * s[None, :], lo, hi
@@ -300,7 +305,7 @@ class ConvexMpc:
         k = self.cfg.horizon
         if ok:
             inputs = (x * self.scale).reshape(k, self.nu)
-            # eq. (19) exactly: OSQP meets the l = u = 0 bounds of a swing foot only to eps_prim (~1e-6 N)
+            # eq. (16) exactly: OSQP meets the l = u = 0 bounds of a swing foot only to eps_prim (~1e-6 N)
             inputs[~np.repeat(prob.contact.astype(bool), self.nf, axis=1)] = 0.0
             self._last_inputs = inputs
         else:

@@ -1,4 +1,5 @@
-"""Simplified dynamics (Li & Nguyen eq. 1-13) against hand-computed cases and scipy's matrix exponential."""
+"""Simplified dynamics (Li & Nguyen eq. (1)-(12)) against hand-computed cases and scipy's matrix
+exponential."""
 
 import numpy as np
 import pytest
@@ -40,7 +41,7 @@ def test_a_c_yaw_quarter_turn():
 
 
 def _state_rows(b: np.ndarray) -> None:
-    """Inputs never act directly on Theta, p or g (eq. 10)."""
+    """Inputs never act directly on Theta, p or g (eq. (9))."""
     np.testing.assert_array_equal(b[0:6], 0.0)
     np.testing.assert_array_equal(b[12], 0.0)
 
@@ -64,7 +65,7 @@ def test_b_c_model2_unit_vertical_force_yaw_zero():
 def test_b_c_trunk_yawed_quarter_turn_swaps_world_inertia():
     spec = ModelSpec(2)
     b = continuous_b(spec, MASS, INERTIA, np.pi / 2, R_FEET, np.zeros(2))
-    # I_G = R_z I R_z^T = diag(I_yy, I_xx, I_zz) at yaw pi/2 (eq. 12)
+    # I_G = R_z I R_z^T = diag(I_yy, I_xx, I_zz) at yaw pi/2 (eq. (10))
     np.testing.assert_allclose(b[6:9, 2], [0.05 / I_YY, -0.1 / I_XX, 0.0], rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(b[6:9, 3:6], np.diag([1 / I_YY, 1 / I_XX, 1 / I_ZZ]), rtol=1e-12, atol=1e-12)
 

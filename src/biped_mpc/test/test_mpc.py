@@ -1,4 +1,4 @@
-"""The condensed MPC QP (Li & Nguyen eq. 17-21) against a reference interior-point solve, a step-by-step
+"""The condensed MPC QP (Li & Nguyen eq. (20)-(25)) against a reference interior-point solve, a step-by-step
 rollout and a finite-horizon Riccati (LQR) solution."""
 
 import mujoco

@@ -14,7 +14,7 @@ Pure core: no rclpy. A terrain is described by a YAML mapping
 The floor plane continues at z = 0 after the last step. Each step is a box geom from z = 0 to z = height,
 with the same contact parameters (friction, condim, solref, solimp, contype/conaffinity) as the floor.
 
-The paper's terrain (Li & Nguyen, Sec. VI): 2.4 m of stairs, heights 0.020-0.075 m, at most 0.055 m between
+The paper's terrain (Li & Nguyen, Sec. IV-C): 2.4 m of stairs, heights 0.020-0.075 m, at most 0.055 m between
 consecutive stairs. ``random_stairs(seed)`` draws such a terrain; ``paper_stairs()`` is one fixed instance.
 """
 
@@ -27,7 +27,7 @@ import numpy as np
 
 MAX_STEP_HEIGHT: float = 0.2  # m, validation bound on a step's height above the floor
 MAX_STEP_LENGTH: float = 5.0  # m, validation bound on a step's length
-# The paper's stairs (Sec. VI): heights and the largest rise between consecutive stairs.
+# The paper's stairs (Sec. IV-C): heights and the largest rise between consecutive stairs.
 PAPER_MIN_HEIGHT: float = 0.020  # m
 PAPER_MAX_HEIGHT: float = 0.075  # m
 PAPER_MAX_RISE: float = 0.055  # m, |h[i+1] - h[i]|, and also floor (0) -> first step (our choice)
