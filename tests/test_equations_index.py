@@ -1,4 +1,5 @@
-"""docs/EQUATIONS.md stays true: every file, function/class and test it names exists.
+"""docs/EQUATIONS.md stays true: every file, function/class and test it names exists; and docs/DESIGN.md's
+package table lists every module there is, and no module that is not.
 
 The index's table cells name code as `path.py:Name` or `path.py:Class.method` (also a module-level constant)
 and tests as `path.py::test_name` (or `path.py::TestClass::test_name`); other files as a bare `path`.
@@ -15,6 +16,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 INDEX = REPO / "docs" / "EQUATIONS.md"
+DESIGN = REPO / "docs" / "DESIGN.md"
 N_EQUATIONS = 31  # numbered equations of the paper's source (Section III)
 
 # `file` | `file.py:Name[.attr]` | `file.py::test[::test]`
@@ -97,6 +99,45 @@ def coverage_problems(index: Path) -> list[str]:
         if not any(sep == "::" for _, sep, _ in REF.findall(tests)):
             problems.append(f"({eq}) names no test")
     return problems
+
+
+def design_problems(design: Path, repo: Path = REPO) -> list[str]:
+    """Packages of src/ without a row in DESIGN.md's package table, modules of src/<pkg>/<pkg>/ its row does
+    not name, and modules it names that do not exist."""
+    text = design.read_text()
+    table = text[text.index("## Packages"):].split("\n## ")[0]
+    rows = {}
+    for line in table.splitlines():
+        m = re.match(r"^\|\s*`(\w+)`\s*\|", line)
+        if m:
+            rows[m.group(1)] = set(re.findall(r"(?<![\w*])(\w+\.py)\b", line))
+    problems = []
+    for pkg_xml in sorted((repo / "src").glob("*/package.xml")):
+        pkg = pkg_xml.parent.name
+        if pkg not in rows:
+            problems.append(f"package {pkg} has no row")
+            continue
+        modules = {p.name for p in (pkg_xml.parent / pkg).glob("*.py") if p.name != "__init__.py"}
+        problems += [f"{pkg}: {m} not listed" for m in sorted(modules - rows[pkg])]
+        problems += [f"{pkg}: {m} listed but absent" for m in sorted(rows[pkg] - modules)]
+    return problems
+
+
+def test_design_lists_every_module() -> None:
+    assert design_problems(DESIGN) == []
+
+
+def test_design_check_reports_planted_omissions(tmp_path: Path) -> None:
+    text = DESIGN.read_text().replace("`leg_momentum.py` ", "")
+    text = text.replace("`touchdowns.py` (how feet land on stairs)", "`touchdowns.py`, `ghost.py`")
+    text = re.sub(r"^\| `biped_gait` \|.*\n", "", text, flags=re.M)
+    planted = tmp_path / "DESIGN.md"
+    planted.write_text(text)
+    assert design_problems(planted) == [
+        "biped_bringup: ghost.py listed but absent",
+        "package biped_gait has no row",
+        "biped_mpc: leg_momentum.py not listed",
+    ]
 
 
 def test_index_exists_and_has_references() -> None:
