@@ -2,10 +2,10 @@
 
 Foot placement, world frame, at touch-down:
     p_td = p_hip,td + v T_stance / 2 + k_v (v - v_cmd)                                (eq. (29) + feedback)
-where p_hip,td is the hip position predicted at touch-down (current hip moved by the commanded velocity),
-v (3,) the body velocity estimate, v_cmd (3,) the commanded velocity, T_stance (s) the stance duration. The
-offset from the hip is clamped to `max_offset` (m). The height of the target is the liftoff height: the
-controller is blind, it knows nothing of the terrain.
+where p_hip,td is the hip position predicted at touch-down (the planner moves the current hip by the estimated
+velocity), v (3,) the body velocity estimate, v_cmd (3,) the commanded velocity, T_stance (s) the stance
+duration. The offset from the hip is clamped to `max_offset` (m). The height of the target is the liftoff
+height: the controller is blind, it knows nothing of the terrain.
 
 Swing trajectory from liftoff p0 to touch-down p1 over swing phase s in [0, 1]: x, y follow a cubic smoothstep
 (or a quintic, minimum-jerk) blend — the cubic's lower peak speed keeps the swing hip under the 21 rad/s
