@@ -137,3 +137,25 @@ def _same(value: Any, default: Any) -> bool:
     return type(value) is type(default) and value == default or (
         isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool)
         and float(value) == default)
+
+
+def parameters_markdown() -> str:
+    """docs/PARAMETERS.md: every node's parameters with default, unit and description (generated)."""
+    lines = ["# Node parameters", "",
+             "Generated from the config dataclasses by `biped params --markdown > docs/PARAMETERS.md`",
+             "(`src/biped_bringup/test/test_config_files.py` fails when it is out of date). Defaults are the",
+             "shipped parameter set; set a different value in `src/biped_bringup/config/<node>.yaml`, or in",
+             "`shared.yaml` for a parameter several nodes read (marked *shared*), or for one run with",
+             "`biped loop SCENARIO --set NODE.NAME=VALUE` or `--ros-args -p NAME:=VALUE`.", ""]
+    who = readers()
+    for node, cls in node_config_classes().items():
+        lines += [f"## {node}", "", "| parameter | default | unit | description |", "|---|---|---|---|"]
+        for s in param_specs(cls):
+            default = list(s.default) if isinstance(s.default, tuple) else s.default
+            shared = " *shared*" if len(who[s.name]) > 1 else ""
+            text = s.description + (f" (one of {' / '.join(map(str, s.choices))})" if s.choices else "")
+            value = yaml.safe_dump(default, default_flow_style=True, width=10**6)
+            value = value.strip().removesuffix("...").strip()
+            lines.append(f"| `{s.name}`{shared} | `{value}` | {s.unit} | {text.replace('|', '/')} |")
+        lines.append("")
+    return "\n".join(lines)

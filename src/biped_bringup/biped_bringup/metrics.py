@@ -50,9 +50,10 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from biped_sim.robot_model import robot_constants
 
-TORQUE_LIMIT_NM: float = 33.5  # N m, actuator peak torque (paper Table II)
-SPEED_LIMIT_RADPS: float = 21.0  # rad/s, joint speed limit (paper Table II)
+TORQUE_LIMIT_NM: float = robot_constants().torque_limit  # N m, actuator peak torque (MJCF; paper Table II)
+SPEED_LIMIT_RADPS: float = robot_constants().speed_limit  # rad/s, joint speed limit (MJCF; paper Table II)
 
 
 @dataclass(frozen=True)

@@ -99,3 +99,11 @@ def test_config_round_trips_through_its_params() -> None:
 
 def test_config_dir_is_the_package_data() -> None:
     assert (config_dir() / "shared.yaml").is_file()
+
+
+def test_parameters_doc_is_up_to_date() -> None:
+    from biped_bringup.config_files import parameters_markdown
+
+    doc = Path(__file__).resolve().parents[3] / "docs" / "PARAMETERS.md"
+    assert doc.read_text() == parameters_markdown(), \
+        "out of date: run biped params --markdown > docs/PARAMETERS.md"

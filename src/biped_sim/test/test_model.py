@@ -103,3 +103,27 @@ def test_ten_seconds_of_random_torques_without_warnings():
     assert int(sim.data.warning.number.sum()) == 0
     assert np.all(np.isfinite(sim.data.qpos)) and np.all(np.isfinite(sim.data.qvel))
     assert sim.counters.saturated == 0
+
+
+def test_robot_constants_are_read_from_the_mjcf() -> None:
+    """The controller's physical constants (paper Tables I-II) come from biped.xml, not from literals."""
+    from biped_sim.robot_model import robot_constants
+
+    c = robot_constants()
+    assert c.mass == 11.84 and c.trunk_inertia == (0.0443, 0.0535, 0.0214)
+    assert c.torque_limit == 33.5 and c.speed_limit == 21.0 and (c.l_toe, c.l_heel) == (0.09, 0.05)
+
+
+def test_robot_constants_refuse_an_incomplete_model() -> None:
+    import mujoco
+    import pytest
+    from biped_sim.robot_model import ROBOT_XML, ModelError, robot_constants_of
+
+    spec = mujoco.MjSpec.from_file(str(ROBOT_XML))
+    spec.delete(spec.numeric("joint_speed_limit"))
+    with pytest.raises(ModelError, match="joint_speed_limit"):
+        robot_constants_of(spec.compile())
+    spec = mujoco.MjSpec.from_file(str(ROBOT_XML))
+    spec.actuators[3].ctrlrange = [-20.0, 20.0]
+    with pytest.raises(ModelError, match="ctrlrange"):
+        robot_constants_of(spec.compile())
