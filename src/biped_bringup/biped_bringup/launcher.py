@@ -54,7 +54,9 @@ class NodeSpec:
     package/executable: found as ``<prefix>/lib/<package>/<executable>`` in AMENT_PREFIX_PATH
     (or the launcher's ``prefixes``);
     node_name: the ROS node name the overrides file is written for (default: the executable);
-    params_file: YAML ``/node_name: ros__parameters:`` file or None; overrides: parameters that win over it;
+    params_files: params files in load order (e.g. config/shared.yaml, then config/<node>.yaml, from
+    biped_bringup.config_files.params_files); params_file: one more after them, or None; overrides:
+    parameters that win over all of them;
     on_exit: "fail" (any exit while the launch runs is a failure) or "stop" (exit 0 ends the launch with 0);
     cmd: an explicit argv instead of the install-space executable (tests, non-ROS helpers);
     env: variables added to the launcher's environment.
@@ -63,6 +65,7 @@ class NodeSpec:
     package: str
     executable: str
     params_file: str | None = None
+    params_files: tuple[str, ...] = ()
     overrides: dict[str, Any] = field(default_factory=dict)
     node_name: str | None = None
     on_exit: str = "fail"
@@ -167,10 +170,10 @@ class Launcher:
             return list(spec.cmd)
         argv = [str(find_executable(spec.package, spec.executable, self.prefixes))]
         files: list[str] = []
-        if spec.params_file:
-            if not Path(spec.params_file).is_file():
-                raise LaunchError(f"{spec.name}: parameter file {spec.params_file} does not exist")
-            files.append(str(Path(spec.params_file).resolve()))
+        for params_file in (*spec.params_files, *([spec.params_file] if spec.params_file else [])):
+            if not Path(params_file).is_file():
+                raise LaunchError(f"{spec.name}: parameter file {params_file} does not exist")
+            files.append(str(Path(params_file).resolve()))
         if spec.overrides:
             node = spec.node_name or spec.executable
             p = self.out_dir / f"{spec.name}.overrides.yaml"
@@ -323,26 +326,18 @@ def _parse_value(text: str) -> Any:
     return yaml.safe_load(text) if text != "" else ""
 
 
-def _default_config_dir() -> Path | None:
-    for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
-        d = Path(prefix) / "share" / "biped_bringup" / "config"
-        if prefix and d.is_dir():
-            return d
-    return None
-
-
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="biped launch",
         description="Start ROS 2 node executables from the install space as supervised processes, each with "
-        "<config-dir>/<executable>.yaml as --params-file when it exists. Ctrl-C stops all.",
+        "<config-dir>/shared.yaml and <config-dir>/<executable>.yaml as --params-file (those that exist). "
+        "Ctrl-C stops all.",
     )
     ap.add_argument("nodes", nargs="+", metavar="PKG/EXE", help="e.g. biped_sim/sim_node biped_mpc/mpc_node")
     ap.add_argument("--out", default="out/launch", help="folder of the per-node logs (default out/launch)")
     ap.add_argument(
         "--config-dir",
-        help="folder of <executable>.yaml params files "
-        "(default: share/biped_bringup/config of the install space)",
+        help="folder of shared.yaml and <executable>.yaml params files (default: biped_bringup's config/)",
     )
     ap.add_argument(
         "-p",
@@ -367,7 +362,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def specs_from_args(a: argparse.Namespace) -> list[NodeSpec]:
-    cfg = Path(a.config_dir) if a.config_dir else _default_config_dir()
+    from biped_bringup.config_files import config_dir, params_files
+
+    cfg = Path(a.config_dir) if a.config_dir else config_dir()
     overrides: dict[str, dict[str, Any]] = {}
     for p in a.param:
         try:
@@ -383,12 +380,11 @@ def specs_from_args(a: argparse.Namespace) -> list[NodeSpec]:
             pkg, exe = n.split("/", 1)
         except ValueError:
             raise ValueError(f"node {n!r}: expected PKG/EXE, e.g. biped_sim/sim_node") from None
-        params = cfg / f"{exe}.yaml" if cfg else None
         specs.append(
             NodeSpec(
                 package=pkg,
                 executable=exe,
-                params_file=str(params) if params and params.is_file() else None,
+                params_files=tuple(str(p) for p in params_files(exe, cfg)),
                 overrides=overrides.pop(exe, {}),
                 on_exit="stop" if exe in stop_on else "fail",
             )
