@@ -48,9 +48,8 @@ class PlannerConfig:
     # integral action on roll and pitch: the simplified model ignores the legs, so a posture held away
     # from upright needs a moment the model does not predict; the reference is shifted by Ki * integral
     attitude_ki: float = 2.0  # 1/s
-    # rad, clamp of the reference shift. Walking fast needs a large one (scripts/pitch_integral_vs_speed.py):
-    # at 1.6 m/s the shift settles at 0.20 rad (a 0.10 clamp left the trunk +5.3 deg nose-down), 2.0 m/s would
-    # need 0.29 (+4.0 deg at this clamp, +8.6 at 0.10); a 0.3 clamp made the forward hop fall
+    # rad, clamp of the reference shift: fast walking needs a large one, too large a one lets the forward hop
+    # fall (scripts/pitch_integral_vs_speed.py; figures in docs/NOTES.md, planner)
     attitude_int_limit: float = 0.2
     max_yaw_lead: float = 0.3  # rad, clamp of |yaw_des - yaw|
     # integral of the velocity error in the foot placement: each step loses some momentum (swing-leg impact,
@@ -65,6 +64,130 @@ class PlannerConfig:
         make_pattern(self.gait, self.cycle_time)
         if not 0.3 <= self.height <= 0.6:
             raise ValueError(f"height must be in [0.3, 0.6] m, got {self.height}")
+
+
+def clamped_integral(integral: np.ndarray, gain: float, error: np.ndarray, dt: float,
+                     limit: float) -> np.ndarray:
+    """integral + gain error dt, clamped to [-limit, limit] per element: the planner's roll/pitch reference
+    shift (gain 1/s, error rad -> rad) and foot-placement shift (gain m/(m/s s), error m/s -> m).
+
+    Shapes: integral, error (n,); dt s. Not an equation of the paper: the model ignores the legs' weight and
+    the momentum each step loses, which proportional terms alone leave as steady offsets.
+    """
+    return np.clip(integral + gain * error * dt, -limit, limit)
+
+
+def desired_position(p_des: np.ndarray | None, position: np.ndarray, yaw: float, cmd: np.ndarray,
+                     elapsed: float | None, support_centre: np.ndarray | None,
+                     max_lead: float) -> np.ndarray:
+    """(2,) m, world x, y the CoM reference starts from: the previous p_des (2,) moved by the velocity
+    command over `elapsed` s (cmd (3,) [vx, vy m/s in the yaw frame, wz rad/s], rotated by `yaw` rad), so the
+    mean velocity tracks the command; `support_centre` (2,) instead when standing (given: every step of the
+    horizon in double stance), since after a walk the integrated command can lie outside the feet; then
+    clamped to `max_lead` m of `position` (3,) in x and y. The first call (p_des or elapsed None) starts at
+    the position. Section III-B leaves the reference to the user; this is the code's choice.
+    """
+    vx, vy, _ = cmd
+    if p_des is None or elapsed is None:
+        p = position[:2].copy()
+    else:
+        p = p_des + (rot_z(yaw) @ np.array([vx, vy, 0.0]))[:2] * elapsed
+    if support_centre is not None:
+        p = support_centre
+    return position[:2] + np.clip(p - position[:2], -max_lead, max_lead)
+
+
+def desired_yaw(yaw_des: float | None, yaw: float, wz: float, elapsed: float, max_lead: float) -> float:
+    """rad, the heading the reference starts from: the previous one advanced by the yaw-rate command wz
+    (rad/s) over `elapsed` s (the yaw itself on the first call), clamped to `max_lead` rad of the yaw (the
+    difference wrapped to [-pi, pi))."""
+    heading = yaw if yaw_des is None else yaw_des + wz * elapsed
+    lead = (heading - yaw + np.pi) % (2 * np.pi) - np.pi
+    return yaw + float(np.clip(lead, -max_lead, max_lead))
+
+
+def reference_trajectory(p_des: np.ndarray, yaw_des: float, cmd: np.ndarray, roll_pitch: np.ndarray,
+                         z_ref: float, dt: float, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """The reference x_ref of the MPC cost (eq. (13)) over steps i = 1..k, and its yaws (k,) rad.
+
+    yaw_i = yaw_des + wz i dt; v_i = R_z(yaw_i) [vx, vy, 0] (m/s, world); p_i = p_des + sum_{j<=i} v_j dt
+    (x, y m); z_i = z_ref (m, ground + height); roll, pitch = roll_pitch (2,) rad; omega_i = [0, 0, wz];
+    gravity state 9.81 m/s^2. cmd (3,) [vx, vy m/s in the yaw frame, wz rad/s]; p_des (2,) m; dt s.
+    Returns x_ref (k, 13) in the MPC state order [Theta, p, omega, v, g] and yaws (k,).
+    """
+    vx, vy, wz = cmd
+    yaws = yaw_des + wz * dt * np.arange(1, k + 1)
+    x_ref = np.zeros((k, 13))
+    pos = p_des
+    for i in range(k):
+        v_world = rot_z(yaws[i]) @ np.array([vx, vy, 0.0])
+        pos = pos + v_world[:2] * dt
+        x_ref[i, 0:3] = (roll_pitch[0], roll_pitch[1], yaws[i])
+        x_ref[i, 3:5] = pos
+        x_ref[i, 5] = z_ref
+        x_ref[i, 8] = wz
+        x_ref[i, 9:11] = v_world[:2]
+        x_ref[i, 12] = 9.81
+    return x_ref, yaws
+
+
+def touchdown_targets(t: float, swing_start: np.ndarray, swing_dur: np.ndarray, feet: np.ndarray,
+                      foot_yaw: np.ndarray, position: np.ndarray, velocity: np.ndarray, yaw: float,
+                      cmd: np.ndarray, nominal_hip: np.ndarray, shift: np.ndarray, stance_time: np.ndarray,
+                      ground_z: float, cfg: FootPlacementConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Touch-down targets (2, 3) m and yaws (2,) rad of the current or next swing of each foot (eq. (29)).
+
+    For a foot with a swing (swing_dur (2,) s > 0, starting at swing_start (2,) s), with lead = the time
+    until its touch-down (>= 0 s): the hip at touch-down is the CoM `position` (3,) moved by the horizontal
+    `velocity` (3,) m/s over the lead, plus the trunk-fixed hip offset `nominal_hip` (2, 3) (moved
+    `cfg.lateral_inset` m toward the centre line, plus `shift` (2,) m, the placement integral) rotated by the
+    yaw at touch-down, yaw + wz lead; the target is `foot_placement` from it: eq. (29), p_hip + v T_stance/2,
+    plus k_v (v - v_cmd), at `ground_z` (blind). stance_time (2,) s; cmd (3,) [vx, vy, wz]. A foot without
+    a swing keeps its position `feet` (2, 3) and yaw `foot_yaw` (2,).
+    """
+    vx, vy, wz = cmd
+    touchdown = feet.copy()
+    td_yaw = foot_yaw.copy()
+    for i in range(len(feet)):
+        if swing_dur[i] <= 0:
+            continue
+        lead = max(swing_start[i] + swing_dur[i] - t, 0.0)
+        yaw_td = yaw + wz * lead
+        hip_rel = nominal_hip[i].copy()  # trunk-fixed hip offset in the yaw frame (no roll feedback)
+        hip_rel[1] -= np.sign(hip_rel[1]) * cfg.lateral_inset
+        v_xy = np.array([velocity[0], velocity[1], 0.0])
+        hip_td = position + v_xy * lead + rot_z(yaw_td) @ (hip_rel + np.array([*shift, 0.0]))
+        touchdown[i] = foot_placement(hip_td, velocity, rot_z(yaw_td) @ np.array([vx, vy, 0.0]),
+                                      float(stance_time[i]), ground_z, cfg)
+        td_yaw[i] = yaw_td
+    return touchdown, td_yaw
+
+
+def horizon_feet(t: float, dt: float, position: np.ndarray, x_ref: np.ndarray, feet: np.ndarray,
+                 foot_yaw: np.ndarray, touchdown: np.ndarray, td_yaw: np.ndarray, swing_start: np.ndarray,
+                 swing_dur: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The feet over the horizon, for the B[i] of eq. (12): r_feet (k, 2, 3) m, foot minus CoM, and foot yaws
+    (k, 2) rad at t_i = t + i dt (s), i = 0..k-1.
+
+    A foot stays where it is (`feet` (2, 3), `foot_yaw` (2,)) until the touch-down of its current or next
+    swing (swing_start + swing_dur, (2,) s, if after t), then is at its target (`touchdown` (2, 3), `td_yaw`
+    (2,)). The CoM is the current `position` (3,) at step 0 and the reference x_ref (k, 13) of the step
+    before at the others: "B[i] from the desired foot locations, the first step from the current state"
+    (text after eq. (12)).
+    """
+    k = len(x_ref)
+    r_feet = np.zeros((k, 2, 3))
+    yaws = np.zeros((k, 2))
+    for i in range(k):
+        ti = t + i * dt
+        p_c = position if i == 0 else np.array([*x_ref[i - 1, 3:5], x_ref[i - 1, 5]])
+        for f in range(2):
+            landed = swing_dur[f] > 0 and ti >= swing_start[f] + swing_dur[f] - 1e-9 and \
+                swing_start[f] + swing_dur[f] > t
+            foot = touchdown[f] if landed else feet[f]
+            r_feet[i, f] = foot - p_c
+            yaws[i, f] = td_yaw[f] if landed else foot_yaw[f]
+    return r_feet, yaws
 
 
 class LocomotionPlanner:
@@ -83,6 +206,7 @@ class LocomotionPlanner:
         self.p_des: np.ndarray | None = None
         self.yaw_des: float | None = None  # rad, heading integrated from the yaw-rate command
         self._last_t: float | None = None
+        self.last_problem: MpcProblem | None = None  # the QP data of the latest update (benchmark recording)
         self.last_result: MpcResult | None = None
         self.leg_cols = [kinematics.leg_columns(leg) for leg in LEGS]
         self.liftoff = np.zeros((2, 3))  # m, each foot's position last seen in stance (its swing's start)
@@ -95,8 +219,7 @@ class LocomotionPlanner:
         cfg, k, dt = self.cfg, self.cfg.mpc.horizon, self.cfg.mpc.dt
         phase = self.gait.phase(t)
         contact = self.gait.horizon_contacts(t, dt, k)
-        rot = est.rotation
-        rpy = rot_to_rpy(rot)
+        rpy = rot_to_rpy(est.rotation)
         yaw = rpy[2]
         legs = self.kin.update(est.position, est.quat, est.q, est.linear_velocity, est.angular_velocity,
                                est.dq)
@@ -105,87 +228,41 @@ class LocomotionPlanner:
         stance_now = contact[0]
         if stance_now.any():
             self.ground_z = float(feet[stance_now, 2].mean())
-        # reference trajectory
-        vx, vy, wz = cmd
-        x_ref = np.zeros((k, 13))
-        # desired position integrated from the command (so the mean velocity tracks it), clamped near p
-        if self.p_des is None or self._last_t is None:
-            self.p_des = est.position[:2].copy()
-        else:
-            self.p_des = self.p_des + (rot_z(yaw) @ np.array([vx, vy, 0.0]))[:2] * (t - self._last_t)
-        dt_since = 0.0 if self._last_t is None else t - self._last_t
+        elapsed = None if self._last_t is None else t - self._last_t
+        dt_since = 0.0 if elapsed is None else elapsed
         self._last_t = t
-        self.attitude_int = np.clip(self.attitude_int + cfg.attitude_ki * (posture - rpy[:2]) * dt_since,
-                                    -cfg.attitude_int_limit, cfg.attitude_int_limit)
+        self.attitude_int = clamped_integral(self.attitude_int, cfg.attitude_ki, posture - rpy[:2], dt_since,
+                                             cfg.attitude_int_limit)
         v_yaw = rot_z(yaw).T @ est.linear_velocity
-        self.placement_int = np.clip(self.placement_int + cfg.placement_ki * (v_yaw[:2] - np.array([vx, vy]))
-                                     * dt_since, -cfg.placement_int_limit, cfg.placement_int_limit)
-        if contact.all():  # standing (no swing over the horizon): hold the CoM over the centre of support
-            self.p_des = feet[:, :2].mean(axis=0)  # the integrated command may lie outside the feet
-        self.p_des = est.position[:2] + np.clip(self.p_des - est.position[:2], -cfg.max_position_lead,
-                                                cfg.max_position_lead)
-        pos = np.array([*self.p_des, est.position[2]])
-        self.yaw_des = yaw if self.yaw_des is None else self.yaw_des + wz * dt_since
-        lead = (self.yaw_des - yaw + np.pi) % (2 * np.pi) - np.pi
-        self.yaw_des = yaw + float(np.clip(lead, -cfg.max_yaw_lead, cfg.max_yaw_lead))
-        yaws = self.yaw_des + wz * dt * np.arange(1, k + 1)
-        for i in range(k):
-            v_world = rot_z(yaws[i]) @ np.array([vx, vy, 0.0])
-            pos = pos + v_world * dt
-            x_ref[i, 0:3] = (posture[0] + self.attitude_int[0], posture[1] + self.attitude_int[1], yaws[i])
-            x_ref[i, 3:5] = pos[:2]
-            x_ref[i, 5] = self.ground_z + cfg.height
-            x_ref[i, 8] = wz
-            x_ref[i, 9:11] = v_world[:2]
-            x_ref[i, 12] = 9.81
+        self.placement_int = clamped_integral(self.placement_int, cfg.placement_ki,
+                                              v_yaw[:2] - np.array([cmd[0], cmd[1]]), dt_since,
+                                              cfg.placement_int_limit)
+        standing = contact.all()  # no swing over the horizon: hold the CoM over the centre of support
+        self.p_des = desired_position(self.p_des, est.position, yaw, cmd, elapsed,
+                                      feet[:, :2].mean(axis=0) if standing else None, cfg.max_position_lead)
+        self.yaw_des = desired_yaw(self.yaw_des, yaw, cmd[2], dt_since, cfg.max_yaw_lead)
+        x_ref, yaws = reference_trajectory(self.p_des, self.yaw_des, cmd, posture + self.attitude_int,
+                                           self.ground_z + cfg.height, dt, k)
         x0 = np.concatenate([rpy, est.position, est.angular_velocity, est.linear_velocity, [9.81]])
-        # swing timing and touch-down targets
-        swing_start = np.zeros(2)
-        swing_dur = np.zeros(2)
-        touchdown = feet.copy()
-        td_yaw = foot_yaw_now.copy()
         stance_time = self.gait.pattern.stance_time
-        for i in range(len(LEGS)):
-            info = self.gait.swing_info(t, i)
-            swing_start[i], swing_dur[i] = info.start, info.duration
-            if info.duration <= 0:
-                continue
-            t_td = info.start + info.duration
-            lead = max(t_td - t, 0.0)
-            yaw_td = yaw + wz * lead
-            hip_rel = self.nominal_hip[i].copy()  # trunk-fixed hip offset in the yaw frame (no roll feedback)
-            hip_rel[1] -= np.sign(hip_rel[1]) * cfg.placement.lateral_inset
-            v_xy = np.array([est.linear_velocity[0], est.linear_velocity[1], 0.0])
-            # the integral shift keeps walking at speed; the last steps before a stand land under the hips,
-            # so the CoM stands over the middle of the feet (with the shift it could end behind the heels)
-            stopping = self.gait.pending_gait == "stand"
-            shift = np.zeros(3) if stopping else np.array([*self.placement_int, 0.0])
-            hip_td = est.position + v_xy * lead + rot_z(yaw_td) @ (hip_rel + shift)
-            v_est = est.linear_velocity
-            touchdown[i] = foot_placement(hip_td, v_est, rot_z(yaw_td) @ np.array([vx, vy, 0.0]),
-                                          float(stance_time[i]), self.ground_z, cfg.placement)
-            td_yaw[i] = yaw_td
-        # foot positions over the horizon: stay where they are until the next touch-down, then the target
-        r_feet = np.zeros((k, 2, 3))
-        foot_yaw = np.zeros((k, 2))
-        for i in range(k):
-            ti = t + i * dt
-            p_c = est.position if i == 0 else np.array([*x_ref[i - 1, 3:5], x_ref[i - 1, 5]])
-            for f in range(2):
-                landed = swing_dur[f] > 0 and ti >= swing_start[f] + swing_dur[f] - 1e-9 and \
-                    swing_start[f] + swing_dur[f] > t
-                foot = touchdown[f] if landed else feet[f]
-                r_feet[i, f] = foot - p_c
-                foot_yaw[i, f] = td_yaw[f] if landed else foot_yaw_now[f]
+        swings = [self.gait.swing_info(t, i) for i in range(len(LEGS))]
+        swing_start = np.array([s.start for s in swings])
+        swing_dur = np.array([s.duration for s in swings])
+        # the integral shift keeps walking at speed; the last steps before a stand land under the hips, so the
+        # CoM stands over the middle of the feet (with the shift it could end behind the heels)
+        shift = np.zeros(2) if self.gait.pending_gait == "stand" else self.placement_int
+        touchdown, td_yaw = touchdown_targets(t, swing_start, swing_dur, feet, foot_yaw_now, est.position,
+                                              est.linear_velocity, yaw, cmd, self.nominal_hip, shift,
+                                              stance_time, self.ground_z, cfg.placement)
+        r_feet, foot_yaw = horizon_feet(t, dt, est.position, x_ref, feet, foot_yaw_now, touchdown, td_yaw,
+                                        swing_start, swing_dur)
         jac = np.array([legs[leg].jacobian for leg in LEGS]) if cfg.mpc.torque_constraint else None
-        for f in range(2):
-            if stance_now[f]:
-                self.liftoff[f] = feet[f]
+        self.liftoff[stance_now] = feet[stance_now]
         disturbance = self._leg_momentum_disturbance(t, legs, x_ref, touchdown, swing_start, swing_dur) \
             if cfg.leg_momentum else None
         prob = MpcProblem(x0, x_ref, contact, r_feet, foot_yaw, jac, float(np.mean(yaws)), disturbance)
         result = self.mpc.solve(prob)
-        self.last_result = result
+        self.last_problem, self.last_result = prob, result
         return Plan(tick=int(round(t * 1000)), wrenches=result.wrenches, mpc_contact=contact[0].copy(),
                     valid=result.success, gait=self.gait.pattern.name, phase=phase, swing_start=swing_start,
                     swing_duration=swing_dur, touchdown=touchdown, touchdown_yaw=td_yaw,
