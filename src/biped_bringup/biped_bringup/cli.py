@@ -169,6 +169,8 @@ def _parser() -> argparse.ArgumentParser:
     lp.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
                     help="override a parameter of config/<NODE>.yaml for this run (repeatable), e.g. "
                          "--set mpc_node.attitude_int_limit=0.1")
+    lp.add_argument("--trace-every", type=int, metavar="TICKS",
+                    help="print the state, estimate, MPC status and torque every TICKS ticks (1 ms)")
     v = sub.add_parser("validate", help="check scenario files")
     v.add_argument("scenarios", nargs="+")
     sub.add_parser("bench", help="benchmarks (biped_mpc.bench)", add_help=False)
@@ -205,10 +207,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             import json
             from pathlib import Path
 
-            from biped_bringup.loop_runner import parse_overrides, run_scenario_loop
+            from biped_bringup.loop_runner import parse_overrides, run_scenario_loop, trace_observer
             from biped_bringup.runner import summary_table
 
-            m = run_scenario_loop(load_scenario(a.scenario), overrides=parse_overrides(a.set))
+            trace = trace_observer(a.trace_every) if a.trace_every is not None else None
+            m = run_scenario_loop(load_scenario(a.scenario), overrides=parse_overrides(a.set), observer=trace)
             print(summary_table(m))
             if a.out:
                 Path(a.out).mkdir(parents=True, exist_ok=True)

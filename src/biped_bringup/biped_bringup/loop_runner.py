@@ -1,20 +1,24 @@
-"""Run a scenario in a plain Python loop: the simulator core and the controller core, no DDS.
+"""The plain loop: the simulator core and the controller core in one process, no DDS.
 
 The same cores as the node graph, configured from the same `config/<node>.yaml` files through
-`biped_mpc.params`, with the graph's lockstep timing (`BipedController`), so a run here is the graph's run
-without the processes (tests/test_loop_vs_graph.py shows the two agree bit for bit, on a fixed and on a
-changing command: the graph's commands are stamped). Here the command profile goes through the MPC node's
-command filter at every MPC tick, as mpc_node applies the stamped samples of that tick; nothing is recorded
-as a bag. It is ~5-10x faster than the graph: use it for sweeps and for the regression tests of the paper's
-results.
+`biped_mpc.params` (`controller_config`), with the graph's lockstep timing (`BipedController`), so a run here
+is the graph's run without the processes (tests/test_loop_vs_graph.py shows the two agree bit for bit, on a
+fixed and on a changing command: the graph's commands are stamped). The raw command goes through the MPC
+node's command filter at every MPC tick, as mpc_node applies the stamped samples of that tick; nothing is
+recorded as a bag. It is ~5-10x faster than the graph: `biped loop`, the sweeps, the regression tests of the
+paper's results and the MPC benchmark's recording (biped_bringup.qp_recording) run it.
 
-    from biped_bringup.loop_runner import run_scenario_loop
-    metrics = run_scenario_loop(load_scenario("stairs_1p6.yaml"))
+    loop = PlainLoop(load_scenario("walk_0p5.yaml"))      # step-wise
+    while loop.t < 2.0:
+        loop.control((0.5, 0.0, 0.0), (0.0, 0.0))          # answer the current tick (torques (10,))
+        loop.advance()                                     # step the simulator; True once fallen
+
+    metrics = run_scenario_loop(load_scenario("stairs_1p6.yaml"))   # a scenario's profile -> metrics.json
 
 `overrides` changes node parameters for one run ({"mpc_node": {"attitude_int_limit": 0.1}}), as a params file
 would in the graph; `observer(tick, sim, controller)` is called every tick after the controller answered and
 before the simulator steps (diagnostics that read the simulator's ground truth, e.g.
-`scripts/random_stairs_sweep.py --touchdowns`; it must not change either object).
+`scripts/random_stairs_sweep.py --touchdowns`, or `trace_observer`; it must not change either object).
 """
 
 from __future__ import annotations
@@ -26,6 +30,18 @@ from typing import Any
 
 import numpy as np
 import yaml
+from biped_mpc.command import CommandConfig, CommandFilter
+from biped_mpc.controller import BipedController, ControllerConfig
+from biped_mpc.state import quat_to_rot, rot_to_rpy
+from biped_sim.simulator import (
+    CONTACT_FORCE_N,
+    GroundTruth,
+    SimConfig,
+    SimState,
+    Simulator,
+    pushes_from_list,
+)
+from biped_sim.terrain import terrain_from_dict
 
 from biped_bringup.metrics import RunSeries, compute_metrics
 from biped_bringup.scenario import Scenario
@@ -60,16 +76,12 @@ def parse_overrides(items: list[str]) -> dict[str, dict[str, Any]]:
     return out
 
 
-def run_scenario_loop(scenario: Scenario, config_dir: Path | None = None,
-                      overrides: Mapping[str, Mapping[str, Any]] | None = None,
-                      observer: Callable[[int, Any, Any], None] | None = None) -> dict[str, Any]:
-    """Simulate `scenario` with the controller in a plain loop; returns metrics.json's dict."""
-    from biped_mpc.command import CommandFilter
-    from biped_mpc.controller import BipedController, ControllerConfig
-    from biped_mpc.state import quat_to_rot
-    from biped_sim.simulator import CONTACT_FORCE_N, SimConfig, Simulator, pushes_from_list
-    from biped_sim.terrain import terrain_from_dict
-
+def controller_config(scenario: Scenario, overrides: Mapping[str, Mapping[str, Any]] | None = None,
+                      config_dir: Path | None = None) -> tuple[ControllerConfig, CommandConfig, SimConfig]:
+    """The plain loop's configuration, the one place it is built: config/<node>.yaml as the nodes read it,
+    with `overrides` ({node: {param: value}}) on top, and the scenario's model, gait, estimator, seed,
+    terrain and pushes (as `biped run` gives them to the graph). ValueError on an unknown node or parameter,
+    or on a sim_node parameter the loop does not take."""
     from biped_mpc import params as P
 
     sim_loop_params = set(SimConfig.PARAM_NAMES) - {"seed"}  # what the loop's simulator takes from sim_node
@@ -96,12 +108,100 @@ def run_scenario_loop(scenario: Scenario, config_dir: Path | None = None,
                            lowlevel=P.lowlevel_config(P.from_dict(params("lowlevel_node"))),
                            estimator=P.estimator_config(P.from_dict(params("estimator_node"))),
                            use_ground_truth=scenario.estimator == "ground_truth")
-    cmd_filter = CommandFilter(P.command_config(P.from_dict(mpc_p)))
+    cmd_cfg = P.command_config(P.from_dict(mpc_p))
     terrain = terrain_from_dict(dict(scenario.terrain) or None)
     # sim_node.yaml's IMU noise and fall thresholds, the scenario's seed, terrain and pushes (as biped run)
-    sim = Simulator(SimConfig.from_params({**params("sim_node"), "seed": scenario.seed}, terrain,
-                                          pushes_from_list([p.as_dict() for p in scenario.pushes])))
-    ctl = BipedController(cfg)
+    sim_cfg = SimConfig.from_params({**params("sim_node"), "seed": scenario.seed}, terrain,
+                                    pushes_from_list([p.as_dict() for p in scenario.pushes]))
+    return cfg, cmd_cfg, sim_cfg
+
+
+class PlainLoop:
+    """The simulator and the controller (with the MPC node's command filter) stepped together, one 1 ms
+    physics tick at a time: `control` answers the current tick's sensor data, `advance` steps the physics.
+
+    `scenario` gives the model, gait, estimator, terrain, pushes and seed (not the command profile: the caller
+    passes each tick's command); `overrides` and `config_dir` as in `controller_config`.
+    """
+
+    def __init__(self, scenario: Scenario, overrides: Mapping[str, Mapping[str, Any]] | None = None,
+                 config_dir: Path | None = None) -> None:
+        cfg, cmd_cfg, sim_cfg = controller_config(scenario, overrides, config_dir)
+        self.sim = Simulator(sim_cfg)
+        self.controller = BipedController(cfg)
+        self.command_filter = CommandFilter(cmd_cfg)
+        self.tick = 0
+        self.command = np.zeros(3)  # the filtered command the planner follows: vx, vy m/s, wz rad/s
+        # the sensor data and the ground truth of the tick answered last (reading the sensors draws the IMU
+        # noise: once per tick, in control)
+        self.state: SimState | None = None
+        self.truth: GroundTruth | None = None
+
+    @property
+    def t(self) -> float:
+        """s of sim time of the current tick."""
+        return self.tick * 1e-3
+
+    @property
+    def mpc_tick(self) -> bool:
+        """Whether the current tick is one on which the planner solves (every mpc_dt)."""
+        return self.tick % self.controller.n_period == 0
+
+    def request_gait(self, name: str) -> None:
+        """Change the gait at the next cycle boundary, as /gait_cmd does."""
+        self.controller.planner.request_gait(name, self.t)
+
+    def control(self, command: tuple[float, float, float] | np.ndarray,
+                posture: tuple[float, float] | np.ndarray) -> np.ndarray:
+        """(10,) N m, the controller's answer to the current tick. command (3,): raw vx, vy (m/s, yaw
+        frame), wz (rad/s), taken by the command filter on MPC ticks only (as mpc_node applies the samples
+        stamped up to its tick); posture (2,) roll, pitch rad."""
+        k, t = self.tick, self.t
+        st = self.state = self.sim.state()
+        gt = self.truth = self.sim.ground_truth()
+        if self.mpc_tick:
+            self.command_filter.receive(t, *command)
+            self.command = self.command_filter.update(t)
+        truth = (gt.pos, gt.quat, gt.linvel, quat_to_rot(gt.quat) @ gt.angvel)  # angular velocity to world
+        return self.controller.step(k, st.q, st.dq, st.quat, st.gyro, st.accel, self.command, posture, truth)
+
+    def advance(self) -> bool:
+        """Step the simulator with the torques of the last `control`, on to the next tick; True once the
+        robot has fallen (the simulator's fall thresholds)."""
+        self.sim.step(self.controller.torque)
+        self.tick += 1
+        return self.sim.fallen
+
+
+def trace_observer(every: int, out: Callable[[str], None] = print) -> Callable[[int, Any, Any], None]:
+    """An observer for `run_scenario_loop` that prints one line every `every` ticks: tick, ground-truth
+    position (m) and velocity (m/s), the estimated velocity, the estimated roll/pitch/yaw (deg), the MPC's
+    status and solve time (ms), and the largest joint torque (N m)."""
+    if every < 1:
+        raise ValueError(f"trace every {every} ticks: must be >= 1")
+
+    def observe(tick: int, sim: Simulator, ctl: BipedController) -> None:
+        if tick % every:
+            return
+        gt, e, r = sim.ground_truth(), ctl.estimate, ctl.planner.last_result
+        rpy = np.degrees(rot_to_rpy(e.rotation))
+        out(f"{tick:6d} p {_vec(gt.pos, 3)} v {_vec(gt.linvel, 2)} est_v {_vec(e.linear_velocity, 2)} "
+            f"rpy {_vec(rpy, 1)} {r.status} {r.solve_time_ms:.2f} ms |tau| {np.abs(ctl.torque).max():.1f}")
+
+    return observe
+
+
+def _vec(a: np.ndarray, decimals: int) -> str:
+    return "[" + " ".join(f"{x:+.{decimals}f}" for x in a) + "]"
+
+
+def run_scenario_loop(scenario: Scenario, config_dir: Path | None = None,
+                      overrides: Mapping[str, Mapping[str, Any]] | None = None,
+                      observer: Callable[[int, Any, Any], None] | None = None) -> dict[str, Any]:
+    """Simulate `scenario` (its command and posture profiles) in the plain loop until its duration or a
+    fall; returns metrics.json's dict."""
+    loop = PlainLoop(scenario, overrides, config_dir)
+    sim, ctl = loop.sim, loop.controller
     n = int(round(scenario.duration * 1000))
     t_arr = np.zeros(n)
     pos, quat, vel, omega = (np.zeros((n, 3)), np.zeros((n, 4)), np.zeros((n, 3)), np.zeros((n, 3)))
@@ -109,30 +209,24 @@ def run_scenario_loop(scenario: Scenario, config_dir: Path | None = None,
     tau_arr, qd_arr = np.zeros((n, 10)), np.zeros((n, 10))
     contact = np.zeros((n, 2), bool)
     solve_ms, success = [], []
-    cmd = np.zeros(3)
     wall0 = time.perf_counter()
     fall_t = None
     k_end = n
     for k in range(n):
-        t = k * 1e-3
-        st, gt = sim.state(), sim.ground_truth()
-        if k % ctl.n_period == 0:
-            cmd_filter.receive(t, *scenario.command_at(t))
-            cmd = cmd_filter.update(t)
-        roll, pitch = scenario.posture_at(t)
-        truth = (gt.pos, gt.quat, gt.linvel, quat_to_rot(gt.quat) @ gt.angvel)  # angular velocity to world
-        tau = ctl.step(k, st.q, st.dq, st.quat, st.gyro, st.accel, cmd, (roll, pitch), truth)
-        if k % ctl.n_period == 0 and ctl.planner.last_result is not None:
+        t = loop.t
+        cmd = scenario.command_at(t)
+        tau = loop.control(cmd, scenario.posture_at(t))
+        st, gt = loop.state, loop.truth
+        if loop.mpc_tick and ctl.planner.last_result is not None:
             solve_ms.append(ctl.planner.last_result.solve_time_ms)
             success.append(ctl.planner.last_result.success)
         t_arr[k], pos[k], quat[k], vel[k], omega[k] = t, gt.pos, gt.quat, gt.linvel, gt.angvel
-        cmd_arr[k], tau_arr[k], qd_arr[k] = scenario.command_at(t), tau, st.dq
+        cmd_arr[k], tau_arr[k], qd_arr[k] = cmd, tau, st.dq
         est_vel[k] = ctl.estimate.linear_velocity
         contact[k] = sim.foot_contact_forces()[:, 2] > CONTACT_FORCE_N  # as /ground_truth/foot_contact
         if observer is not None:
             observer(k, sim, ctl)
-        sim.step(tau)
-        if sim.fallen and fall_t is None:
+        if loop.advance():
             fall_t = sim.t
             k_end = k + 1
             break
