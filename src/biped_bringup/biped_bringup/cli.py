@@ -3,7 +3,7 @@
   biped run SCENARIO.yaml --out DIR [--sync lockstep|realtime] [--video] [--no-plots]
   biped report BAG --out DIR [--no-plots]
   biped validate SCENARIO.yaml...
-  biped bench ...      -> biped_mpc.bench:main(argv)
+  biped bench ...      -> biped_mpc.bench:main(argv) (bench mpc: biped_bringup.qp_recording:bench_mpc_main)
   biped launch ...     -> biped_bringup.launcher:launch_main(argv)
 
 This file is a shell: the only ROS code is :class:`RosRunClient`, the client that publishes a scenario's
@@ -183,6 +183,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if argv and argv[0] in ("bench", "launch"):
         bench = argv[0] == "bench"
         mod, fn = ("biped_mpc.bench", "main") if bench else ("biped_bringup.launcher", "launch_main")
+        if bench and argv[1:2] == ["mpc"]:  # its recording runs the plain loop: bringup's wrapper
+            mod, fn, argv = "biped_bringup.qp_recording", "bench_mpc_main", argv[1:]
         try:
             f = getattr(importlib.import_module(mod), fn)
         except (ImportError, AttributeError):

@@ -1,8 +1,10 @@
 """Benchmarks: `biped bench mpc` (QP solvers on QPs recorded from a real walk) and `biped bench graph`.
 
 bench mpc
-    Records N MPC updates (default 10,000) from the plain loop (BipedController + the MuJoCo simulator core)
-    walking a cyclic command programme (biped_mpc.qp_record), then replays the identical problems:
+    Records N MPC updates (default 10,000) from the plain loop (the simulator and controller cores,
+    configured from config/*.yaml as the nodes are) walking a cyclic command programme
+    (biped_bringup.qp_recording; this module only replays a biped_mpc.qp_record.Recording), then replays
+    the identical problems:
     - osqp (and --solver daqp, --r-weight, --polishing variants): a fresh ConvexMpc, problems in recorded
       order, exactly as the controller runs it (OSQP set up once, then update + warm start). The QP time is
       MpcResult.solve_time_ms: OSQP's update() (new values, KKT refactorisation) plus solve(), or DAQP's
@@ -36,12 +38,12 @@ import platform
 import sys
 import time
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from biped_mpc.mpc import ConvexMpc, MpcConfig, MpcProblem
-from biped_mpc.qp_record import Recording, load, record_walk, save, single_thread_blas
+from biped_mpc.qp_record import Recording, load, save, single_thread_blas
 
 BIG = 1e19
 REFERENCE = ("clarabel", dict(tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10, tol_ktratio=1e-8))
@@ -251,7 +253,9 @@ def print_table(res: dict) -> None:
     print("max dev / dev u0: largest |U - U_ref| in N and N m over the whole horizon / over the first step")
 
 
-def mpc_main(argv: Sequence[str]) -> int:
+def mpc_main(argv: Sequence[str], record: Callable[..., Recording] | None = None) -> int:
+    """`biped bench mpc`'s command line. record(n, progress=True) records n MPC updates (the simulator's
+    plain loop: biped_bringup.qp_recording.record_walk); without it only --load replays."""
     p = argparse.ArgumentParser(prog="biped bench mpc", description=__doc__.split("bench graph")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--n", type=int, default=10000, help="number of MPC updates to record (default 10000)")
@@ -270,6 +274,9 @@ def mpc_main(argv: Sequence[str]) -> int:
     a = p.parse_args(argv)
     if a.n < 1:
         p.error("--n must be >= 1")
+    if record is None and not a.load:
+        p.error("recording a walk needs the simulator's plain loop: run `biped bench mpc` "
+                "(biped_bringup.qp_recording), or replay one with --load")
     try:
         mpc_configs = [MpcConfig(solver=s, r_weight=a.r_weight, polishing=a.polishing)
                        for s in a.solver.split(",") if s]
@@ -283,7 +290,7 @@ def mpc_main(argv: Sequence[str]) -> int:
         rec.problems = rec.problems[:a.n]
     else:
         print(f"recording {a.n} MPC updates from a walk (plain loop, MuJoCo) ...", flush=True)
-        rec = record_walk(a.n, progress=True)
+        rec = record(a.n, progress=True)
         if a.save:
             save(a.save, rec)
     t_rec = time.time() - t0

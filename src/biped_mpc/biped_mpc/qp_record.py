@@ -1,9 +1,6 @@
-"""Record the MPC problems of a real walk (plain loop: BipedController + the MuJoCo simulator core, no DDS).
-
-`record_walk(n)` walks the robot through a cyclic command programme (stand, walk in place, forward 0.5 m/s,
-turn, sideways, backwards, forward while turning) until `n` MPC updates have been captured, and returns
-every update's MpcProblem (copied) with the live controller's own timings. A fall resets the simulator and
-the controller (counted) and recording goes on. `save`/`load` keep a recording in one .npz file.
+"""A recording of MPC problems for the benchmark (biped_mpc.bench): the problems, in order, with the live
+controller's timings. `save`/`load` keep one in a .npz file. The recording itself runs the plain loop with the
+simulator: `biped_bringup.qp_recording.record_walk`.
 """
 
 from __future__ import annotations
@@ -14,21 +11,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from biped_mpc.mpc import MpcProblem
-
-# (gait, (vx m/s, vy m/s, wz rad/s), seconds); commands are ramped linearly over RAMP_S between segments
-PROGRAMME: tuple[tuple[str, tuple[float, float, float], float], ...] = (
-    ("stand", (0.0, 0.0, 0.0), 2.0),
-    ("walk", (0.0, 0.0, 0.0), 3.0),
-    ("walk", (0.5, 0.0, 0.0), 10.0),
-    ("walk", (0.3, 0.0, 0.5), 6.0),
-    ("walk", (0.0, 0.2, 0.0), 6.0),
-    ("walk", (0.5, 0.0, 0.0), 5.0),
-    ("walk", (-0.2, 0.0, 0.0), 4.0),
-    ("walk", (0.2, 0.0, -0.5), 5.0),
-    ("walk", (0.0, 0.0, 0.0), 2.0),
-    ("stand", (0.0, 0.0, 0.0), 3.0),
-)
-RAMP_S = 1.0
 
 
 def single_thread_blas() -> list[str]:
@@ -61,6 +43,9 @@ def single_thread_blas() -> list[str]:
 
 @dataclass
 class Recording:
+    """MPC problems in the order they were solved, with the live controller's MpcResult figures (one per
+    problem) and the run's falls and simulated seconds."""
+
     problems: list[MpcProblem]
     live_solve_ms: np.ndarray  # the live controller's MpcResult.solve_time_ms
     live_update_ms: np.ndarray  # ... update_time_ms
@@ -69,79 +54,6 @@ class Recording:
     falls: int = 0
     sim_seconds: float = 0.0
     info: dict = field(default_factory=dict)
-
-
-def command_at(t: float) -> tuple[str, np.ndarray]:
-    """Gait and ramped command of the cyclic programme at time t (s) since the (re)start."""
-    total = sum(seg[2] for seg in PROGRAMME)
-    tc = t % total
-    prev = np.asarray(PROGRAMME[-1][1], float)
-    start = 0.0
-    for gait, cmd, dur in PROGRAMME:
-        if tc < start + dur:
-            a = min(1.0, (tc - start) / RAMP_S)
-            return gait, prev + a * (np.asarray(cmd, float) - prev)
-        prev = np.asarray(cmd, float)
-        start += dur
-    return PROGRAMME[-1][0], prev
-
-
-def _copy_problem(p: MpcProblem) -> MpcProblem:
-    return MpcProblem(np.array(p.x0), np.array(p.x_ref), np.array(p.contact), np.array(p.r_feet),
-                      np.array(p.foot_yaw), None if p.leg_jacobians is None else np.array(p.leg_jacobians),
-                      float(p.yaw_avg), None if p.disturbance is None else np.array(p.disturbance))
-
-
-def record_walk(n: int, progress: bool = False) -> Recording:
-    """Capture `n` MPC updates from the plain loop walking the cyclic programme."""
-    from biped_sim.simulator import SimConfig, Simulator
-
-    from biped_mpc.controller import BipedController, ControllerConfig
-    from biped_mpc.planner import PlannerConfig
-
-    problems: list[MpcProblem] = []
-    live: list[tuple[float, float, int, bool]] = []
-    falls, sim_ticks = 0, 0
-
-    def new_pair():
-        sim = Simulator(SimConfig())
-        ctl = BipedController(ControllerConfig(planner=PlannerConfig(gait="stand")))
-        mpc = ctl.planner.mpc
-        orig = mpc.solve
-
-        def recording_solve(prob: MpcProblem):
-            res = orig(prob)
-            if len(problems) < n:
-                problems.append(_copy_problem(prob))
-                live.append((res.solve_time_ms, res.update_time_ms, res.iterations, res.success))
-            return res
-
-        mpc.solve = recording_solve  # instance attribute: only this controller's MPC records
-        return sim, ctl
-
-    sim, ctl = new_pair()
-    tick, gait_now = 0, "stand"
-    while len(problems) < n:
-        t = tick * 1e-3
-        gait, cmd = command_at(t)
-        if gait != gait_now:
-            ctl.planner.request_gait(gait, t)
-            gait_now = gait
-        st = sim.state()
-        tau = ctl.step(tick, st.q, st.dq, st.quat, st.gyro, st.accel, cmd, (0.0, 0.0))
-        sim.step(tau)
-        tick += 1
-        sim_ticks += 1
-        if progress and tick % 30000 == 0:
-            print(f"  recorded {len(problems)}/{n} MPC updates ({sim_ticks / 1000:.0f} s simulated)",
-                  flush=True)
-        if sim.fallen:
-            falls += 1
-            sim, ctl = new_pair()
-            tick, gait_now = 0, "stand"
-    arr = np.array(live, dtype=float).reshape(-1, 4)
-    return Recording(problems, arr[:, 0], arr[:, 1], arr[:, 2].astype(int), arr[:, 3].astype(bool), falls,
-                     sim_ticks * 1e-3)
 
 
 def save(path: str, rec: Recording) -> None:
