@@ -3,7 +3,7 @@
   biped run SCENARIO.yaml --out DIR [--sync lockstep|realtime] [--video] [--no-plots]
   biped report BAG --out DIR [--no-plots]
   biped validate SCENARIO.yaml...
-  biped bench ...      -> biped_mpc.bench:main(argv)
+  biped bench ...      -> biped_mpc.bench:main(argv) (bench mpc: biped_bringup.qp_recording:bench_mpc_main)
   biped launch ...     -> biped_bringup.launcher:launch_main(argv)
 
 This file is a shell: the only ROS code is :class:`RosRunClient`, the client that publishes a scenario's
@@ -169,6 +169,8 @@ def _parser() -> argparse.ArgumentParser:
     lp.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
                     help="override a parameter of config/<NODE>.yaml for this run (repeatable), e.g. "
                          "--set mpc_node.attitude_int_limit=0.1")
+    lp.add_argument("--trace-every", type=int, metavar="TICKS",
+                    help="print the state, estimate, MPC status and torque every TICKS ticks (1 ms)")
     v = sub.add_parser("validate", help="check scenario files")
     v.add_argument("scenarios", nargs="+")
     sub.add_parser("bench", help="benchmarks (biped_mpc.bench)", add_help=False)
@@ -181,6 +183,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if argv and argv[0] in ("bench", "launch"):
         bench = argv[0] == "bench"
         mod, fn = ("biped_mpc.bench", "main") if bench else ("biped_bringup.launcher", "launch_main")
+        if bench and argv[1:2] == ["mpc"]:  # its recording runs the plain loop: bringup's wrapper
+            mod, fn, argv = "biped_bringup.qp_recording", "bench_mpc_main", argv[1:]
         try:
             f = getattr(importlib.import_module(mod), fn)
         except (ImportError, AttributeError):
@@ -205,10 +209,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             import json
             from pathlib import Path
 
-            from biped_bringup.loop_runner import parse_overrides, run_scenario_loop
+            from biped_bringup.loop_runner import parse_overrides, run_scenario_loop, trace_observer
             from biped_bringup.runner import summary_table
 
-            m = run_scenario_loop(load_scenario(a.scenario), overrides=parse_overrides(a.set))
+            trace = trace_observer(a.trace_every) if a.trace_every is not None else None
+            m = run_scenario_loop(load_scenario(a.scenario), overrides=parse_overrides(a.set), observer=trace)
             print(summary_table(m))
             if a.out:
                 Path(a.out).mkdir(parents=True, exist_ok=True)

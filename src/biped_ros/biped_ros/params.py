@@ -1,4 +1,4 @@
-"""ROS parameters declared from a config dataclass (biped_core.config): the node shells' one way to read theirs.
+"""ROS parameters declared from a config dataclass (biped_core.config): the node shells' way to read theirs.
 
 `declare_config(node, MpcNodeConfig)` declares every parameter of the config (flattened, with its default
 and 'description [unit]'), reads the values the params files and `-p` gave, and returns the config built
