@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from biped_core.ticks import period_ticks
 
 from biped_mpc.estimator import EstimatorConfig, StateEstimator
 from biped_mpc.kinematics import BipedKinematics
@@ -37,11 +38,9 @@ class ControllerConfig:
 
 
 def mpc_period_ticks(mpc_dt: float, physics_dt: float) -> int:
-    """Number of physics ticks per MPC period; rejects a period that is not an integer multiple."""
-    n = round(mpc_dt / physics_dt)
-    if n < 1 or abs(n * physics_dt - mpc_dt) > 1e-9:
-        raise ValueError(f"mpc dt {mpc_dt} s is not an integer multiple of the physics step {physics_dt} s")
-    return n
+    """Number of physics ticks per MPC period (biped_core.ticks.period_ticks); ValueError for a period that
+    is not an integer multiple of the physics step."""
+    return period_ticks(mpc_dt, physics_dt)
 
 
 def estimator_contact(plan: Plan | None, t: float, settle: float = 0.02) -> np.ndarray:

@@ -12,27 +12,21 @@ import time
 
 import numpy as np
 import rclpy
+from biped_core.ticks import period_ticks, tick_to_seconds
+from biped_ros.diagnostics import diagnostic_array
+from biped_ros.node import CONTROL_QOS, NODE_OPTIONS, fast_publisher, fast_subscription
+from biped_ros.spin import spin_node
+from biped_ros.stamps import stamp_to_tick
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
-from biped_mpc.controller import estimator_contact, mpc_period_ticks
+from biped_mpc.controller import estimator_contact
 from biped_mpc.estimator import StateEstimator
 from biped_mpc.kinematics import BipedKinematics
 from biped_mpc.params import estimator_config
-from biped_mpc.ros_io import (
-    CONTROL_QOS,
-    NODE_OPTIONS,
-    declare,
-    diagnostic_array,
-    estimate_to_msg,
-    fast_publisher,
-    fast_subscription,
-    msgs_to_plan,
-    spin_node,
-    stamp_to_tick,
-)
+from biped_mpc.ros_io import declare, estimate_to_msg, msgs_to_plan
 from biped_mpc.state import BodyEstimate, quat_to_rot
 from biped_msgs.msg import BipedState, FootWrenches, GaitState
 
@@ -43,7 +37,7 @@ class EstimatorNode(Node):
         self.cfg = estimator_config(lambda name, default, desc: declare(self, name, default, desc))
         self.lockstep = declare(self, "sync", "lockstep", "lockstep | realtime") == "lockstep"
         self.use_gt = declare(self, "use_ground_truth", False, "DEBUG ONLY: publish ground truth as estimate")
-        self.period = mpc_period_ticks(declare(self, "mpc_dt", 0.03, "s, MPC period"), 0.001)
+        self.period = period_ticks(declare(self, "mpc_dt", 0.03, "s, MPC period"))
         self.gait_wait = declare(self, "gait_wait_timeout", 0.5, "s wall, longest wait for /gait_state")
         self.kin = BipedKinematics()
         self.names = self.kin.joint_names
@@ -137,7 +131,7 @@ class EstimatorNode(Node):
     def process(self, k: int, js: JointState, imu: Imu, gt: Odometry | None) -> None:
         if self.gait_msg is not None and (self.plan is None or self.plan.tick != self.gait_tick):
             self.plan = _timing_only_plan(self.gait_msg)
-        contact = estimator_contact(self.plan, k * 1e-3)
+        contact = estimator_contact(self.plan, tick_to_seconds(k))
         o, w, a = imu.orientation, imu.angular_velocity, imu.linear_acceleration
         quat = np.array([o.w, o.x, o.y, o.z])
         est = self.est.update(k, np.asarray(js.position), np.asarray(js.velocity), quat,

@@ -13,25 +13,17 @@ import time
 
 import numpy as np
 import rclpy
+from biped_core.ticks import period_ticks
+from biped_ros.diagnostics import diagnostic_array
+from biped_ros.node import CONTROL_QOS, NODE_OPTIONS, fast_publisher, fast_subscription
+from biped_ros.spin import spin_node
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 
-from biped_mpc.controller import mpc_period_ticks
 from biped_mpc.kinematics import BipedKinematics
 from biped_mpc.lowlevel import LowLevelController
 from biped_mpc.params import lowlevel_config
-from biped_mpc.ros_io import (
-    CONTROL_QOS,
-    NODE_OPTIONS,
-    command_msg,
-    declare,
-    diagnostic_array,
-    fast_publisher,
-    fast_subscription,
-    msg_to_estimate,
-    msgs_to_plan,
-    spin_node,
-)
+from biped_mpc.ros_io import command_msg, declare, msg_to_estimate, msgs_to_plan
 from biped_msgs.msg import BipedState, FootWrenches, GaitState, JointCommand
 
 
@@ -40,7 +32,7 @@ class LowLevelNode(Node):
         super().__init__("lowlevel_node", **NODE_OPTIONS)
         self.cfg = lowlevel_config(lambda name, default, desc: declare(self, name, default, desc))
         self.lockstep = declare(self, "sync", "lockstep", "lockstep | realtime") == "lockstep"
-        self.period = mpc_period_ticks(declare(self, "mpc_dt", 0.03, "s, MPC period"), 0.001)
+        self.period = period_ticks(declare(self, "mpc_dt", 0.03, "s, MPC period"))
         self.plan_wait = declare(self, "plan_wait_timeout", 0.5, "s wall, longest lockstep wait for a plan")
         self.state_timeout = declare(self, "state_timeout", 0.05,
                                      "s wall, realtime: state silence -> safe mode")

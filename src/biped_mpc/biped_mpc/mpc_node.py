@@ -15,34 +15,24 @@ import time
 
 import numpy as np
 import rclpy
+from biped_core.ticks import period_ticks, tick_to_seconds
 from biped_gait.gait import GAITS
+from biped_ros.diagnostics import diagnostic_array
+from biped_ros.node import CONTROL_QOS, NODE_OPTIONS, SCRIPTED_COMMAND_QOS, fast_publisher, fast_subscription
+from biped_ros.spin import spin_node
+from biped_ros.stamps import raw_header_tick, stamp_to_tick, tick_to_stamp
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist, TwistStamped, Vector3, Vector3Stamped
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
 
 from biped_mpc.command import CommandFilter, StampedCommands
-from biped_mpc.controller import mpc_period_ticks
 from biped_mpc.kinematics import BipedKinematics
 from biped_mpc.params import command_config, planner_config
 from biped_mpc.planner import LocomotionPlanner
-from biped_mpc.ros_io import (
-    CONTROL_QOS,
-    NODE_OPTIONS,
-    declare,
-    diagnostic_array,
-    fast_publisher,
-    fast_subscription,
-    msg_to_estimate,
-    plan_to_msgs,
-    raw_header_tick,
-    spin_node,
-    stamp_to_tick,
-    tick_to_stamp,
-)
+from biped_mpc.ros_io import declare, msg_to_estimate, plan_to_msgs
 from biped_msgs.msg import BipedState, FootWrenches, GaitState, MpcDiagnostics
 
 
@@ -51,7 +41,7 @@ class MpcNode(Node):
         super().__init__("mpc_node", **NODE_OPTIONS)
         self.cfg = planner_config(lambda name, default, desc: declare(self, name, default, desc))
         self.cmd_cfg = command_config(lambda name, default, desc: declare(self, name, default, desc))
-        self.period = mpc_period_ticks(self.cfg.mpc.dt, 0.001)
+        self.period = period_ticks(self.cfg.mpc.dt)
         self.planner = LocomotionPlanner(self.cfg, BipedKinematics())
         self.cmd = CommandFilter(self.cmd_cfg)
         self.posture = np.zeros(2)
@@ -64,8 +54,7 @@ class MpcNode(Node):
         self.diag_pub = fast_publisher(self, MpcDiagnostics, "/mpc/diagnostics", CONTROL_QOS)
         self.ros_diag_pub = fast_publisher(self, DiagnosticArray, "/diagnostics", 10)
         # raw: only one estimate in `period` is used, so the others are never deserialized
-        self.create_subscription(BipedState, "/state_estimate", self.on_raw_state, CONTROL_QOS, raw=True,
-                                 event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
+        fast_subscription(self, BipedState, "/state_estimate", self.on_raw_state, CONTROL_QOS, raw=True)
         fast_subscription(self, Twist, "/cmd_vel", self.on_cmd, 10)
         fast_subscription(self, Vector3, "/posture_cmd", self.on_posture, 10)
         fast_subscription(self, String, "/gait_cmd", self.on_gait, 10)
@@ -79,14 +68,12 @@ class MpcNode(Node):
         self.pending_since = 0.0
         self.scripted_timeouts = 0
         self.posture_refused = 0
-        scripted_qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
         # transient local: a volatile publisher does not connect; say so instead of dropping it silently
         for msg_type, topic, callback in ((TwistStamped, "/cmd_vel_stamped", self.on_cmd_stamped),
                                           (Vector3Stamped, "/posture_cmd_stamped", self.on_posture_stamped)):
             events = SubscriptionEventCallbacks(incompatible_qos=self._incompatible_qos(topic),
                                                 use_default_callbacks=False)
-            self.create_subscription(msg_type, topic, callback, scripted_qos, event_callbacks=events)
+            self.create_subscription(msg_type, topic, callback, SCRIPTED_COMMAND_QOS, event_callbacks=events)
         self.create_timer(0.02, self.on_wait_timer)
 
     def _incompatible_qos(self, topic: str):
@@ -107,7 +94,7 @@ class MpcNode(Node):
 
     def _add_stamped(self, buffer: StampedCommands, topic: str, stamp, values: tuple[float, ...]) -> None:
         # the stamp's tick * 1e-3: the same float as the MPC's t
-        if not buffer.add(stamp_to_tick(stamp) * 1e-3, values, self.t_now):
+        if not buffer.add(tick_to_seconds(stamp_to_tick(stamp)), values, self.t_now):
             self.get_logger().warn(f"refused a {topic}: non-finite, or stamped more than {buffer.max_lead} s "
                                    "ahead", throttle_duration_sec=2.0)
         self._resume_if_covered()
@@ -116,7 +103,7 @@ class MpcNode(Node):
         return self.stamped_cmd.covers(t) and self.stamped_posture.covers(t)
 
     def _resume_if_covered(self) -> None:
-        if self.pending is not None and self._covered(int(self.pending.tick) * 1e-3):
+        if self.pending is not None and self._covered(tick_to_seconds(int(self.pending.tick))):
             msg, self.pending = self.pending, None
             self.on_state(msg)
 
@@ -162,13 +149,13 @@ class MpcNode(Node):
 
     def on_raw_state(self, data: bytes) -> None:
         tick = raw_header_tick(data)
-        self.t_now = tick * 1e-3
+        self.t_now = tick_to_seconds(tick)
         if tick % self.period == 0:
             self.on_state(deserialize_message(data, BipedState))
 
     def on_state(self, msg: BipedState, waited: bool = False) -> None:
         tick = int(msg.tick)
-        self.t_now = tick * 1e-3
+        self.t_now = tick_to_seconds(tick)
         if tick % self.period != 0:
             return
         if tick == self.last_tick:  # a re-published tick: publish the same answer again

@@ -1,42 +1,18 @@
-"""ROS adapters of the controller nodes: message <-> numpy conversions and QoS (a shell module: it imports
-message packages, the cores never do)."""
+"""ROS adapters of the controller nodes: message <-> numpy conversions of the controller messages (a shell
+module: it imports message packages, the cores never do). Stamps, QoS, spin, diagnostics: biped_ros."""
 
 from __future__ import annotations
 
 import array
-import struct
 
 import numpy as np
-from builtin_interfaces.msg import Time
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from biped_core.ticks import tick_to_seconds
+from biped_ros.stamps import tick_to_stamp  # also imported from here by biped_bringup.cli
 
 from biped_mpc.state import BodyEstimate, Plan
 from biped_msgs.msg import BipedState, FootWrenches, GaitState, JointCommand
 
-CONTROL_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=10)
 LEGS = ("left", "right")
-
-
-def tick_to_stamp(tick: int, stamp: Time | None = None) -> Time:
-    """Header stamp of sim tick `tick` (1 ms)."""
-    stamp = stamp or Time()
-    stamp.sec = int(tick // 1000)
-    stamp.nanosec = int(tick % 1000) * 1_000_000
-    return stamp
-
-
-def stamp_to_tick(stamp: Time) -> int:
-    return int(stamp.sec) * 1000 + int(stamp.nanosec) // 1_000_000
-
-
-def raw_header_tick(data: bytes) -> int:
-    """Tick of a serialized (CDR) message that starts with std_msgs/Header, without deserializing it:
-    after the 4-byte encapsulation header come int32 sec and uint32 nanosec of the stamp."""
-    sec, nanosec = (_STAMP_LE if data[1] & 1 else _STAMP_BE).unpack_from(data, 4)  # odd kind: little endian
-    return sec * 1000 + nanosec // 1_000_000
-
-
-_STAMP_LE, _STAMP_BE = struct.Struct("<iI"), struct.Struct(">iI")
 
 
 def _f64(a: np.ndarray) -> array.array:
@@ -95,7 +71,7 @@ def plan_to_msgs(plan: Plan, model: int, fw: FootWrenches, gs: GaitState) -> tup
     gs.gait = plan.gait
     gs.cycle_time = float(plan.cycle_time)
     gs.phase = float(plan.phase)
-    t = plan.tick * 1e-3
+    t = tick_to_seconds(plan.tick)
     gs.contact = [bool(not s) for s in plan.in_swing(t)]
     gs.swing_phase = [float(v) for v in plan.swing_phase(t)]
     gs.horizon_contact = plan.horizon_contact.astype(np.uint8).reshape(-1).tolist()
@@ -137,63 +113,3 @@ def declare(node, name: str, default, description: str):
     from rcl_interfaces.msg import ParameterDescriptor
 
     return node.declare_parameter(name, default, ParameterDescriptor(description=description)).value
-
-
-def diagnostic_array(node_name: str, stamp_tick: int, level_ok: bool, message: str, values: dict):
-    """A DiagnosticArray with one status of `values` (stringified)."""
-    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-
-    arr = DiagnosticArray()
-    tick_to_stamp(stamp_tick, arr.header.stamp)
-    st = DiagnosticStatus()
-    st.name = node_name
-    st.hardware_id = "biped"
-    st.level = DiagnosticStatus.OK if level_ok else DiagnosticStatus.WARN
-    st.message = message
-    st.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
-    arr.status = [st]
-    return arr
-
-
-def spin(node) -> None:
-    """Spin one node: the lean loop of biped_sim.ros_io.spin (same callbacks, far less executor overhead per
-    callback), or `rclpy.spin` when the environment has BIPED_SPIN=rclpy (comparison, fallback)."""
-    from biped_sim.ros_io import spin as lean_spin
-
-    lean_spin(node)
-
-
-def spin_node(node) -> None:
-    """main() body per STYLE.md: spin until Ctrl-C or external shutdown, then clean up."""
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
-
-    try:
-        spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-
-
-def fast_subscription(node, msg_type, topic: str, callback, qos):
-    """A subscription without the default QoS-event handlers: each one is an extra wait-set entity that the
-    rclpy executor rebuilds on every spin, which is what limits a 1 kHz Python loop."""
-    from rclpy.event_handler import SubscriptionEventCallbacks
-
-    return node.create_subscription(msg_type, topic, callback, qos,
-                                    event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
-
-
-def fast_publisher(node, msg_type, topic: str, qos):
-    """A publisher without the default QoS-event handlers (see fast_subscription)."""
-    from rclpy.event_handler import PublisherEventCallbacks
-
-    return node.create_publisher(msg_type, topic, qos,
-                                 event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
-
-
-# The 1 kHz nodes run without the six parameter services: they would add six entities to every executor spin.
-# Parameters are still set at start-up (--ros-args -p / --params-file); they cannot be changed at run time.
-NODE_OPTIONS = {"start_parameter_services": False}

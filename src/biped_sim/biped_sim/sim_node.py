@@ -33,19 +33,20 @@ from typing import Any  # noqa: E402
 import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 import yaml  # noqa: E402
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
+from biped_core.ticks import tick_to_sec_nanosec  # noqa: E402
+from biped_ros.diagnostics import diagnostic_array  # noqa: E402
+from biped_ros.node import CONTROL_QOS, NODE_OPTIONS, fast_publisher, fast_subscription  # noqa: E402
+from biped_ros.spin import spin  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from rcl_interfaces.msg import ParameterDescriptor  # noqa: E402
-from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException  # noqa: E402
 from rclpy.node import Node  # noqa: E402
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import Imu, JointState  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
 from biped_msgs.msg import FootContacts, JointCommand  # noqa: E402
-from biped_sim.ros_io import spin  # noqa: E402
 from biped_sim.simulator import (  # noqa: E402
     CONTACT_FORCE_N,
     DEFAULT_FALL_HEIGHT,
@@ -84,9 +85,8 @@ def _parse_pushes(text: str) -> Any:
 
 class SimNode(Node):
     def __init__(self) -> None:
-        # no parameter services: six extra wait-set entities per executor spin cost a 1 kHz loop dearly;
-        # parameters are set at start-up (--ros-args -p / --params-file) and fixed for the run
-        super().__init__("sim_node", start_parameter_services=False)
+        # no parameter services (biped_ros.node.NODE_OPTIONS): parameters are fixed for the run
+        super().__init__("sim_node", **NODE_OPTIONS)
         p = self._declare_params()
         self.sync: str = p["sync"]
         self.timeout: float = p["lockstep_timeout"]
@@ -102,19 +102,15 @@ class SimNode(Node):
 
             self.recorder = VideoRecorder(self.sim.model, p["render_video"], fps=p["render_fps"])
 
-        qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=10)
-        # without the default QoS-event handlers (each is one more wait-set entity per spin)
-        pev = PublisherEventCallbacks(use_default_callbacks=False)
-        self.pub_clock = self.create_publisher(Clock, "/clock", qos, event_callbacks=pev)
-        self.pub_js = self.create_publisher(JointState, "/joint_states", qos, event_callbacks=pev)
-        self.pub_imu = self.create_publisher(Imu, "/imu", qos, event_callbacks=pev)
-        self.pub_odom = self.create_publisher(Odometry, "/ground_truth/odom", qos, event_callbacks=pev)
-        self.pub_contact = self.create_publisher(FootContacts, "/ground_truth/foot_contact", qos,
-                                                 event_callbacks=pev)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos, event_callbacks=pev)
-        self.pub_events = self.create_publisher(String, "/sim/events", qos, event_callbacks=pev)
-        self.create_subscription(JointCommand, "/joint_command", self._on_command, qos,
-                                 event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
+        qos = CONTROL_QOS
+        self.pub_clock = fast_publisher(self, Clock, "/clock", qos)
+        self.pub_js = fast_publisher(self, JointState, "/joint_states", qos)
+        self.pub_imu = fast_publisher(self, Imu, "/imu", qos)
+        self.pub_odom = fast_publisher(self, Odometry, "/ground_truth/odom", qos)
+        self.pub_contact = fast_publisher(self, FootContacts, "/ground_truth/foot_contact", qos)
+        self.pub_diag = fast_publisher(self, DiagnosticArray, "/diagnostics", qos)
+        self.pub_events = fast_publisher(self, String, "/sim/events", qos)
+        fast_subscription(self, JointCommand, "/joint_command", self._on_command, qos)
 
         # preallocated messages, refilled every tick
         self.m_clock = Clock()
@@ -303,8 +299,7 @@ class SimNode(Node):
         k = sim.tick
         st = sim.state()
         gt = sim.ground_truth()
-        sec, nsec = divmod(k, 1000)
-        nsec *= 1_000_000
+        sec, nsec = tick_to_sec_nanosec(k)
 
         # the estimator's inputs first (the lockstep's critical path), then /clock and the ground truth
         js = self.m_js
@@ -366,19 +361,10 @@ class SimNode(Node):
             "fell": self.sim.fallen,
             "fall_tick": c.fall_tick,
         }
-        st = DiagnosticStatus()
-        st.name = "sim_node: simulator"
-        st.hardware_id = "mujoco"
         bad = self.sim.fallen or c.refused_commands or self.timeouts
-        st.level = DiagnosticStatus.WARN if bad else DiagnosticStatus.OK
-        st.message = "fell" if self.sim.fallen else ("running" if not bad else "commands refused or late")
-        st.values = [KeyValue(key=k, value=str(v).lower() if isinstance(v, bool) else str(v)) for k, v in
-                     values.items()]
-        arr = DiagnosticArray()
-        sec, nsec = divmod(self.sim.tick, 1000)
-        arr.header.stamp.sec, arr.header.stamp.nanosec = sec, nsec * 1_000_000
-        arr.status = [st]
-        self.pub_diag.publish(arr)
+        message = "fell" if self.sim.fallen else ("running" if not bad else "commands refused or late")
+        self.pub_diag.publish(diagnostic_array("sim_node: simulator", self.sim.tick, not bad, message, values,
+                                               hardware_id="mujoco"))
 
     def close(self) -> None:
         if self.recorder is not None:
@@ -397,7 +383,7 @@ def main(args: list[str] | None = None) -> None:
             print(f"sim_node: bad parameter: {e}", file=sys.stderr)
             code = 2
         else:
-            spin(node)  # lean loop (biped_sim.ros_io); BIPED_SPIN=rclpy: rclpy.spin
+            spin(node)  # lean loop (biped_ros.spin); BIPED_SPIN=rclpy: rclpy.spin
     except _Stop as s:
         code = s.code
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -1,5 +1,5 @@
-"""ROS shell helper shared by the 1 kHz nodes (sim_node here, the controller nodes through biped_mpc.ros_io):
-a lean single-node spin loop.
+"""The lean single-node spin loop every node of the graph runs (`spin`), and `spin_node`, the main() body of
+STYLE.md around it.
 
 `rclpy.spin` runs `SingleThreadedExecutor.spin_once` per callback: every call gathers the node's entities,
 builds a new wait set in Python, waits, wraps the one callback it runs in a Task and throws the rest of the
@@ -21,6 +21,7 @@ from __future__ import annotations
 import os
 from contextlib import ExitStack
 
+import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.signals import SignalHandlerGuardCondition
@@ -43,8 +44,6 @@ def spin(node, timeout_sec: float = 0.1) -> None:
     """Spin `node` alone until its context is shut down (module docstring). With BIPED_SPIN=rclpy in the
     environment this is plain `rclpy.spin(node)` (for comparisons, or as a fallback)."""
     if os.environ.get("BIPED_SPIN", "lean") == "rclpy":
-        import rclpy
-
         rclpy.spin(node)
         return
     ctx = node.context
@@ -54,6 +53,18 @@ def spin(node, timeout_sec: float = 0.1) -> None:
             _spin_entities(node, ctx, sigint_gc, int(timeout_sec * 1e9))
     finally:
         sigint_gc.destroy()
+
+
+def spin_node(node) -> None:
+    """main() body per STYLE.md: spin `node` until Ctrl-C or external shutdown, then destroy it and shut
+    rclpy down."""
+    try:
+        spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
 
 
 def _spin_entities(node, ctx, sigint_gc, timeout_ns: int) -> None:

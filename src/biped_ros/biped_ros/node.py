@@ -1,0 +1,32 @@
+"""Node options, the control loop's QoS, and publishers/subscriptions without QoS-event handlers: what every
+1 kHz node of the graph is built with."""
+
+from __future__ import annotations
+
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+# every topic of the lockstep loop (sensors, estimate, plan, commands): reliable, the last 10
+CONTROL_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=10)
+# the stamped commands of scripted runs (/cmd_vel_stamped, /posture_cmd_stamped): reliable and transient
+# local, so the samples published before mpc_node matched still reach it (depth: samples ahead of /clock)
+SCRIPTED_COMMAND_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+# The 1 kHz nodes run without the six parameter services: they would add six entities to every executor spin.
+# Parameters are still set at start-up (--ros-args -p / --params-file); they cannot be changed at run time.
+NODE_OPTIONS = {"start_parameter_services": False}
+
+
+def fast_subscription(node, msg_type, topic: str, callback, qos, raw: bool = False):
+    """A subscription without the default QoS-event handlers: each one is an extra wait-set entity that the
+    rclpy executor rebuilds on every spin, which is what limits a 1 kHz Python loop. `raw`: the callback
+    gets the serialized bytes."""
+    return node.create_subscription(msg_type, topic, callback, qos, raw=raw,
+                                    event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
+
+
+def fast_publisher(node, msg_type, topic: str, qos):
+    """A publisher without the default QoS-event handlers (see fast_subscription)."""
+    return node.create_publisher(msg_type, topic, qos,
+                                 event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
