@@ -2,8 +2,8 @@
 
 Thin shell around biped_mpc.estimator.StateEstimator. In lockstep it processes tick k only when the joint
 states and IMU of tick k have both arrived and the gait state it needs (the MPC tick before k) is there, so a
-run is deterministic. It never reads /ground_truth/odom unless `use_ground_truth` is true (debug only: the
-published estimate then says source "ground_truth").
+run is deterministic (biped_core.lockstep.EstimatorGate). It never reads /ground_truth/odom unless
+`use_ground_truth` is true (debug only: the published estimate then says source "ground_truth").
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ import time
 
 import numpy as np
 import rclpy
+from biped_core.lockstep import EstimatorGate, EstimatorStep, RepeatTick
 from biped_core.ticks import period_ticks, tick_to_seconds
 from biped_ros.diagnostics import diagnostic_array
 from biped_ros.node import CONTROL_QOS, NODE_OPTIONS, fast_publisher, fast_subscription
@@ -35,23 +36,16 @@ class EstimatorNode(Node):
     def __init__(self) -> None:
         super().__init__("estimator_node", **NODE_OPTIONS)
         self.cfg = estimator_config(lambda name, default, desc: declare(self, name, default, desc))
-        self.lockstep = declare(self, "sync", "lockstep", "lockstep | realtime") == "lockstep"
+        lockstep = declare(self, "sync", "lockstep", "lockstep | realtime") == "lockstep"
         self.use_gt = declare(self, "use_ground_truth", False, "DEBUG ONLY: publish ground truth as estimate")
-        self.period = period_ticks(declare(self, "mpc_dt", 0.03, "s, MPC period"))
-        self.gait_wait = declare(self, "gait_wait_timeout", 0.5, "s wall, longest wait for /gait_state")
+        period = period_ticks(declare(self, "mpc_dt", 0.03, "s, MPC period"))
+        gait_wait = declare(self, "gait_wait_timeout", 0.5, "s wall, longest wait for /gait_state")
+        self.gate = EstimatorGate(period, lockstep, gait_wait, use_ground_truth=self.use_gt)
         self.kin = BipedKinematics()
         self.names = self.kin.joint_names
         self.est = StateEstimator(self.cfg, self.kin)
-        self.joint_buf: dict[int, JointState] = {}
-        self.imu_buf: dict[int, Imu] = {}
-        self.gt_buf: dict[int, Odometry] = {}
-        self.plans: dict[int, object] = {}
         self.gait_msg: GaitState | None = None
-        self.gait_tick = -1
         self.plan = None
-        self.waiting_since: float | None = None
-        self.gait_timeouts = 0
-        self.gave_up_need = -1  # MPC tick whose gait state timed out (waited for once only)
         self.msg = BipedState()
         self.pub = fast_publisher(self, BipedState, "/state_estimate", CONTROL_QOS)
         self.diag_pub = fast_publisher(self, DiagnosticArray, "/diagnostics", 10)
@@ -63,7 +57,6 @@ class EstimatorNode(Node):
                 "use_ground_truth is ON: the estimate is the simulator's ground truth (debug)")
             fast_subscription(self, Odometry, "/ground_truth/odom", self.on_gt, CONTROL_QOS)
         self.create_timer(0.05, self.on_timer)
-        self.last_tick = -1
         self.rejected = 0
 
     def on_joints(self, msg: JointState) -> None:
@@ -72,64 +65,36 @@ class EstimatorNode(Node):
             self.get_logger().error(f"/joint_states names {list(msg.name)} are not the model's {self.names}",
                                     throttle_duration_sec=5.0)
             return
-        self.joint_buf[stamp_to_tick(msg.header.stamp)] = msg
-        self.try_process()
+        self.run(self.gate.offer_joints(stamp_to_tick(msg.header.stamp), msg, time.monotonic()))
 
     def on_imu(self, msg: Imu) -> None:
-        self.imu_buf[stamp_to_tick(msg.header.stamp)] = msg
-        self.try_process()
+        self.run(self.gate.offer_imu(stamp_to_tick(msg.header.stamp), msg, time.monotonic()))
 
     def on_gt(self, msg: Odometry) -> None:
-        self.gt_buf[stamp_to_tick(msg.header.stamp)] = msg
-        self.try_process()
+        self.run(self.gate.offer_ground_truth(stamp_to_tick(msg.header.stamp), msg, time.monotonic()))
 
     def on_gait(self, msg: GaitState) -> None:
         self.gait_msg = msg
-        self.gait_tick = int(msg.tick)
-        self.try_process()
+        self.run(self.gate.offer_gait(int(msg.tick), time.monotonic()))
 
     def on_timer(self) -> None:
-        if self.waiting_since is not None and time.monotonic() - self.waiting_since > self.gait_wait:
-            self.gait_timeouts += 1
-            self.try_process(force=True)
-        ok = self.gait_timeouts == 0
-        self.diag_pub.publish(diagnostic_array("estimator_node", max(self.last_tick, 0), ok,
-                                               "ok" if self.gait_timeouts == 0 else "gait state timeouts",
-                                               {"tick": self.last_tick, "gait_timeouts": self.gait_timeouts,
+        self.run(self.gate.poll(time.monotonic()))  # a gait wait past gait_wait_timeout: estimate without it
+        g = self.gate
+        self.diag_pub.publish(diagnostic_array("estimator_node", max(g.last_tick, 0), g.timeouts == 0,
+                                               "ok" if g.timeouts == 0 else "gait state timeouts",
+                                               {"tick": g.last_tick, "gait_timeouts": g.timeouts,
                                                 "rejected": self.rejected, "source": self.msg.source}))
 
-    def try_process(self, force: bool = False) -> None:
-        while True:
-            ticks = sorted(set(self.joint_buf) & set(self.imu_buf))
-            if self.use_gt:
-                ticks = [k for k in ticks if k in self.gt_buf]
-            if not ticks:
-                return
-            k = ticks[0]
-            if k <= self.last_tick:  # a re-published tick (sim waiting for discovery): answer it again
-                if k == self.last_tick:
-                    self.pub.publish(self.msg)
-                self.joint_buf.pop(k, None)
-                self.imu_buf.pop(k, None)
-                self.gt_buf.pop(k, None)
-                continue
-            need = self.period * ((k - 1) // self.period) if k >= 1 else -1
-            missing = need >= 0 and self.gait_tick < need and need != self.gave_up_need
-            if self.lockstep and missing and not force:
-                if self.waiting_since is None:
-                    self.waiting_since = time.monotonic()
-                return
-            if force:  # the plan of this period never came: do not wait for it again on its other ticks
-                self.gave_up_need = need
-            force = False
-            self.waiting_since = None
-            self.process(k, self.joint_buf.pop(k), self.imu_buf.pop(k), self.gt_buf.pop(k, None))
-            for buf in (self.joint_buf, self.imu_buf, self.gt_buf):
-                for old in [t for t in buf if t < k]:
-                    del buf[old]
+    def run(self, steps: list[EstimatorStep]) -> None:
+        """Do what the gate released: estimate a tick, or publish the last estimate again."""
+        for step in steps:
+            if isinstance(step, RepeatTick):
+                self.pub.publish(self.msg)
+            else:
+                self.process(step.tick, step.joints, step.imu, step.ground_truth)
 
     def process(self, k: int, js: JointState, imu: Imu, gt: Odometry | None) -> None:
-        if self.gait_msg is not None and (self.plan is None or self.plan.tick != self.gait_tick):
+        if self.gait_msg is not None and (self.plan is None or self.plan.tick != self.gate.gait_tick):
             self.plan = _timing_only_plan(self.gait_msg)
         contact = estimator_contact(self.plan, tick_to_seconds(k))
         o, w, a = imu.orientation, imu.angular_velocity, imu.linear_acceleration
@@ -150,7 +115,7 @@ class EstimatorNode(Node):
             return
         estimate_to_msg(est, self.msg, self.names)
         self.pub.publish(self.msg)
-        self.last_tick = k
+        self.gate.answered(k)
 
 
 def _timing_only_plan(gs: GaitState):

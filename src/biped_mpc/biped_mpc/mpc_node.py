@@ -6,7 +6,7 @@ Scripted runs (`biped run`) send /cmd_vel_stamped (TwistStamped) and /posture_cm
 instead, each stamped with the sim time from which it applies: at MPC tick t every sample stamped <= t is
 applied in stamp order, and with `scripted_commands: true` (lockstep runs) the node waits, at most
 `scripted_wait_timeout` s wall, until samples stamped >= t have arrived on both, so the run does not depend on
-when a message arrives (biped_mpc.command.StampedCommands)."""
+when a message arrives (biped_mpc.command.StampedCommands, biped_core.lockstep.CommandWaitGate)."""
 
 from __future__ import annotations
 
@@ -15,6 +15,7 @@ import time
 
 import numpy as np
 import rclpy
+from biped_core.lockstep import CommandWaitGate, Verdict
 from biped_core.ticks import period_ticks, tick_to_seconds
 from biped_gait.gait import GAITS
 from biped_ros.diagnostics import diagnostic_array
@@ -41,13 +42,12 @@ class MpcNode(Node):
         super().__init__("mpc_node", **NODE_OPTIONS)
         self.cfg = planner_config(lambda name, default, desc: declare(self, name, default, desc))
         self.cmd_cfg = command_config(lambda name, default, desc: declare(self, name, default, desc))
-        self.period = period_ticks(self.cfg.mpc.dt)
+        period = period_ticks(self.cfg.mpc.dt)
         self.planner = LocomotionPlanner(self.cfg, BipedKinematics())
         self.cmd = CommandFilter(self.cmd_cfg)
         self.posture = np.zeros(2)
         self.t_now = 0.0
         self.fw, self.gs, self.diag = FootWrenches(), GaitState(), MpcDiagnostics()
-        self.last_tick = -1
         self.updates = self.failures = 0
         self.fw_pub = fast_publisher(self, FootWrenches, "/foot_wrenches", CONTROL_QOS)
         self.gs_pub = fast_publisher(self, GaitState, "/gait_state", CONTROL_QOS)
@@ -59,14 +59,12 @@ class MpcNode(Node):
         fast_subscription(self, Vector3, "/posture_cmd", self.on_posture, 10)
         fast_subscription(self, String, "/gait_cmd", self.on_gait, 10)
         self.create_timer(1.0, self.on_diag_timer)
-        self.scripted = bool(declare(self, "scripted_commands", False,
-                                     "lockstep: wait for stamped commands covering each MPC tick"))
-        self.scripted_wait = float(declare(self, "scripted_wait_timeout", 0.2,
-                                           "s wall, longest wait for the stamped commands of an MPC tick"))
+        scripted = bool(declare(self, "scripted_commands", False,
+                                "lockstep: wait for stamped commands covering each MPC tick"))
+        scripted_wait = float(declare(self, "scripted_wait_timeout", 0.2,
+                                      "s wall, longest wait for the stamped commands of an MPC tick"))
         self.stamped_cmd, self.stamped_posture = StampedCommands(), StampedCommands()
-        self.pending: BipedState | None = None
-        self.pending_since = 0.0
-        self.scripted_timeouts = 0
+        self.gate = CommandWaitGate(period, scripted, scripted_wait, self._covered)
         self.posture_refused = 0
         # transient local: a volatile publisher does not connect; say so instead of dropping it silently
         for msg_type, topic, callback in ((TwistStamped, "/cmd_vel_stamped", self.on_cmd_stamped),
@@ -99,23 +97,22 @@ class MpcNode(Node):
                                    "ahead", throttle_duration_sec=2.0)
         self._resume_if_covered()
 
-    def _covered(self, t: float) -> bool:
+    def _covered(self, tick: int) -> bool:
+        """Have the stamped commands and postures of MPC tick `tick` arrived?"""
+        t = tick_to_seconds(tick)
         return self.stamped_cmd.covers(t) and self.stamped_posture.covers(t)
 
     def _resume_if_covered(self) -> None:
-        if self.pending is not None and self._covered(tick_to_seconds(int(self.pending.tick))):
-            msg, self.pending = self.pending, None
-            self.on_state(msg)
+        held = self.gate.commands_arrived()
+        if held is not None:
+            self.on_state(held.payload)
 
     def on_wait_timer(self) -> None:
-        # the first tick also waits for discovery of the command publisher: up to 10x longer
-        limit = self.scripted_wait * (10.0 if self.pending is not None and self.pending.tick == 0 else 1.0)
-        if self.pending is not None and time.monotonic() - self.pending_since > limit:
-            self.scripted_timeouts += 1
-            self.get_logger().warn(f"no stamped command covering tick {self.pending.tick}: planning "
+        held = self.gate.poll(time.monotonic())  # tick 0 also waits for discovery: up to 10x longer
+        if held is not None:
+            self.get_logger().warn(f"no stamped command covering tick {held.tick}: planning "
                                    "without it", throttle_duration_sec=2.0)
-            msg, self.pending = self.pending, None
-            self.on_state(msg, waited=True)
+            self.on_state(held.payload, waited=True)
 
     def _apply_stamped(self, t: float) -> None:
         """Every stamped command and posture <= t (s), oldest first, as if each arrived at its stamp."""
@@ -150,23 +147,18 @@ class MpcNode(Node):
     def on_raw_state(self, data: bytes) -> None:
         tick = raw_header_tick(data)
         self.t_now = tick_to_seconds(tick)
-        if tick % self.period == 0:
+        if self.gate.is_planning_tick(tick):
             self.on_state(deserialize_message(data, BipedState))
 
     def on_state(self, msg: BipedState, waited: bool = False) -> None:
         tick = int(msg.tick)
         self.t_now = tick_to_seconds(tick)
-        if tick % self.period != 0:
-            return
-        if tick == self.last_tick:  # a re-published tick: publish the same answer again
+        verdict = self.gate.offer_state(tick, msg, time.monotonic(), wait=not waited)
+        if verdict is Verdict.REPEAT:  # a re-published tick: publish the same answer again
             self.gs_pub.publish(self.gs)
             self.fw_pub.publish(self.fw)
             return
-        if self.scripted and not waited and not self._covered(self.t_now):
-            if self.pending is None:
-                self.pending, self.pending_since = msg, time.monotonic()
-            elif int(self.pending.tick) != tick:  # a newer tick while waiting (realtime): the wait's clock
-                self.pending = msg  # keeps running from the first one
+        if verdict is not Verdict.ANSWER:  # not an MPC tick, or waiting for its stamped commands
             return
         self._apply_stamped(self.t_now)
         est = msg_to_estimate(msg)
@@ -193,16 +185,16 @@ class MpcNode(Node):
             self.get_logger().warn(
                 f"MPC solve failed at tick {tick} ({res.status}): fallback wrench published",
                                    throttle_duration_sec=1.0)
-        self.last_tick = tick
+        self.gate.answered(tick)
 
     def on_diag_timer(self) -> None:
         ok = self.failures == 0
         self.ros_diag_pub.publish(diagnostic_array(
-            "mpc_node", max(self.last_tick, 0), ok, "ok" if ok else "solver failures",
+            "mpc_node", max(self.gate.last_tick, 0), ok, "ok" if ok else "solver failures",
             {"updates": self.updates, "failures": self.failures, "model": self.cfg.mpc.model,
              "gait": self.planner.gait.pattern.name, "cmd_refused": self.cmd.refused,
              "stamped_refused": self.stamped_cmd.refused + self.stamped_posture.refused,
-             "scripted_timeouts": self.scripted_timeouts, "posture_refused": self.posture_refused}))
+             "scripted_timeouts": self.gate.timeouts, "posture_refused": self.posture_refused}))
 
 
 def main() -> None:

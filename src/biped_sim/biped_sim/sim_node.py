@@ -8,7 +8,7 @@ Synchronisation (docs/DESIGN.md):
 - lockstep: state k is published; the command with tick == k steps the simulation k -> k + 1 inside the
   /joint_command callback, which publishes state k + 1 right away. A wall timer counts a timeout when no such
   command came within ``lockstep_timeout`` s (the last valid command is then applied). Before the first
-  command the sim does not step and re-publishes state 0 every 0.1 s wall.
+  command the sim does not step and re-publishes state 0 every 0.1 s wall (biped_core.lockstep.StepGate).
 - realtime: a 1 kHz wall timer steps with the last valid command; ticks that ran late are counted (the sim
   catches up by up to 5 ticks per callback). As in lockstep, the sim does not step before the first valid
   command (state 0 re-published every 0.1 s wall meanwhile) and its wall clock starts then: otherwise the
@@ -33,6 +33,7 @@ from typing import Any  # noqa: E402
 import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 import yaml  # noqa: E402
+from biped_core.lockstep import CommandVerdict, StepGate  # noqa: E402
 from biped_core.ticks import tick_to_sec_nanosec  # noqa: E402
 from biped_ros.diagnostics import diagnostic_array  # noqa: E402
 from biped_ros.node import CONTROL_QOS, NODE_OPTIONS, fast_publisher, fast_subscription  # noqa: E402
@@ -125,14 +126,10 @@ class SimNode(Node):
         self.m_contact.contact_threshold = CONTACT_FORCE_N
         self.m_event = String()
 
-        self.timeouts = 0
+        # counts stale commands (not of the awaited tick), repeated ones (answers to the copies of tick 0 the
+        # sim re-publishes while it waits at the start) and lockstep timeouts
+        self.gate = StepGate(self.timeout, time.monotonic())
         self.late_ticks = 0
-        self.stale_commands = 0  # commands whose tick is not the one awaited (lockstep) ...
-        # ... apart from repeated answers to the re-published state of the tick just stepped (the controller
-        # answers every copy of tick 0 the sim re-publishes while it waits at the start)
-        self.repeated_commands = 0
-        self.got_first = False
-        self.wait_since = time.monotonic()
         self.last_cmd = np.zeros(self.sim.n)
         self.last_err_log = -1.0e9
 
@@ -193,16 +190,11 @@ class SimNode(Node):
         return self.pub_js.get_subscription_count() >= self.min_state_subscribers
 
     def _on_command(self, msg: JointCommand) -> None:
-        if not self.got_first and not self._subscribers_ready():
+        if not self.gate.listening(self._subscribers_ready):
             return
         if self.sync == "lockstep":
-            if msg.tick != self.sim.tick:
-                if msg.tick == 0 and self.sim.tick == 1:
-                    self.repeated_commands += 1
-                else:
-                    self.stale_commands += 1
+            if self.gate.offer_command(int(msg.tick), self.sim.tick) is not CommandVerdict.STEP:
                 return
-            self.got_first = True
 
             def step() -> None:
                 status = self.sim.step(msg.effort, msg.name)
@@ -219,8 +211,8 @@ class SimNode(Node):
                     self.last_cmd = np.zeros(self.sim.n)
             else:
                 self.last_cmd = tau
-                if not self.got_first:
-                    self.got_first = True
+                if not self.gate.started:
+                    self.gate.start()
                     self.t0 = time.monotonic()
 
     def _log_refused(self, status: CommandStatus, msg: JointCommand) -> None:
@@ -246,23 +238,23 @@ class SimNode(Node):
         if sim.tick % self.diag_every == 0:
             self._publish_diagnostics()
         self._publish_state()
-        self.wait_since = time.monotonic()
+        self.gate.stepped(time.monotonic())
         if self.duration_ticks and sim.tick >= self.duration_ticks:
             self._publish_diagnostics()
             self._event({"event": "done", "t": sim.t, "tick": sim.tick})
             raise _Stop(0)
 
     def _republish_before_first(self) -> None:
-        if not self.got_first:
+        if not self.gate.started:
             self._publish_state()
 
     def _watch_timeout(self) -> None:
-        if self.got_first and time.monotonic() - self.wait_since > self.timeout:
-            self.timeouts += 1
-            self._event({"event": "timeout", "t": self.sim.t, "tick": self.sim.tick, "count": self.timeouts})
+        if self.gate.expired(time.monotonic()):
+            n = self.gate.timeouts
+            self._event({"event": "timeout", "t": self.sim.t, "tick": self.sim.tick, "count": n})
             self.get_logger().warning(
                 f"no /joint_command for tick {self.sim.tick} within {self.timeout} s: stepping with the "
-                f"last valid command (timeouts: {self.timeouts})"
+                f"last valid command (timeouts: {n})"
             )
             self._guarded(self._step_held)
 
@@ -351,17 +343,17 @@ class SimNode(Node):
             "tick": self.sim.tick,
             "sim_time_s": round(self.sim.t, 6),
             "sync": self.sync,
-            "timeouts": self.timeouts,
+            "timeouts": self.gate.timeouts,
             "refused_commands": c.refused_commands,
-            "stale_commands": self.stale_commands,
-            "repeated_commands": self.repeated_commands,
+            "stale_commands": self.gate.stale,
+            "repeated_commands": self.gate.repeated,
             "torque_saturations": c.saturated,
             "speed_violations": c.speed_violations,
             "late_ticks": self.late_ticks,
             "fell": self.sim.fallen,
             "fall_tick": c.fall_tick,
         }
-        bad = self.sim.fallen or c.refused_commands or self.timeouts
+        bad = self.sim.fallen or c.refused_commands or self.gate.timeouts
         message = "fell" if self.sim.fallen else ("running" if not bad else "commands refused or late")
         self.pub_diag.publish(diagnostic_array("sim_node: simulator", self.sim.tick, not bad, message, values,
                                                hardware_id="mujoco"))
