@@ -27,9 +27,8 @@ from biped_mpc.controller import estimator_contact
 from biped_mpc.estimator import StateEstimator
 from biped_mpc.kinematics import BipedKinematics
 from biped_mpc.params import estimator_config
-from biped_mpc.ros_io import declare, estimate_to_msg, msgs_to_plan
-from biped_mpc.state import BodyEstimate, quat_to_rot
-from biped_msgs.msg import BipedState, FootWrenches, GaitState
+from biped_mpc.ros_io import declare, estimate_to_msg, gait_timing_plan, ground_truth_estimate, imu_to_arrays
+from biped_msgs.msg import BipedState, GaitState
 
 
 class EstimatorNode(Node):
@@ -95,20 +94,12 @@ class EstimatorNode(Node):
 
     def process(self, k: int, js: JointState, imu: Imu, gt: Odometry | None) -> None:
         if self.gait_msg is not None and (self.plan is None or self.plan.tick != self.gate.gait_tick):
-            self.plan = _timing_only_plan(self.gait_msg)
+            self.plan = gait_timing_plan(self.gait_msg)
         contact = estimator_contact(self.plan, tick_to_seconds(k))
-        o, w, a = imu.orientation, imu.angular_velocity, imu.linear_acceleration
-        quat = np.array([o.w, o.x, o.y, o.z])
-        est = self.est.update(k, np.asarray(js.position), np.asarray(js.velocity), quat,
-                              np.array([w.x, w.y, w.z]), np.array([a.x, a.y, a.z]), contact)
+        quat, gyro, accel = imu_to_arrays(imu)
+        est = self.est.update(k, np.asarray(js.position), np.asarray(js.velocity), quat, gyro, accel, contact)
         if gt is not None:
-            p, q, v, av = gt.pose.pose.position, gt.pose.pose.orientation, gt.twist.twist.linear, \
-                gt.twist.twist.angular
-            gq = np.array([q.w, q.x, q.y, q.z])
-            est = BodyEstimate(k, np.array([p.x, p.y, p.z]), gq, np.array([v.x, v.y, v.z]),
-                               quat_to_rot(gq) @ np.array([av.x, av.y, av.z]), est.q, est.dq,
-                               est.foot_contact,
-                               "ground_truth")
+            est = ground_truth_estimate(gt, est)
         if not est.is_finite():
             self.get_logger().error(f"non-finite estimate at tick {k}: resetting the filter")
             self.est.initialized = False
@@ -116,13 +107,6 @@ class EstimatorNode(Node):
         estimate_to_msg(est, self.msg, self.names)
         self.pub.publish(self.msg)
         self.gate.answered(k)
-
-
-def _timing_only_plan(gs: GaitState):
-    """A Plan carrying only the swing timing of a GaitState (all the estimator needs)."""
-    fw = FootWrenches()
-    fw.tick = gs.tick
-    return msgs_to_plan(fw, gs)
 
 
 def main() -> None:

@@ -21,7 +21,7 @@ from biped_gait.gait import GAITS
 from biped_ros.diagnostics import diagnostic_array
 from biped_ros.node import CONTROL_QOS, NODE_OPTIONS, SCRIPTED_COMMAND_QOS, fast_publisher, fast_subscription
 from biped_ros.spin import spin_node
-from biped_ros.stamps import raw_header_tick, stamp_to_tick, tick_to_stamp
+from biped_ros.stamps import raw_header_tick, stamp_to_tick
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist, TwistStamped, Vector3, Vector3Stamped
 from rclpy.event_handler import SubscriptionEventCallbacks
@@ -33,7 +33,7 @@ from biped_mpc.command import CommandFilter, StampedCommands
 from biped_mpc.kinematics import BipedKinematics
 from biped_mpc.params import command_config, planner_config
 from biped_mpc.planner import LocomotionPlanner
-from biped_mpc.ros_io import declare, msg_to_estimate, plan_to_msgs
+from biped_mpc.ros_io import declare, msg_to_estimate, plan_to_msgs, solve_diagnostics_msg
 from biped_msgs.msg import BipedState, FootWrenches, GaitState, MpcDiagnostics
 
 
@@ -171,14 +171,7 @@ class MpcNode(Node):
         plan_to_msgs(plan, self.cfg.mpc.model, self.fw, self.gs)
         self.gs_pub.publish(self.gs)
         self.fw_pub.publish(self.fw)
-        d = self.diag
-        tick_to_stamp(tick, d.header.stamp)
-        d.tick, d.model = tick, int(self.cfg.mpc.model)
-        d.success, d.status = bool(res.success), str(res.status)
-        d.iterations = int(res.iterations)
-        d.solve_time_ms, d.update_time_ms = float(res.solve_time_ms), float(res.update_time_ms)
-        d.cost = float(res.cost) if math.isfinite(res.cost) else 0.0
-        self.diag_pub.publish(d)
+        self.diag_pub.publish(solve_diagnostics_msg(tick, self.cfg.mpc.model, res, self.diag))
         self.updates += 1
         if not res.success:
             self.failures += 1

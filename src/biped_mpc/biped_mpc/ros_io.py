@@ -4,13 +4,16 @@ module: it imports message packages, the cores never do). Stamps, QoS, spin, dia
 from __future__ import annotations
 
 import array
+import math
 
 import numpy as np
 from biped_core.ticks import tick_to_seconds
 from biped_ros.stamps import tick_to_stamp  # also imported from here by biped_bringup.cli
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import Imu
 
-from biped_mpc.state import BodyEstimate, Plan
-from biped_msgs.msg import BipedState, FootWrenches, GaitState, JointCommand
+from biped_mpc.state import BodyEstimate, Plan, quat_to_rot
+from biped_msgs.msg import BipedState, FootWrenches, GaitState, JointCommand, MpcDiagnostics
 
 LEGS = ("left", "right")
 
@@ -19,6 +22,23 @@ def _f64(a: np.ndarray) -> array.array:
     """A float64[] field value: array.array("d") from the numpy buffer (the same doubles, bit for bit; rclpy
     copies an array.array with one memcpy instead of converting a list element by element)."""
     return array.array("d", np.ascontiguousarray(a, dtype=np.float64).tobytes())
+
+
+def imu_to_arrays(imu: Imu) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(quaternion (4,) w x y z, gyro (3,) rad/s, accelerometer (3,) m/s^2) of an Imu message."""
+    o, w, a = imu.orientation, imu.angular_velocity, imu.linear_acceleration
+    return np.array([o.w, o.x, o.y, o.z]), np.array([w.x, w.y, w.z]), np.array([a.x, a.y, a.z])
+
+
+def ground_truth_estimate(gt: Odometry, est: BodyEstimate) -> BodyEstimate:
+    """`est` with the trunk pose and velocities of the simulator's ground truth (source "ground_truth");
+    the odometry's angular velocity is in the trunk frame, the estimate's in the world frame."""
+    p, q = gt.pose.pose.position, gt.pose.pose.orientation
+    v, av = gt.twist.twist.linear, gt.twist.twist.angular
+    gq = np.array([q.w, q.x, q.y, q.z])
+    return BodyEstimate(est.tick, np.array([p.x, p.y, p.z]), gq, np.array([v.x, v.y, v.z]),
+                        quat_to_rot(gq) @ np.array([av.x, av.y, av.z]), est.q, est.dq, est.foot_contact,
+                        "ground_truth")
 
 
 def estimate_to_msg(est: BodyEstimate, msg: BipedState, names: list[str]) -> BipedState:
@@ -96,6 +116,25 @@ def msgs_to_plan(fw: FootWrenches, gs: GaitState) -> Plan:
                 touchdown_yaw=np.asarray(gs.touchdown_yaw, float), apex_height=float(gs.apex_height),
                 horizon_contact=contact, cycle_time=float(gs.cycle_time),
                 foot_yaw=np.array([f.foot_yaw for f in fw.feet]))
+
+
+def gait_timing_plan(gs: GaitState) -> Plan:
+    """A Plan carrying only the swing timing of a GaitState (all the estimator needs)."""
+    fw = FootWrenches()
+    fw.tick = gs.tick
+    return msgs_to_plan(fw, gs)
+
+
+def solve_diagnostics_msg(tick: int, model: int, res, msg: MpcDiagnostics) -> MpcDiagnostics:
+    """Fill /mpc/diagnostics of MPC tick `tick` from a solve result (biped_mpc.mpc); a non-finite cost is
+    sent as 0."""
+    tick_to_stamp(tick, msg.header.stamp)
+    msg.tick, msg.model = tick, int(model)
+    msg.success, msg.status = bool(res.success), str(res.status)
+    msg.iterations = int(res.iterations)
+    msg.solve_time_ms, msg.update_time_ms = float(res.solve_time_ms), float(res.update_time_ms)
+    msg.cost = float(res.cost) if math.isfinite(res.cost) else 0.0
+    return msg
 
 
 def command_msg(tick: int, names: list[str], tau: np.ndarray, mode: int, msg: JointCommand) -> JointCommand:
