@@ -6,7 +6,7 @@ Scripted runs (`biped run`) send /cmd_vel_stamped (TwistStamped) and /posture_cm
 instead, each stamped with the sim time from which it applies: at MPC tick t every sample stamped <= t is
 applied in stamp order, and with `scripted_commands: true` (lockstep runs) the node waits, at most
 `scripted_wait_timeout` s wall, until samples stamped >= t have arrived on both, so the run does not depend on
-when a message arrives (biped_mpc.command.StampedCommands)."""
+when a message arrives (biped_mpc.command.StampedCommands, biped_core.lockstep.CommandWaitGate)."""
 
 from __future__ import annotations
 
@@ -15,34 +15,25 @@ import time
 
 import numpy as np
 import rclpy
+from biped_core.lockstep import CommandWaitGate, Verdict
+from biped_core.ticks import period_ticks, tick_to_seconds
 from biped_gait.gait import GAITS
+from biped_ros.diagnostics import diagnostic_array
+from biped_ros.node import CONTROL_QOS, NODE_OPTIONS, SCRIPTED_COMMAND_QOS, fast_publisher, fast_subscription
+from biped_ros.spin import spin_node
+from biped_ros.stamps import raw_header_tick, stamp_to_tick
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist, TwistStamped, Vector3, Vector3Stamped
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
 
 from biped_mpc.command import CommandFilter, StampedCommands
-from biped_mpc.controller import mpc_period_ticks
 from biped_mpc.kinematics import BipedKinematics
 from biped_mpc.params import command_config, planner_config
 from biped_mpc.planner import LocomotionPlanner
-from biped_mpc.ros_io import (
-    CONTROL_QOS,
-    NODE_OPTIONS,
-    declare,
-    diagnostic_array,
-    fast_publisher,
-    fast_subscription,
-    msg_to_estimate,
-    plan_to_msgs,
-    raw_header_tick,
-    spin_node,
-    stamp_to_tick,
-    tick_to_stamp,
-)
+from biped_mpc.ros_io import declare, msg_to_estimate, plan_to_msgs, solve_diagnostics_msg
 from biped_msgs.msg import BipedState, FootWrenches, GaitState, MpcDiagnostics
 
 
@@ -51,42 +42,36 @@ class MpcNode(Node):
         super().__init__("mpc_node", **NODE_OPTIONS)
         self.cfg = planner_config(lambda name, default, desc: declare(self, name, default, desc))
         self.cmd_cfg = command_config(lambda name, default, desc: declare(self, name, default, desc))
-        self.period = mpc_period_ticks(self.cfg.mpc.dt, 0.001)
+        period = period_ticks(self.cfg.mpc.dt)
         self.planner = LocomotionPlanner(self.cfg, BipedKinematics())
         self.cmd = CommandFilter(self.cmd_cfg)
         self.posture = np.zeros(2)
         self.t_now = 0.0
         self.fw, self.gs, self.diag = FootWrenches(), GaitState(), MpcDiagnostics()
-        self.last_tick = -1
         self.updates = self.failures = 0
         self.fw_pub = fast_publisher(self, FootWrenches, "/foot_wrenches", CONTROL_QOS)
         self.gs_pub = fast_publisher(self, GaitState, "/gait_state", CONTROL_QOS)
         self.diag_pub = fast_publisher(self, MpcDiagnostics, "/mpc/diagnostics", CONTROL_QOS)
         self.ros_diag_pub = fast_publisher(self, DiagnosticArray, "/diagnostics", 10)
         # raw: only one estimate in `period` is used, so the others are never deserialized
-        self.create_subscription(BipedState, "/state_estimate", self.on_raw_state, CONTROL_QOS, raw=True,
-                                 event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
+        fast_subscription(self, BipedState, "/state_estimate", self.on_raw_state, CONTROL_QOS, raw=True)
         fast_subscription(self, Twist, "/cmd_vel", self.on_cmd, 10)
         fast_subscription(self, Vector3, "/posture_cmd", self.on_posture, 10)
         fast_subscription(self, String, "/gait_cmd", self.on_gait, 10)
         self.create_timer(1.0, self.on_diag_timer)
-        self.scripted = bool(declare(self, "scripted_commands", False,
-                                     "lockstep: wait for stamped commands covering each MPC tick"))
-        self.scripted_wait = float(declare(self, "scripted_wait_timeout", 0.2,
-                                           "s wall, longest wait for the stamped commands of an MPC tick"))
+        scripted = bool(declare(self, "scripted_commands", False,
+                                "lockstep: wait for stamped commands covering each MPC tick"))
+        scripted_wait = float(declare(self, "scripted_wait_timeout", 0.2,
+                                      "s wall, longest wait for the stamped commands of an MPC tick"))
         self.stamped_cmd, self.stamped_posture = StampedCommands(), StampedCommands()
-        self.pending: BipedState | None = None
-        self.pending_since = 0.0
-        self.scripted_timeouts = 0
+        self.gate = CommandWaitGate(period, scripted, scripted_wait, self._covered)
         self.posture_refused = 0
-        scripted_qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
         # transient local: a volatile publisher does not connect; say so instead of dropping it silently
         for msg_type, topic, callback in ((TwistStamped, "/cmd_vel_stamped", self.on_cmd_stamped),
                                           (Vector3Stamped, "/posture_cmd_stamped", self.on_posture_stamped)):
             events = SubscriptionEventCallbacks(incompatible_qos=self._incompatible_qos(topic),
                                                 use_default_callbacks=False)
-            self.create_subscription(msg_type, topic, callback, scripted_qos, event_callbacks=events)
+            self.create_subscription(msg_type, topic, callback, SCRIPTED_COMMAND_QOS, event_callbacks=events)
         self.create_timer(0.02, self.on_wait_timer)
 
     def _incompatible_qos(self, topic: str):
@@ -107,28 +92,27 @@ class MpcNode(Node):
 
     def _add_stamped(self, buffer: StampedCommands, topic: str, stamp, values: tuple[float, ...]) -> None:
         # the stamp's tick * 1e-3: the same float as the MPC's t
-        if not buffer.add(stamp_to_tick(stamp) * 1e-3, values, self.t_now):
+        if not buffer.add(tick_to_seconds(stamp_to_tick(stamp)), values, self.t_now):
             self.get_logger().warn(f"refused a {topic}: non-finite, or stamped more than {buffer.max_lead} s "
                                    "ahead", throttle_duration_sec=2.0)
         self._resume_if_covered()
 
-    def _covered(self, t: float) -> bool:
+    def _covered(self, tick: int) -> bool:
+        """Have the stamped commands and postures of MPC tick `tick` arrived?"""
+        t = tick_to_seconds(tick)
         return self.stamped_cmd.covers(t) and self.stamped_posture.covers(t)
 
     def _resume_if_covered(self) -> None:
-        if self.pending is not None and self._covered(int(self.pending.tick) * 1e-3):
-            msg, self.pending = self.pending, None
-            self.on_state(msg)
+        held = self.gate.commands_arrived()
+        if held is not None:
+            self.on_state(held.payload)
 
     def on_wait_timer(self) -> None:
-        # the first tick also waits for discovery of the command publisher: up to 10x longer
-        limit = self.scripted_wait * (10.0 if self.pending is not None and self.pending.tick == 0 else 1.0)
-        if self.pending is not None and time.monotonic() - self.pending_since > limit:
-            self.scripted_timeouts += 1
-            self.get_logger().warn(f"no stamped command covering tick {self.pending.tick}: planning "
+        held = self.gate.poll(time.monotonic())  # tick 0 also waits for discovery: up to 10x longer
+        if held is not None:
+            self.get_logger().warn(f"no stamped command covering tick {held.tick}: planning "
                                    "without it", throttle_duration_sec=2.0)
-            msg, self.pending = self.pending, None
-            self.on_state(msg, waited=True)
+            self.on_state(held.payload, waited=True)
 
     def _apply_stamped(self, t: float) -> None:
         """Every stamped command and posture <= t (s), oldest first, as if each arrived at its stamp."""
@@ -162,24 +146,19 @@ class MpcNode(Node):
 
     def on_raw_state(self, data: bytes) -> None:
         tick = raw_header_tick(data)
-        self.t_now = tick * 1e-3
-        if tick % self.period == 0:
+        self.t_now = tick_to_seconds(tick)
+        if self.gate.is_planning_tick(tick):
             self.on_state(deserialize_message(data, BipedState))
 
     def on_state(self, msg: BipedState, waited: bool = False) -> None:
         tick = int(msg.tick)
-        self.t_now = tick * 1e-3
-        if tick % self.period != 0:
-            return
-        if tick == self.last_tick:  # a re-published tick: publish the same answer again
+        self.t_now = tick_to_seconds(tick)
+        verdict = self.gate.offer_state(tick, msg, time.monotonic(), wait=not waited)
+        if verdict is Verdict.REPEAT:  # a re-published tick: publish the same answer again
             self.gs_pub.publish(self.gs)
             self.fw_pub.publish(self.fw)
             return
-        if self.scripted and not waited and not self._covered(self.t_now):
-            if self.pending is None:
-                self.pending, self.pending_since = msg, time.monotonic()
-            elif int(self.pending.tick) != tick:  # a newer tick while waiting (realtime): the wait's clock
-                self.pending = msg  # keeps running from the first one
+        if verdict is not Verdict.ANSWER:  # not an MPC tick, or waiting for its stamped commands
             return
         self._apply_stamped(self.t_now)
         est = msg_to_estimate(msg)
@@ -192,30 +171,23 @@ class MpcNode(Node):
         plan_to_msgs(plan, self.cfg.mpc.model, self.fw, self.gs)
         self.gs_pub.publish(self.gs)
         self.fw_pub.publish(self.fw)
-        d = self.diag
-        tick_to_stamp(tick, d.header.stamp)
-        d.tick, d.model = tick, int(self.cfg.mpc.model)
-        d.success, d.status = bool(res.success), str(res.status)
-        d.iterations = int(res.iterations)
-        d.solve_time_ms, d.update_time_ms = float(res.solve_time_ms), float(res.update_time_ms)
-        d.cost = float(res.cost) if math.isfinite(res.cost) else 0.0
-        self.diag_pub.publish(d)
+        self.diag_pub.publish(solve_diagnostics_msg(tick, self.cfg.mpc.model, res, self.diag))
         self.updates += 1
         if not res.success:
             self.failures += 1
             self.get_logger().warn(
                 f"MPC solve failed at tick {tick} ({res.status}): fallback wrench published",
                                    throttle_duration_sec=1.0)
-        self.last_tick = tick
+        self.gate.answered(tick)
 
     def on_diag_timer(self) -> None:
         ok = self.failures == 0
         self.ros_diag_pub.publish(diagnostic_array(
-            "mpc_node", max(self.last_tick, 0), ok, "ok" if ok else "solver failures",
+            "mpc_node", max(self.gate.last_tick, 0), ok, "ok" if ok else "solver failures",
             {"updates": self.updates, "failures": self.failures, "model": self.cfg.mpc.model,
              "gait": self.planner.gait.pattern.name, "cmd_refused": self.cmd.refused,
              "stamped_refused": self.stamped_cmd.refused + self.stamped_posture.refused,
-             "scripted_timeouts": self.scripted_timeouts, "posture_refused": self.posture_refused}))
+             "scripted_timeouts": self.gate.timeouts, "posture_refused": self.posture_refused}))
 
 
 def main() -> None:

@@ -1,48 +1,44 @@
-"""ROS adapters of the controller nodes: message <-> numpy conversions and QoS (a shell module: it imports
-message packages, the cores never do)."""
+"""ROS adapters of the controller nodes: message <-> numpy conversions of the controller messages (a shell
+module: it imports message packages, the cores never do). Stamps, QoS, spin, diagnostics: biped_ros."""
 
 from __future__ import annotations
 
 import array
-import struct
+import math
 
 import numpy as np
-from builtin_interfaces.msg import Time
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from biped_core.ticks import tick_to_seconds
+from biped_ros.stamps import tick_to_stamp  # also imported from here by biped_bringup.cli
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import Imu
 
-from biped_mpc.state import BodyEstimate, Plan
-from biped_msgs.msg import BipedState, FootWrenches, GaitState, JointCommand
+from biped_mpc.state import BodyEstimate, Plan, quat_to_rot
+from biped_msgs.msg import BipedState, FootWrenches, GaitState, JointCommand, MpcDiagnostics
 
-CONTROL_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=10)
 LEGS = ("left", "right")
-
-
-def tick_to_stamp(tick: int, stamp: Time | None = None) -> Time:
-    """Header stamp of sim tick `tick` (1 ms)."""
-    stamp = stamp or Time()
-    stamp.sec = int(tick // 1000)
-    stamp.nanosec = int(tick % 1000) * 1_000_000
-    return stamp
-
-
-def stamp_to_tick(stamp: Time) -> int:
-    return int(stamp.sec) * 1000 + int(stamp.nanosec) // 1_000_000
-
-
-def raw_header_tick(data: bytes) -> int:
-    """Tick of a serialized (CDR) message that starts with std_msgs/Header, without deserializing it:
-    after the 4-byte encapsulation header come int32 sec and uint32 nanosec of the stamp."""
-    sec, nanosec = (_STAMP_LE if data[1] & 1 else _STAMP_BE).unpack_from(data, 4)  # odd kind: little endian
-    return sec * 1000 + nanosec // 1_000_000
-
-
-_STAMP_LE, _STAMP_BE = struct.Struct("<iI"), struct.Struct(">iI")
 
 
 def _f64(a: np.ndarray) -> array.array:
     """A float64[] field value: array.array("d") from the numpy buffer (the same doubles, bit for bit; rclpy
     copies an array.array with one memcpy instead of converting a list element by element)."""
     return array.array("d", np.ascontiguousarray(a, dtype=np.float64).tobytes())
+
+
+def imu_to_arrays(imu: Imu) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(quaternion (4,) w x y z, gyro (3,) rad/s, accelerometer (3,) m/s^2) of an Imu message."""
+    o, w, a = imu.orientation, imu.angular_velocity, imu.linear_acceleration
+    return np.array([o.w, o.x, o.y, o.z]), np.array([w.x, w.y, w.z]), np.array([a.x, a.y, a.z])
+
+
+def ground_truth_estimate(gt: Odometry, est: BodyEstimate) -> BodyEstimate:
+    """`est` with the trunk pose and velocities of the simulator's ground truth (source "ground_truth");
+    the odometry's angular velocity is in the trunk frame, the estimate's in the world frame."""
+    p, q = gt.pose.pose.position, gt.pose.pose.orientation
+    v, av = gt.twist.twist.linear, gt.twist.twist.angular
+    gq = np.array([q.w, q.x, q.y, q.z])
+    return BodyEstimate(est.tick, np.array([p.x, p.y, p.z]), gq, np.array([v.x, v.y, v.z]),
+                        quat_to_rot(gq) @ np.array([av.x, av.y, av.z]), est.q, est.dq, est.foot_contact,
+                        "ground_truth")
 
 
 def estimate_to_msg(est: BodyEstimate, msg: BipedState, names: list[str]) -> BipedState:
@@ -95,7 +91,7 @@ def plan_to_msgs(plan: Plan, model: int, fw: FootWrenches, gs: GaitState) -> tup
     gs.gait = plan.gait
     gs.cycle_time = float(plan.cycle_time)
     gs.phase = float(plan.phase)
-    t = plan.tick * 1e-3
+    t = tick_to_seconds(plan.tick)
     gs.contact = [bool(not s) for s in plan.in_swing(t)]
     gs.swing_phase = [float(v) for v in plan.swing_phase(t)]
     gs.horizon_contact = plan.horizon_contact.astype(np.uint8).reshape(-1).tolist()
@@ -122,6 +118,25 @@ def msgs_to_plan(fw: FootWrenches, gs: GaitState) -> Plan:
                 foot_yaw=np.array([f.foot_yaw for f in fw.feet]))
 
 
+def gait_timing_plan(gs: GaitState) -> Plan:
+    """A Plan carrying only the swing timing of a GaitState (all the estimator needs)."""
+    fw = FootWrenches()
+    fw.tick = gs.tick
+    return msgs_to_plan(fw, gs)
+
+
+def solve_diagnostics_msg(tick: int, model: int, res, msg: MpcDiagnostics) -> MpcDiagnostics:
+    """Fill /mpc/diagnostics of MPC tick `tick` from a solve result (biped_mpc.mpc); a non-finite cost is
+    sent as 0."""
+    tick_to_stamp(tick, msg.header.stamp)
+    msg.tick, msg.model = tick, int(model)
+    msg.success, msg.status = bool(res.success), str(res.status)
+    msg.iterations = int(res.iterations)
+    msg.solve_time_ms, msg.update_time_ms = float(res.solve_time_ms), float(res.update_time_ms)
+    msg.cost = float(res.cost) if math.isfinite(res.cost) else 0.0
+    return msg
+
+
 def command_msg(tick: int, names: list[str], tau: np.ndarray, mode: int, msg: JointCommand) -> JointCommand:
     tick_to_stamp(tick, msg.header.stamp)
     msg.tick = int(tick)
@@ -137,63 +152,3 @@ def declare(node, name: str, default, description: str):
     from rcl_interfaces.msg import ParameterDescriptor
 
     return node.declare_parameter(name, default, ParameterDescriptor(description=description)).value
-
-
-def diagnostic_array(node_name: str, stamp_tick: int, level_ok: bool, message: str, values: dict):
-    """A DiagnosticArray with one status of `values` (stringified)."""
-    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-
-    arr = DiagnosticArray()
-    tick_to_stamp(stamp_tick, arr.header.stamp)
-    st = DiagnosticStatus()
-    st.name = node_name
-    st.hardware_id = "biped"
-    st.level = DiagnosticStatus.OK if level_ok else DiagnosticStatus.WARN
-    st.message = message
-    st.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
-    arr.status = [st]
-    return arr
-
-
-def spin(node) -> None:
-    """Spin one node: the lean loop of biped_sim.ros_io.spin (same callbacks, far less executor overhead per
-    callback), or `rclpy.spin` when the environment has BIPED_SPIN=rclpy (comparison, fallback)."""
-    from biped_sim.ros_io import spin as lean_spin
-
-    lean_spin(node)
-
-
-def spin_node(node) -> None:
-    """main() body per STYLE.md: spin until Ctrl-C or external shutdown, then clean up."""
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
-
-    try:
-        spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-
-
-def fast_subscription(node, msg_type, topic: str, callback, qos):
-    """A subscription without the default QoS-event handlers: each one is an extra wait-set entity that the
-    rclpy executor rebuilds on every spin, which is what limits a 1 kHz Python loop."""
-    from rclpy.event_handler import SubscriptionEventCallbacks
-
-    return node.create_subscription(msg_type, topic, callback, qos,
-                                    event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
-
-
-def fast_publisher(node, msg_type, topic: str, qos):
-    """A publisher without the default QoS-event handlers (see fast_subscription)."""
-    from rclpy.event_handler import PublisherEventCallbacks
-
-    return node.create_publisher(msg_type, topic, qos,
-                                 event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
-
-
-# The 1 kHz nodes run without the six parameter services: they would add six entities to every executor spin.
-# Parameters are still set at start-up (--ros-args -p / --params-file); they cannot be changed at run time.
-NODE_OPTIONS = {"start_parameter_services": False}

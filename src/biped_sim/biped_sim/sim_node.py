@@ -8,7 +8,7 @@ Synchronisation (docs/DESIGN.md):
 - lockstep: state k is published; the command with tick == k steps the simulation k -> k + 1 inside the
   /joint_command callback, which publishes state k + 1 right away. A wall timer counts a timeout when no such
   command came within ``lockstep_timeout`` s (the last valid command is then applied). Before the first
-  command the sim does not step and re-publishes state 0 every 0.1 s wall.
+  command the sim does not step and re-publishes state 0 every 0.1 s wall (biped_core.lockstep.StepGate).
 - realtime: a 1 kHz wall timer steps with the last valid command; ticks that ran late are counted (the sim
   catches up by up to 5 ticks per callback). As in lockstep, the sim does not step before the first valid
   command (state 0 re-published every 0.1 s wall meanwhile) and its wall clock starts then: otherwise the
@@ -33,19 +33,21 @@ from typing import Any  # noqa: E402
 import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 import yaml  # noqa: E402
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
+from biped_core.lockstep import CommandVerdict, StepGate  # noqa: E402
+from biped_core.ticks import tick_to_sec_nanosec  # noqa: E402
+from biped_ros.diagnostics import diagnostic_array  # noqa: E402
+from biped_ros.node import CONTROL_QOS, NODE_OPTIONS, fast_publisher, fast_subscription  # noqa: E402
+from biped_ros.spin import spin  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from rcl_interfaces.msg import ParameterDescriptor  # noqa: E402
-from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException  # noqa: E402
 from rclpy.node import Node  # noqa: E402
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import Imu, JointState  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
 from biped_msgs.msg import FootContacts, JointCommand  # noqa: E402
-from biped_sim.ros_io import spin  # noqa: E402
 from biped_sim.simulator import (  # noqa: E402
     CONTACT_FORCE_N,
     DEFAULT_FALL_HEIGHT,
@@ -84,9 +86,8 @@ def _parse_pushes(text: str) -> Any:
 
 class SimNode(Node):
     def __init__(self) -> None:
-        # no parameter services: six extra wait-set entities per executor spin cost a 1 kHz loop dearly;
-        # parameters are set at start-up (--ros-args -p / --params-file) and fixed for the run
-        super().__init__("sim_node", start_parameter_services=False)
+        # no parameter services (biped_ros.node.NODE_OPTIONS): parameters are fixed for the run
+        super().__init__("sim_node", **NODE_OPTIONS)
         p = self._declare_params()
         self.sync: str = p["sync"]
         self.timeout: float = p["lockstep_timeout"]
@@ -102,19 +103,15 @@ class SimNode(Node):
 
             self.recorder = VideoRecorder(self.sim.model, p["render_video"], fps=p["render_fps"])
 
-        qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=10)
-        # without the default QoS-event handlers (each is one more wait-set entity per spin)
-        pev = PublisherEventCallbacks(use_default_callbacks=False)
-        self.pub_clock = self.create_publisher(Clock, "/clock", qos, event_callbacks=pev)
-        self.pub_js = self.create_publisher(JointState, "/joint_states", qos, event_callbacks=pev)
-        self.pub_imu = self.create_publisher(Imu, "/imu", qos, event_callbacks=pev)
-        self.pub_odom = self.create_publisher(Odometry, "/ground_truth/odom", qos, event_callbacks=pev)
-        self.pub_contact = self.create_publisher(FootContacts, "/ground_truth/foot_contact", qos,
-                                                 event_callbacks=pev)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos, event_callbacks=pev)
-        self.pub_events = self.create_publisher(String, "/sim/events", qos, event_callbacks=pev)
-        self.create_subscription(JointCommand, "/joint_command", self._on_command, qos,
-                                 event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
+        qos = CONTROL_QOS
+        self.pub_clock = fast_publisher(self, Clock, "/clock", qos)
+        self.pub_js = fast_publisher(self, JointState, "/joint_states", qos)
+        self.pub_imu = fast_publisher(self, Imu, "/imu", qos)
+        self.pub_odom = fast_publisher(self, Odometry, "/ground_truth/odom", qos)
+        self.pub_contact = fast_publisher(self, FootContacts, "/ground_truth/foot_contact", qos)
+        self.pub_diag = fast_publisher(self, DiagnosticArray, "/diagnostics", qos)
+        self.pub_events = fast_publisher(self, String, "/sim/events", qos)
+        fast_subscription(self, JointCommand, "/joint_command", self._on_command, qos)
 
         # preallocated messages, refilled every tick
         self.m_clock = Clock()
@@ -129,14 +126,10 @@ class SimNode(Node):
         self.m_contact.contact_threshold = CONTACT_FORCE_N
         self.m_event = String()
 
-        self.timeouts = 0
+        # counts stale commands (not of the awaited tick), repeated ones (answers to the copies of tick 0 the
+        # sim re-publishes while it waits at the start) and lockstep timeouts
+        self.gate = StepGate(self.timeout, time.monotonic())
         self.late_ticks = 0
-        self.stale_commands = 0  # commands whose tick is not the one awaited (lockstep) ...
-        # ... apart from repeated answers to the re-published state of the tick just stepped (the controller
-        # answers every copy of tick 0 the sim re-publishes while it waits at the start)
-        self.repeated_commands = 0
-        self.got_first = False
-        self.wait_since = time.monotonic()
         self.last_cmd = np.zeros(self.sim.n)
         self.last_err_log = -1.0e9
 
@@ -197,16 +190,11 @@ class SimNode(Node):
         return self.pub_js.get_subscription_count() >= self.min_state_subscribers
 
     def _on_command(self, msg: JointCommand) -> None:
-        if not self.got_first and not self._subscribers_ready():
+        if not self.gate.listening(self._subscribers_ready):
             return
         if self.sync == "lockstep":
-            if msg.tick != self.sim.tick:
-                if msg.tick == 0 and self.sim.tick == 1:
-                    self.repeated_commands += 1
-                else:
-                    self.stale_commands += 1
+            if self.gate.offer_command(int(msg.tick), self.sim.tick) is not CommandVerdict.STEP:
                 return
-            self.got_first = True
 
             def step() -> None:
                 status = self.sim.step(msg.effort, msg.name)
@@ -223,8 +211,8 @@ class SimNode(Node):
                     self.last_cmd = np.zeros(self.sim.n)
             else:
                 self.last_cmd = tau
-                if not self.got_first:
-                    self.got_first = True
+                if not self.gate.started:
+                    self.gate.start()
                     self.t0 = time.monotonic()
 
     def _log_refused(self, status: CommandStatus, msg: JointCommand) -> None:
@@ -250,23 +238,23 @@ class SimNode(Node):
         if sim.tick % self.diag_every == 0:
             self._publish_diagnostics()
         self._publish_state()
-        self.wait_since = time.monotonic()
+        self.gate.stepped(time.monotonic())
         if self.duration_ticks and sim.tick >= self.duration_ticks:
             self._publish_diagnostics()
             self._event({"event": "done", "t": sim.t, "tick": sim.tick})
             raise _Stop(0)
 
     def _republish_before_first(self) -> None:
-        if not self.got_first:
+        if not self.gate.started:
             self._publish_state()
 
     def _watch_timeout(self) -> None:
-        if self.got_first and time.monotonic() - self.wait_since > self.timeout:
-            self.timeouts += 1
-            self._event({"event": "timeout", "t": self.sim.t, "tick": self.sim.tick, "count": self.timeouts})
+        if self.gate.expired(time.monotonic()):
+            n = self.gate.timeouts
+            self._event({"event": "timeout", "t": self.sim.t, "tick": self.sim.tick, "count": n})
             self.get_logger().warning(
                 f"no /joint_command for tick {self.sim.tick} within {self.timeout} s: stepping with the "
-                f"last valid command (timeouts: {self.timeouts})"
+                f"last valid command (timeouts: {n})"
             )
             self._guarded(self._step_held)
 
@@ -303,8 +291,7 @@ class SimNode(Node):
         k = sim.tick
         st = sim.state()
         gt = sim.ground_truth()
-        sec, nsec = divmod(k, 1000)
-        nsec *= 1_000_000
+        sec, nsec = tick_to_sec_nanosec(k)
 
         # the estimator's inputs first (the lockstep's critical path), then /clock and the ground truth
         js = self.m_js
@@ -356,29 +343,20 @@ class SimNode(Node):
             "tick": self.sim.tick,
             "sim_time_s": round(self.sim.t, 6),
             "sync": self.sync,
-            "timeouts": self.timeouts,
+            "timeouts": self.gate.timeouts,
             "refused_commands": c.refused_commands,
-            "stale_commands": self.stale_commands,
-            "repeated_commands": self.repeated_commands,
+            "stale_commands": self.gate.stale,
+            "repeated_commands": self.gate.repeated,
             "torque_saturations": c.saturated,
             "speed_violations": c.speed_violations,
             "late_ticks": self.late_ticks,
             "fell": self.sim.fallen,
             "fall_tick": c.fall_tick,
         }
-        st = DiagnosticStatus()
-        st.name = "sim_node: simulator"
-        st.hardware_id = "mujoco"
-        bad = self.sim.fallen or c.refused_commands or self.timeouts
-        st.level = DiagnosticStatus.WARN if bad else DiagnosticStatus.OK
-        st.message = "fell" if self.sim.fallen else ("running" if not bad else "commands refused or late")
-        st.values = [KeyValue(key=k, value=str(v).lower() if isinstance(v, bool) else str(v)) for k, v in
-                     values.items()]
-        arr = DiagnosticArray()
-        sec, nsec = divmod(self.sim.tick, 1000)
-        arr.header.stamp.sec, arr.header.stamp.nanosec = sec, nsec * 1_000_000
-        arr.status = [st]
-        self.pub_diag.publish(arr)
+        bad = self.sim.fallen or c.refused_commands or self.gate.timeouts
+        message = "fell" if self.sim.fallen else ("running" if not bad else "commands refused or late")
+        self.pub_diag.publish(diagnostic_array("sim_node: simulator", self.sim.tick, not bad, message, values,
+                                               hardware_id="mujoco"))
 
     def close(self) -> None:
         if self.recorder is not None:
@@ -397,7 +375,7 @@ def main(args: list[str] | None = None) -> None:
             print(f"sim_node: bad parameter: {e}", file=sys.stderr)
             code = 2
         else:
-            spin(node)  # lean loop (biped_sim.ros_io); BIPED_SPIN=rclpy: rclpy.spin
+            spin(node)  # lean loop (biped_ros.spin); BIPED_SPIN=rclpy: rclpy.spin
     except _Stop as s:
         code = s.code
     except (KeyboardInterrupt, ExternalShutdownException):
