@@ -16,6 +16,7 @@ from biped_core.lockstep import EstimatorGate, EstimatorStep, RepeatTick
 from biped_core.ticks import period_ticks, tick_to_seconds
 from biped_ros.diagnostics import diagnostic_array
 from biped_ros.node import CONTROL_QOS, NODE_OPTIONS, fast_publisher, fast_subscription
+from biped_ros.params import declare_config
 from biped_ros.spin import spin_node
 from biped_ros.stamps import stamp_to_tick
 from diagnostic_msgs.msg import DiagnosticArray
@@ -26,20 +27,19 @@ from sensor_msgs.msg import Imu, JointState
 from biped_mpc.controller import estimator_contact
 from biped_mpc.estimator import StateEstimator
 from biped_mpc.kinematics import BipedKinematics
-from biped_mpc.params import estimator_config
-from biped_mpc.ros_io import declare, estimate_to_msg, gait_timing_plan, ground_truth_estimate, imu_to_arrays
+from biped_mpc.params import EstimatorNodeConfig
+from biped_mpc.ros_io import estimate_to_msg, gait_timing_plan, ground_truth_estimate, imu_to_arrays
 from biped_msgs.msg import BipedState, GaitState
 
 
 class EstimatorNode(Node):
     def __init__(self) -> None:
         super().__init__("estimator_node", **NODE_OPTIONS)
-        self.cfg = estimator_config(lambda name, default, desc: declare(self, name, default, desc))
-        lockstep = declare(self, "sync", "lockstep", "lockstep | realtime") == "lockstep"
-        self.use_gt = declare(self, "use_ground_truth", False, "DEBUG ONLY: publish ground truth as estimate")
-        period = period_ticks(declare(self, "mpc_dt", 0.03, "s, MPC period"))
-        gait_wait = declare(self, "gait_wait_timeout", 0.5, "s wall, longest wait for /gait_state")
-        self.gate = EstimatorGate(period, lockstep, gait_wait, use_ground_truth=self.use_gt)
+        p = declare_config(self, EstimatorNodeConfig)
+        self.cfg = p.estimator
+        self.use_gt = p.use_ground_truth
+        self.gate = EstimatorGate(period_ticks(p.mpc_dt), p.sync == "lockstep", p.gait_wait_timeout,
+                                  use_ground_truth=self.use_gt)
         self.kin = BipedKinematics()
         self.names = self.kin.joint_names
         self.est = StateEstimator(self.cfg, self.kin)

@@ -17,26 +17,25 @@ from biped_core.lockstep import PlanGate, PlanRelease, Verdict
 from biped_core.ticks import period_ticks
 from biped_ros.diagnostics import diagnostic_array
 from biped_ros.node import CONTROL_QOS, NODE_OPTIONS, fast_publisher, fast_subscription
+from biped_ros.params import declare_config
 from biped_ros.spin import spin_node
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 
 from biped_mpc.kinematics import BipedKinematics
 from biped_mpc.lowlevel import LowLevelController
-from biped_mpc.params import lowlevel_config
-from biped_mpc.ros_io import command_msg, declare, msg_to_estimate, msgs_to_plan
+from biped_mpc.params import LowLevelNodeConfig
+from biped_mpc.ros_io import command_msg, msg_to_estimate, msgs_to_plan
 from biped_msgs.msg import BipedState, FootWrenches, GaitState, JointCommand
 
 
 class LowLevelNode(Node):
     def __init__(self) -> None:
         super().__init__("lowlevel_node", **NODE_OPTIONS)
-        self.cfg = lowlevel_config(lambda name, default, desc: declare(self, name, default, desc))
-        lockstep = declare(self, "sync", "lockstep", "lockstep | realtime") == "lockstep"
-        period = period_ticks(declare(self, "mpc_dt", 0.03, "s, MPC period"))
-        plan_wait = declare(self, "plan_wait_timeout", 0.5, "s wall, longest lockstep wait for a plan")
-        state_timeout = declare(self, "state_timeout", 0.05, "s wall, realtime: state silence -> safe mode")
-        self.gate = PlanGate(period, lockstep, plan_wait, state_timeout, time.monotonic())
+        p = declare_config(self, LowLevelNodeConfig)
+        self.cfg = p.lowlevel
+        self.gate = PlanGate(period_ticks(p.mpc_dt), p.sync == "lockstep", p.plan_wait_timeout,
+                             p.state_timeout, time.monotonic())
         self.kin = BipedKinematics()
         self.names = self.kin.joint_names
         self.ctl = LowLevelController(self.cfg, self.kin)

@@ -20,6 +20,7 @@ from biped_core.ticks import period_ticks, tick_to_seconds
 from biped_gait.gait import GAITS
 from biped_ros.diagnostics import diagnostic_array
 from biped_ros.node import CONTROL_QOS, NODE_OPTIONS, SCRIPTED_COMMAND_QOS, fast_publisher, fast_subscription
+from biped_ros.params import declare_config
 from biped_ros.spin import spin_node
 from biped_ros.stamps import raw_header_tick, stamp_to_tick
 from diagnostic_msgs.msg import DiagnosticArray
@@ -31,17 +32,17 @@ from std_msgs.msg import String
 
 from biped_mpc.command import CommandFilter, StampedCommands
 from biped_mpc.kinematics import BipedKinematics
-from biped_mpc.params import command_config, planner_config
+from biped_mpc.params import MpcNodeConfig
 from biped_mpc.planner import LocomotionPlanner
-from biped_mpc.ros_io import declare, msg_to_estimate, plan_to_msgs, solve_diagnostics_msg
+from biped_mpc.ros_io import msg_to_estimate, plan_to_msgs, solve_diagnostics_msg
 from biped_msgs.msg import BipedState, FootWrenches, GaitState, MpcDiagnostics
 
 
 class MpcNode(Node):
     def __init__(self) -> None:
         super().__init__("mpc_node", **NODE_OPTIONS)
-        self.cfg = planner_config(lambda name, default, desc: declare(self, name, default, desc))
-        self.cmd_cfg = command_config(lambda name, default, desc: declare(self, name, default, desc))
+        p = declare_config(self, MpcNodeConfig)
+        self.cfg, self.cmd_cfg = p.planner, p.command
         period = period_ticks(self.cfg.mpc.dt)
         self.planner = LocomotionPlanner(self.cfg, BipedKinematics())
         self.cmd = CommandFilter(self.cmd_cfg)
@@ -59,12 +60,8 @@ class MpcNode(Node):
         fast_subscription(self, Vector3, "/posture_cmd", self.on_posture, 10)
         fast_subscription(self, String, "/gait_cmd", self.on_gait, 10)
         self.create_timer(1.0, self.on_diag_timer)
-        scripted = bool(declare(self, "scripted_commands", False,
-                                "lockstep: wait for stamped commands covering each MPC tick"))
-        scripted_wait = float(declare(self, "scripted_wait_timeout", 0.2,
-                                      "s wall, longest wait for the stamped commands of an MPC tick"))
         self.stamped_cmd, self.stamped_posture = StampedCommands(), StampedCommands()
-        self.gate = CommandWaitGate(period, scripted, scripted_wait, self._covered)
+        self.gate = CommandWaitGate(period, p.scripted_commands, p.scripted_wait_timeout, self._covered)
         self.posture_refused = 0
         # transient local: a volatile publisher does not connect; say so instead of dropping it silently
         for msg_type, topic, callback in ((TwistStamped, "/cmd_vel_stamped", self.on_cmd_stamped),
@@ -130,10 +127,11 @@ class MpcNode(Node):
         self._set_posture(msg.x, msg.y)
 
     def _set_posture(self, roll: float, pitch: float) -> None:
-        if not (math.isfinite(roll) and math.isfinite(pitch)) or max(abs(roll), abs(pitch)) > 0.35:
+        limit = self.cmd_cfg.max_posture
+        if not (math.isfinite(roll) and math.isfinite(pitch)) or max(abs(roll), abs(pitch)) > limit:
             self.posture_refused += 1
             self.get_logger().warn(
-                f"refused posture ({roll}, {pitch}) rad: must be finite and within 0.35 rad",
+                f"refused posture ({roll}, {pitch}) rad: must be finite and within {limit} rad",
                 throttle_duration_sec=2.0)
             return
         self.posture = np.array([roll, pitch])

@@ -8,11 +8,9 @@ docs/PARAMETERS.md lists them (`biped params`). The node-level fields (sync, wai
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
-from biped_core.config import config_from_params, mpc_dt_param, nested, param, param_specs, sync_param
+from biped_core.config import mpc_dt_param, nested, param, sync_param
 from biped_core.ticks import period_ticks
 
 from biped_mpc.command import CommandConfig
@@ -74,38 +72,3 @@ class MpcNodeConfig:
 
 NODE_CONFIGS: dict[str, type] = {"estimator_node": EstimatorNodeConfig, "lowlevel_node": LowLevelNodeConfig,
                                  "mpc_node": MpcNodeConfig}
-
-# --- the getter interface of the node shells (until they use biped_ros.params.declare_config) ---
-Getter = Callable[[str, Any, str], Any]
-
-
-def _from_getter(cls: type, get: Getter) -> Any:
-    """Config `cls` with each parameter read through get(name, default, description) (no default here)."""
-    values = {s.name: get(s.name, list(s.default) if isinstance(s.default, tuple) else s.default,
-                          s.ros_description) for s in param_specs(cls)}
-    return config_from_params(cls, values)
-
-
-def planner_config(get: Getter) -> PlannerConfig:
-    """mpc_node parameters -> PlannerConfig."""
-    return _from_getter(PlannerConfig, get)
-
-
-def command_config(get: Getter) -> CommandConfig:
-    """mpc_node /cmd_vel conditioning parameters -> CommandConfig."""
-    return _from_getter(CommandConfig, get)
-
-
-def lowlevel_config(get: Getter) -> LowLevelConfig:
-    """lowlevel_node parameters -> LowLevelConfig."""
-    return _from_getter(LowLevelConfig, get)
-
-
-def estimator_config(get: Getter) -> EstimatorConfig:
-    """estimator_node parameters -> EstimatorConfig."""
-    return _from_getter(EstimatorConfig, get)
-
-
-def from_dict(values: dict[str, Any]) -> Getter:
-    """A getter over a ros__parameters dict (missing keys take the default)."""
-    return lambda name, default, _desc: values.get(name, default)

@@ -145,10 +145,3 @@ def command_msg(tick: int, names: list[str], tau: np.ndarray, mode: int, msg: Jo
     msg.effort = _f64(tau)
     msg.mode = int(mode)
     return msg
-
-
-def declare(node, name: str, default, description: str):
-    """Declare a parameter with a description and return its value."""
-    from rcl_interfaces.msg import ParameterDescriptor
-
-    return node.declare_parameter(name, default, ParameterDescriptor(description=description)).value

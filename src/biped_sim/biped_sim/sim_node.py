@@ -37,10 +37,10 @@ from biped_core.lockstep import CommandVerdict, StepGate  # noqa: E402
 from biped_core.ticks import tick_to_sec_nanosec  # noqa: E402
 from biped_ros.diagnostics import diagnostic_array  # noqa: E402
 from biped_ros.node import CONTROL_QOS, NODE_OPTIONS, fast_publisher, fast_subscription  # noqa: E402
+from biped_ros.params import declare_config  # noqa: E402
 from biped_ros.spin import spin  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
-from rcl_interfaces.msg import ParameterDescriptor  # noqa: E402
 from rclpy.executors import ExternalShutdownException  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
@@ -48,13 +48,11 @@ from sensor_msgs.msg import Imu, JointState  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
 from biped_msgs.msg import FootContacts, JointCommand  # noqa: E402
+from biped_sim.node_config import SimNodeConfig  # noqa: E402
 from biped_sim.simulator import (  # noqa: E402
     CONTACT_FORCE_N,
-    DEFAULT_FALL_HEIGHT,
-    DEFAULT_FALL_TILT_DEG,
     DT,
     CommandStatus,
-    SimConfig,
     SimulationDiverged,
     Simulator,
     pushes_from_list,
@@ -89,19 +87,19 @@ class SimNode(Node):
         # no parameter services (biped_ros.node.NODE_OPTIONS): parameters are fixed for the run
         super().__init__("sim_node", **NODE_OPTIONS)
         p = self._declare_params()
-        self.sync: str = p["sync"]
-        self.timeout: float = p["lockstep_timeout"]
-        self.duration_ticks: int = round(p["duration"] / DT)
-        self.diag_every: int = round(p["diagnostics_period"] / DT)
-        self.min_state_subscribers: int = int(p["min_state_subscribers"])
+        self.sync: str = p.sync
+        self.timeout: float = p.lockstep_timeout
+        self.duration_ticks: int = round(p.duration / DT)
+        self.diag_every: int = round(p.diagnostics_period / DT)
+        self.min_state_subscribers: int = int(p.min_state_subscribers)
 
         self.sim = Simulator(self.config)
         self.names = list(self.sim.joint_names)
         self.recorder = None
-        if p["render_video"]:
+        if p.render_video:
             from biped_sim.render import VideoRecorder
 
-            self.recorder = VideoRecorder(self.sim.model, p["render_video"], fps=p["render_fps"])
+            self.recorder = VideoRecorder(self.sim.model, p.render_video, fps=p.render_fps)
 
         qos = CONTROL_QOS
         self.pub_clock = fast_publisher(self, Clock, "/clock", qos)
@@ -142,46 +140,16 @@ class SimNode(Node):
             self.t0: float | None = None  # wall time of the first valid command (realtime)
             self.create_timer(DT, self._on_realtime_tick)
         self.get_logger().info(
-            f"sim_node: {self.sync}, terrain {p['terrain_file'] or 'flat'}, "
-            f"{len(self.config.pushes)} push(es), duration {p['duration']} s"
+            f"sim_node: {self.sync}, terrain {p.terrain_file or 'flat'}, "
+            f"{len(self.config.pushes)} push(es), duration {p.duration} s"
         )
 
     # ------------------------------------------------------------------ parameters
-    def _declare_params(self) -> dict[str, Any]:
-        spec: list[tuple[str, Any, str]] = [
-            ("sync", "lockstep", "lockstep | realtime"),
-            ("lockstep_timeout", 1.0, "s wall to wait for a tick's command, then step anyway (0 = never)"),
-            ("terrain_file", "", "terrain YAML path ('' = flat floor)"),
-            ("imu_noise_orientation", 0.0, "rad, std dev of the IMU orientation noise"),
-            ("imu_noise_gyro", 0.0, "rad/s, std dev of the gyro noise"),
-            ("imu_noise_accel", 0.0, "m/s^2, std dev of the accelerometer noise"),
-            ("seed", 0, "seed of the IMU noise"),
-            ("pushes", "", "YAML/JSON list of {t: s, force: [N, N, N] world, duration: s}, or a file"),
-            ("fall_height", DEFAULT_FALL_HEIGHT, "m, trunk height below which the robot has fallen"),
-            ("fall_tilt_deg", DEFAULT_FALL_TILT_DEG, "deg, trunk tilt beyond which the robot has fallen"),
-            ("hold_last_valid", True, "a refused command applies the last valid one (else zero torque)"),
-            ("render_video", "", "MP4 path of a headless rendering ('' = off)"),
-            ("render_fps", 30.0, "frames per second of sim time in the video"),
-            ("duration", 0.0, "s of sim time, then a 'done' event and exit 0 (0 = run forever)"),
-            ("diagnostics_period", 0.1, "s of sim time between /diagnostics messages"),
-            ("min_state_subscribers", 1, "hold at tick 0 until this many subscribers match /joint_states"),
-        ]
-        out: dict[str, Any] = {}
-        for name, default, desc in spec:
-            self.declare_parameter(name, default, ParameterDescriptor(description=desc))
-            out[name] = self.get_parameter(name).value
-        if out["sync"] not in ("lockstep", "realtime"):
-            raise ValueError(f"parameter 'sync' = {out['sync']!r}: allowed values 'lockstep', 'realtime'")
-        if not (0.0 <= out["lockstep_timeout"] <= 3600.0):
-            raise ValueError(f"parameter 'lockstep_timeout' = {out['lockstep_timeout']}: allowed [0, 3600] s")
-        if not (0.0 <= out["duration"] <= 1e6):
-            raise ValueError(f"parameter 'duration' = {out['duration']}: allowed [0, 1e6] s")
-        if not (DT <= out["diagnostics_period"] <= 10.0):
-            period = out["diagnostics_period"]
-            raise ValueError(f"parameter 'diagnostics_period' = {period}: allowed [1e-3, 10] s")
-        self.config = SimConfig.from_params(out, load_terrain(out["terrain_file"]),
-                                            pushes_from_list(_parse_pushes(out["pushes"])))
-        return out
+    def _declare_params(self) -> SimNodeConfig:
+        """sim_node's parameters (biped_sim.node_config), and the simulator's config they describe."""
+        p = declare_config(self, SimNodeConfig)
+        self.config = p.sim_config(load_terrain(p.terrain_file), pushes_from_list(_parse_pushes(p.pushes)))
+        return p
 
     # ------------------------------------------------------------------ commands and stepping
     def _subscribers_ready(self) -> bool:

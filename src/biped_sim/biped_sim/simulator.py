@@ -19,9 +19,9 @@ from __future__ import annotations
 
 import enum
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -131,23 +131,6 @@ class SimConfig:
     fall_tilt_deg: float = DEFAULT_FALL_TILT_DEG  # deg
     pushes: tuple[Push, ...] = ()
     hold_last_valid: bool = True
-
-    # sim_node's parameters (config/sim_node.yaml names) that from_params reads
-    PARAM_NAMES: ClassVar[tuple[str, ...]] = ("seed", "imu_noise_orientation", "imu_noise_gyro",
-                                              "imu_noise_accel", "fall_height", "fall_tilt_deg",
-                                              "hold_last_valid")
-
-    @classmethod
-    def from_params(cls, p: Mapping[str, Any], terrain: TerrainConfig = FLAT,
-                    pushes: tuple[Push, ...] = ()) -> SimConfig:
-        """The configuration sim_node's parameters `p` (config/sim_node.yaml's names, the defaults for absent
-        ones) describe; the terrain and pushes come parsed (sim_node reads them from files or YAML strings,
-        the plain loop from the scenario)."""
-        noise = {k: float(p.get(f"imu_noise_{k}", 0.0)) for k in ("orientation", "gyro", "accel")}
-        return cls(terrain=terrain, seed=int(p.get("seed", 0)), imu_noise=ImuNoise(**noise),
-                   fall_height=float(p.get("fall_height", DEFAULT_FALL_HEIGHT)),
-                   fall_tilt_deg=float(p.get("fall_tilt_deg", DEFAULT_FALL_TILT_DEG)),
-                   pushes=pushes, hold_last_valid=bool(p.get("hold_last_valid", True)))
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.fall_height) and 0.0 <= self.fall_height <= 1.0):

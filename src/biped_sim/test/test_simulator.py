@@ -208,25 +208,3 @@ def test_foot_contact_forces_carry_the_weight_and_vanish_in_the_air(sim):
 
     mujoco.mj_forward(sim.model, sim.data)
     assert np.all(sim.foot_contact_forces() == 0.0)
-
-
-def test_sim_config_from_params_reads_exactly_its_param_names():
-    """SimConfig.PARAM_NAMES (what the plain loop lets --set sim_node.X change) is what from_params reads."""
-    class Recording(dict):
-        def __init__(self, **kw):
-            super().__init__(**kw)
-            self.read: set[str] = set()
-
-        def get(self, key, default=None):
-            self.read.add(key)
-            return super().get(key, default)
-
-        def __getitem__(self, key):
-            self.read.add(key)
-            return super().__getitem__(key)
-
-    p = Recording(seed=3, imu_noise_gyro=0.02, fall_height=0.3, hold_last_valid=False)
-    cfg = SimConfig.from_params(p)
-    assert p.read == set(SimConfig.PARAM_NAMES)
-    assert (cfg.seed, cfg.imu_noise.gyro, cfg.imu_noise.accel, cfg.fall_height, cfg.hold_last_valid) == \
-        (3, 0.02, 0.0, 0.3, False)
