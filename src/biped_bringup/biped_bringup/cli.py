@@ -195,7 +195,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print(f"{f}: ok ({s.name}: {s.gait}, model {s.model}, {s.duration} s)")
             return 0
         if a.cmd == "report":
-            from biped_bringup.runner import report, summary_table
+            from biped_bringup.report import report, summary_table
 
             m = report(a.bag, a.out, plots=not a.no_plots)
             print(summary_table(m))
@@ -206,7 +206,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             from pathlib import Path
 
             from biped_bringup.loop_runner import parse_overrides, run_scenario_loop
-            from biped_bringup.runner import summary_table
+            from biped_bringup.report import summary_table
 
             m = run_scenario_loop(load_scenario(a.scenario), overrides=parse_overrides(a.set))
             print(summary_table(m))

@@ -1,4 +1,4 @@
-"""The paper's figures of one run, from the arrays of :class:`biped_bringup.runner.BagData` (matplotlib Agg,
+"""The paper's figures of one run, from the arrays of :class:`biped_bringup.bagdata.BagData` (matplotlib Agg,
 PNG). No rclpy.
 
 Figures written by :func:`write_plots` into ``out_dir``:
@@ -24,7 +24,7 @@ import numpy as np  # noqa: E402
 from biped_bringup.metrics import TORQUE_LIMIT_NM, centred_window_mean, euler_zyx  # noqa: E402
 
 if TYPE_CHECKING:
-    from biped_bringup.runner import BagData
+    from biped_bringup.bagdata import BagData
 
 
 def _save(fig: plt.Figure, path: Path) -> Path:
