@@ -37,6 +37,7 @@ setup(
     entry_points={
         "console_scripts": [
             "recorder_node = biped_bringup.recorder_node:main",
+            "bench_probe_node = biped_bringup.bench_probe_node:main",
             "biped = biped_bringup.cli:main",
         ],
     },

@@ -3,8 +3,9 @@
   biped run SCENARIO.yaml --out DIR [--sync lockstep|realtime] [--video] [--no-plots]
   biped report BAG --out DIR [--no-plots]
   biped validate SCENARIO.yaml...
-  biped bench ...      -> biped_mpc.bench:main(argv)
-  biped launch ...     -> biped_bringup.launcher:launch_main(argv)
+  biped bench graph ... -> biped_bringup.bench_graph:main(argv, RosRunClient())
+  biped bench mpc ...   -> biped_mpc.bench:main(argv)
+  biped launch ...      -> biped_bringup.launcher:launch_main(argv)
 
 This file is a shell: the only ROS code is :class:`RosRunClient`, the client that publishes a scenario's
 command profile on /cmd_vel_stamped (geometry_msgs/TwistStamped) and its posture on /posture_cmd_stamped
@@ -171,13 +172,18 @@ def _parser() -> argparse.ArgumentParser:
                          "--set mpc_node.attitude_int_limit=0.1")
     v = sub.add_parser("validate", help="check scenario files")
     v.add_argument("scenarios", nargs="+")
-    sub.add_parser("bench", help="benchmarks (biped_mpc.bench)", add_help=False)
+    sub.add_parser("bench", help="benchmarks: mpc (biped_mpc.bench), graph (biped_bringup.bench_graph)",
+                   add_help=False)
     sub.add_parser("launch", help="start nodes with the launcher", add_help=False)
     return p
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:2] == ["bench", "graph"]:
+        from biped_bringup.bench_graph import main as bench_graph
+
+        return bench_graph(argv[2:], RosRunClient())
     if argv and argv[0] in ("bench", "launch"):
         bench = argv[0] == "bench"
         mod, fn = ("biped_mpc.bench", "main") if bench else ("biped_bringup.launcher", "launch_main")

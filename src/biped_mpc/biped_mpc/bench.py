@@ -1,4 +1,5 @@
-"""Benchmarks: `biped bench mpc` (QP solvers on QPs recorded from a real walk) and `biped bench graph`.
+"""`biped bench mpc`: QP solvers on QPs recorded from a real walk (`biped bench graph` is
+biped_bringup.bench_graph: it runs the node graph).
 
 bench mpc
     Records N MPC updates (default 10,000) from the plain loop (BipedController + the MuJoCo simulator core)
@@ -15,16 +16,6 @@ bench mpc
     Each solver's max_dev is its largest deviation over all problems and all horizon inputs from the
     reference (Clarabel, tolerances 1e-10), unscaled: N for forces, N m for moments; max_dev_u0 the same on
     the first step's inputs only (the wrench the robot applies). OpenBLAS is limited to one thread first.
-bench graph
-    Starts the real node graph in lockstep with the launcher (sim_node, estimator_node, mpc_node,
-    lowlevel_node as `biped run` builds them, without the recorder) on a scenario (default walk_0p5.yaml,
-    duration --seconds) plus a probe process (rclpy, started as `python -c PROBE_SOURCE`, so this module
-    stays ROS-free). The probe subscribes raw to /joint_states and /joint_command and notes, per tick k (from
-    the header stamp, which both carry = k ms), the wall time (time.monotonic) at which it received the
-    state k and the command answering it. Per-hop latency = t(command k) - t(state k): sim publishes ->
-    estimator -> (mpc on every 30th tick) -> lowlevel -> command, as seen by one observer. RTF = sim seconds
-    / wall seconds between the first state after --warmup s of sim time and the last state (start-up and
-    discovery excluded). Latencies are split into MPC ticks (k % 30 == 0) and the others.
 """
 
 from __future__ import annotations
@@ -252,7 +243,7 @@ def print_table(res: dict) -> None:
 
 
 def mpc_main(argv: Sequence[str]) -> int:
-    p = argparse.ArgumentParser(prog="biped bench mpc", description=__doc__.split("bench graph")[0],
+    p = argparse.ArgumentParser(prog="biped bench mpc", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--n", type=int, default=10000, help="number of MPC updates to record (default 10000)")
     p.add_argument("--json", help="write the results to this JSON file")
@@ -301,135 +292,6 @@ def mpc_main(argv: Sequence[str]) -> int:
     return 0
 
 
-PROBE_SOURCE = r"""
-import json, signal, struct, sys, time
-import rclpy
-from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy
-from sensor_msgs.msg import JointState
-from biped_msgs.msg import JointCommand
-out, wall_limit = sys.argv[1], float(sys.argv[2])
-rclpy.init()
-node = Node("bench_probe")
-qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
-st, cm = {}, {}
-def tick_of(raw):
-    sec, nsec = struct.unpack_from("<iI", raw, 4)
-    return int(round(sec * 1000 + nsec * 1e-6))
-def on_state(raw):
-    k = tick_of(raw)
-    if k not in st:
-        st[k] = time.monotonic()
-def on_cmd(raw):
-    k = tick_of(raw)
-    if k not in cm:
-        cm[k] = time.monotonic()
-node.create_subscription(JointState, "/joint_states", on_state, qos, raw=True)
-node.create_subscription(JointCommand, "/joint_command", on_cmd, qos, raw=True)
-stop = []
-signal.signal(signal.SIGTERM, lambda *a: stop.append(1))
-signal.signal(signal.SIGINT, lambda *a: stop.append(1))
-t0 = time.monotonic()
-while not stop and time.monotonic() - t0 < wall_limit:  # until the launcher stops it (the sim finished)
-    rclpy.spin_once(node, timeout_sec=0.1)
-with open(out, "w") as fh:
-    json.dump({"state": st, "command": cm}, fh)
-node.destroy_node()
-rclpy.try_shutdown()
-"""
-
-
-def graph_stats(state: dict, command: dict, warmup_s: float, mpc_period: int = 30) -> dict:
-    """RTF and per-hop latency from the probe's {tick: wall time} maps (see the module docstring)."""
-    ts = {int(k): v for k, v in state.items()}
-    tc = {int(k): v for k, v in command.items()}
-    ticks = sorted(k for k in ts if k >= warmup_s * 1000)
-    if len(ticks) < 2:
-        raise RuntimeError(f"too few joint states after the warm-up ({len(ticks)})")
-    k0, k1 = ticks[0], ticks[-1]
-    rtf = (k1 - k0) * 1e-3 / (ts[k1] - ts[k0])
-    lat = {k: (tc[k] - ts[k]) * 1e3 for k in ticks if k in tc and tc[k] >= ts[k]}
-    all_ms = list(lat.values())
-    mpc = [v for k, v in lat.items() if k % mpc_period == 0]
-    other = [v for k, v in lat.items() if k % mpc_period != 0]
-    out = {"rtf": round(rtf, 4), "sim_seconds_measured": round((k1 - k0) * 1e-3, 3),
-           "wall_seconds_measured": round(ts[k1] - ts[k0], 3), "ticks_measured": len(ticks),
-           "ticks_without_command": len(ticks) - len(lat),
-           "hop_latency": stats(all_ms) if all_ms else None,
-           "hop_latency_mpc_ticks": stats(mpc) if mpc else None,
-           "hop_latency_other_ticks": stats(other) if other else None}
-    return out
-
-
-def graph_main(argv: Sequence[str]) -> int:
-    import dataclasses
-    import tempfile
-    from pathlib import Path
-
-    from biped_bringup.launcher import Launcher, NodeSpec
-    from biped_bringup.runner import build_specs
-    from biped_bringup.scenario import load_scenario
-
-    p = argparse.ArgumentParser(prog="biped bench graph", description=__doc__.split("bench graph")[-1],
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    here = Path(__file__).resolve()
-    default_sc = None
-    for base in [Path.cwd(), *here.parents]:
-        cand = base / "src" / "biped_bringup" / "scenarios" / "walk_0p5.yaml"
-        if cand.exists():
-            default_sc = cand
-            break
-    p.add_argument("--scenario", default=str(default_sc) if default_sc else None,
-                   help="scenario YAML (default src/biped_bringup/scenarios/walk_0p5.yaml)")
-    p.add_argument("--seconds", type=float, default=10.0, help="simulated seconds (the scenario's duration)")
-    p.add_argument("--warmup", type=float, default=1.0, help="simulated seconds excluded at the start")
-    p.add_argument("--json", help="write the results to this JSON file")
-    p.add_argument("--out", help="launcher log directory (default: a temporary directory)")
-    a = p.parse_args(argv)
-    if not a.scenario:
-        p.error("--scenario is required (walk_0p5.yaml not found)")
-    if a.seconds <= a.warmup:
-        p.error("--seconds must exceed --warmup")
-    sc = dataclasses.replace(load_scenario(a.scenario), duration=a.seconds)
-    out = Path(a.out or tempfile.mkdtemp(prefix="bench_graph_"))
-    out.mkdir(parents=True, exist_ok=True)
-    _, graph = build_specs(sc, out, "lockstep", False)
-    probe_json = out / "probe.json"
-    probe = NodeSpec("biped_mpc", "bench_probe", cmd=(sys.executable, "-c", PROBE_SOURCE, str(probe_json),
-                                                      str(60.0 + 20.0 * a.seconds)), label="bench_probe")
-    specs = [probe, *graph]  # the probe first: it must see tick 0 onwards
-    print(f"bench graph: {sc.name} for {a.seconds} s of sim time in lockstep; logs in {out}", flush=True)
-    t0 = time.monotonic()
-    with Launcher(specs, out_dir=out / "logs") as la:
-        code = la.wait(timeout=120.0 + 20.0 * a.seconds)
-    # the probe writes its file on SIGTERM; give it a moment if the launcher stopped it
-    for _ in range(50):
-        if probe_json.exists():
-            break
-        time.sleep(0.1)
-    if not probe_json.exists():
-        print(f"bench graph: the probe wrote nothing (launcher exit {code}); logs in {out}", file=sys.stderr)
-        return 1
-    data = json.loads(probe_json.read_text())
-    res = graph_stats(data["state"], data["command"], a.warmup)
-    res.update(scenario=sc.name, seconds=a.seconds, warmup_s=a.warmup, launcher_exit=code,
-               wall_total_s=round(time.monotonic() - t0, 1), machine=machine_info(),
-               command="biped bench graph " + " ".join(argv))
-    h, hm, ho = res["hop_latency"], res["hop_latency_mpc_ticks"], res["hop_latency_other_ticks"]
-    print(f"RTF {res['rtf']:.3f} over {res['sim_seconds_measured']:.1f} s of sim time "
-          f"({res['wall_seconds_measured']:.1f} s wall, after {a.warmup} s warm-up)")
-    for name, s in (("all ticks", h), ("MPC ticks", hm), ("other ticks", ho)):
-        if s:
-            print(f"hop latency state->command, {name:11s}: p50 {s['p50_ms']:.3f} ms  "
-                  f"p99 {s['p99_ms']:.3f} ms"
-                  f"  max {s['max_ms']:.3f} ms  (n {s['n']})")
-    if a.json:
-        with open(a.json, "w") as fh:
-            json.dump(res, fh, indent=2)
-        print(f"wrote {a.json}")
-    return 0 if code == 0 else 1
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] == "bench":
@@ -439,8 +301,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0 if argv else 2
     if argv[0] == "mpc":
         return mpc_main(argv[1:])
-    if argv[0] == "graph":
-        return graph_main(argv[1:])
+    if argv[0] == "graph":  # it starts the node graph: the biped command (biped_bringup) runs it
+        print("biped bench graph: run it as `biped bench graph` (biped_bringup.bench_graph)", file=sys.stderr)
+        return 2
     print(f"biped bench: unknown benchmark {argv[0]!r} (mpc | graph)", file=sys.stderr)
     return 2
 

@@ -1,0 +1,83 @@
+"""bench_probe_node: the observer of `biped bench graph` (bench_graph.py).
+
+Subscribes raw (no deserialization) to /joint_states and /joint_command and notes, per tick k (from the
+header stamp, which both carry = k ms), the wall time (time.monotonic, s) at which it first received the
+state of tick k and the command answering it. On shutdown (SIGINT/SIGTERM from the launcher, or after
+``wall_limit`` s) it writes ``{"state": {k: t}, "command": {k: t}}`` to ``out_json``.
+
+Parameters: out_json (string, path of the JSON file to write; required), wall_limit (double, s wall: the
+longest it runs, a guard against a launcher that never stops it).
+"""
+
+from __future__ import annotations
+
+import json
+import struct
+import time
+from pathlib import Path
+
+import rclpy
+from biped_core.ticks import sec_nanosec_to_tick
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+
+from biped_msgs.msg import JointCommand
+
+NODE_NAME = "bench_probe"
+_STAMP = struct.Struct("<iI")  # int32 sec, uint32 nanosec after the 4-byte CDR encapsulation header
+
+
+def raw_tick(data: bytes) -> int:
+    """Tick of a serialized little-endian CDR message that starts with std_msgs/Header."""
+    return sec_nanosec_to_tick(*_STAMP.unpack_from(data, 4))
+
+
+class BenchProbeNode(Node):
+    """First-arrival wall times of each tick's state and command (module docstring)."""
+
+    def __init__(self) -> None:
+        super().__init__(NODE_NAME)
+        self.out_json = str(self.declare_parameter(
+            "out_json", "", ParameterDescriptor(description="JSON file written on shutdown")).value)
+        self.wall_limit = float(self.declare_parameter(
+            "wall_limit", 600.0, ParameterDescriptor(description="s wall, longest run")).value)
+        if not self.out_json:
+            raise ValueError("bench_probe_node: parameter out_json is required")
+        if not self.wall_limit > 0:
+            raise ValueError(f"bench_probe_node: wall_limit must be > 0 s, got {self.wall_limit}")
+        self.state: dict[int, float] = {}
+        self.command: dict[int, float] = {}
+        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+        self.create_subscription(JointState, "/joint_states", self.on_state, qos, raw=True)
+        self.create_subscription(JointCommand, "/joint_command", self.on_command, qos, raw=True)
+
+    def on_state(self, data: bytes) -> None:
+        self.state.setdefault(raw_tick(data), time.monotonic())
+
+    def on_command(self, data: bytes) -> None:
+        self.command.setdefault(raw_tick(data), time.monotonic())
+
+    def write(self) -> None:
+        Path(self.out_json).write_text(json.dumps({"state": self.state, "command": self.command}))
+
+
+def main() -> None:
+    rclpy.init()
+    node = BenchProbeNode()
+    t_end = time.monotonic() + node.wall_limit
+    try:
+        while rclpy.ok() and time.monotonic() < t_end:  # until the launcher stops it (the sim finished)
+            rclpy.spin_once(node, timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.write()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,32 @@
+"""bench_graph's figures from the probe's maps, and the probe's tick from a serialized message's stamp.
+
+Functional only: no wall-time assertion.
+"""
+
+import pytest
+
+from biped_bringup import bench_graph
+
+
+def test_graph_stats_from_probe_maps():
+    # 1 kHz states received every 2 ms of wall time (RTF 0.5), each answered 0.3 ms later; MPC ticks 2.3 ms
+    state = {str(k): 10.0 + 0.002 * k for k in range(0, 3000)}
+    command = {str(k): v + (0.0023 if k % 30 == 0 else 0.0003) for k, v in
+               ((int(k), v) for k, v in state.items())}
+    out = bench_graph.graph_stats(state, command, warmup_s=1.0)
+    assert out["rtf"] == pytest.approx(0.5)
+    assert out["hop_latency_other_ticks"]["p50_ms"] == pytest.approx(0.3)
+    assert out["hop_latency_mpc_ticks"]["p50_ms"] == pytest.approx(2.3)
+    assert out["ticks_measured"] == 2000
+
+
+def test_probe_reads_the_tick_from_the_raw_header_stamp():
+    pytest.importorskip("rclpy")
+    from biped_bringup.bench_probe_node import raw_tick
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+
+    js = JointState()
+    js.header.stamp.sec, js.header.stamp.nanosec = 2, 345_000_000
+    js.name = ["a"]
+    assert raw_tick(serialize_message(js)) == 2345
