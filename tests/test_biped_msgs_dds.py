@@ -75,8 +75,8 @@ def test_message_imports() -> None:
     assert JointCommand.MODE_SAFE_DAMPING == 1
 
 
-def test_foot_wrenches_cross_dds_between_processes() -> None:
-    env = dict(os.environ, ROS_DOMAIN_ID=str(60 + os.getpid() % 40))
+def test_foot_wrenches_cross_dds_between_processes(ros_domain: str) -> None:
+    env = dict(os.environ)  # ROS_DOMAIN_ID: the test's own (conftest ros_domain)
     pub = subprocess.Popen([sys.executable, "-c", PUBLISHER], env=env)
     try:
         out = subprocess.run(

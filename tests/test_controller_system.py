@@ -1,5 +1,6 @@
 """System tests of the controller graph (sim_node, estimator_node, mpc_node, lowlevel_node, recorder_node as
-separate processes, lockstep, each test on a ROS_DOMAIN_ID of its own), judged from ground truth and the bag.
+separate processes, lockstep, on a ROS_DOMAIN_ID of this module's own; conftest.py's graph_run and
+runner.GraphSession start them), judged from ground truth and the bag.
 
 - stand 3 s then walk 3 s at 0.3 m/s (tests/scenarios/stand3_walk3.yaml): the scenario format has no gait
   schedule, so the run starts in gait ``stand`` (double support) and this file's helper process publishes
@@ -37,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from installed import BIPED, ROOT, requires_install
+from installed import ROOT, requires_install
 
 SCENARIOS = ROOT / "tests/scenarios"
 pytestmark = requires_install()
@@ -47,18 +48,15 @@ BAD_CMDS = [(math.nan, 0.0, 0.0), (math.inf, 0.0, 0.0), (0.0, -math.inf, 0.0), (
             (math.nan, math.nan, math.nan)]
 
 
-def _domain(offset: int) -> str:
-    return str(100 + (os.getpid() * 7 + offset) % 100)
-
-
 def _tick(m) -> int:
     return m.header.stamp.sec * 1000 + m.header.stamp.nanosec // 1_000_000
 
 
-def _start_helper(tmp: Path, env: dict, *args: str) -> tuple[subprocess.Popen, Path]:
+def _start_helper(tmp: Path, *args: str) -> tuple[subprocess.Popen, Path]:
+    """The helper process (helper_main), on the ROS_DOMAIN_ID of os.environ (ros_domain_module)."""
     out = tmp / "helper.json"
     log = open(tmp / "helper.log", "w")
-    p = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "helper", str(out), *args], env=env,
+    p = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "helper", str(out), *args],
                          stdout=log, stderr=subprocess.STDOUT)
     return p, out
 
@@ -73,19 +71,18 @@ def _stop(p: subprocess.Popen) -> None:
             p.wait()
 
 
-def biped_run(tmp: Path, scenario: Path, domain: str, *helper_args: str) -> tuple[Path, dict, dict]:
-    """`biped run` with the helper on the same domain; returns (run dir, metrics, what the helper did)."""
-    env = dict(os.environ, ROS_DOMAIN_ID=domain)
-    helper, helper_out = _start_helper(tmp, env, *helper_args)
+def biped_run(graph_run, tmp: Path, scenario: Path, *helper_args: str) -> tuple[Path, dict, dict]:
+    """`biped run` (conftest's graph_run) with the helper on the same domain; returns (run dir, metrics,
+    what the helper did)."""
+    helper, helper_out = _start_helper(tmp, *helper_args)
     try:
-        p = subprocess.run([str(BIPED), "run", str(scenario), "--out", str(tmp / "r"), "--no-plots"], env=env,
-                           capture_output=True, text=True, timeout=400)
-        assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+        r = graph_run(scenario, tmp / "r")
+        assert r.code == 0, r.output[-3000:]
         helper.wait(timeout=30)  # it leaves on the sim's "done" event
     finally:
         _stop(helper)
     assert helper_out.exists(), (tmp / "helper.log").read_text()
-    return tmp / "r", json.loads((tmp / "r/metrics.json").read_text()), json.loads(helper_out.read_text())
+    return r.out, r.metrics, json.loads(helper_out.read_text())
 
 
 def last_diagnostics(bag: dict) -> dict[str, list[tuple[int, str, dict[str, str]]]]:
@@ -110,11 +107,11 @@ def assert_finite_outputs(bag: dict) -> None:
 
 
 # ---------------------------------------------------------------------------------------------------------
-def test_stand_then_walk_0p3(tmp_path: Path) -> None:
+def test_stand_then_walk_0p3(tmp_path: Path, graph_run) -> None:
     from biped_bringup.bagio import read_bag
     from biped_bringup.metrics import rotation_matrices
 
-    run, m, helper = biped_run(tmp_path, SCENARIOS / "stand3_walk3.yaml", _domain(0),
+    run, m, helper = biped_run(graph_run, tmp_path, SCENARIOS / "stand3_walk3.yaml",
                                "--gait", "2.75", "2.9", "walk")
     assert helper["gait_sent"], helper
     assert (m["fell"], m["estimator"], m["gait"]) == (False, "kf", "stand"), m
@@ -146,11 +143,11 @@ def test_stand_then_walk_0p3(tmp_path: Path) -> None:
     assert_finite_outputs(bag)
 
 
-def test_bad_cmd_vel_refused(tmp_path: Path) -> None:
+def test_bad_cmd_vel_refused(tmp_path: Path, graph_run) -> None:
     from biped_bringup.bagio import read_bag
 
     times = ["0.6", "0.8", "1.0", "1.2", "1.4"]
-    run, m, helper = biped_run(tmp_path, SCENARIOS / "stand_2s.yaml", _domain(1), "--bad-cmd", *times,
+    run, m, helper = biped_run(graph_run, tmp_path, SCENARIOS / "stand_2s.yaml", "--bad-cmd", *times,
                                "--future-stamped", "0.7")
     sent = helper["bad_sent"]
     assert len(sent) == len(BAD_CMDS), helper
@@ -179,62 +176,44 @@ def test_bad_cmd_vel_refused(tmp_path: Path) -> None:
     assert np.abs(xy - xy[0]).max() < 0.05  # it stayed where it stood
 
 
-def test_lowlevel_watchdog_when_mpc_dies(tmp_path: Path) -> None:
+def test_lowlevel_watchdog_when_mpc_dies(tmp_path: Path, ros_domain_module: str) -> None:
     from biped_bringup.bagio import read_bag
-    from biped_bringup.launcher import Launcher
-    from biped_bringup.runner import build_specs
+    from biped_bringup.cli import RosRunClient
+    from biped_bringup.runner import scenario_session
     from biped_bringup.scenario import load_scenario
 
     scen = dataclasses.replace(load_scenario(SCENARIOS / "stand_2s.yaml"), duration=3.0)  # an upper bound
     out = tmp_path / "r"
-    logs = out / "logs"
-    logs.mkdir(parents=True)
-    rec_specs, graph = build_specs(scen, out, "lockstep", False)
-    domain = _domain(2)
+    out.mkdir()
     # shorter lockstep waits once the MPC is gone (the watchdog under test is the plan age, not these waits):
     # the estimator waits for the missing /gait_state on EVERY tick, so with its default 0.5 s the graph
     # would crawl at ~2 ticks/s wall; the sim's own lockstep timeout (1 s) stays above the sum of both waits
-    # and no stamped commands: the helper below is not the runner's command client
-    waits = {"estimator_node": {"gait_wait_timeout": 0.05}, "lowlevel_node": {"plan_wait_timeout": 0.1},
-             "mpc_node": {"scripted_commands": False}}
-    rec_specs, graph = ([dataclasses.replace(s, env={**s.env, "ROS_DOMAIN_ID": domain},
-                                             overrides={**s.overrides, **waits.get(s.name, {})})
-                         for s in specs] for specs in (rec_specs, graph))
-    env = dict(os.environ, ROS_DOMAIN_ID=domain)
-    quiet = lambda s: None  # noqa: E731
-    launchers: list[Launcher] = []
+    waits = {"estimator_node": {"gait_wait_timeout": 0.05}, "lowlevel_node": {"plan_wait_timeout": 0.1}}
     kill_at, safe_ticks = 0.5, 40
-    helper, _ = _start_helper(tmp_path, env, "--exit-at", str(kill_at))
+    helper, _ = _start_helper(tmp_path, "--exit-at", str(kill_at))
     watcher = None
-    try:
-        # the order biped run uses: recorder, controller (idle until state arrives), then the sim, which
-        # holds at tick 0 until the estimator and the recorder match /joint_states; the controller's
-        # publishers have been up for seconds by then, so the recorder sees them from tick 0 as well
-        launchers.append(Launcher(rec_specs, out_dir=logs, echo=quiet).start())
-        time.sleep(3.0)
-        ctrl = Launcher(graph[1:], out_dir=logs, echo=quiet).start()
-        launchers.append(ctrl)
-        time.sleep(3.0)
-        sim = Launcher(graph[:1], out_dir=logs, echo=quiet).start()
-        launchers.append(sim)
-        helper.wait(timeout=120)  # sim time reached kill_at
-        mpc = next(r for r in ctrl.running if r.spec.name == "mpc_node")
-        os.killpg(mpc.proc.pid, signal.SIGKILL)
-        mpc.proc.wait(timeout=10)
-        (tmp_path / "helper.json").rename(tmp_path / "helper_kill.json")
-        watcher, _ = _start_helper(tmp_path, env, "--until-safe", str(safe_ticks), "--timeout", "120")
-        log = (tmp_path / "helper.log").read_text
-        assert watcher.wait(timeout=150) == 0, f"no safe-mode commands: {log()}"
-        assert sim.running[0].proc.poll() is None, "sim_node stopped early"
-        for r in ctrl.running:
-            if r.spec.name != "mpc_node":
-                assert r.proc.poll() is None, f"{r.spec.name} died"
-    finally:
-        for p in (helper, watcher):
-            if p is not None:
-                _stop(p)
-        for la in reversed(launchers):  # sim, controller, then the recorder closes the bag
-            la.stop()
+    # the order biped run uses (runner.GraphSession): recorder, client, controller, then the sim; left
+    # with `with`: sim, controller, then the recorder closes the bag
+    with scenario_session(scen, out, RosRunClient(), echo=lambda s: None, overrides=waits) as session:
+        try:
+            session.start(scen)
+            ctrl, sim = session.controller, session.sim
+            helper.wait(timeout=120)  # sim time reached kill_at
+            mpc = next(r for r in ctrl.running if r.spec.name == "mpc_node")
+            os.killpg(mpc.proc.pid, signal.SIGKILL)
+            mpc.proc.wait(timeout=10)
+            (tmp_path / "helper.json").rename(tmp_path / "helper_kill.json")
+            watcher, _ = _start_helper(tmp_path, "--until-safe", str(safe_ticks), "--timeout", "120")
+            log = (tmp_path / "helper.log").read_text
+            assert watcher.wait(timeout=150) == 0, f"no safe-mode commands: {log()}"
+            assert sim.running[0].proc.poll() is None, "sim_node stopped early"
+            for r in ctrl.running:
+                if r.spec.name != "mpc_node":
+                    assert r.proc.poll() is None, f"{r.spec.name} died"
+        finally:
+            for p in (helper, watcher):
+                if p is not None:
+                    _stop(p)
     bag = read_bag(out / "bag", topics=["/joint_command", "/joint_states", "/foot_wrenches", "/diagnostics"])
     cmds = {}
     for _, c in bag["/joint_command"]:

@@ -11,7 +11,6 @@ Needs the workspace environment (``make test`` sources scripts/env.sh).
 from __future__ import annotations
 
 import os
-import random
 import signal
 import subprocess
 import sys
@@ -26,7 +25,7 @@ from installed import requires_install
 ROOT = Path(__file__).resolve().parents[1]
 SIM = ROOT / "ros2_ws/install/biped_sim/lib/biped_sim/sim_node"
 
-pytestmark = requires_install(SIM)
+pytestmark = [requires_install(SIM), pytest.mark.usefixtures("ros_domain")]
 
 # A launcher driven through the API: sim_node, a second sim_node "sim_b", and (with 'stubborn') a process that
 # ignores SIGINT and SIGTERM and has a child in its group.
@@ -85,7 +84,7 @@ def out(tmp_path):
 
 
 def env() -> dict[str, str]:
-    return dict(os.environ, ROS_DOMAIN_ID=str(random.randint(100, 199)))
+    return dict(os.environ)  # ROS_DOMAIN_ID: the test's own (conftest ros_domain)
 
 
 def test_cli_ctrl_c_leaves_no_process(out):

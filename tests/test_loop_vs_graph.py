@@ -1,11 +1,11 @@
 """System test: the same cores give the same trajectory in a plain loop and in the node graph.
 
 1. ``biped run tests/scenarios/<scenario>.yaml`` (the real multi-process graph in lockstep, own
-   ROS_DOMAIN_ID) records /joint_states, /state_estimate, /foot_wrenches and /joint_command in the bag;
-   walking (not standing) so the estimator's contact timing from /gait_state matters. Two scenarios:
-   walk_in_place_1p5 (a constant zero command) and walk_ramp_turn_1p5 (command and posture change), which
-   holds only because the runner's commands are stamped and mpc_node waits for those of each MPC tick
-   (/cmd_vel_stamped, /posture_cmd_stamped).
+   ROS_DOMAIN_ID; conftest.py's ``graph_run``) records /joint_states, /state_estimate, /foot_wrenches and
+   /joint_command in the bag; walking (not standing) so the estimator's contact timing from /gait_state
+   matters. Two scenarios: walk_in_place_1p5 (a constant zero command) and walk_ramp_turn_1p5 (command and
+   posture change), which holds only because the runner's commands are stamped and mpc_node waits for those
+   of each MPC tick (/cmd_vel_stamped, /posture_cmd_stamped).
 2. ``biped_bringup.loop_runner.run_scenario_loop`` (what ``biped loop`` and the sweeps run): the simulator
    and controller cores in a plain loop, configured from the same parameter files
    (src/biped_bringup/config/*.yaml), with its observer comparing each tick with the bag.
@@ -23,13 +23,11 @@ Skipped ONLY when the executables are not installed (make setup not run). ~25 s 
 from __future__ import annotations
 
 import json
-import os
-import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
-from installed import BIPED, ROOT, requires_install
+from installed import ROOT, requires_install
 
 SCENARIOS = ["walk_in_place_1p5", "walk_ramp_turn_1p5"]
 pytestmark = requires_install()
@@ -56,21 +54,18 @@ def first_by_tick(msgs, key, value) -> dict[int, np.ndarray]:
 
 
 @pytest.fixture(scope="module", params=SCENARIOS)
-def graph_run(request: pytest.FixtureRequest,
-              tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, dict, Path]:
+def graph_bag(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory,
+              graph_run) -> tuple[dict, dict, Path]:
     from biped_bringup.bagio import read_bag
 
     scenario = ROOT / "tests/scenarios" / f"{request.param}.yaml"
-    out = tmp_path_factory.mktemp("loop_vs_graph") / "r"
-    env = dict(os.environ, ROS_DOMAIN_ID=str(90 + os.getpid() % 9))
-    p = subprocess.run([str(BIPED), "run", str(scenario), "--out", str(out), "--no-plots"], env=env,
-                       capture_output=True, text=True, timeout=400)
-    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
-    return read_bag(out / "bag", topics=TOPICS), json.loads((out / "metrics.json").read_text()), scenario
+    r = graph_run(scenario, tmp_path_factory.mktemp("loop_vs_graph") / "r")
+    assert r.code == 0, r.output[-3000:]
+    return read_bag(r.out / "bag", topics=TOPICS), r.metrics, scenario
 
 
-def test_lockstep_held(graph_run: tuple[dict, dict, Path]) -> None:
-    bag, metrics, _ = graph_run
+def test_lockstep_held(graph_bag: tuple[dict, dict, Path]) -> None:
+    bag, metrics, _ = graph_bag
     assert metrics["fell"] is False
     events = [json.loads(m.data) for _, m in bag["/sim/events"]]
     assert not [e for e in events if e.get("event") == "timeout"], f"sim lockstep timeouts: {events}"
@@ -85,11 +80,11 @@ def test_lockstep_held(graph_run: tuple[dict, dict, Path]) -> None:
     assert sim["timeouts"] == "0" and sim["refused_commands"] == "0" and sim["stale_commands"] == "0", sim
 
 
-def test_plain_loop_matches_graph_tick_by_tick(graph_run: tuple[dict, dict, Path]) -> None:
+def test_plain_loop_matches_graph_tick_by_tick(graph_bag: tuple[dict, dict, Path]) -> None:
     from biped_bringup.loop_runner import run_scenario_loop
     from biped_bringup.scenario import load_scenario
 
-    bag, _, scenario = graph_run
+    bag, _, scenario = graph_bag
     scen = load_scenario(scenario)
     n = round(scen.duration * 1000)
     js_q = first_by_tick(bag["/joint_states"], _tick, lambda m: m.position)

@@ -81,7 +81,7 @@ PERIOD = {"/clock": 0.005, "/joint_states": 0.005, "/state_estimate": 0.010, "/c
 
 
 def _env() -> dict[str, str]:
-    return dict(os.environ, ROS_DOMAIN_ID=str(100 + os.getpid() % 100), PYTHONUNBUFFERED="1")
+    return dict(os.environ, PYTHONUNBUFFERED="1")  # ROS_DOMAIN_ID: the test's own (conftest ros_domain)
 
 
 def _start_recorder(bag: Path, env: dict[str, str], segment_seconds: float) -> subprocess.Popen:
@@ -104,7 +104,7 @@ def _stop(p: subprocess.Popen, sig: int = signal.SIGINT, timeout: float = 20.0) 
     return out or ""
 
 
-pytestmark = requires_install(RECORDER)
+pytestmark = [requires_install(RECORDER), pytest.mark.usefixtures("ros_domain")]
 
 
 def _publish(duration: float, env: dict[str, str]) -> int:

@@ -1,4 +1,5 @@
-"""System test: a short real `biped run` (the whole node graph, lockstep), then `biped report` on its bag.
+"""System test: a short real `biped run` (the whole node graph, lockstep; the shared ``graph_run`` fixture of
+conftest.py), then `biped report` on its bag.
 
 - the run exits 0 and writes metrics.json, bag/, plots/*.png;
 - the bag reads back with rosbags with every required topic at its expected rate in simulated time;
@@ -12,7 +13,6 @@ Takes ~30 s of wall time on a loaded 2-core machine (1 s of sim time at a real-t
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 from pathlib import Path
 
@@ -32,16 +32,14 @@ STAMPED = ("/cmd_vel_stamped", "/posture_cmd_stamped")  # the runner's commands:
 
 
 @pytest.fixture(scope="module")
-def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def run_dir(tmp_path_factory: pytest.TempPathFactory, graph_run) -> Path:
     out = tmp_path_factory.mktemp("run")
     scen = out / "stand_short.yaml"
     scen.write_text("name: stand_short\nduration: 1.0\ngait: stand\nmodel: 3\ncommands:\n  - {t: 0.0}\n")
-    env = dict(os.environ, ROS_DOMAIN_ID=str(150 + os.getpid() % 80))
-    p = subprocess.run([str(BIPED), "run", str(scen), "--out", str(out / "r"), "--video"], env=env,
-                       capture_output=True, text=True, timeout=600)
-    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
-    assert "real-time factor" in p.stdout  # progress was shown
-    return out / "r"
+    r = graph_run(scen, out / "r", video=True, plots=True, timeout_s=600.0)
+    assert r.code == 0, r.output[-3000:]
+    assert "real-time factor" in r.output  # progress was shown
+    return r.out
 
 
 def test_run_writes_everything(run_dir: Path) -> None:

@@ -1,5 +1,5 @@
-"""System tests of sim_node: the install-space executable with a responder process, on a ROS_DOMAIN_ID of
-their own (random in 100-199).
+"""System tests of sim_node: the install-space executable with a responder process, each test on a
+ROS_DOMAIN_ID of its own (conftest.py's ros_domain).
 
 - zero torque: /joint_states at 1 kHz of sim time (stamps 1 ms apart, none missing), the robot falls, the fall
   is reported on /sim/events and in /diagnostics, "done" at ``duration`` and exit code 0;
@@ -13,11 +13,11 @@ from __future__ import annotations
 
 import json
 import os
-import random
 import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from installed import requires_install
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -25,12 +25,12 @@ SIM = ROOT / "ros2_ws/install/biped_sim/lib/biped_sim/sim_node"
 RESPONDER = ROOT / "tests/sim_responder.py"
 PARAMS = ROOT / "src/biped_bringup/config/sim_node.yaml"
 
-pytestmark = requires_install(SIM)
+pytestmark = [requires_install(SIM), pytest.mark.usefixtures("ros_domain")]
 
 
 def run_sim(tmp_path: Path, mode: str, duration: float, tag: str, *params: str) -> dict:
     """Start sim_node (params file + overrides) and the responder; return what the responder recorded."""
-    env = dict(os.environ, ROS_DOMAIN_ID=str(random.randint(100, 199)))
+    env = dict(os.environ)  # ROS_DOMAIN_ID: the test's own (conftest ros_domain)
     out = tmp_path / f"{tag}.json"
     sim_log = open(tmp_path / f"{tag}.sim.log", "w")
     resp = subprocess.Popen(
@@ -132,7 +132,7 @@ def test_lockstep_timeout_counted_and_sim_steps_on(tmp_path):
 def test_bad_terrain_file_refused_at_start(tmp_path):
     bad = tmp_path / "t.yaml"
     bad.write_text("type: stairs\nstairs:\n  steps:\n    - {length: -0.3, height: 0.05}\n")
-    env = dict(os.environ, ROS_DOMAIN_ID=str(random.randint(100, 199)))
+    env = dict(os.environ)  # ROS_DOMAIN_ID: the test's own (conftest ros_domain)
     p = subprocess.run(
         [str(SIM), "--ros-args", "-p", f"terrain_file:={bad}"],
         env=env,
