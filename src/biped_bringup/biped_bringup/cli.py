@@ -3,8 +3,10 @@
   biped run SCENARIO.yaml --out DIR [--sync lockstep|realtime] [--video] [--no-plots]
   biped report BAG --out DIR [--no-plots]
   biped validate SCENARIO.yaml...
-  biped bench ...      -> biped_mpc.bench:main(argv) (bench mpc: biped_bringup.qp_recording:bench_mpc_main)
-  biped launch ...     -> biped_bringup.launcher:launch_main(argv)
+  biped bench graph ... -> biped_bringup.bench_graph:main(argv, RosRunClient())
+  biped bench mpc ...   -> biped_bringup.qp_recording:bench_mpc_main(argv) (records from the plain
+                           loop, then biped_mpc.bench replays)
+  biped launch ...      -> biped_bringup.launcher:launch_main(argv)
 
 This file is a shell: the only ROS code is :class:`RosRunClient`, the client that publishes a scenario's
 command profile on /cmd_vel_stamped (geometry_msgs/TwistStamped) and its posture on /posture_cmd_stamped
@@ -173,13 +175,18 @@ def _parser() -> argparse.ArgumentParser:
                     help="print the state, estimate, MPC status and torque every TICKS ticks (1 ms)")
     v = sub.add_parser("validate", help="check scenario files")
     v.add_argument("scenarios", nargs="+")
-    sub.add_parser("bench", help="benchmarks (biped_mpc.bench)", add_help=False)
+    sub.add_parser("bench", help="benchmarks: mpc (biped_mpc.bench), graph (biped_bringup.bench_graph)",
+                   add_help=False)
     sub.add_parser("launch", help="start nodes with the launcher", add_help=False)
     return p
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:2] == ["bench", "graph"]:
+        from biped_bringup.bench_graph import main as bench_graph
+
+        return bench_graph(argv[2:], RosRunClient())
     if argv and argv[0] in ("bench", "launch"):
         bench = argv[0] == "bench"
         mod, fn = ("biped_mpc.bench", "main") if bench else ("biped_bringup.launcher", "launch_main")
@@ -199,7 +206,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print(f"{f}: ok ({s.name}: {s.gait}, model {s.model}, {s.duration} s)")
             return 0
         if a.cmd == "report":
-            from biped_bringup.runner import report, summary_table
+            from biped_bringup.report import report, summary_table
 
             m = report(a.bag, a.out, plots=not a.no_plots)
             print(summary_table(m))
@@ -210,7 +217,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             from pathlib import Path
 
             from biped_bringup.loop_runner import parse_overrides, run_scenario_loop, trace_observer
-            from biped_bringup.runner import summary_table
+            from biped_bringup.report import summary_table
 
             trace = trace_observer(a.trace_every) if a.trace_every is not None else None
             m = run_scenario_loop(load_scenario(a.scenario), overrides=parse_overrides(a.set), observer=trace)

@@ -10,9 +10,10 @@ from biped_sim.node_config import PLAIN_LOOP_PARAMS, SimNodeConfig
 from biped_sim.simulator import SimConfig
 
 CHANGED = {"sync": "realtime", "lockstep_timeout": 2.0, "terrain_file": "x.yaml",
-           "imu_noise_orientation": 0.01, "imu_noise_gyro": 0.02, "imu_noise_accel": 0.03, "seed": 3, "pushes": "[]", "fall_height": 0.3,
-           "fall_tilt_deg": 45.0, "hold_last_valid": False, "render_video": "v.mp4", "render_fps": 25.0,
-           "duration": 4.0, "diagnostics_period": 0.2, "min_state_subscribers": 2}
+           "imu_noise_orientation": 0.01, "imu_noise_gyro": 0.02, "imu_noise_accel": 0.03, "seed": 3,
+           "pushes": "[]", "fall_height": 0.3, "fall_tilt_deg": 45.0, "hold_last_valid": False,
+           "render_video": "v.mp4", "render_fps": 25.0, "duration": 4.0, "diagnostics_period": 0.2,
+           "min_state_subscribers": 2}
 
 
 def test_the_simulator_uses_exactly_the_plain_loop_params_and_the_seed() -> None:
