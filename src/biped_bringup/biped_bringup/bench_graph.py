@@ -22,11 +22,26 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from biped_core.config import param
 from biped_mpc.bench import machine_info, stats
 
 from biped_bringup.launcher import NodeSpec
 from biped_bringup.runner import GraphSession, RunClient, build_specs
 from biped_bringup.scenario import load_scenario
+
+
+@dataclasses.dataclass(frozen=True)
+class ProbeConfig:
+    """bench_probe_node's parameters."""
+
+    out_json: str = param("", "", "JSON file of the first-arrival wall times, written on shutdown (required)")
+    wall_limit: float = param(600.0, "s wall", "longest run, a guard against a launcher that never stops it")
+
+    def __post_init__(self) -> None:
+        if not self.out_json:
+            raise ValueError("bench_probe_node: parameter out_json is required")
+        if not self.wall_limit > 0:
+            raise ValueError(f"bench_probe_node: wall_limit must be > 0 s, got {self.wall_limit}")
 
 
 def graph_stats(state: dict, command: dict, warmup_s: float, mpc_period: int = 30) -> dict:

@@ -5,8 +5,7 @@ header stamp, which both carry = k ms), the wall time (time.monotonic, s) at whi
 state of tick k and the command answering it. On shutdown (SIGINT/SIGTERM from the launcher, or after
 ``wall_limit`` s) it writes ``{"state": {k: t}, "command": {k: t}}`` to ``out_json``.
 
-Parameters: out_json (string, path of the JSON file to write; required), wall_limit (double, s wall: the
-longest it runs, a guard against a launcher that never stops it).
+Parameters: biped_bringup.bench_graph.ProbeConfig (out_json, required; wall_limit).
 """
 
 from __future__ import annotations
@@ -18,12 +17,13 @@ from pathlib import Path
 
 import rclpy
 from biped_core.ticks import sec_nanosec_to_tick
-from rcl_interfaces.msg import ParameterDescriptor
+from biped_ros.params import declare_config
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
+from biped_bringup.bench_graph import ProbeConfig
 from biped_msgs.msg import JointCommand
 
 NODE_NAME = "bench_probe"
@@ -40,14 +40,8 @@ class BenchProbeNode(Node):
 
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
-        self.out_json = str(self.declare_parameter(
-            "out_json", "", ParameterDescriptor(description="JSON file written on shutdown")).value)
-        self.wall_limit = float(self.declare_parameter(
-            "wall_limit", 600.0, ParameterDescriptor(description="s wall, longest run")).value)
-        if not self.out_json:
-            raise ValueError("bench_probe_node: parameter out_json is required")
-        if not self.wall_limit > 0:
-            raise ValueError(f"bench_probe_node: wall_limit must be > 0 s, got {self.wall_limit}")
+        p = declare_config(self, ProbeConfig)
+        self.out_json, self.wall_limit = p.out_json, p.wall_limit
         self.state: dict[int, float] = {}
         self.command: dict[int, float] = {}
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)

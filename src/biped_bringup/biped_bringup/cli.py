@@ -173,12 +173,45 @@ def _parser() -> argparse.ArgumentParser:
                          "--set mpc_node.attitude_int_limit=0.1")
     lp.add_argument("--trace-every", type=int, metavar="TICKS",
                     help="print the state, estimate, MPC status and torque every TICKS ticks (1 ms)")
+    pp = sub.add_parser("params", help="every node parameter: value from the params files, default, unit")
+    pp.add_argument("nodes", nargs="*", help="node names (default: all)")
+    pp.add_argument("--markdown", action="store_true", help="print docs/PARAMETERS.md (all nodes, defaults)")
+    pp.add_argument("--check", action="store_true",
+                    help="check the params files (unknown keys, restated defaults, ...): exit 1 on a problem")
     v = sub.add_parser("validate", help="check scenario files")
     v.add_argument("scenarios", nargs="+")
     sub.add_parser("bench", help="benchmarks: mpc (biped_mpc.bench), graph (biped_bringup.bench_graph)",
                    add_help=False)
     sub.add_parser("launch", help="start nodes with the launcher", add_help=False)
     return p
+
+
+def _params(nodes: list[str], markdown: bool, check: bool) -> int:
+    """`biped params`: the parameters each node runs with (params files over defaults)."""
+    from biped_core.config import config_to_params, param_specs
+
+    from biped_bringup import config_files as cf
+
+    if markdown:
+        print(cf.parameters_markdown(), end="")
+        return 0
+    if check:
+        problems = cf.check_params_files()
+        print("\n".join(problems) if problems else f"{cf.config_dir()}: ok")
+        return 1 if problems else 0
+    classes = cf.node_config_classes()
+    unknown = sorted(set(nodes) - set(classes))
+    if unknown:
+        raise ValueError(f"no node named {unknown} ({', '.join(classes)})")
+    for node in nodes or list(classes):
+        values = config_to_params(cf.node_config(node))
+        print(f"{node}  ({', '.join(str(p) for p in cf.params_files(node))})")
+        for s in param_specs(classes[node]):
+            default = list(s.default) if isinstance(s.default, tuple) else s.default
+            mark = "" if values[s.name] == default else f"   (default {default!r})"
+            unit = f" [{s.unit}]" if s.unit else ""
+            print(f"  {s.name} = {values[s.name]!r}{unit}{mark}\n      {s.description}")
+    return 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -200,6 +233,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(f(argv[1:]) or 0)
     a = _parser().parse_args(argv)
     try:
+        if a.cmd == "params":
+            return _params(a.nodes, a.markdown, a.check)
         if a.cmd == "validate":
             for f in a.scenarios:
                 s = load_scenario(f)

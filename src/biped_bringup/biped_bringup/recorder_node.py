@@ -3,16 +3,10 @@
 Thin shell: parameters -> raw (serialized CDR) subscriptions -> ``bagio.StampedRecorder``. Timestamps are
 simulated time: the message's header stamp where it has one, otherwise the latest /clock.
 
-Parameters:
-  bag_path (string): output folder (must not exist or be empty); '' = ./bag_<wall time>.
-  topics (string[]): topics to record, each 'name' (type from the graph table in bagio.GRAPH_TOPICS, or
-      discovered on the graph) or 'name:pkg/msg/Type'; default every topic of the graph.
-  segment_seconds (double): s of sim time per MCAP segment (> 0).
-  segment_wall_seconds (double): also roll the segment every this many wall seconds (> 0), so a SIGKILL loses
-      at most this much wall time of recording even when the sim runs slower than real time.
-  custom_data (string): JSON object of strings stored in the bag's metadata custom_data (e.g. the scenario).
-  reliable (bool): reliable subscriptions (default; the graph's publishers are reliable) or best effort.
-  depth (int): subscription queue depth.
+Parameters: biped_bringup.bagio.RecorderConfig (docs/PARAMETERS.md). A topic is 'name' (its type from the
+graph table bagio.GRAPH_TOPICS, or discovered on the graph) or 'name:pkg/msg/Type'; segment_wall_seconds also
+rolls the segment on wall time, so a SIGKILL loses at most that much wall time of recording even when the sim
+runs slower than real time.
 
 SIGINT / SIGTERM: the recorder first drains what is still queued (it keeps taking messages until none came
 for DRAIN_QUIET_S, at most DRAIN_MAX_S: a recorder behind the graph at the end of a run would otherwise lose
@@ -29,7 +23,7 @@ import signal
 import time
 
 import rclpy
-from rcl_interfaces.msg import ParameterDescriptor
+from biped_ros.params import declare_config
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -37,6 +31,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from biped_bringup.bagio import (
     GRAPH_TOPICS,
     TRANSIENT_LOCAL_TOPICS,
+    RecorderConfig,
     SegmentedBagWriter,
     StampedRecorder,
     normalize_type,
@@ -51,31 +46,18 @@ def _msg_class(msgtype: str):
 class RecorderNode(Node):
     def __init__(self) -> None:
         super().__init__("recorder_node")
-        d = ParameterDescriptor
-        self.declare_parameter("bag_path", "", d(description="output bag folder ('' = ./bag_<wall time>)"))
-        self.declare_parameter("topics", list(GRAPH_TOPICS),
-                               d(description="topics: 'name' or 'name:pkg/msg/Type'"))
-        self.declare_parameter("segment_seconds", 2.0, d(description="s of sim time per MCAP segment"))
-        self.declare_parameter("segment_wall_seconds", 2.0, d(description="wall s per MCAP segment at most"))
-        self.declare_parameter("custom_data", "", d(description="JSON object for metadata custom_data"))
-        self.declare_parameter("reliable", True, d(description="reliable (true) or best-effort subs"))
-        self.declare_parameter("depth", 20000, d(description="queue depth (20 s at 1 kHz)"))
-        names = ("bag_path", "topics", "segment_seconds", "segment_wall_seconds", "custom_data", "reliable",
-                 "depth")
-        p = {k: self.get_parameter(k).value for k in names}
-        if not p["segment_seconds"] > 0 or not p["segment_wall_seconds"] > 0 or p["depth"] < 1:
-            raise ValueError("recorder_node: segment_seconds, segment_wall_seconds > 0, depth >= 1 needed")
-        custom = json.loads(p["custom_data"]) if p["custom_data"] else {}
+        p = declare_config(self, RecorderConfig)  # biped_bringup.bagio; checked there
+        custom = json.loads(p.custom_data) if p.custom_data else {}
         if not isinstance(custom, dict):
             raise ValueError("recorder_node: custom_data must be a JSON object")
-        path = p["bag_path"] or time.strftime("bag_%Y%m%d_%H%M%S")
-        self.writer = SegmentedBagWriter(path, segment_seconds=p["segment_seconds"],
+        path = p.bag_path or time.strftime("bag_%Y%m%d_%H%M%S")
+        self.writer = SegmentedBagWriter(path, segment_seconds=p.segment_seconds,
                                          custom_data={str(k): str(v) for k, v in custom.items()}).open()
         self.rec = StampedRecorder(self.writer)
-        self.qos = QoSProfile(depth=p["depth"], reliability=ReliabilityPolicy.RELIABLE if p["reliable"]
+        self.qos = QoSProfile(depth=p.depth, reliability=ReliabilityPolicy.RELIABLE if p.reliable
                               else ReliabilityPolicy.BEST_EFFORT)
         self.wanted: dict[str, str | None] = {}
-        for entry in p["topics"]:
+        for entry in p.topics:
             name, _, typ = entry.partition(":")
             self.wanted[name] = typ or GRAPH_TOPICS.get(name)
         self.subs: dict[str, object] = {}
@@ -88,7 +70,7 @@ class RecorderNode(Node):
                 _msg_class(GRAPH_TOPICS["/clock"]), "/clock", self._on_clock, self.qos, raw=True)
         self._subscribe_known()
         self.create_timer(0.5, self._subscribe_known)  # topics whose type is discovered later
-        self.create_timer(p["segment_wall_seconds"], self._roll)
+        self.create_timer(p.segment_wall_seconds, self._roll)
         self.get_logger().info(f"recording {sorted(self.wanted)} to {self.writer.path}")
 
     def _on_clock(self, data: bytes) -> None:

@@ -107,3 +107,23 @@ def test_parameters_doc_is_up_to_date() -> None:
     doc = Path(__file__).resolve().parents[3] / "docs" / "PARAMETERS.md"
     assert doc.read_text() == parameters_markdown(), \
         "out of date: run biped params --markdown > docs/PARAMETERS.md"
+
+
+def test_no_node_declares_a_parameter_by_hand() -> None:
+    """Every ROS parameter is declared by biped_ros.params.declare_config from a config dataclass, so no
+    default, unit or description is written a second time in a node (checked with ast)."""
+    import ast
+
+    src = Path(__file__).resolve().parents[3] / "src"
+    allowed = src / "biped_ros" / "biped_ros" / "params.py"
+    found, nodes = [], []
+    for path in sorted(src.glob("*/*/*.py")):
+        tree = ast.parse(path.read_text())
+        calls = [n for n in ast.walk(tree) if isinstance(n, ast.Call) and isinstance(n.func, ast.Attribute)]
+        if path.name.endswith("_node.py"):
+            nodes.append(path.name)
+            assert "declare_config(self, " in path.read_text(), f"{path.name} does not use declare_config"
+        found += [f"{path.relative_to(src)}:{c.lineno}" for c in calls
+                  if c.func.attr in ("declare_parameter", "declare_parameters") and path != allowed]
+    assert len(nodes) >= 6, nodes  # the scan found the node shells
+    assert found == []

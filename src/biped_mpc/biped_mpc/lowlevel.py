@@ -32,10 +32,10 @@ from biped_mpc.state import BodyEstimate, Plan
 
 @dataclass(frozen=True)
 class LowLevelConfig:
-    """lowlevel_node's controller (eq. 22-27)."""
+    """lowlevel_node's controller (eq. (26)-(31))."""
 
     kp_swing: tuple[float, float, float] = param((1000.0, 1000.0, 1000.0), "N/m",
-                                                 "swing foot PD stiffness, world x y z (eq. 25)")
+                                                 "swing foot PD stiffness, world x y z (eq. (30))")
     kd_swing: tuple[float, float, float] = param((25.0, 25.0, 25.0), "N s/m", "swing foot PD damping, x y z")
     kp_foot_rot: float = param(15.0, "N m/rad", "swing foot pitch and yaw stiffness")
     kd_foot_rot: float = param(0.5, "N m s/rad", "swing foot pitch and yaw damping")
