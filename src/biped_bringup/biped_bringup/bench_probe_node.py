@@ -11,13 +11,12 @@ Parameters: biped_bringup.bench_graph.ProbeConfig (out_json, required; wall_limi
 from __future__ import annotations
 
 import json
-import struct
 import time
 from pathlib import Path
 
 import rclpy
-from biped_core.ticks import sec_nanosec_to_tick
 from biped_ros.params import declare_config
+from biped_ros.stamps import raw_header_tick
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -27,12 +26,6 @@ from biped_bringup.bench_graph import ProbeConfig
 from biped_msgs.msg import JointCommand
 
 NODE_NAME = "bench_probe"
-_STAMP = struct.Struct("<iI")  # int32 sec, uint32 nanosec after the 4-byte CDR encapsulation header
-
-
-def raw_tick(data: bytes) -> int:
-    """Tick of a serialized little-endian CDR message that starts with std_msgs/Header."""
-    return sec_nanosec_to_tick(*_STAMP.unpack_from(data, 4))
 
 
 class BenchProbeNode(Node):
@@ -49,10 +42,10 @@ class BenchProbeNode(Node):
         self.create_subscription(JointCommand, "/joint_command", self.on_command, qos, raw=True)
 
     def on_state(self, data: bytes) -> None:
-        self.state.setdefault(raw_tick(data), time.monotonic())
+        self.state.setdefault(raw_header_tick(data), time.monotonic())
 
     def on_command(self, data: bytes) -> None:
-        self.command.setdefault(raw_tick(data), time.monotonic())
+        self.command.setdefault(raw_header_tick(data), time.monotonic())
 
     def write(self) -> None:
         Path(self.out_json).write_text(json.dumps({"state": self.state, "command": self.command}))

@@ -41,7 +41,8 @@ class RosRunClient:
 
     def start(self, scenario: Scenario) -> None:
         import rclpy
-        from biped_mpc.ros_io import tick_to_stamp
+        from biped_core.ticks import seconds_to_tick, tick_to_seconds
+        from biped_ros.stamps import tick_to_stamp
         from geometry_msgs.msg import TwistStamped, Vector3Stamped
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -67,7 +68,7 @@ class RosRunClient:
                 last = until_ms // CMD_STEP_MS * CMD_STEP_MS
                 self._next_cmd_ms = max(first, last + CMD_STEP_MS)
             for tick in range(first, last + 1, CMD_STEP_MS):  # the profile, ahead of the clock
-                ts = tick * 1e-3  # the same float as the plain loop's t = k * 1e-3
+                ts = tick_to_seconds(tick)  # the same float as the plain loop's t
                 vx, vy, wz = scenario.command_at(ts)
                 tick_to_stamp(tick, twist.header.stamp)
                 twist.twist.linear.x, twist.twist.linear.y, twist.twist.angular.z = vx, vy, wz
@@ -80,7 +81,7 @@ class RosRunClient:
             t = msg.clock.sec + 1e-9 * msg.clock.nanosec
             with self._lock:
                 self._t = t
-            publish_until(round(t * 1000) + CMD_LEAD_MS)
+            publish_until(seconds_to_tick(t) + CMD_LEAD_MS)
 
         publish_until(CMD_START_MS)  # before any /clock: kept (transient local) for the MPC node
 

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 import yaml
 from biped_core.config import param_specs
+from biped_core.ticks import seconds_to_tick, tick_to_seconds
 from biped_mpc.command import CommandConfig, CommandFilter
 from biped_mpc.controller import BipedController, ControllerConfig
 from biped_mpc.state import quat_to_rot, rot_to_rpy
@@ -132,7 +133,7 @@ class PlainLoop:
     @property
     def t(self) -> float:
         """s of sim time of the current tick."""
-        return self.tick * 1e-3
+        return tick_to_seconds(self.tick)
 
     @property
     def mpc_tick(self) -> bool:
@@ -194,7 +195,7 @@ def run_scenario_loop(scenario: Scenario, config_dir: Path | None = None,
     fall; returns metrics.json's dict."""
     loop = PlainLoop(scenario, overrides, config_dir)
     sim, ctl = loop.sim, loop.controller
-    n = int(round(scenario.duration * 1000))
+    n = seconds_to_tick(scenario.duration)
     t_arr = np.zeros(n)
     pos, quat, vel, omega = (np.zeros((n, 3)), np.zeros((n, 4)), np.zeros((n, 3)), np.zeros((n, 3)))
     cmd_arr, est_vel = np.zeros((n, 3)), np.zeros((n, 3))

@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any, Protocol
 
 import yaml
+from biped_core.ticks import seconds_to_tick
 
 from biped_bringup.config_files import node_config, params_files
 from biped_bringup.launcher import Launcher, NodeSpec
@@ -66,7 +67,7 @@ def build_specs(scenario: Scenario, out: Path, sync: str,
                 video: bool) -> tuple[list[NodeSpec], list[NodeSpec]]:
     """(recorder specs, graph specs) for the launcher."""
     mpc_dt = node_config("mpc_node").planner.mpc.dt
-    if round(mpc_dt * 1000) % CMD_STEP_MS:  # every MPC tick must have its own stamped sample
+    if seconds_to_tick(mpc_dt) % CMD_STEP_MS:  # every MPC tick must have its own stamped sample
         raise ValueError(f"mpc_dt {mpc_dt} s is not a multiple of the command step {CMD_STEP_MS} ms")
     terrain_file = ""
     if scenario.terrain:

@@ -18,15 +18,3 @@ def test_graph_stats_from_probe_maps():
     assert out["hop_latency_other_ticks"]["p50_ms"] == pytest.approx(0.3)
     assert out["hop_latency_mpc_ticks"]["p50_ms"] == pytest.approx(2.3)
     assert out["ticks_measured"] == 2000
-
-
-def test_probe_reads_the_tick_from_the_raw_header_stamp():
-    pytest.importorskip("rclpy")
-    from biped_bringup.bench_probe_node import raw_tick
-    from rclpy.serialization import serialize_message
-    from sensor_msgs.msg import JointState
-
-    js = JointState()
-    js.header.stamp.sec, js.header.stamp.nanosec = 2, 345_000_000
-    js.name = ["a"]
-    assert raw_tick(serialize_message(js)) == 2345

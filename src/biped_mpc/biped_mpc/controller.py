@@ -14,7 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from biped_core.ticks import period_ticks
+from biped_core.ticks import period_ticks, tick_to_seconds
 
 from biped_mpc.estimator import EstimatorConfig, StateEstimator
 from biped_mpc.kinematics import BipedKinematics
@@ -82,7 +82,7 @@ class BipedController:
         self.n_period = cfg.mpc_period_ticks
 
     def estimate_state(self, tick: int, q, dq, imu_quat, gyro, accel, ground_truth=None) -> BodyEstimate:
-        contact = estimator_contact(self.plan, tick * 1e-3)
+        contact = estimator_contact(self.plan, tick_to_seconds(tick))
         est = self.estimator.update(tick, q, dq, imu_quat, gyro, accel, contact)
         if self.cfg.use_ground_truth and ground_truth is not None:
             pos, quat, lin_vel, ang_vel_world = ground_truth
@@ -95,7 +95,7 @@ class BipedController:
         """(10,) torques answering the sensor data of tick `tick`."""
         est = self.estimate_state(tick, q, dq, imu_quat, gyro, accel, ground_truth)
         if tick % self.n_period == 0:
-            self.plan = self.planner.update(tick * 1e-3, est, np.asarray(cmd, float),
+            self.plan = self.planner.update(tick_to_seconds(tick), est, np.asarray(cmd, float),
                                             np.asarray(posture, float))
         self.torque = self.lowlevel.step(est, self.plan)
         return self.torque

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from biped_core.config import nested, param
+from biped_core.ticks import tick_to_seconds
 from biped_gait.swing import SwingConfig, swing_acceleration, swing_config_for_gait, swing_trajectory
 from biped_sim.robot_model import robot_constants
 
@@ -93,7 +94,7 @@ class LowLevelController:
             self.safe_ticks += 1
             return self.safe_torques(est.dq)
         self.mode = self.MODE_NORMAL
-        t = est.tick * 1e-3
+        t = tick_to_seconds(est.tick)
         legs = self.kin.update(est.position, est.quat, est.q, est.linear_velocity, est.angular_velocity,
                                est.dq)
         swinging = plan.in_swing(t)

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 from biped_core.ticks import tick_to_seconds
-from biped_ros.stamps import tick_to_stamp  # also imported from here by biped_bringup.cli
+from biped_ros.stamps import tick_to_stamp
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Imu
 
