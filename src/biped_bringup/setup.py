@@ -38,6 +38,7 @@ setup(
         "console_scripts": [
             "recorder_node = biped_bringup.recorder_node:main",
             "bench_probe_node = biped_bringup.bench_probe_node:main",
+            "relay_node = biped_bringup.relay_node:main",
             "biped = biped_bringup.cli:main",
         ],
     },

@@ -1,14 +1,24 @@
-"""`biped bench graph`: real-time factor and per-hop latency of the node graph in lockstep. No rclpy here.
+"""`biped bench graph`: real-time factor, per-hop latency and CPU per tick of the node graph in lockstep,
+against the DDS floor measured in the same run. No rclpy here.
 
-Runs a :class:`runner.GraphSession` as ``biped run`` builds it (sim_node, estimator_node, mpc_node,
-lowlevel_node, with the run client publishing the scenario's stamped commands) on a scenario (default
-walk_0p5.yaml, duration --seconds), with the probe node (bench_probe_node.py) in the recorder's place: it
-starts first and is the second subscriber the sim waits for. The probe notes, per tick k, the wall time
+1. The floor (skip with --floor-ticks 0): a bare relay chain of three rclpy processes (relay_node.py: sim ->
+   "estimator" -> "low level" -> sim, a JointState and two float arrays per tick, reliable depth 10,
+   rclpy's executor, no work at all) runs --floor-ticks round trips; its ticks per wall second / 1000 is the
+   floor RTF, the most a lockstep graph of Python nodes can reach here.
+2. The graph: a :class:`runner.GraphSession` as ``biped run`` builds it (recorder, sim_node, estimator_node,
+   mpc_node, lowlevel_node, with the run client publishing the scenario's stamped commands; --no-recorder
+   leaves the recorder out) on a scenario (default walk_0p5.yaml, duration --seconds), plus the probe node
+   (bench_probe_node.py), started first with the recorder. The probe notes, per tick k, the wall time
 (time.monotonic) at which it received the state k and the command answering it. Per-hop latency =
 t(command k) - t(state k): sim publishes -> estimator -> (mpc on every 30th tick) -> lowlevel -> command, as
 seen by one observer. RTF = sim seconds / wall seconds between the first state after --warmup s of sim time
 and the last state (start-up and discovery excluded). Latencies are split into MPC ticks (k % 30 == 0) and
 the others.
+
+CPU per tick: every 0.2 s of wall time the benchmark reads the CPU time (user + system, all threads, all
+processes of the node's process group, /proc/<pid>/stat) of every node it started, and divides the CPU spent
+between the first and the last measured state by the ticks in between. Both phases are printed, and the
+graph's RTF as a fraction of the floor's.
 """
 
 from __future__ import annotations
@@ -16,18 +26,83 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
 import sys
 import tempfile
+import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from biped_core.config import param
 from biped_mpc.bench import machine_info, stats
 
-from biped_bringup.launcher import NodeSpec
+from biped_bringup.launcher import Launcher, NodeSpec
 from biped_bringup.runner import GraphSession, RunClient, build_specs
 from biped_bringup.scenario import load_scenario
+
+CLOCK_TICKS = os.sysconf("SC_CLK_TCK")  # /proc/<pid>/stat time unit (1/s)
+
+
+@dataclasses.dataclass(frozen=True)
+class RelayConfig:
+    """relay_node's parameters (the floor of `biped bench graph`)."""
+
+    role: str = param("source", "", "link of the chain", choices=("source", "state", "command"))
+    ticks: int = param(3000, "ticks", "round trips the source runs before it writes out_json and exits")
+    out_json: str = param("", "", "source: JSON file of the measured round trips")
+
+
+def process_group_cpu_s(pgid: int) -> float:
+    """CPU time (s, user + system, all threads) of the live processes of process group `pgid`."""
+    total = 0
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except (OSError, IndexError):
+            continue  # the process ended meanwhile
+        if int(fields[2]) == pgid:  # fields after the name: state ppid pgrp ... utime(11) stime(12)
+            total += int(fields[11]) + int(fields[12])
+    return total / CLOCK_TICKS
+
+
+class CpuSampler:
+    """Samples the CPU time of named process groups every `period` s in a thread: `samples` is a list of
+    (time.monotonic, {name: cpu s})."""
+
+    def __init__(self, groups: Callable[[], dict[str, int]], period: float = 0.2) -> None:
+        self.groups, self.period = groups, period
+        self.samples: list[tuple[float, dict[str, float]]] = []
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            now = time.monotonic()
+            self.samples.append((now, {n: process_group_cpu_s(g) for n, g in self.groups().items()}))
+            self._stop.wait(self.period)
+
+    def __enter__(self) -> CpuSampler:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join()
+
+
+def cpu_per_tick_ms(samples: Sequence[tuple[float, dict[str, float]]], t0: float, t1: float,
+                    ticks: int) -> dict[str, float]:
+    """Per process: CPU ms per tick between wall times t0 and t1 (s, monotonic) over `ticks` ticks, from the
+    samples nearest inside that span; the key "total" sums them."""
+    inside = [s for s in samples if t0 <= s[0] <= t1]
+    if len(inside) < 2 or ticks < 1:
+        return {}
+    (a_t, a), (b_t, b) = inside[0], inside[-1]
+    span_ticks = ticks * (b_t - a_t) / (t1 - t0)  # ticks in the sampled span (uniform rate)
+    out = {n: round((b[n] - a.get(n, 0.0)) * 1e3 / span_ticks, 3) for n in b if n in a}
+    out["total"] = round(sum(out.values()), 3)
+    return out
 
 
 @dataclasses.dataclass(frozen=True)
@@ -66,6 +141,40 @@ def graph_stats(state: dict, command: dict, warmup_s: float, mpc_period: int = 3
     return out
 
 
+def _groups(launchers: Sequence[Launcher | None]) -> dict[str, int]:
+    return {r.spec.name: r.pgid for la in launchers if la is not None for r in la.running}
+
+
+def run_floor(ticks: int, out: Path) -> dict:
+    """The bare relay chain (module docstring, 1.) for `ticks` round trips: its RTF and CPU per tick."""
+    result = out / "relay.json"
+    specs = [NodeSpec("biped_bringup", "relay_node", node_name="relay_node", label=f"relay_{role}",
+                      overrides={"role": role, "ticks": ticks, "out_json": str(result.resolve())},
+                      on_exit="stop" if role == "source" else "fail")
+             for role in ("state", "command", "source")]
+    launcher = Launcher(specs, out_dir=out / "relay_logs")
+    with CpuSampler(lambda: _groups([launcher])) as cpu:
+        try:
+            launcher.start()
+            code = launcher.wait(timeout=60.0 + ticks * 0.02)
+        finally:
+            launcher.stop()
+    if not result.exists():
+        raise RuntimeError(f"the relay chain did not finish (exit {code}); logs in {out / 'relay_logs'}")
+    r = json.loads(result.read_text())
+    return {"rtf": round(r["ticks"] / r["wall_s"] / 1000.0, 4), "ticks": r["ticks"],
+            "wall_s": round(r["wall_s"], 3),
+            "cpu_ms_per_tick": cpu_per_tick_ms(cpu.samples, r["t0"], r["t1"], r["ticks"])}
+
+
+def _cpu_line(cpu: dict[str, float]) -> str:
+    """'total 2.9 ms (sim_node 0.8, ...)' from cpu_per_tick_ms's dict."""
+    if not cpu:
+        return "n/a (too short to sample)"
+    parts = ", ".join(f"{n} {v:.2f}" for n, v in cpu.items() if n != "total")
+    return f"total {cpu['total']:.2f} ms ({parts})"
+
+
 def _default_scenario() -> Path | None:
     here = Path(__file__).resolve()
     for base in [Path.cwd(), *here.parents]:
@@ -86,6 +195,9 @@ def main(argv: Sequence[str], client: RunClient) -> int:
     p.add_argument("--warmup", type=float, default=1.0, help="simulated seconds excluded at the start")
     p.add_argument("--json", help="write the results to this JSON file")
     p.add_argument("--out", help="launcher log directory (default: a temporary directory)")
+    p.add_argument("--floor-ticks", type=int, default=3000,
+                   help="round trips of the bare relay chain measured first (0: skip the floor)")
+    p.add_argument("--no-recorder", action="store_true", help="leave the recorder out of the graph")
     a = p.parse_args(argv)
     if not a.scenario:
         p.error("--scenario is required (walk_0p5.yaml not found)")
@@ -94,26 +206,48 @@ def main(argv: Sequence[str], client: RunClient) -> int:
     sc = dataclasses.replace(load_scenario(a.scenario), duration=a.seconds)
     out = Path(a.out or tempfile.mkdtemp(prefix="bench_graph_"))
     out.mkdir(parents=True, exist_ok=True)
-    _, graph = build_specs(sc, out, "lockstep", False)
+    floor = None
+    if a.floor_ticks > 0:
+        print(f"bench graph: the floor, {a.floor_ticks} round trips of a bare 3-process relay chain",
+              flush=True)
+        floor = run_floor(a.floor_ticks, out)
+        print(f"floor RTF {floor['rtf']:.3f} ({floor['ticks']} ticks in {floor['wall_s']:.1f} s wall), "
+              f"CPU per tick {_cpu_line(floor['cpu_ms_per_tick'])}", flush=True)
+    rec, graph = build_specs(sc, out, "lockstep", False)
     probe_json = out / "probe.json"
     probe = NodeSpec("biped_bringup", "bench_probe_node", node_name="bench_probe", label="bench_probe",
                      overrides={"out_json": str(probe_json.resolve()), "wall_limit": 60.0 + 20.0 * a.seconds})
-    print(f"bench graph: {sc.name} for {a.seconds} s of sim time in lockstep; logs in {out}", flush=True)
+    first = [probe] if a.no_recorder else [probe, *rec]
+    if not a.no_recorder:  # the sim holds at tick 0 until the estimator, the probe and the recorder match
+        graph[0] = dataclasses.replace(graph[0], overrides={**graph[0].overrides, "min_state_subscribers": 3})
+    print(f"bench graph: {sc.name} for {a.seconds} s of sim time in lockstep"
+          f"{'' if a.no_recorder else ', recorder on'}; logs in {out}", flush=True)
     t0 = time.monotonic()
-    # the probe first (it must see tick 0 onwards), then the controller, then the sim
-    with GraphSession(client, [probe], graph[1:], graph[:1], logs=out / "logs", progress=False) as session:
+    # the probe (and recorder) first (they must see tick 0 onwards), then the controller, then the sim
+    with GraphSession(client, first, graph[1:], graph[:1], logs=out / "logs", progress=False) as session, \
+            CpuSampler(lambda: _groups([session.first, session.controller, session.sim])) as cpu:
         code = session.run(sc, timeout_s=120.0 + 20.0 * a.seconds)
     if not probe_json.exists():  # the probe writes its file when it is stopped
         print(f"bench graph: the probe wrote nothing (exit {code}); logs in {out}", file=sys.stderr)
         return 1
     data = json.loads(probe_json.read_text())
     res = graph_stats(data["state"], data["command"], a.warmup)
+    ts = {int(k): v for k, v in data["state"].items()}
+    k0 = min(k for k in ts if k >= a.warmup * 1000)
+    k1 = max(ts)
+    res["cpu_ms_per_tick"] = cpu_per_tick_ms(cpu.samples, ts[k0], ts[k1], k1 - k0)
+    res["floor"] = floor
+    res["rtf_of_floor"] = round(res["rtf"] / floor["rtf"], 3) if floor else None
+    res["recorder"] = not a.no_recorder
     res.update(scenario=sc.name, seconds=a.seconds, warmup_s=a.warmup, launcher_exit=code,
                wall_total_s=round(time.monotonic() - t0, 1), machine=machine_info(),
                command="biped bench graph " + " ".join(argv))
     h, hm, ho = res["hop_latency"], res["hop_latency_mpc_ticks"], res["hop_latency_other_ticks"]
     print(f"RTF {res['rtf']:.3f} over {res['sim_seconds_measured']:.1f} s of sim time "
           f"({res['wall_seconds_measured']:.1f} s wall, after {a.warmup} s warm-up)")
+    if floor:
+        print(f"graph RTF / floor RTF = {res['rtf_of_floor']:.2f}")
+    print(f"CPU per tick {_cpu_line(res['cpu_ms_per_tick'])}")
     for name, s in (("all ticks", h), ("MPC ticks", hm), ("other ticks", ho)):
         if s:
             print(f"hop latency state->command, {name:11s}: p50 {s['p50_ms']:.3f} ms  "

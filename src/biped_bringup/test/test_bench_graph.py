@@ -18,3 +18,25 @@ def test_graph_stats_from_probe_maps():
     assert out["hop_latency_other_ticks"]["p50_ms"] == pytest.approx(0.3)
     assert out["hop_latency_mpc_ticks"]["p50_ms"] == pytest.approx(2.3)
     assert out["ticks_measured"] == 2000
+
+
+def test_cpu_per_tick_from_samples() -> None:
+    from biped_bringup.bench_graph import cpu_per_tick_ms
+
+    # 1 s of wall time per 1000 ticks; node a burns 0.5 s CPU per s, b 0.25 s; samples every 0.5 s
+    samples = [(t, {"a": 0.5 * t, "b": 0.25 * t}) for t in (0.0, 0.5, 1.0, 1.5, 2.0, 2.5)]
+    out = cpu_per_tick_ms(samples, 0.4, 2.1, 1700)  # 1700 ticks in 1.7 s; sampled span 0.5 .. 2.0 s
+    assert out == {"a": 0.5, "b": 0.25, "total": 0.75}
+    assert cpu_per_tick_ms(samples[:1], 0.0, 1.0, 1000) == {}
+
+
+def test_process_group_cpu_of_this_process_grows() -> None:
+    import os
+
+    from biped_bringup.bench_graph import process_group_cpu_s
+
+    pgid = os.getpgid(0)
+    before = process_group_cpu_s(pgid)
+    sum(i * i for i in range(2_000_000))  # burn some CPU
+    assert process_group_cpu_s(pgid) > before
+    assert process_group_cpu_s(2**30) == 0.0  # no such group
