@@ -24,6 +24,7 @@ import time
 
 import rclpy
 from biped_ros.params import declare_config
+from biped_ros.spin import spin
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -137,13 +138,12 @@ def main(args: list[str] | None = None) -> None:
     node = None
     try:
         node = RecorderNode()
-        while not stop and rclpy.ok():
-            rclpy.spin_once(node, timeout_sec=0.1)
+        # the lean loop: every queued message of every topic per wait, not one callback per executor spin
+        spin(node, 0.1, until=lambda: bool(stop))
         t0 = time.monotonic()  # drain: take what is still queued before closing
         node.last_msg_wall = max(node.last_msg_wall, t0)
-        while (rclpy.ok() and time.monotonic() - node.last_msg_wall < DRAIN_QUIET_S
-               and time.monotonic() - t0 < DRAIN_MAX_S):
-            rclpy.spin_once(node, timeout_sec=0.05)
+        spin(node, 0.05, until=lambda: (time.monotonic() - node.last_msg_wall >= DRAIN_QUIET_S
+                                        or time.monotonic() - t0 >= DRAIN_MAX_S))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

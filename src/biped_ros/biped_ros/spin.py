@@ -40,17 +40,21 @@ def _run(coro_or_value):
     return coro_or_value
 
 
-def spin(node, timeout_sec: float = 0.1) -> None:
-    """Spin `node` alone until its context is shut down (module docstring). With BIPED_SPIN=rclpy in the
-    environment this is plain `rclpy.spin(node)` (for comparisons, or as a fallback)."""
+def spin(node, timeout_sec: float = 0.1, until=None) -> None:
+    """Spin `node` alone until its context is shut down, or until `until()` (checked after every wait) is
+    true (module docstring). With BIPED_SPIN=rclpy in the environment this is plain `rclpy.spin(node)` /
+    `spin_once` (for comparisons, or as a fallback)."""
     if os.environ.get("BIPED_SPIN", "lean") == "rclpy":
-        rclpy.spin(node)
+        if until is None:
+            rclpy.spin(node)
+        while until is not None and rclpy.ok(context=node.context) and not until():
+            rclpy.spin_once(node, timeout_sec=timeout_sec)
         return
     ctx = node.context
     sigint_gc = SignalHandlerGuardCondition(ctx)
     try:
-        while ctx.ok():
-            _spin_entities(node, ctx, sigint_gc, int(timeout_sec * 1e9))
+        while ctx.ok() and not (until is not None and until()):
+            _spin_entities(node, ctx, sigint_gc, int(timeout_sec * 1e9), until)
     finally:
         sigint_gc.destroy()
 
@@ -67,9 +71,9 @@ def spin_node(node) -> None:
         rclpy.try_shutdown()
 
 
-def _spin_entities(node, ctx, sigint_gc, timeout_ns: int) -> None:
-    """Wait and dispatch with the node's current entities until a wait times out (then the caller
-    refreshes them)."""
+def _spin_entities(node, ctx, sigint_gc, timeout_ns: int, until=None) -> None:
+    """Wait and dispatch with the node's current entities until a wait times out, a callback created or
+    destroyed a subscription or timer (then the caller refreshes them), or `until()` is true."""
     subs = list(node.subscriptions)
     timers = list(node.timers)
     services = list(node.services)
@@ -121,14 +125,14 @@ def _spin_entities(node, ctx, sigint_gc, timeout_ns: int) -> None:
             ws.wait(timeout_ns)
             if not ctx.ok():
                 raise ExternalShutdownException()
-            worked = False
+            worked = ran_timer = False
             if tmr_by_ptr:
                 for ptr in ready("timer"):
                     t = tmr_by_ptr.get(ptr)
                     if t is not None and t.handle.is_timer_ready():
                         t.handle.call_timer()
                         _run(t.callback())
-                        worked = True
+                        worked = ran_timer = True
             for ptr in ready("subscription"):
                 entry = sub_by_ptr.get(ptr)
                 if entry is None:
@@ -161,3 +165,8 @@ def _spin_entities(node, ctx, sigint_gc, timeout_ns: int) -> None:
                     worked = True
             if not worked and not ready("subscription") and not ready("timer"):
                 return  # a timeout or the signal guard condition: refresh the entity lists
+            if until is not None and until():
+                return
+            if ran_timer and (sum(1 for _ in node.subscriptions) != len(subs)
+                              or sum(1 for _ in node.timers) != len(timers)):
+                return  # a timer callback added or removed one (the recorder's discovery): refresh
