@@ -19,6 +19,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from biped_core.arrays import BoolArray, FloatArray
 
 LEG_COUNT = 2
 
@@ -43,7 +44,7 @@ class GaitPattern:
                 raise ValueError(f"stance_offset must be in [0, 1), got {self.stance_offset}")
 
     @property
-    def stance_time(self) -> np.ndarray:
+    def stance_time(self) -> FloatArray:
         """(2,) s, stance duration of each leg."""
         return np.array(self.stance_fraction) * self.cycle_time
 
@@ -118,13 +119,13 @@ class GaitScheduler:
         self._advance(t)
         return ((t - self.start_time) / self.pattern.cycle_time) % 1.0
 
-    def contact(self, t: float) -> np.ndarray:
+    def contact(self, t: float) -> BoolArray:
         """(2,) bool, scheduled stance of [left, right] at time t (s). Does not change state."""
         pattern, start = self._pattern_at(t)
         ph = ((t - start) / pattern.cycle_time + 1e-9) % 1.0
         return np.array([pattern.in_stance(ph, leg) for leg in range(LEG_COUNT)])
 
-    def horizon_contacts(self, t: float, dt: float, steps: int) -> np.ndarray:
+    def horizon_contacts(self, t: float, dt: float, steps: int) -> BoolArray:
         """(steps, 2) bool contact table of the MPC horizon, sampled at t + i dt (i = 0 .. steps-1)."""
         return np.array([self.contact(t + i * dt) for i in range(steps)])
 

@@ -24,6 +24,7 @@ import functools
 from dataclasses import dataclass
 
 import numpy as np
+from biped_core.arrays import FloatArray
 from biped_core.config import param
 
 
@@ -43,8 +44,8 @@ class FootPlacementConfig:
             raise ValueError("velocity_gain must be >= 0 s and max_offset > 0 m")
 
 
-def foot_placement(hip_at_touchdown: np.ndarray, velocity: np.ndarray, velocity_cmd: np.ndarray,
-                   stance_time: float, liftoff_z: float, cfg: FootPlacementConfig) -> np.ndarray:
+def foot_placement(hip_at_touchdown: FloatArray, velocity: FloatArray, velocity_cmd: FloatArray,
+                   stance_time: float, liftoff_z: float, cfg: FootPlacementConfig) -> FloatArray:
     """Touch-down target (3,) m in the world frame: eq. (29), p_hip + v dt_stance / 2, plus the velocity
     feedback k_v (v - v_cmd), the offset clamped to max_offset.
 
@@ -112,8 +113,8 @@ def swing_config_for_gait(cfg: SwingConfig, gait: str) -> SwingConfig:
     return cfg
 
 
-def swing_trajectory(p0: np.ndarray, p1: np.ndarray, phase: float, duration: float,
-                     cfg: SwingConfig) -> tuple[np.ndarray, np.ndarray]:
+def swing_trajectory(p0: FloatArray, p1: FloatArray, phase: float, duration: float,
+                     cfg: SwingConfig) -> tuple[FloatArray, FloatArray]:
     """Desired foot position (3,) m and velocity (3,) m/s at swing `phase` in [0, 1] of `duration` s: the
     p_foot_d and its rate that the swing PD of eq. (30) tracks; p0, p1 (3,) m world.
 
@@ -122,14 +123,14 @@ def swing_trajectory(p0: np.ndarray, p1: np.ndarray, phase: float, duration: flo
     return pos, vel
 
 
-def swing_acceleration(p0: np.ndarray, p1: np.ndarray, phase: float, duration: float,
-                       cfg: SwingConfig) -> np.ndarray:
+def swing_acceleration(p0: FloatArray, p1: FloatArray, phase: float, duration: float,
+                       cfg: SwingConfig) -> FloatArray:
     """Desired foot acceleration (3,) m/s^2 of `swing_trajectory` at the same arguments (zero once on p1)."""
     return _swing(p0, p1, phase, duration, cfg)[2]
 
 
-def _swing(p0: np.ndarray, p1: np.ndarray, phase: float, duration: float,
-           cfg: SwingConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _swing(p0: FloatArray, p1: FloatArray, phase: float, duration: float,
+           cfg: SwingConfig) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Position (3,) m, velocity (3,) m/s and acceleration (3,) m/s^2 of the swing curve."""
     apex = cfg.apex_height * min(1.0, duration / cfg.apex_reference_duration)
     span = 1.0 - cfg.land_early

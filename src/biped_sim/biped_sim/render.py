@@ -26,6 +26,7 @@ from typing import Any  # noqa: E402
 
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
+import numpy.typing as npt  # noqa: E402
 
 
 class RenderError(RuntimeError):
@@ -125,10 +126,10 @@ class VideoRecorder:
         self.next_t += self.period
         return True
 
-    def capture(self, data: mujoco.MjData) -> np.ndarray:
+    def capture(self, data: mujoco.MjData) -> npt.NDArray[np.uint8]:
         """Render one frame of ``data`` now and write it; returns the (height, width, 3) uint8 image."""
         self.renderer.update_scene(data, camera=self.camera)
-        img = self.renderer.render()
+        img: npt.NDArray[np.uint8] = self.renderer.render()
         self._writer.send(np.ascontiguousarray(img))
         self.frames += 1
         return img

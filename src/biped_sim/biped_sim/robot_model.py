@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING  # noqa: E402
 
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
+from biped_core.arrays import FloatArray  # noqa: E402
 
 if TYPE_CHECKING:  # pragma: no cover
     from biped_sim.terrain import TerrainConfig
@@ -140,10 +141,11 @@ class RobotModel:
         mujoco.mj_resetDataKeyframe(self.model, data, self.home_key_id)
         mujoco.mj_forward(self.model, data)
 
-    def sensor(self, data: mujoco.MjData, name: str) -> np.ndarray:
+    def sensor(self, data: mujoco.MjData, name: str) -> FloatArray:
         """View of one sensor's values in ``data.sensordata`` (no copy)."""
         s = self.sensors[name]
-        return data.sensordata[s.adr : s.adr + s.dim]
+        values: FloatArray = data.sensordata[s.adr : s.adr + s.dim]
+        return values
 
 
 @dataclass(frozen=True)
@@ -180,8 +182,9 @@ def robot_constants_of(model: mujoco.MjModel) -> RobotConstants:
     speed = float(model.numeric_data[model.numeric_adr[nid]])
     site = model.site_pos
     toe, heel, foot = (site[robot.site_ids[f"left_{s}"]] for s in ("toe", "heel", "foot"))
+    ixx, iyy, izz = (float(v) for v in model.body_inertia[robot.trunk_id])
     return RobotConstants(mass=float(model.body_subtreemass[robot.trunk_id]),
-                          trunk_inertia=tuple(float(v) for v in model.body_inertia[robot.trunk_id]),
+                          trunk_inertia=(ixx, iyy, izz),
                           torque_limit=float(ranges[0, 1]), speed_limit=speed,
                           l_toe=float(toe[0] - foot[0]), l_heel=float(foot[0] - heel[0]))
 

@@ -21,10 +21,12 @@ import enum
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal, cast
 
 import mujoco
 import numpy as np
+import numpy.typing as npt
+from biped_core.arrays import FloatArray, IntArray
 
 from biped_sim import robot_model
 from biped_sim.robot_model import SPEED_LIMIT, TORQUE_LIMIT, RobotModel
@@ -72,6 +74,10 @@ class Push:
             raise ValueError(f"push field 'force' = {self.force!r}: each component must be in [-1e4, 1e4] N")
 
 
+JointPermutation = IntArray | None | Literal[False]
+"""Model index of each named joint (None: the names are the model order; False: not a permutation of it)."""
+
+
 def pushes_from_list(items: Sequence[Any]) -> tuple[Push, ...]:
     """Parse pushes from YAML/JSON: a list of ``{t, force: [fx, fy, fz], duration}``
     or ``[t, [fx, fy, fz], duration]`` (s, N world frame, s)."""
@@ -94,7 +100,9 @@ def pushes_from_list(items: Sequence[Any]) -> tuple[Push, ...]:
                 f"pushes[{i}] = {it!r}: expected {{t, force, duration}} or [t, [fx, fy, fz], duration]"
             )
         try:
-            out.append(Push(t=float(t), force=tuple(float(f) for f in force), duration=float(dur)))
+            # the length is checked by Push.__post_init__ (ValueError), hence the cast
+            force3 = cast(tuple[float, float, float], tuple(float(f) for f in force))
+            out.append(Push(t=float(t), force=force3, duration=float(dur)))
         except (TypeError, ValueError) as e:
             raise ValueError(f"pushes[{i}]: {e}") from None
     return tuple(out)
@@ -152,12 +160,12 @@ class SimState:
 
     tick: int
     t: float
-    q: np.ndarray
-    dq: np.ndarray
-    tau: np.ndarray
-    quat: np.ndarray
-    gyro: np.ndarray
-    accel: np.ndarray
+    q: FloatArray
+    dq: FloatArray
+    tau: FloatArray
+    quat: FloatArray
+    gyro: FloatArray
+    accel: FloatArray
 
 
 @dataclass
@@ -167,10 +175,10 @@ class GroundTruth:
 
     tick: int
     t: float
-    pos: np.ndarray
-    quat: np.ndarray
-    linvel: np.ndarray
-    angvel: np.ndarray
+    pos: FloatArray
+    quat: FloatArray
+    linvel: FloatArray
+    angvel: FloatArray
 
 
 @dataclass
@@ -198,7 +206,7 @@ class Simulator:
         self.robot_model: RobotModel = self.robot
         self.n: int = self.robot.n_joints
         self.joint_names: tuple[str, ...] = self.robot.joint_names
-        self._name_perm_cache: dict[tuple[str, ...], np.ndarray | None] = {self.joint_names: None}
+        self._name_perm_cache: dict[tuple[str, ...], JointPermutation] = {self.joint_names: None}
         self._rng = np.random.default_rng(self.config.seed)
         self._pushes = tuple(sorted(self.config.pushes, key=lambda p: p.t))
         self._push_started = [False] * len(self._pushes)
@@ -221,7 +229,7 @@ class Simulator:
         self._warn_counts = self._warning_counts()
 
     @property
-    def last_valid(self) -> np.ndarray:
+    def last_valid(self) -> FloatArray:
         """(10,) N m, the last accepted command (zero before any), model order, before saturation."""
         return self._last_valid
 
@@ -233,7 +241,7 @@ class Simulator:
     # ------------------------------------------------------------------ commands
     def check_command(
         self, torques: Any, names: Sequence[str] | None = None
-    ) -> tuple[CommandStatus, np.ndarray | None]:
+    ) -> tuple[CommandStatus, FloatArray | None]:
         """Validate a command; return (status, torques in model order) -- torques is None when refused."""
         if names is not None:
             key = tuple(names)
@@ -261,7 +269,7 @@ class Simulator:
             tau = ordered
         return CommandStatus.OK, tau
 
-    def _permutation(self, names: tuple[str, ...]) -> np.ndarray | bool:
+    def _permutation(self, names: tuple[str, ...]) -> IntArray | Literal[False]:
         idx = self.robot.joint_index
         if len(names) != self.n or len(set(names)) != self.n or any(n not in idx for n in names):
             return False
@@ -331,8 +339,9 @@ class Simulator:
         self.data.xfrc_applied[self.robot.trunk_id, :3] = f
         self.data.xfrc_applied[self.robot.trunk_id, 3:] = 0.0
 
-    def _warning_counts(self) -> np.ndarray:
-        return self.data.warning.number.copy()  # (mjNWARNING,) counts; one array read, ~1 us
+    def _warning_counts(self) -> npt.NDArray[np.int32]:
+        counts: npt.NDArray[np.int32] = self.data.warning.number.copy()  # (mjNWARNING,); one read, ~1 us
+        return counts
 
     def _check_divergence(self) -> None:
         d = self.data
@@ -363,11 +372,11 @@ class Simulator:
         return math.degrees(math.acos(max(-1.0, min(1.0, c))))
 
     def _is_fallen(self) -> bool:
-        qpos = self.data.qpos
+        qpos: FloatArray = self.data.qpos
         if qpos[self.robot.root_pos.start + 2] < self.config.fall_height:
             return True
         _w, x, y, _z = qpos[self.robot.root_quat]
-        return 1.0 - 2.0 * (x * x + y * y) < self._cos_tilt_limit
+        return bool(1.0 - 2.0 * (x * x + y * y) < self._cos_tilt_limit)
 
     # ------------------------------------------------------------------ outputs
     def pop_events(self) -> list[dict[str, Any]]:
@@ -416,7 +425,7 @@ class Simulator:
             angvel=d.qvel[r.root_angvel].copy(),
         )
 
-    def foot_contact_forces(self) -> np.ndarray:
+    def foot_contact_forces(self) -> FloatArray:
         """(2, 3) N, world frame: the total contact force the ground (or a stair) exerts on each foot geom
         [left, right] at the current tick, from MuJoCo's contact solver (evaluation only, like
         ground_truth()). A foot touches when its normal (z) force exceeds CONTACT_FORCE_N."""
@@ -432,6 +441,7 @@ class Simulator:
                     out[f] += world if gid == c.geom2 else -world  # the force acts on geom2 (+) / geom1 (-)
         return out
 
-    def site_pos(self, name: str) -> np.ndarray:
+    def site_pos(self, name: str) -> FloatArray:
         """m, world position of a named site (e.g. 'left_foot') at the current tick."""
-        return self.data.site_xpos[self.robot.site_ids[name]].copy()
+        pos: FloatArray = self.data.site_xpos[self.robot.site_ids[name]].copy()
+        return pos

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from biped_core.arrays import FloatArray
 
 MAX_STEP_HEIGHT: float = 0.2  # m, validation bound on a step's height above the floor
 MAX_STEP_LENGTH: float = 5.0  # m, validation bound on a step's length
@@ -79,7 +80,7 @@ class TerrainConfig:
         """m, world x where the last step ends (the floor at 0 continues from here)."""
         return self.start_x + sum(s.length for s in self.steps)
 
-    def boxes(self) -> list[tuple[np.ndarray, np.ndarray]]:
+    def boxes(self) -> list[tuple[FloatArray, FloatArray]]:
         """(centre (3,), half sizes (3,)) in m of each step's box, world frame."""
         out = []
         x = self.start_x
