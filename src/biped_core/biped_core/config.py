@@ -29,8 +29,8 @@ from typing import TYPE_CHECKING, Any, TypeVar
 if TYPE_CHECKING:
     from _typeshed import DataclassInstance
 
-T = TypeVar("T", bound="DataclassInstance")
-"""A config dataclass."""
+ConfigT = TypeVar("ConfigT", bound="DataclassInstance")
+"""A config dataclass (the class of a config_from_params result)."""
 
 PARAM_KEY = "param"
 NESTED_KEY = "nested"
@@ -133,7 +133,7 @@ def _convert(value: Any, hint: Any, name: str) -> Any:
     return value
 
 
-def _build(cls: type[T], values: Mapping[str, Any]) -> T:
+def _build(cls: type[ConfigT], values: Mapping[str, Any]) -> ConfigT:
     hints = _field_types(cls)
     kwargs: dict[str, Any] = {}
     for f in dataclasses.fields(cls):
@@ -152,7 +152,8 @@ def _build(cls: type[T], values: Mapping[str, Any]) -> T:
     return cls(**kwargs)
 
 
-def config_from_params(cls: type[T], values: Mapping[str, Any], ignore: frozenset[str] = frozenset()) -> T:
+def config_from_params(cls: type[ConfigT], values: Mapping[str, Any],
+                       ignore: frozenset[str] = frozenset()) -> ConfigT:
     """Config `cls` from a ros__parameters dict; missing names take their defaults.
 
     ConfigError naming every key of `values` that is no parameter of `cls` (keys in `ignore` excepted:

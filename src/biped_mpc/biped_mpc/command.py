@@ -7,6 +7,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from biped_core.arrays import FloatArray
 from biped_core.config import param
 
 
@@ -52,7 +53,7 @@ class CommandFilter:
         self.last_msg_time = t
         return True
 
-    def update(self, t: float) -> np.ndarray:
+    def update(self, t: float) -> FloatArray:
         """(3,) command at time t after the timeout and acceleration limit."""
         dt = 0.0 if self._last_t is None else max(t - self._last_t, 0.0)
         self._last_t = t
@@ -63,7 +64,7 @@ class CommandFilter:
         self.current = self.current + np.clip(target - self.current, -step, step)
         return self.current.copy()
 
-    def set_immediately(self, cmd: np.ndarray) -> None:
+    def set_immediately(self, cmd: FloatArray) -> None:
         """Bypass the ramp (plain-loop scripted runs that already follow a smooth profile)."""
         self.current = np.asarray(cmd, float).copy()
         self.target = self.current.copy()

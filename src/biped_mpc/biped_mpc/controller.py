@@ -14,6 +14,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import numpy.typing as npt
+from biped_core.arrays import FloatArray
 from biped_core.ticks import period_ticks, tick_to_seconds
 
 from biped_mpc.estimator import EstimatorConfig, StateEstimator
@@ -42,7 +44,7 @@ def mpc_period_ticks(mpc_dt: float, physics_dt: float) -> int:
     return period_ticks(mpc_dt, physics_dt)
 
 
-def estimator_contact(plan: Plan | None, t: float, settle: float = 0.02) -> np.ndarray:
+def estimator_contact(plan: Plan | None, t: float, settle: float = 0.02) -> FloatArray:
     """(2,) trust in [0, 1] that each foot is a fixed anchor at time t, from the latest plan's timing.
 
     0 in swing; in stance it ramps from 0 to 1 over the first `settle` s after touch-down and back to 0 over
@@ -67,6 +69,11 @@ def estimator_contact(plan: Plan | None, t: float, settle: float = 0.02) -> np.n
     return trust
 
 
+GroundTruthPose = tuple[FloatArray, FloatArray, FloatArray, FloatArray]
+"""The simulator's trunk state, used instead of the estimate when use_ground_truth: position (3,) m,
+quaternion (4,) w, x, y, z, linear velocity (3,) m/s and angular velocity (3,) rad/s, both world frame."""
+
+
 class BipedController:
     """Estimator + planner + low level with the node graph's timing."""
 
@@ -81,7 +88,8 @@ class BipedController:
         self.torque = np.zeros(10)  # N m, the answer of the latest step()
         self.n_period = cfg.mpc_period_ticks
 
-    def estimate_state(self, tick: int, q, dq, imu_quat, gyro, accel, ground_truth=None) -> BodyEstimate:
+    def estimate_state(self, tick: int, q: FloatArray, dq: FloatArray, imu_quat: FloatArray, gyro: FloatArray,
+                       accel: FloatArray, ground_truth: GroundTruthPose | None = None) -> BodyEstimate:
         contact = estimator_contact(self.plan, tick_to_seconds(tick))
         est = self.estimator.update(tick, q, dq, imu_quat, gyro, accel, contact)
         if self.cfg.use_ground_truth and ground_truth is not None:
@@ -91,7 +99,9 @@ class BipedController:
         self.estimate = est
         return est
 
-    def step(self, tick: int, q, dq, imu_quat, gyro, accel, cmd, posture, ground_truth=None) -> np.ndarray:
+    def step(self, tick: int, q: FloatArray, dq: FloatArray, imu_quat: FloatArray, gyro: FloatArray,
+             accel: FloatArray, cmd: npt.ArrayLike, posture: npt.ArrayLike,
+             ground_truth: GroundTruthPose | None = None) -> FloatArray:
         """(10,) torques answering the sensor data of tick `tick`."""
         est = self.estimate_state(tick, q, dq, imu_quat, gyro, accel, ground_truth)
         if tick % self.n_period == 0:

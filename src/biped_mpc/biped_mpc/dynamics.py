@@ -22,6 +22,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from biped_core.arrays import FloatArray
 from biped_sim.robot_model import robot_constants
 
 N_STATE = 13
@@ -29,12 +30,12 @@ MODELS = (1, 2, 3)  # the simplified dynamics models of Section III-A
 L_MAP = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])  # L (3, 2) of eq. (4): (My, Mz) -> 3-D moment
 
 
-def skew(v: np.ndarray) -> np.ndarray:
+def skew(v: FloatArray) -> FloatArray:
     """(3, 3) cross-product matrix [v]x of v (3,): the (p_i - p_c)x of eq. (3)."""
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
-def rot_z(psi: float) -> np.ndarray:
+def rot_z(psi: float) -> FloatArray:
     """(3, 3) rotation about z by psi (rad)."""
     c, s = np.cos(psi), np.sin(psi)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -57,7 +58,7 @@ class ModelSpec:
         return 5 if self.model == 3 else 6
 
 
-def wrench_map(spec: ModelSpec, foot_yaw: float) -> np.ndarray:
+def wrench_map(spec: ModelSpec, foot_yaw: float) -> FloatArray:
     """W_f (6, n_f): the foot's inputs -> [F (N); M (N m)] (world frame, about the foot point).
 
     Model 3: [I_3, 0; 0, R_z(foot_yaw) L], the foot's columns of D_1 and D_2 in eq. (2)-(4) before the
@@ -81,7 +82,7 @@ def wrench_map(spec: ModelSpec, foot_yaw: float) -> np.ndarray:
     return w
 
 
-def continuous_a(yaw: float) -> np.ndarray:
+def continuous_a(yaw: float) -> FloatArray:
     """A_c(psi) (13, 13) of eq. (8) and (11), gravity as the 13th state; yaw psi in rad."""
     a = np.zeros((N_STATE, N_STATE))
     a[0:3, 6:9] = rot_z(yaw).T  # eq. (5): Theta_dot ~= R_z(psi)^T omega ((6) prints R_z, not R_z^T)
@@ -90,8 +91,8 @@ def continuous_a(yaw: float) -> np.ndarray:
     return a
 
 
-def continuous_b(spec: ModelSpec, mass: float, inertia_body: np.ndarray, yaw: float,
-                 r_feet: np.ndarray, foot_yaws: np.ndarray) -> np.ndarray:
+def continuous_b(spec: ModelSpec, mass: float, inertia_body: FloatArray, yaw: float,
+                 r_feet: FloatArray, foot_yaws: FloatArray) -> FloatArray:
     """B_c (13, 2 n_f) of eq. (9) and (11) for both feet.
 
     r_feet (2, 3): p_i - p_c in m (world); foot_yaws (2,) rad; inertia_body (3, 3) kg m^2.
@@ -110,7 +111,7 @@ def continuous_b(spec: ModelSpec, mass: float, inertia_body: np.ndarray, yaw: fl
     return b
 
 
-def discretize(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+def discretize(a: FloatArray, b: FloatArray, dt: float) -> tuple[FloatArray, FloatArray]:
     """Exact zero-order-hold discretisation of eq. (12): A_d (13, 13) and B_d (13, n_u) of a (13, 13) and
     b (13, n_u) over dt s. A_c is nilpotent (A^3 = 0), so
     A_d = I + A dt + A^2 dt^2/2 and B_d = (I dt + A dt^2/2 + A^2 dt^3/6) B."""

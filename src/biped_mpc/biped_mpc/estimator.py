@@ -18,6 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from biped_core.arrays import FloatArray
 from biped_core.config import param
 from biped_core.ticks import PHYSICS_DT
 
@@ -68,7 +69,7 @@ class StateEstimator:
         self.p = np.eye(12) * 1e-4
         self.initialized = False
 
-    def reset(self, position: np.ndarray, feet: np.ndarray) -> None:
+    def reset(self, position: FloatArray, feet: FloatArray) -> None:
         """Initial state: trunk at `position` (3,) m at rest, feet at `feet` (2, 3) m."""
         self.s[:] = 0.0
         self.s[0:3] = position
@@ -76,8 +77,8 @@ class StateEstimator:
         self.p = np.eye(12) * 1e-6
         self.initialized = True
 
-    def update(self, tick: int, q: np.ndarray, dq: np.ndarray, imu_quat: np.ndarray, gyro: np.ndarray,
-               accel: np.ndarray, contact: np.ndarray, initial_height: float = 0.5) -> BodyEstimate:
+    def update(self, tick: int, q: FloatArray, dq: FloatArray, imu_quat: FloatArray, gyro: FloatArray,
+               accel: FloatArray, contact: FloatArray, initial_height: float = 0.5) -> BodyEstimate:
         """One filter step. q (10,) rad, dq (10,) rad/s; imu_quat (4,) wxyz; gyro (3,) rad/s and accel (3,)
         m/s^2, body frame; contact (2,) trust in [0, 1] that each foot is a fixed anchor (0: swing, 1: firm
         stance)."""

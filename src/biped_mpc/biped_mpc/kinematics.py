@@ -18,6 +18,7 @@ from importlib import resources
 
 import numpy as np
 import pinocchio as pin
+from biped_core.arrays import FloatArray, IntArray
 
 LEGS: tuple[str, str] = ("left", "right")
 JOINTS_PER_LEG = 5
@@ -32,14 +33,14 @@ def default_model_path() -> str:
 class LegState:
     """Kinematic quantities of one leg at the current configuration (world frame)."""
 
-    foot_pos: np.ndarray  # (3,) m, foot site (sole point below the ankle)
-    foot_vel: np.ndarray  # (3,) m/s, world-frame velocity of the foot site
-    foot_rot: np.ndarray  # (3, 3) foot orientation
-    foot_omega: np.ndarray  # (3,) rad/s, foot angular velocity in the world frame
-    jacobian: np.ndarray  # (6, 5) [J_v; J_w] of the foot site w.r.t. the leg joints
-    hip_pos: np.ndarray  # (3,) m, hip-yaw joint location
-    toe_pos: np.ndarray  # (3,) m
-    heel_pos: np.ndarray  # (3,) m
+    foot_pos: FloatArray  # (3,) m, foot site (sole point below the ankle)
+    foot_vel: FloatArray  # (3,) m/s, world-frame velocity of the foot site
+    foot_rot: FloatArray  # (3, 3) foot orientation
+    foot_omega: FloatArray  # (3,) rad/s, foot angular velocity in the world frame
+    jacobian: FloatArray  # (6, 5) [J_v; J_w] of the foot site w.r.t. the leg joints
+    hip_pos: FloatArray  # (3,) m, hip-yaw joint location
+    toe_pos: FloatArray  # (3,) m
+    heel_pos: FloatArray  # (3,) m
 
 
 class BipedKinematics:
@@ -58,7 +59,7 @@ class BipedKinematics:
                 self._frame[name] = self._site_frame_id(name)
         self._hip_joint = {leg: self.model.getJointId(f"{leg}_hip_yaw") for leg in LEGS}
         # velocity-vector columns of each leg's joints (after the 6 free-flyer columns)
-        self._leg_cols = {
+        self._leg_cols: dict[str, IntArray] = {
             leg: np.array([self.model.joints[self.model.getJointId(f"{leg}_{j}")].idx_v
                            for j in ("hip_yaw", "hip_roll", "hip_pitch", "knee", "ankle")])
             for leg in LEGS
@@ -76,13 +77,13 @@ class BipedKinematics:
                 return i
         raise KeyError(f"no site frame named {name!r} in the model")
 
-    def leg_columns(self, leg: str) -> np.ndarray:
+    def leg_columns(self, leg: str) -> IntArray:
         """Indices (5,) of the leg's joints in the 10-joint vector."""
         return self._leg_cols[leg] - 6
 
-    def update(self, base_pos: np.ndarray, base_quat_wxyz: np.ndarray, q: np.ndarray,
-               base_lin_vel: np.ndarray | None = None, base_ang_vel: np.ndarray | None = None,
-               dq: np.ndarray | None = None) -> dict[str, LegState]:
+    def update(self, base_pos: FloatArray, base_quat_wxyz: FloatArray, q: FloatArray,
+               base_lin_vel: FloatArray | None = None, base_ang_vel: FloatArray | None = None,
+               dq: FloatArray | None = None) -> dict[str, LegState]:
         """Compute both legs' kinematics at a configuration: forward kinematics, the foot Jacobian J (6, 5)
         of eq. (27) and the foot's world velocity J_full v (eq. (28), the trunk's twist included).
 
@@ -124,7 +125,7 @@ class BipedKinematics:
             )
         return out
 
-    def centroidal_legs(self) -> tuple[np.ndarray, np.ndarray]:
+    def centroidal_legs(self) -> tuple[FloatArray, FloatArray]:
         """At the configuration of the last `update()`, from Pinocchio's centroidal map A_G (world axes, about
         the CoM): its angular rows for the 10 leg joints, (3, 10) N m s per rad/s (h_legs = A dq), and the
         composite inertia I_c (3, 3) kg m^2 of the whole robot with its joints locked (h = I_c omega +
@@ -140,7 +141,7 @@ class BipedKinematics:
             self._h[:] = pin.nonLinearEffects(self.model, self.data, self._q, self._v)
             self._dyn_valid = True
 
-    def leg_dynamics(self, leg: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def leg_dynamics(self, leg: str) -> tuple[FloatArray, FloatArray, FloatArray]:
         """M_ll (5, 5) kg m^2, h_l (5,) N m and the foot point's dJ/dt dq (6,) (m/s^2, rad/s^2; world axes) of
         the leg at the configuration of the last `update()`, the trunk's acceleration taken as zero:
             M_ll ddq_l + h_l = tau_l,   a_foot = J ddq_l + dJ/dt dq."""

@@ -23,12 +23,14 @@ The same plan gives h at t_0, so the increments are those the plan itself causes
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import cast
 
 import numpy as np
+from biped_core.arrays import FloatArray, IntArray
 
 
-def leg_angular_momentum(ag_legs: np.ndarray, jacobians: np.ndarray, cols: Sequence[np.ndarray],
-                         foot_rel_vel: np.ndarray) -> np.ndarray:
+def leg_angular_momentum(ag_legs: FloatArray, jacobians: FloatArray, cols: Sequence[IntArray],
+                         foot_rel_vel: FloatArray) -> FloatArray:
     """(n, 3) h_legs (N m s) for n samples of both feet's velocity relative to the trunk, foot_rel_vel
     (n, 2, 3) m/s (the foot's relative angular velocity taken as 0) or (n, 2, 6) full twists [v; w], with
     jacobians (2, 6, 5) and ag_legs (3, 10) at the current configuration: h = A_G,leg J_leg^+ twist."""
@@ -40,6 +42,7 @@ def leg_angular_momentum(ag_legs: np.ndarray, jacobians: np.ndarray, cols: Seque
     return out
 
 
-def omega_increments(h_legs: np.ndarray, inertia_world: np.ndarray) -> np.ndarray:
+def omega_increments(h_legs: FloatArray, inertia_world: FloatArray) -> FloatArray:
     """(k, 3) rad/s: -I_w^-1 (h_(i+1) - h_i) for h_legs (k + 1, 3) at the step boundaries, inertia (3, 3)."""
-    return -np.linalg.solve(inertia_world, np.diff(h_legs, axis=0).T).T
+    # cast: numpy's stubs type linalg.solve of float64 arrays as floating[Any]; the result is float64
+    return cast(FloatArray, -np.linalg.solve(inertia_world, np.diff(h_legs, axis=0).T).T)

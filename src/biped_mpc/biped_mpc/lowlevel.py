@@ -22,6 +22,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from biped_core.arrays import FloatArray
 from biped_core.config import nested, param
 from biped_core.ticks import tick_to_seconds
 from biped_gait.swing import SwingConfig, swing_acceleration, swing_config_for_gait, swing_trajectory
@@ -78,12 +79,12 @@ class LowLevelController:
         self.safe_ticks = 0
         self.desired_foot = np.zeros((2, 3))
 
-    def safe_torques(self, dq: np.ndarray) -> np.ndarray:
+    def safe_torques(self, dq: FloatArray) -> FloatArray:
         """(10,) N m of the safe mode: tau = -safe_damping dq for dq (10,) rad/s, non-finite speeds as 0."""
         out = -self.cfg.safe_damping * np.nan_to_num(dq, nan=0.0, posinf=0.0, neginf=0.0)
         return np.clip(out, -self.cfg.torque_limit, self.cfg.torque_limit)
 
-    def step(self, est: BodyEstimate, plan: Plan | None) -> np.ndarray:
+    def step(self, est: BodyEstimate, plan: Plan | None) -> FloatArray:
         """(10,) joint torques (N m) for the state estimate of tick est.tick: a stance leg -J^T [F; M]
         (eq. (26)), a swing leg the Cartesian PD J_v^T F (eq. (30)-(31)) with the foot-orientation PD, the
         feedforward and the speed brake; the safe mode's damping without a fresh, finite plan."""
@@ -129,13 +130,13 @@ class LowLevelController:
             return self.safe_torques(est.dq)
         return np.clip(tau, -cfg.torque_limit, cfg.torque_limit)
 
-    def _speed_brake(self, dq_leg: np.ndarray, gain: float) -> np.ndarray:
+    def _speed_brake(self, dq_leg: FloatArray, gain: float) -> FloatArray:
         """(5,) N m, the speed governor: gain (N m s/rad) times each joint's speed beyond soft_speed_limit,
         along its motion (zero for joints under the limit), which keeps them under the actuators' 21 rad/s."""
         excess = np.maximum(np.abs(dq_leg) - self.cfg.soft_speed_limit, 0.0)
         return gain * np.sign(dq_leg) * excess
 
-    def _swing_feedforward(self, leg: str, ls: LegState, acc: np.ndarray) -> np.ndarray:
+    def _swing_feedforward(self, leg: str, ls: LegState, acc: FloatArray) -> FloatArray:
         """(5,) N m: k_ff M_ll ddq_d + h_l for the foot acceleration acc (3,) m/s^2, foot not rotating."""
         m_ll, h_l, bias = self.kin.leg_dynamics(leg)
         x_axis = ls.foot_rot[:, 0]
@@ -144,16 +145,16 @@ class LowLevelController:
         j5 = np.vstack([ls.jacobian[:3], lateral @ ls.jacobian[3:], ls.jacobian[5]])  # (5, 5)
         task = np.concatenate([acc - bias[:3], [-lateral @ bias[3:], -bias[5]]])
         lam2 = self.cfg.feedforward_damping ** 2
-        ddq = j5.T @ np.linalg.solve(j5 @ j5.T + lam2 * np.eye(5), task)
+        ddq: FloatArray = j5.T @ np.linalg.solve(j5 @ j5.T + lam2 * np.eye(5), task)
         return self.cfg.swing_feedforward * (m_ll @ ddq) + h_l
 
-    def _foot_orientation_moment(self, rot: np.ndarray, omega: np.ndarray, yaw_des: float) -> np.ndarray:
+    def _foot_orientation_moment(self, rot: FloatArray, omega: FloatArray, yaw_des: float) -> FloatArray:
         """(3,) world moment driving the swing foot flat (pitch 0) and to heading yaw_des."""
         x_axis = rot[:, 0]
         yaw = np.arctan2(x_axis[1], x_axis[0])
         pitch = -np.arcsin(np.clip(x_axis[2], -1.0, 1.0))
         yaw_err = (yaw_des - yaw + np.pi) % (2 * np.pi) - np.pi
         lateral = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
-        m = self.cfg.kp_foot_rot * (-pitch * lateral + yaw_err * np.array([0.0, 0.0, 1.0]))
-        omega_ly = np.dot(omega, lateral) * lateral + omega[2] * np.array([0.0, 0.0, 1.0])
+        m: FloatArray = self.cfg.kp_foot_rot * (-pitch * lateral + yaw_err * np.array([0.0, 0.0, 1.0]))
+        omega_ly: FloatArray = np.dot(omega, lateral) * lateral + omega[2] * np.array([0.0, 0.0, 1.0])
         return m - self.cfg.kd_foot_rot * omega_ly

@@ -27,8 +27,10 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+import numpy.typing as npt
 import osqp
 import scipy.sparse as sp
+from biped_core.arrays import BoolArray, FloatArray
 from biped_core.config import mpc_dt_param, param
 from biped_sim.robot_model import robot_constants
 
@@ -116,14 +118,14 @@ class MpcProblem:
     + D).
     """
 
-    x0: np.ndarray
-    x_ref: np.ndarray
-    contact: np.ndarray
-    r_feet: np.ndarray
-    foot_yaw: np.ndarray
-    leg_jacobians: np.ndarray | None
+    x0: FloatArray
+    x_ref: FloatArray
+    contact: BoolArray
+    r_feet: FloatArray
+    foot_yaw: FloatArray
+    leg_jacobians: FloatArray | None
     yaw_avg: float
-    disturbance: np.ndarray | None = None  # (k, 13) known increments d_i: x_{i+1} = A x_i + B_i u_i + d_i
+    disturbance: FloatArray | None = None  # (k, 13) known increments d_i: x_{i+1} = A x_i + B_i u_i + d_i
 
 
 @dataclass
@@ -144,9 +146,9 @@ class MpcResult:
     solve_time_ms: float  # QP solver calls only (wall): OSQP update() + solve() / daqp.solve()
     update_time_ms: float  # whole ConvexMpc.solve: build + solve (wall)
     cost: float
-    inputs: np.ndarray  # (k, 2 n_f) raw inputs of the whole horizon
-    wrenches: np.ndarray  # (2, 6) [F; M] world frame at each foot point, first step
-    predicted: np.ndarray = field(default_factory=lambda: np.zeros((0, N_STATE)))  # (k, 13)
+    inputs: FloatArray  # (k, 2 n_f) raw inputs of the whole horizon
+    wrenches: FloatArray  # (2, 6) [F; M] world frame at each foot point, first step
+    predicted: FloatArray = field(default_factory=lambda: np.zeros((0, N_STATE)))  # (k, 13)
 
 
 class ConvexMpc:
@@ -172,11 +174,11 @@ class ConvexMpc:
         self._p_mask = np.triu(np.ones((self.n_var, self.n_var), dtype=bool))
         self._a_mask = self._constraint_mask()
         self._solver: osqp.OSQP | None = None
-        self._last_inputs: np.ndarray | None = None
+        self._last_inputs: FloatArray | None = None
 
     # --- constraints -------------------------------------------------------------------------------------
-    def _foot_rows(self, yaw: float, jac: np.ndarray | None, stance: bool
-                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _foot_rows(self, yaw: float, jac: FloatArray | None, stance: bool
+                   ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Constraint rows (n_rows, n_f) on one foot's inputs and their bounds (n_rows,) each: friction
         (eq. (17)), F_z (eq. (18)), centre of pressure and torsion, joint torques (eq. (19)) and, for a swing
         foot, u = 0 (eq. (16)). yaw rad, the foot's; jac (6, 5) or None (no torque bound)."""
@@ -184,7 +186,7 @@ class ConvexMpc:
         rz_t = rot_z(yaw).T
         rows, lo, hi = [], [], []
 
-        def add(row: np.ndarray, low: float, high: float) -> None:
+        def add(row: FloatArray, low: float, high: float) -> None:
             rows.append(row)
             lo.append(low if stance else -INF)
             hi.append(high if stance else INF)
@@ -238,14 +240,15 @@ class ConvexMpc:
             hi.append(INF if stance else 0.0)
         return np.array(rows), np.array(lo), np.array(hi)
 
-    def _constraint_mask(self) -> np.ndarray:
+    def _constraint_mask(self) -> BoolArray:
         rng = np.random.default_rng(0)
         a, _, _ = self._constraint_matrix(np.full((self.cfg.horizon, 2), 0.3),
                                           rng.normal(size=(2, 6, 5)), np.ones((self.cfg.horizon, 2), bool))
-        return a != 0.0
+        mask: BoolArray = a != 0.0
+        return mask
 
-    def _constraint_matrix(self, foot_yaw: np.ndarray, jacs: np.ndarray | None, contact: np.ndarray
-                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _constraint_matrix(self, foot_yaw: FloatArray, jacs: FloatArray | None, contact: BoolArray
+                           ) -> tuple[FloatArray, FloatArray, FloatArray]:
         k, nf, rpf = self.cfg.horizon, self.nf, self._rows_per_foot
         a = np.zeros((self.n_con, self.n_var))
         lo = np.empty(self.n_con)
@@ -262,7 +265,7 @@ class ConvexMpc:
         return a, lo, hi
 
     # --- condensing --------------------------------------------------------------------------------------
-    def condense(self, prob: MpcProblem) -> tuple[np.ndarray, np.ndarray]:
+    def condense(self, prob: MpcProblem) -> tuple[FloatArray, FloatArray]:
         """A_qp (13k, 13) and B_qp (13k, k n_u) of eq. (20): A_d from the average reference yaw, B_d of each
         step from that step's foot positions (eq. (12)), discretised over cfg.dt s."""
         cfg = self.cfg
@@ -289,7 +292,7 @@ class ConvexMpc:
         return a_qp, b_qp
 
     def qp_matrices(self, prob: MpcProblem
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
         """Scaled QP data of eq. (21)-(25): H (n, n), f (n,), C (m, n), lower (m,), upper (m,) in the variable
         z = U / scale (n = k n_u inputs, m constraint rows)."""
         a_qp, b_qp = self.condense(prob)
@@ -330,7 +333,8 @@ class ConvexMpc:
         return MpcResult(ok, status, iters, qp_s * 1e3, (time.perf_counter() - t0) * 1e3,
                          cost if ok else float("nan"), inputs, wrenches)
 
-    def _solve_osqp(self, h, f, c, lo, hi) -> tuple[np.ndarray | None, float, str, int, float]:
+    def _solve_osqp(self, h: FloatArray, f: FloatArray, c: FloatArray, lo: FloatArray, hi: FloatArray
+                    ) -> tuple[FloatArray | None, float, str, int, float]:
         """(x or None, cost, status, iterations, seconds in update()/setup() + solve())."""
         px = h.T[self._p_mask.T]
         ax = c.T[self._a_mask.T]
@@ -351,7 +355,8 @@ class ConvexMpc:
         x = res.x if ok else None
         return x, float(res.info.obj_val), str(res.info.status), int(res.info.iter), qp_s
 
-    def _solve_daqp(self, h, f, c, lo, hi) -> tuple[np.ndarray | None, float, str, int, float]:
+    def _solve_daqp(self, h: FloatArray, f: FloatArray, c: FloatArray, lo: FloatArray, hi: FloatArray
+                    ) -> tuple[FloatArray | None, float, str, int, float]:
         """The same scaled QP with DAQP: lo == hi rows as equalities, rows free on both sides dropped."""
         import daqp  # noqa: PLC0415 (only needed for solver "daqp")
 
@@ -369,13 +374,14 @@ class ConvexMpc:
         return x, float(fval), status, int(info.get("iterations", -1)), qp_s
 
     @staticmethod
-    def _pattern(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _pattern(mask: BoolArray) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+        """CSC (indices, indptr) of the nonzero pattern `mask` (m, n)."""
         rows, cols = np.nonzero(mask.T)  # column-major traversal
         indptr = np.zeros(mask.shape[1] + 1, dtype=np.int64)
         np.add.at(indptr, rows + 1, 1)
         return cols.astype(np.int64), np.cumsum(indptr)
 
-    def _fallback_inputs(self, prob: MpcProblem) -> np.ndarray:
+    def _fallback_inputs(self, prob: MpcProblem) -> FloatArray:
         """Documented safe fallback: the previous solution shifted by one step if there is one, else
         gravity shared equally by the scheduled stance feet with zero moments; swing feet get zero."""
         k = self.cfg.horizon
@@ -400,7 +406,7 @@ class ConvexMpc:
         self._last_inputs = None
         return inputs
 
-    def first_step_wrenches(self, u0: np.ndarray, foot_yaw: np.ndarray) -> np.ndarray:
+    def first_step_wrenches(self, u0: FloatArray, foot_yaw: FloatArray) -> FloatArray:
         """(2, 6) [F; M] at each foot point (world frame) from the first step's inputs."""
         out = np.zeros((2, 6))
         for foot in range(2):

@@ -20,6 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from biped_core.arrays import FloatArray
 from biped_core.config import nested, param
 from biped_gait.gait import GAITS, GaitScheduler, make_pattern
 from biped_gait.swing import (
@@ -31,7 +32,7 @@ from biped_gait.swing import (
 )
 
 from biped_mpc.dynamics import rot_z
-from biped_mpc.kinematics import LEGS, BipedKinematics
+from biped_mpc.kinematics import LEGS, BipedKinematics, LegState
 from biped_mpc.leg_momentum import leg_angular_momentum, omega_increments
 from biped_mpc.mpc import ConvexMpc, MpcConfig, MpcProblem, MpcResult
 from biped_mpc.state import BodyEstimate, Plan, rot_to_rpy, yaw_of
@@ -69,8 +70,8 @@ class PlannerConfig:
             raise ValueError(f"height must be in [0.3, 0.6] m, got {self.height}")
 
 
-def clamped_integral(integral: np.ndarray, gain: float, error: np.ndarray, dt: float,
-                     limit: float) -> np.ndarray:
+def clamped_integral(integral: FloatArray, gain: float, error: FloatArray, dt: float,
+                     limit: float) -> FloatArray:
     """integral + gain error dt, clamped to [-limit, limit] per element: the planner's roll/pitch reference
     shift (gain 1/s, error rad -> rad) and foot-placement shift (gain m/(m/s s), error m/s -> m).
 
@@ -80,9 +81,9 @@ def clamped_integral(integral: np.ndarray, gain: float, error: np.ndarray, dt: f
     return np.clip(integral + gain * error * dt, -limit, limit)
 
 
-def desired_position(p_des: np.ndarray | None, position: np.ndarray, yaw: float, cmd: np.ndarray,
-                     elapsed: float | None, support_centre: np.ndarray | None,
-                     max_lead: float) -> np.ndarray:
+def desired_position(p_des: FloatArray | None, position: FloatArray, yaw: float, cmd: FloatArray,
+                     elapsed: float | None, support_centre: FloatArray | None,
+                     max_lead: float) -> FloatArray:
     """(2,) m, world x, y the CoM reference starts from: the previous p_des (2,) moved by the velocity
     command over `elapsed` s (cmd (3,) [vx, vy m/s in the yaw frame, wz rad/s], rotated by `yaw` rad), so the
     mean velocity tracks the command; `support_centre` (2,) instead when standing (given: every step of the
@@ -109,8 +110,8 @@ def desired_yaw(yaw_des: float | None, yaw: float, wz: float, elapsed: float, ma
     return yaw + float(np.clip(lead, -max_lead, max_lead))
 
 
-def reference_trajectory(p_des: np.ndarray, yaw_des: float, cmd: np.ndarray, roll_pitch: np.ndarray,
-                         z_ref: float, dt: float, k: int) -> tuple[np.ndarray, np.ndarray]:
+def reference_trajectory(p_des: FloatArray, yaw_des: float, cmd: FloatArray, roll_pitch: FloatArray,
+                         z_ref: float, dt: float, k: int) -> tuple[FloatArray, FloatArray]:
     """The reference x_ref of the MPC cost (eq. (13)) over steps i = 1..k, and its yaws (k,) rad.
 
     yaw_i = yaw_des + wz i dt; v_i = R_z(yaw_i) [vx, vy, 0] (m/s, world); p_i = p_des + sum_{j<=i} v_j dt
@@ -134,10 +135,10 @@ def reference_trajectory(p_des: np.ndarray, yaw_des: float, cmd: np.ndarray, rol
     return x_ref, yaws
 
 
-def touchdown_targets(t: float, swing_start: np.ndarray, swing_dur: np.ndarray, feet: np.ndarray,
-                      foot_yaw: np.ndarray, position: np.ndarray, velocity: np.ndarray, yaw: float,
-                      cmd: np.ndarray, nominal_hip: np.ndarray, shift: np.ndarray, stance_time: np.ndarray,
-                      ground_z: float, cfg: FootPlacementConfig) -> tuple[np.ndarray, np.ndarray]:
+def touchdown_targets(t: float, swing_start: FloatArray, swing_dur: FloatArray, feet: FloatArray,
+                      foot_yaw: FloatArray, position: FloatArray, velocity: FloatArray, yaw: float,
+                      cmd: FloatArray, nominal_hip: FloatArray, shift: FloatArray, stance_time: FloatArray,
+                      ground_z: float, cfg: FootPlacementConfig) -> tuple[FloatArray, FloatArray]:
     """Touch-down targets (2, 3) m and yaws (2,) rad of the current or next swing of each foot (eq. (29)).
 
     For a foot with a swing (swing_dur (2,) s > 0, starting at swing_start (2,) s), with lead = the time
@@ -166,9 +167,9 @@ def touchdown_targets(t: float, swing_start: np.ndarray, swing_dur: np.ndarray, 
     return touchdown, td_yaw
 
 
-def horizon_feet(t: float, dt: float, position: np.ndarray, x_ref: np.ndarray, feet: np.ndarray,
-                 foot_yaw: np.ndarray, touchdown: np.ndarray, td_yaw: np.ndarray, swing_start: np.ndarray,
-                 swing_dur: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def horizon_feet(t: float, dt: float, position: FloatArray, x_ref: FloatArray, feet: FloatArray,
+                 foot_yaw: FloatArray, touchdown: FloatArray, td_yaw: FloatArray, swing_start: FloatArray,
+                 swing_dur: FloatArray) -> tuple[FloatArray, FloatArray]:
     """The feet over the horizon, for the B[i] of eq. (12): r_feet (k, 2, 3) m, foot minus CoM, and foot yaws
     (k, 2) rad at t_i = t + i dt (s), i = 0..k-1.
 
@@ -206,7 +207,7 @@ class LocomotionPlanner:
         self.nominal_hip = np.array([[0.0, upright[leg].hip_pos[1], 0.0] for leg in LEGS])  # (2, 3) m
         self.placement_int = np.zeros(2)  # m, foot-placement shift in the yaw frame (x, y)
         self.attitude_int = np.zeros(2)  # rad, reference shift of roll, pitch
-        self.p_des: np.ndarray | None = None
+        self.p_des: FloatArray | None = None
         self.yaw_des: float | None = None  # rad, heading integrated from the yaw-rate command
         self._last_t: float | None = None
         self.last_problem: MpcProblem | None = None  # the QP data of the latest update (benchmark recording)
@@ -217,7 +218,7 @@ class LocomotionPlanner:
     def request_gait(self, name: str, t: float) -> None:
         self.gait.request(name, t)
 
-    def update(self, t: float, est: BodyEstimate, cmd: np.ndarray, posture: np.ndarray) -> Plan:
+    def update(self, t: float, est: BodyEstimate, cmd: FloatArray, posture: FloatArray) -> Plan:
         """One MPC update at sim time t (s). cmd (3,) [vx, vy, wz]; posture (2,) [roll, pitch] rad."""
         cfg, k, dt = self.cfg, self.cfg.mpc.horizon, self.cfg.mpc.dt
         phase = self.gait.phase(t)
@@ -272,8 +273,9 @@ class LocomotionPlanner:
                     apex_height=cfg.swing.apex_height, horizon_contact=contact, cycle_time=cfg.cycle_time,
                     foot_yaw=foot_yaw_now)
 
-    def _leg_momentum_disturbance(self, t: float, legs: dict, x_ref: np.ndarray, touchdown: np.ndarray,
-                                  swing_start: np.ndarray, swing_dur: np.ndarray) -> np.ndarray:
+    def _leg_momentum_disturbance(self, t: float, legs: dict[str, LegState], x_ref: FloatArray,
+                                  touchdown: FloatArray, swing_start: FloatArray, swing_dur: FloatArray
+                                  ) -> FloatArray:
         """(k, 13) known increments of the MPC state: the trunk's angular-velocity change over each step
         caused by the legs' planned motion (biped_mpc.leg_momentum). A swing is the current or next one of
         the leg (liftoff -> touchdown target); the following one (within the horizon) is assumed to repeat

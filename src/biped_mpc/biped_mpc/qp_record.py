@@ -7,8 +7,10 @@ from __future__ import annotations
 
 import ctypes
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+from biped_core.arrays import BoolArray, FloatArray, IntArray
 
 from biped_mpc.mpc import MpcProblem
 
@@ -19,7 +21,7 @@ def single_thread_blas() -> list[str]:
     On a 2-core machine shared with simulations, OpenBLAS threading of the ~130 x 100 products of the
     condensed QP costs several times the single-thread time. Returns the libraries changed.
     """
-    done = []
+    done: list[str] = []
     try:
         with open("/proc/self/maps") as fh:
             libs = sorted({ln.split()[-1] for ln in fh
@@ -47,13 +49,13 @@ class Recording:
     problem) and the run's falls and simulated seconds."""
 
     problems: list[MpcProblem]
-    live_solve_ms: np.ndarray  # the live controller's MpcResult.solve_time_ms
-    live_update_ms: np.ndarray  # ... update_time_ms
-    live_iterations: np.ndarray
-    live_success: np.ndarray
+    live_solve_ms: FloatArray  # the live controller's MpcResult.solve_time_ms
+    live_update_ms: FloatArray  # ... update_time_ms
+    live_iterations: IntArray
+    live_success: BoolArray
     falls: int = 0
     sim_seconds: float = 0.0
-    info: dict = field(default_factory=dict)
+    info: dict[str, Any] = field(default_factory=dict)
 
 
 def save(path: str, rec: Recording) -> None:

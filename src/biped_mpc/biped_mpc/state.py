@@ -5,9 +5,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from biped_core.arrays import BoolArray, FloatArray
 
 
-def quat_to_rot(q_wxyz: np.ndarray) -> np.ndarray:
+def quat_to_rot(q_wxyz: FloatArray) -> FloatArray:
     """(3, 3) rotation matrix of a unit quaternion (w, x, y, z)."""
     w, x, y, z = q_wxyz / np.linalg.norm(q_wxyz)
     return np.array([
@@ -17,13 +18,13 @@ def quat_to_rot(q_wxyz: np.ndarray) -> np.ndarray:
     ])
 
 
-def rot_to_rpy(r: np.ndarray) -> np.ndarray:
+def rot_to_rpy(r: FloatArray) -> FloatArray:
     """(3,) roll, pitch, yaw (rad) of R = R_z(yaw) R_y(pitch) R_x(roll)."""
     pitch = -np.arcsin(np.clip(r[2, 0], -1.0, 1.0))
     return np.array([np.arctan2(r[2, 1], r[2, 2]), pitch, np.arctan2(r[1, 0], r[0, 0])])
 
 
-def yaw_of(r: np.ndarray) -> float:
+def yaw_of(r: FloatArray) -> float:
     """Heading (rad) of a rotation matrix's x axis."""
     return float(np.arctan2(r[1, 0], r[0, 0]))
 
@@ -33,17 +34,18 @@ class BodyEstimate:
     """State estimate of the robot (world frame): what the MPC and low-level controllers consume."""
 
     tick: int
-    position: np.ndarray  # (3,) m, trunk CoM
-    quat: np.ndarray  # (4,) w, x, y, z
-    linear_velocity: np.ndarray  # (3,) m/s, world frame
-    angular_velocity: np.ndarray  # (3,) rad/s, world frame
-    q: np.ndarray  # (10,) rad, joints in model order
-    dq: np.ndarray  # (10,) rad/s
-    foot_contact: np.ndarray = field(default_factory=lambda: np.ones(2, bool))  # (2,) assumed stance
+    position: FloatArray  # (3,) m, trunk CoM
+    quat: FloatArray  # (4,) w, x, y, z
+    linear_velocity: FloatArray  # (3,) m/s, world frame
+    angular_velocity: FloatArray  # (3,) rad/s, world frame
+    q: FloatArray  # (10,) rad, joints in model order
+    dq: FloatArray  # (10,) rad/s
+    # (2,) assumed stance: bool from the estimator (trust > 0.5); the ground-truth estimate carries the trust
+    foot_contact: BoolArray | FloatArray = field(default_factory=lambda: np.ones(2, bool))
     source: str = "kf"
 
     @property
-    def rotation(self) -> np.ndarray:
+    def rotation(self) -> FloatArray:
         return quat_to_rot(self.quat)
 
     def is_finite(self) -> bool:
@@ -56,26 +58,26 @@ class Plan:
     """What the MPC node sends the low-level node every MPC tick (FootWrenches + GaitState)."""
 
     tick: int
-    wrenches: np.ndarray  # (2, 6) [F; M] world frame at each foot point, ground on robot
-    mpc_contact: np.ndarray  # (2,) bool, stance in the MPC's first step
+    wrenches: FloatArray  # (2, 6) [F; M] world frame at each foot point, ground on robot
+    mpc_contact: BoolArray  # (2,) bool, stance in the MPC's first step
     valid: bool  # False: solver failed and wrenches are the documented fallback
     gait: str
     phase: float
-    swing_start: np.ndarray  # (2,) s, current or next swing start of each leg
-    swing_duration: np.ndarray  # (2,) s (0: the gait never swings this leg)
-    touchdown: np.ndarray  # (2, 3) m, planned touch-down positions
-    touchdown_yaw: np.ndarray  # (2,) rad
+    swing_start: FloatArray  # (2,) s, current or next swing start of each leg
+    swing_duration: FloatArray  # (2,) s (0: the gait never swings this leg)
+    touchdown: FloatArray  # (2, 3) m, planned touch-down positions
+    touchdown_yaw: FloatArray  # (2,) rad
     apex_height: float  # m
-    horizon_contact: np.ndarray = field(default_factory=lambda: np.ones((10, 2), bool))
+    horizon_contact: BoolArray = field(default_factory=lambda: np.ones((10, 2), bool))
     cycle_time: float = 0.3
-    foot_yaw: np.ndarray = field(default_factory=lambda: np.zeros(2))  # (2,) rad, stance feet's yaw now
+    foot_yaw: FloatArray = field(default_factory=lambda: np.zeros(2))  # (2,) rad, stance feet's yaw now
 
-    def in_swing(self, t: float) -> np.ndarray:
+    def in_swing(self, t: float) -> BoolArray:
         """(2,) bool: leg in swing at sim time t (s) according to this plan's timing."""
         return (self.swing_duration > 0) & (t >= self.swing_start - 1e-9) & (
             t < self.swing_start + self.swing_duration - 1e-9)
 
-    def swing_phase(self, t: float) -> np.ndarray:
+    def swing_phase(self, t: float) -> FloatArray:
         """(2,) progress in [0, 1] of each leg's swing at time t (0 where not swinging)."""
         dur = np.where(self.swing_duration > 0, self.swing_duration, 1.0)
         return np.where(self.in_swing(t), np.clip((t - self.swing_start) / dur, 0.0, 1.0), 0.0)
