@@ -32,7 +32,7 @@ import warnings
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Final
 
 import yaml
 from biped_core.config import param
@@ -40,7 +40,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
-ROSBAG2_VERSION = 9  # the metadata version of Jazzy's rosbag2
+ROSBAG2_VERSION: Final = 9  # the metadata version of Jazzy's rosbag2
 OPEN_DIR = ".open"
 
 

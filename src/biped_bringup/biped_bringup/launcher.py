@@ -222,7 +222,7 @@ class Launcher:
 
         Installs SIGINT/SIGTERM handlers while waiting when called from the main thread.
         """
-        old: dict[int, Any] = {}
+        old: dict[signal.Signals, Any] = {}
         import threading
 
         if threading.current_thread() is threading.main_thread():

@@ -177,6 +177,7 @@ def trace_observer(every: int, out: Callable[[str], None] = print) -> Callable[[
         if tick % every:
             return
         gt, e, r = sim.ground_truth(), ctl.estimate, ctl.planner.last_result
+        assert e is not None and r is not None  # observers run after control(); tick 0 plans
         rpy = np.degrees(rot_to_rpy(e.rotation))
         out(f"{tick:6d} p {_vec(gt.pos, 3)} v {_vec(gt.linvel, 2)} est_v {_vec(e.linear_velocity, 2)} "
             f"rpy {_vec(rpy, 1)} {r.status} {r.solve_time_ms:.2f} ms |tau| {np.abs(ctl.torque).max():.1f}")
@@ -210,6 +211,7 @@ def run_scenario_loop(scenario: Scenario, config_dir: Path | None = None,
         cmd = scenario.command_at(t)
         tau = loop.control(cmd, scenario.posture_at(t))
         st, gt = loop.state, loop.truth
+        assert st is not None and gt is not None and ctl.estimate is not None  # set by loop.control
         if loop.mpc_tick and ctl.planner.last_result is not None:
             solve_ms.append(ctl.planner.last_result.solve_time_ms)
             success.append(ctl.planner.last_result.success)

@@ -82,7 +82,7 @@ def _arr(x: Any, ncol: int | None, name: str) -> np.ndarray:
         a = a.reshape(-1)
     else:
         a = a.reshape(-1, ncol) if a.size else np.zeros((0, ncol))
-    if a.ndim == 2 and ncol is not None and a.shape[1] != ncol:
+    if a.ndim == 2 and ncol is not None and a.shape[-1] != ncol:
         raise ValueError(f"{name}: expected shape (n, {ncol}), got {a.shape}")
     return a
 

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 from biped_mpc.bench import mpc_main
+from biped_mpc.mpc import MpcProblem
 from biped_mpc.qp_record import Recording
 
 from biped_bringup.loop_runner import PlainLoop
@@ -62,7 +63,8 @@ def record_walk(n: int, progress: bool = False, overrides: Mapping[str, Mapping[
                 config_dir: Path | None = None) -> Recording:
     """Capture `n` MPC updates from the plain loop walking the cyclic programme; `overrides` and `config_dir`
     as in `loop_runner.controller_config`."""
-    problems, live = [], []
+    problems: list[MpcProblem] = []
+    live: list[tuple[float, float, int, bool]] = []  # the live MpcResult's figures of each problem
     falls, sim_ticks = 0, 0
     loop, gait_now = PlainLoop(SCENARIO, overrides, config_dir), SCENARIO.gait
     while len(problems) < n:
@@ -74,6 +76,7 @@ def record_walk(n: int, progress: bool = False, overrides: Mapping[str, Mapping[
         if loop.mpc_tick:
             planner = loop.controller.planner
             res = planner.last_result
+            assert res is not None and planner.last_problem is not None  # control() planned this tick
             problems.append(planner.last_problem)
             live.append((res.solve_time_ms, res.update_time_ms, res.iterations, res.success))
         fell = loop.advance()

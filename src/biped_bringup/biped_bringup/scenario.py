@@ -41,6 +41,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import ModuleType
 from typing import Any
 
 from biped_gait.gait import GAITS
@@ -260,6 +261,7 @@ def _terrain(raw: Any) -> dict[str, Any]:
         raise _err("terrain", "give either stairs or random_stairs, not both")
     if m.get("type", None) not in (None, "flat", "stairs"):
         raise _err("terrain.type", f"{m['type']!r} is not one of flat|stairs")
+    sim_terrain: ModuleType | None
     try:
         from biped_sim import (
             terrain as sim_terrain,  # the simulator's own checks, when installed

@@ -16,6 +16,7 @@ The controller is blind: these labels use the terrain, which only the simulator 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 
@@ -27,6 +28,19 @@ LIFTED_N = 1.0  # N: below this in swing the foot has left the ground
 SAMPLE_AFTER_S = 0.015  # s after the scheduled touch-down: when the landing is classified
 SCUFF_PHASE = (0.1, 0.85)  # swing phases between which a contact is a scuff
 LEGS = ("left", "right")
+
+
+class Terrain(Protocol):
+    """What the log reads of the terrain (biped_sim.terrain.TerrainConfig): the stairs' x extent (m) and
+    the ground height (m) at a world x (m)."""
+
+    @property
+    def start_x(self) -> float: ...
+
+    @property
+    def end_x(self) -> float: ...
+
+    def height_at(self, x: float) -> float: ...
 
 
 @dataclass(frozen=True)
@@ -64,7 +78,7 @@ class TouchdownLog:
     """Observer of run_scenario_loop: records every landing over the stairs (from start_x - 0.2 m to the
     end + 0.2 m)."""
 
-    terrain: object  # biped_sim.terrain.TerrainConfig
+    terrain: Terrain  # biped_sim.terrain.TerrainConfig
     dt: float = 0.001  # s, physics tick
     touchdowns: list[Touchdown] = field(default_factory=list)
     scuffs: list[Scuff] = field(default_factory=list)
