@@ -23,6 +23,7 @@ import json
 import sys
 import threading
 from collections.abc import Sequence
+from typing import Any
 
 from biped_bringup.scenario import Scenario, ScenarioError, load_scenario
 
@@ -31,7 +32,9 @@ class RosRunClient:
     """rclpy node in a background thread (see the module docstring)."""
 
     def __init__(self) -> None:
-        self._node = None
+        self._node: Any = None  # rclpy Node (rclpy is imported in start(), not with the module)
+        self._executor: Any = None
+        self._thread: threading.Thread | None = None
         self._t = 0.0
         self._next_cmd_ms = 0  # ms of sim time: the next stamped sample to publish
         self._fell = False
@@ -136,7 +139,7 @@ class RosRunClient:
             return  # again would fail with "type ... is already registered"); nothing to shut down
         import rclpy
 
-        executor = getattr(self, "_executor", None)
+        executor = self._executor
         if executor is not None:  # also when start() was interrupted half-way
             executor.shutdown(timeout_sec=1.0)
             self._executor = None
@@ -147,7 +150,7 @@ class RosRunClient:
         # the spin thread must be gone before the interpreter exits: a thread still inside the executor's
         # C++ wait at exit aborts the process ("terminate called without an active exception", exit 134),
         # which is what an interrupted run, returning right after close(), did
-        thread = getattr(self, "_thread", None)
+        thread = self._thread
         if thread is not None:
             thread.join(timeout=5.0)
             self._thread = None

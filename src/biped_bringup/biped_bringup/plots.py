@@ -24,10 +24,12 @@ import numpy as np  # noqa: E402
 from biped_bringup.metrics import TORQUE_LIMIT_NM, centred_window_mean, euler_zyx  # noqa: E402
 
 if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
     from biped_bringup.bagdata import BagData
 
 
-def _save(fig: plt.Figure, path: Path) -> Path:
+def _save(fig: Figure, path: Path) -> Path:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -114,10 +116,10 @@ def write_plots(d: BagData, out_dir: str | Path, title: str = "") -> list[Path]:
             side = 0 if j < n // 2 else 1
             name = d.joint_names[j] if j < len(d.joint_names) else f"j{j}"
             ax[side].plot(d.tau_t, d.tau[:, j], lw=0.7, label=name)
-        for a, side in zip(ax, ("left", "right"), strict=True):
+        for a, leg in zip(ax, ("left", "right"), strict=True):
             a.axhline(TORQUE_LIMIT_NM, color="k", ls="--", lw=1)
             a.axhline(-TORQUE_LIMIT_NM, color="k", ls="--", lw=1)
-            a.set_ylabel(f"{side} leg torque [N m]")
+            a.set_ylabel(f"{leg} leg torque [N m]")
             a.legend(fontsize=6, ncol=5, loc="upper right")
         ax[0].set_title(f"{title} joint torque commands (limits +-{TORQUE_LIMIT_NM} N m)")
         ax[-1].set_xlabel("t [s]")

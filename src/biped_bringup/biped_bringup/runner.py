@@ -283,7 +283,7 @@ class GraphSession:
             self.echo(f"  fall at sim t = {client.sim_time():.2f} s")
         if code <= 128 and (failed or sim.failed):
             code = 1
-            self.failed = (failed or [sim.failed])[0]
+            self.failed = failed[0] if failed else sim.failed
             self.echo(f"run: node {self.failed} failed; logs in {self.logs}")
         elif code == 0 and self.timed_out:
             code = 1

@@ -30,18 +30,22 @@ import sys
 import time
 import warnings
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
+from biped_core.arrays import FloatArray
 
 from biped_mpc.mpc import ConvexMpc, MpcConfig, MpcProblem
 from biped_mpc.qp_record import Recording, load, save, single_thread_blas
 
 BIG = 1e19
-REFERENCE = ("clarabel", dict(tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10, tol_ktratio=1e-8))
+REFERENCE_SOLVER = "clarabel"
+REFERENCE_OPTIONS: dict[str, Any] = dict(tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10,
+                                         tol_ktratio=1e-8)
 OTHER_SOLVERS = ("daqp", "quadprog", "clarabel")
 
 
-def machine_info() -> dict:
+def machine_info() -> dict[str, Any]:
     model = ""
     try:
         with open("/proc/cpuinfo") as fh:
@@ -62,13 +66,14 @@ def machine_info() -> dict:
             "loadavg_1_5_15": load_avg}
 
 
-def stats(ms: Sequence[float]) -> dict:
+def stats(ms: Sequence[float] | FloatArray) -> dict[str, Any]:
     a = np.asarray(ms, float)
     return {"p50_ms": round(float(np.percentile(a, 50)), 4), "p99_ms": round(float(np.percentile(a, 99)), 4),
             "max_ms": round(float(a.max()), 4), "n": int(a.size)}
 
 
-def qpsolvers_problem(h, f, c, lo, hi):
+def qpsolvers_problem(h: FloatArray, f: FloatArray, c: FloatArray, lo: FloatArray,
+                      hi: FloatArray) -> Any:
     """The scaled QP as a qpsolvers.Problem: rows with l = u are equalities, each finite side a G row."""
     import qpsolvers
     eq = lo == hi
@@ -86,7 +91,7 @@ def reference_solutions(mpc: ConvexMpc, problems: Sequence[MpcProblem]) -> np.nd
         pr = qpsolvers_problem(*mpc.qp_matrices(p))
         pr = qpsolvers.Problem(sp.csc_matrix(pr.P), pr.q, sp.csc_matrix(pr.G), pr.h,
                                sp.csc_matrix(pr.A), pr.b)
-        sol = qpsolvers.solve_problem(pr, solver=REFERENCE[0], **REFERENCE[1])
+        sol = qpsolvers.solve_problem(pr, solver=REFERENCE_SOLVER, **REFERENCE_OPTIONS)
         if sol.x is not None:
             out[i] = sol.x
     return out
@@ -115,7 +120,7 @@ def mpc_label(cfg: MpcConfig) -> str:
 
 
 def bench_mpc(cfg: MpcConfig, problems: Sequence[MpcProblem], refs: np.ndarray,
-              default_refs: np.ndarray | None = None) -> tuple[dict, dict]:
+              default_refs: np.ndarray | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
     """ConvexMpc as the controller runs it (one instance, problems in order; OSQP set up once, then update +
     warm start); returns (QP figures from MpcResult.solve_time_ms, whole-update figures from update_time_ms).
     refs: reference solutions of this cfg's QP; default_refs (if the QP differs from the default config's,
@@ -156,7 +161,8 @@ def bench_mpc(cfg: MpcConfig, problems: Sequence[MpcProblem], refs: np.ndarray,
     return qp, upd
 
 
-def bench_qpsolvers(cfg: MpcConfig, name: str, problems: Sequence[MpcProblem], refs: np.ndarray) -> dict:
+def bench_qpsolvers(cfg: MpcConfig, name: str, problems: Sequence[MpcProblem],
+                    refs: np.ndarray) -> dict[str, Any]:
     import qpsolvers
     mpc = ConvexMpc(cfg)
     ms, devs, dev0, fails = [], [], [], 0
@@ -185,7 +191,7 @@ def bench_qpsolvers(cfg: MpcConfig, name: str, problems: Sequence[MpcProblem], r
 
 def run_mpc_bench(rec: Recording, cfg: MpcConfig | None = None,
                   solvers: Sequence[str] = OTHER_SOLVERS,
-                  mpc_configs: Sequence[MpcConfig] | None = None) -> dict:
+                  mpc_configs: Sequence[MpcConfig] | None = None) -> dict[str, Any]:
     """ConvexMpc runs (mpc_configs, default [cfg]) then the qpsolvers solvers on cfg's QP. "mpc_update" is the
     first ConvexMpc run's whole-update figures, "mpc_updates" those of every run."""
     import qpsolvers
@@ -200,7 +206,7 @@ def run_mpc_bench(rec: Recording, cfg: MpcConfig | None = None,
         return ref_cache[c.r_weight]
 
     refs = refs_for(cfg)
-    result: dict = {"solvers": {}, "mpc_updates": {}}
+    result: dict[str, Any] = {"solvers": {}, "mpc_updates": {}}
     for c in mpc_configs:
         default_refs = refs_for(MpcConfig()) if c.r_weight != MpcConfig().r_weight else None
         qp, upd = bench_mpc(c, probs, refs_for(c), default_refs)
@@ -213,7 +219,7 @@ def run_mpc_bench(rec: Recording, cfg: MpcConfig | None = None,
     live_ok = rec.live_update_ms.size > 0
     result["recording"] = {
         "qps": len(probs), "sim_seconds": round(rec.sim_seconds, 2), "falls": rec.falls,
-        "reference": f"{REFERENCE[0]} {REFERENCE[1]}",
+        "reference": f"{REFERENCE_SOLVER} {REFERENCE_OPTIONS}",
         "live_update_ms": stats(rec.live_update_ms) if live_ok else None,
         "live_solve_only_ms": stats(rec.live_solve_ms) if live_ok else None,
         "live_failures": int((~rec.live_success).sum()),
@@ -225,7 +231,7 @@ def _fmt(v: float | None) -> str:
     return f"{v:9.4f}" if v is not None else "      n/a"
 
 
-def print_table(res: dict) -> None:
+def print_table(res: dict[str, Any]) -> None:
     w = max(10, *(len(n) for n in res["solvers"]), *(len(n) + 7 for n in res.get("mpc_updates", {})))
     print(f"{'solver':{w}s} {'n':>6s} {'p50 ms':>8s} {'p99 ms':>8s} {'max ms':>8s} {'max dev':>9s} "
           f"{'dev u0':>8s} {'fail':>4s} {'iter p50/p99':>12s}")
@@ -280,6 +286,7 @@ def mpc_main(argv: Sequence[str], record: Callable[..., Recording] | None = None
         rec = load(a.load)
         rec.problems = rec.problems[:a.n]
     else:
+        assert record is not None  # p.error above otherwise
         print(f"recording {a.n} MPC updates from a walk (plain loop, MuJoCo) ...", flush=True)
         rec = record(a.n, progress=True)
         if a.save:

@@ -8,15 +8,13 @@ message instead of running on a value it would misread). No default is written h
 
 from __future__ import annotations
 
-from typing import Any, TypeVar
+from typing import Any
 
-from biped_core.config import config_from_params, param_specs
+from biped_core.config import ConfigT, config_from_params, param_specs
 from rcl_interfaces.msg import ParameterDescriptor
 
-T = TypeVar("T")
 
-
-def declare_config(node: Any, cls: type[T]) -> T:
+def declare_config(node: Any, cls: type[ConfigT]) -> ConfigT:
     """Declare the parameters of config class `cls` on `node` and return the config of their values."""
     values: dict[str, Any] = {}
     for s in param_specs(cls):
