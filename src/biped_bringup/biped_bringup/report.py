@@ -20,6 +20,31 @@ from biped_bringup.metrics import compute_metrics
 from biped_bringup.scenario import scenario_from_dict
 
 HEADER_KEYS = ("scenario", "model", "gait", "sync", "estimator")
+SIM_STATUS = "sim_node: simulator"  # the DiagnosticStatus name sim_node publishes
+# the sim's measure of the applied command's age (biped_sim.command_age), as metrics.json keys
+COMMAND_AGE_KEYS = {"command_age_p50_ticks": int, "command_age_p99_ticks": int, "command_age_max_ticks": int,
+                    "command_age_within_2_ticks": float, "command_age_steps": int}
+
+
+def last_sim_status(raw: dict[str, list[tuple[float, Any]]]) -> dict[str, str]:
+    """The key/values of the last sim_node status on /diagnostics in a bag ({} if there is none)."""
+    for _t, arr in reversed(raw.get("/diagnostics", [])):
+        for st in arr.status:
+            if st.name == SIM_STATUS:
+                return {kv.key: kv.value for kv in st.values}
+    return {}
+
+
+def command_age_metrics(raw: dict[str, list[tuple[float, Any]]]) -> dict[str, Any]:
+    """COMMAND_AGE_KEYS from the sim's last diagnostics (None for a key the bag does not have)."""
+    status = last_sim_status(raw)
+    out: dict[str, Any] = {}
+    for key, kind in COMMAND_AGE_KEYS.items():
+        try:
+            out[key] = kind(status[key])
+        except (KeyError, ValueError):
+            out[key] = None
+    return out
 
 
 def report(bag_dir: str | Path, out_dir: str | Path, plots: bool = True) -> dict[str, Any]:
@@ -48,6 +73,7 @@ def report(bag_dir: str | Path, out_dir: str | Path, plots: bool = True) -> dict
         "wall_time_s": wall,
         "real_time_factor": (sim_span / wall) if wall else None,
         "contact_source": d.contact_source,
+        **command_age_metrics(raw),
         "events": [e.get("event") for e in d.events],
         "bag": str(bag_dir),
     }

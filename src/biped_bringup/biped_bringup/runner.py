@@ -90,7 +90,7 @@ def build_specs(scenario: Scenario, out: Path, sync: str,
                  overrides={"sync": sync, "use_ground_truth": scenario.estimator == "ground_truth"}),
         NodeSpec("biped_mpc", "mpc_node", params_files=_files("mpc_node"),
                  overrides={"model": scenario.model, "gait": scenario.gait,
-                            "scripted_commands": sync == "lockstep"}),
+                            "scripted_commands": sync == "lockstep", "sync": sync}),
         NodeSpec("biped_mpc", "lowlevel_node", params_files=_files("lowlevel_node"),
                  overrides={"sync": sync}),
     ]

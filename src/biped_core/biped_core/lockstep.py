@@ -264,6 +264,8 @@ class CommandWaitGate:
     waits until `covers(tick)` says the stamped commands of that tick have arrived.
 
     - A tick that is not a multiple of `period` is a SKIP; a copy of the last answered tick a REPEAT.
+      With `newest_due` (realtime, where a best-effort state stream may drop the very tick k % period == 0)
+      the first state at or after the next due multiple of `period` is planned instead.
     - A tick not covered is held (WAIT); while one is held, a different tick replaces it but the wait's
       clock keeps running from the first (realtime: the state stream does not stop for the commands).
     - `commands_arrived` releases the held tick once it is covered (offer it again: ANSWER); `poll` releases
@@ -274,8 +276,9 @@ class CommandWaitGate:
     FIRST_TICK_FACTOR = 10.0
 
     def __init__(self, period: int, wait_for_commands: bool, wait_timeout: float,
-                 covers: Callable[[int], bool]) -> None:
+                 covers: Callable[[int], bool], newest_due: bool = False) -> None:
         self.period = int(period)  # ticks per MPC period
+        self.newest_due = bool(newest_due)
         self.wait_for_commands = bool(wait_for_commands)
         self.wait_timeout = float(wait_timeout)  # s wall
         self.covers = covers  # tick -> have the stamped commands of that tick arrived?
@@ -289,7 +292,14 @@ class CommandWaitGate:
         return self._held
 
     def is_planning_tick(self, tick: int) -> bool:
+        if self.newest_due:
+            return tick == self.last_tick or tick >= self.next_due
         return tick % self.period == 0
+
+    @property
+    def next_due(self) -> int:
+        """The multiple of `period` after the last answered tick (0 before any)."""
+        return 0 if self.last_tick < 0 else self.period * (self.last_tick // self.period + 1)
 
     def offer_state(self, tick: int, payload: Any, now: float, wait: bool = True) -> Verdict:
         """SKIP, REPEAT, WAIT (held) or ANSWER (plan it, then `answered`); `wait=False`: do not wait for

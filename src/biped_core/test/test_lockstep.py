@@ -441,3 +441,21 @@ def test_sim_realtime_start() -> None:
     g.start()
     assert g.started and g.listening(lambda: False)
 
+
+
+def test_command_wait_gate_newest_due_plans_the_first_state_of_each_period() -> None:
+    """Realtime: the tick k % 30 == 0 may be dropped (best effort, depth 1); the first state at or after
+    each due multiple of the period is planned, once, and the grid does not drift."""
+    gate = CommandWaitGate(30, False, 0.2, lambda _t: True, newest_due=True)
+    planned = []
+    for tick in (0, 1, 2, 29, 31, 32, 45, 61, 62, 90, 95, 150, 151):
+        v = gate.offer_state(tick, None, 0.0)
+        if v is Verdict.ANSWER:
+            gate.answered(tick)
+            planned.append(tick)
+        elif tick == gate.last_tick:
+            assert v is Verdict.REPEAT
+    assert planned == [0, 31, 61, 90, 150]
+    assert gate.offer_state(150, None, 0.0) is Verdict.REPEAT
+    lockstep = CommandWaitGate(30, False, 0.2, lambda _t: True)
+    assert [t for t in (0, 31, 60) if lockstep.offer_state(t, None, 0.0) is Verdict.ANSWER] == [0, 60]

@@ -15,7 +15,7 @@ import rclpy
 from biped_core.lockstep import EstimatorGate, EstimatorStep, RepeatTick
 from biped_core.ticks import period_ticks, tick_to_seconds
 from biped_ros.diagnostics import diagnostic_array
-from biped_ros.node import CONTROL_QOS, NODE_OPTIONS, fast_publisher, fast_subscription
+from biped_ros.node import CONTROL_QOS, NODE_OPTIONS, fast_publisher, fast_subscription, stream_qos
 from biped_ros.params import declare_config
 from biped_ros.spin import spin_node
 from biped_ros.stamps import stamp_to_tick
@@ -48,8 +48,8 @@ class EstimatorNode(Node):
         self.msg = BipedState()
         self.pub = fast_publisher(self, BipedState, "/state_estimate", CONTROL_QOS)
         self.diag_pub = fast_publisher(self, DiagnosticArray, "/diagnostics", 10)
-        fast_subscription(self, JointState, "/joint_states", self.on_joints, CONTROL_QOS)
-        fast_subscription(self, Imu, "/imu", self.on_imu, CONTROL_QOS)
+        fast_subscription(self, JointState, "/joint_states", self.on_joints, stream_qos(p.sync))
+        fast_subscription(self, Imu, "/imu", self.on_imu, stream_qos(p.sync))
         fast_subscription(self, GaitState, "/gait_state", self.on_gait, CONTROL_QOS)
         if self.use_gt:
             self.get_logger().warn(

@@ -16,7 +16,7 @@ import rclpy
 from biped_core.lockstep import PlanGate, PlanRelease, Verdict
 from biped_core.ticks import period_ticks
 from biped_ros.diagnostics import diagnostic_array
-from biped_ros.node import CONTROL_QOS, NODE_OPTIONS, fast_publisher, fast_subscription
+from biped_ros.node import CONTROL_QOS, NODE_OPTIONS, fast_publisher, fast_subscription, stream_qos
 from biped_ros.params import declare_config
 from biped_ros.spin import spin_node
 from diagnostic_msgs.msg import DiagnosticArray
@@ -44,7 +44,7 @@ class LowLevelNode(Node):
         self.cmd = JointCommand()
         self.pub = fast_publisher(self, JointCommand, "/joint_command", CONTROL_QOS)
         self.diag_pub = fast_publisher(self, DiagnosticArray, "/diagnostics", 10)
-        fast_subscription(self, BipedState, "/state_estimate", self.on_state, CONTROL_QOS)
+        fast_subscription(self, BipedState, "/state_estimate", self.on_state, stream_qos(p.sync))
         fast_subscription(self, FootWrenches, "/foot_wrenches", self.on_wrenches, CONTROL_QOS)
         fast_subscription(self, GaitState, "/gait_state", self.on_gait, CONTROL_QOS)
         self.create_timer(0.02, self.on_timer)

@@ -19,7 +19,14 @@ from biped_core.lockstep import CommandWaitGate, Verdict
 from biped_core.ticks import period_ticks, tick_to_seconds
 from biped_gait.gait import GAITS
 from biped_ros.diagnostics import diagnostic_array
-from biped_ros.node import CONTROL_QOS, NODE_OPTIONS, SCRIPTED_COMMAND_QOS, fast_publisher, fast_subscription
+from biped_ros.node import (
+    CONTROL_QOS,
+    NODE_OPTIONS,
+    SCRIPTED_COMMAND_QOS,
+    fast_publisher,
+    fast_subscription,
+    stream_qos,
+)
 from biped_ros.params import declare_config
 from biped_ros.spin import spin_node
 from biped_ros.stamps import raw_header_tick, stamp_to_tick
@@ -55,13 +62,15 @@ class MpcNode(Node):
         self.diag_pub = fast_publisher(self, MpcDiagnostics, "/mpc/diagnostics", CONTROL_QOS)
         self.ros_diag_pub = fast_publisher(self, DiagnosticArray, "/diagnostics", 10)
         # raw: only one estimate in `period` is used, so the others are never deserialized
-        fast_subscription(self, BipedState, "/state_estimate", self.on_raw_state, CONTROL_QOS, raw=True)
+        fast_subscription(self, BipedState, "/state_estimate", self.on_raw_state, stream_qos(p.sync),
+                          raw=True)
         fast_subscription(self, Twist, "/cmd_vel", self.on_cmd, 10)
         fast_subscription(self, Vector3, "/posture_cmd", self.on_posture, 10)
         fast_subscription(self, String, "/gait_cmd", self.on_gait, 10)
         self.create_timer(1.0, self.on_diag_timer)
         self.stamped_cmd, self.stamped_posture = StampedCommands(), StampedCommands()
-        self.gate = CommandWaitGate(period, p.scripted_commands, p.scripted_wait_timeout, self._covered)
+        self.gate = CommandWaitGate(period, p.scripted_commands, p.scripted_wait_timeout, self._covered,
+                                    newest_due=p.sync == "realtime")
         self.posture_refused = 0
         # transient local: a volatile publisher does not connect; say so instead of dropping it silently
         for msg_type, topic, callback in ((TwistStamped, "/cmd_vel_stamped", self.on_cmd_stamped),

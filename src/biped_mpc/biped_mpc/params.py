@@ -59,6 +59,7 @@ class MpcNodeConfig:
 
     planner: PlannerConfig = nested(PlannerConfig)
     command: CommandConfig = nested(CommandConfig)
+    sync: str = sync_param()  # realtime: plan the newest state of each period (a stream may drop k % 30 == 0)
     scripted_commands: bool = param(False, "", "lockstep: wait at each MPC tick for the /cmd_vel_stamped and "
                                     "/posture_cmd_stamped samples covering it (biped run sets it)")
     # below lowlevel_node's plan_wait_timeout, so the plan still comes first; 10x at tick 0 (discovery)

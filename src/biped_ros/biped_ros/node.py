@@ -8,6 +8,19 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 # every topic of the lockstep loop (sensors, estimate, plan, commands): reliable, the last 10
 CONTROL_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=10)
+# realtime: what a 1 kHz stream's subscriber takes (sensors, estimate, joint command): best effort, only the
+# newest sample. A consumer that falls behind then works on the newest state instead of a queue of stale
+# ones; the publishers stay CONTROL_QOS (reliable), so a reliable recorder still matches and records all.
+STREAM_QOS_REALTIME = QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST,
+                                 depth=1)
+
+
+def stream_qos(sync: str) -> QoSProfile:
+    """The subscription QoS of a 1 kHz control stream: CONTROL_QOS in lockstep (every tick is answered, in
+    order), STREAM_QOS_REALTIME in realtime."""
+    return CONTROL_QOS if sync == "lockstep" else STREAM_QOS_REALTIME
+
+
 # the stamped commands of scripted runs (/cmd_vel_stamped, /posture_cmd_stamped): reliable and transient
 # local, so the samples published before mpc_node matched still reach it (depth: samples ahead of /clock)
 SCRIPTED_COMMAND_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,

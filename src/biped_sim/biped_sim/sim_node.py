@@ -36,7 +36,7 @@ import yaml  # noqa: E402
 from biped_core.lockstep import CommandVerdict, StepGate  # noqa: E402
 from biped_core.ticks import tick_to_sec_nanosec  # noqa: E402
 from biped_ros.diagnostics import diagnostic_array  # noqa: E402
-from biped_ros.node import CONTROL_QOS, NODE_OPTIONS, fast_publisher, fast_subscription  # noqa: E402
+from biped_ros.node import CONTROL_QOS, NODE_OPTIONS, fast_publisher, fast_subscription, stream_qos  # noqa: E402
 from biped_ros.params import declare_config  # noqa: E402
 from biped_ros.spin import spin  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
@@ -48,6 +48,7 @@ from sensor_msgs.msg import Imu, JointState  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
 from biped_msgs.msg import FootContacts, JointCommand  # noqa: E402
+from biped_sim.command_age import CommandAgeHistogram  # noqa: E402
 from biped_sim.node_config import SimNodeConfig  # noqa: E402
 from biped_sim.simulator import (  # noqa: E402
     CONTACT_FORCE_N,
@@ -109,7 +110,7 @@ class SimNode(Node):
         self.pub_contact = fast_publisher(self, FootContacts, "/ground_truth/foot_contact", qos)
         self.pub_diag = fast_publisher(self, DiagnosticArray, "/diagnostics", qos)
         self.pub_events = fast_publisher(self, String, "/sim/events", qos)
-        fast_subscription(self, JointCommand, "/joint_command", self._on_command, qos)
+        fast_subscription(self, JointCommand, "/joint_command", self._on_command, stream_qos(self.sync))
 
         # preallocated messages, refilled every tick
         self.m_clock = Clock()
@@ -128,6 +129,8 @@ class SimNode(Node):
         # sim re-publishes while it waits at the start) and lockstep timeouts
         self.gate = StepGate(self.timeout, time.monotonic())
         self.late_ticks = 0
+        self.cmd_age = CommandAgeHistogram()  # age of the applied command per step (ticks)
+        self.cmd_tick = -1  # the state tick the command now applied answered (-1: none yet)
         self.last_cmd = np.zeros(self.sim.n)
         self.last_err_log = -1.0e9
 
@@ -165,9 +168,13 @@ class SimNode(Node):
                 return
 
             def step() -> None:
+                k = self.sim.tick
                 status = self.sim.step(msg.effort, msg.name)
-                if status is not CommandStatus.OK:
+                if status is CommandStatus.OK:
+                    self.cmd_tick = int(msg.tick)
+                else:
                     self._log_refused(status, msg)
+                self._count_age(k)
 
             self._guarded(step)
         else:
@@ -179,6 +186,7 @@ class SimNode(Node):
                     self.last_cmd = np.zeros(self.sim.n)
             else:
                 self.last_cmd = tau
+                self.cmd_tick = int(msg.tick)
                 if not self.gate.started:
                     self.gate.start()
                     self.t0 = time.monotonic()
@@ -194,7 +202,14 @@ class SimNode(Node):
             )
 
     def _step_held(self) -> None:
+        k = self.sim.tick
         self.sim.step(self.last_cmd if self.sync == "realtime" else self.sim.last_valid)
+        self._count_age(k)
+
+    def _count_age(self, k: int) -> None:
+        """The step from tick k applied the command answering state `cmd_tick`: k - cmd_tick ticks old."""
+        if self.cmd_tick >= 0:
+            self.cmd_age.add(k - self.cmd_tick)
 
     def _after_step(self) -> None:
         sim = self.sim
@@ -305,6 +320,12 @@ class SimNode(Node):
         fc.in_contact = [bool(z > CONTACT_FORCE_N) for z in forces[:, 2]]
         self.pub_contact.publish(fc)
 
+    def _age_values(self) -> dict[str, Any]:
+        a = self.cmd_age.summary()
+        return {"command_age_p50_ticks": a.p50, "command_age_p99_ticks": a.p99,
+                "command_age_max_ticks": a.max, "command_age_within_2_ticks": a.within_2,
+                "command_age_steps": a.steps}
+
     def _publish_diagnostics(self) -> None:
         c = self.sim.counters
         values = {
@@ -318,6 +339,7 @@ class SimNode(Node):
             "torque_saturations": c.saturated,
             "speed_violations": c.speed_violations,
             "late_ticks": self.late_ticks,
+            **self._age_values(),
             "fell": self.sim.fallen,
             "fall_tick": c.fall_tick,
         }
