@@ -3,8 +3,9 @@
     python scripts/profile_summary.py PROFILE.txt [...]      (scripts/profile_graph.sh writes them)
 
 Per file: the share of samples in rclpy's publish (serialize + DDS write), rclpy's take, the spin loop's own
-lines (py-spy counts its wait set's wait as busy), the control or physics math (the core modules, Pinocchio, MuJoCo), message conversion (ros_io,
-stamps) and the rest of the Python (the spin loop, callbacks), and the six most frequent leaf frames.
+lines (py-spy counts its wait set's wait as busy), the control or physics math (the core modules, Pinocchio,
+MuJoCo), message conversion (ros_io, stamps) and the rest of the Python (callbacks), and the six most
+frequent leaf frames.
 """
 
 from __future__ import annotations
