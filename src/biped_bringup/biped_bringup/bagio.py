@@ -17,7 +17,9 @@ recorder does on a wall-clock timer): a process killed with SIGKILL loses at mos
 closed ones stay listed in ``metadata.yaml`` and readable. :func:`read_bag` warns about an unclosed
 leftover in ``.open/`` and skips it.
 
-Message timestamps are whatever the caller passes (the recorder passes simulated time, ns). Data are
+Message timestamps are whatever the caller passes (the recorder passes simulated time, ns; an odd header
+stamp is logged at the latest /clock, see StampedRecorder). A message whose CDR does not deserialize is
+stored as received; :func:`read_bag` skips it with a warning. Data are
 written as the serialized CDR bytes received (no deserialization). The custom ``biped_msgs`` types are
 registered in the typestore from their ``.msg`` files (``get_types_from_msg``), so their definitions and
 RIHS01 hashes are stored in the bag, which makes a bag self-describing.
@@ -27,7 +29,6 @@ from __future__ import annotations
 
 import os
 import shutil
-import struct
 import warnings
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
@@ -36,6 +37,7 @@ from typing import Any
 
 import yaml
 from biped_core.config import param
+from biped_core.validate import Refusal, cdr_stamp
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
@@ -378,9 +380,20 @@ def read_bag(path: str | Path, topics: Sequence[str] | None = None, typestore: T
             out.setdefault(c.topic, [])
         if not conns:
             return out
+        undecodable: dict[str, int] = {}
         for conn, t_ns, data in reader.messages(connections=conns):
-            msg = data if raw else reader.deserialize(data, conn.msgtype)
+            if raw:
+                msg = data
+            else:
+                try:
+                    msg = reader.deserialize(data, conn.msgtype)
+                except Exception:  # noqa: BLE001 (rosbags raises several kinds on truncated CDR)
+                    undecodable[conn.topic] = undecodable.get(conn.topic, 0) + 1
+                    continue
             out[conn.topic].append((t_ns * 1e-9, msg))
+    if undecodable:
+        warnings.warn(f"{path}: skipped messages that do not deserialize (recorded as received): "
+                      f"{undecodable}", stacklevel=2)
     return out
 
 
@@ -396,11 +409,19 @@ def starts_with_stamp(typestore: Typestore, msgtype: str) -> bool:
     return name in ("std_msgs/msg/Header", "builtin_interfaces/msg/Time")
 
 
-def cdr_stamp_ns(data: bytes | memoryview) -> int:
-    """ns of the Time at the start of a CDR message (after the 4-byte encapsulation header)."""
-    little = bytes(data[1:2]) == b"\x01"
-    sec, nsec = struct.unpack_from("<iI" if little else ">iI", data, 4)
+def cdr_stamp_ns(data: bytes | memoryview) -> int | None:
+    """ns of the Time at the start of a CDR message (after the 4-byte encapsulation header); None when
+    the bytes do not hold one (too short, not CDR) or it is no valid time (negative sec, nanosec >= 1e9)."""
+    stamp = cdr_stamp(data, "header")
+    if isinstance(stamp, Refusal):
+        return None
+    sec, nsec = stamp
+    if sec < 0 or not 0 <= nsec < 1_000_000_000:
+        return None
     return sec * 1_000_000_000 + nsec
+
+
+MAX_STAMP_LEAD_NS = 60 * 1_000_000_000  # ns: a header stamp further ahead of /clock is logged at /clock
 
 
 class StampedRecorder:
@@ -408,30 +429,52 @@ class StampedRecorder:
     :class:`SegmentedBagWriter`.
 
     Timestamp of a message: its header stamp (or a Clock's time) when its type starts with one, otherwise
-    the latest /clock received (0 before the first). Messages are written as they come.
+    the latest /clock received (0 before the first). Messages are written as they come, every one of them:
+    a header stamp that cannot be a log time (bytes too short to hold one, a negative sec, nanosec >= 1e9,
+    or more than `max_lead_ns` ahead of the latest /clock) is logged at the latest /clock instead and
+    counted in `odd_stamps` (per topic); a message too short to hold its stamp also in `unparsable`.
     """
 
-    def __init__(self, writer: SegmentedBagWriter, clock_topic: str = "/clock") -> None:
+    def __init__(self, writer: SegmentedBagWriter, clock_topic: str = "/clock",
+                 max_lead_ns: int = MAX_STAMP_LEAD_NS) -> None:
         self.writer = writer
         self.clock_topic = clock_topic
+        self.max_lead_ns = int(max_lead_ns)
         self.latest_clock_ns = 0
         self._stamped: dict[str, bool] = {}
         self.counts: dict[str, int] = {}
+        self.odd_stamps: dict[str, int] = {}
+        self.unparsable: dict[str, int] = {}
 
     def add_topic(self, topic: str, msgtype: str) -> None:
         self.writer.add_topic(topic, msgtype)
         self._stamped[topic] = starts_with_stamp(self.writer.typestore, msgtype)
         self.counts.setdefault(topic, 0)
 
+    def _log_time(self, data: bytes | memoryview) -> int | None:
+        """The header stamp of `data` (ns) if it can be its log time, else None."""
+        t_ns = cdr_stamp_ns(data)
+        return t_ns if t_ns is not None and t_ns <= self.latest_clock_ns + self.max_lead_ns else None
+
     def on_clock(self, data: bytes | memoryview) -> None:
-        """A /clock message (recorded or not): advances the fallback time."""
-        self.latest_clock_ns = max(self.latest_clock_ns, cdr_stamp_ns(data))
+        """A /clock message (recorded or not): advances the fallback time (an odd one does not)."""
+        t_ns = self._log_time(data)
+        if t_ns is not None:
+            self.latest_clock_ns = max(self.latest_clock_ns, t_ns)
 
     def on_message(self, topic: str, data: bytes | memoryview) -> int:
         """Write one message; returns the timestamp used (ns)."""
         if topic == self.clock_topic:
             self.on_clock(data)
-        t_ns = cdr_stamp_ns(data) if self._stamped[topic] else self.latest_clock_ns
+        t_ns = self.latest_clock_ns
+        if self._stamped[topic]:
+            stamp = self._log_time(data)
+            if stamp is not None:
+                t_ns = stamp
+            else:
+                self.odd_stamps[topic] = self.odd_stamps.get(topic, 0) + 1
+                if isinstance(cdr_stamp(data, "header"), Refusal):
+                    self.unparsable[topic] = self.unparsable.get(topic, 0) + 1
         self.writer.write(topic, t_ns, data)
         self.counts[topic] += 1
         return t_ns

@@ -41,10 +41,13 @@ frame rotated by ``yaw`` about z.
 - ``flight_time_fraction``: share of the evaluated span's contact samples in which neither foot is in
   contact (time-weighted by the sample spacing, so irregular sampling does not bias it); contact is the
   simulator's: MuJoCo's normal force on the foot above 1 N (``contact_source``, see runner.py).
+- ``non_finite_samples``: samples with a NaN or inf (e.g. a stranger's /joint_states in the bag), skipped
+  before everything above (:func:`drop_non_finite`), so no metric is ``inf`` because of them.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -202,9 +205,46 @@ def fall_time(s: RunSeries, cfg: MetricsConfig) -> float | None:
     return min(cands) if cands else None
 
 
+def _finite_rows(*arrays: np.ndarray) -> np.ndarray:
+    """(N,) bool: row i of every array (N,) or (N, k) is finite (an empty (0, k) array passes)."""
+    n = len(arrays[0])
+    keep = np.ones(n, dtype=bool)
+    for a in arrays:
+        if len(a) == n and a.size:
+            keep &= np.all(np.isfinite(a.reshape(n, -1)), axis=1)
+    return keep
+
+
+def drop_non_finite(s: RunSeries) -> tuple[RunSeries, int]:
+    """`s` without its non-finite samples, and how many there were: a ground-truth sample (t, pos, quat,
+    vel, cmd, omega) with any NaN/inf is dropped from all of them, a torque, joint-speed, contact, estimate
+    or solve-time sample from its own series (with its time). The ground truth keeps >= 2 samples."""
+    gt = _finite_rows(s.t, s.pos, s.quat_wxyz, s.vel_world, s.cmd, s.omega_body)
+    if gt.sum() < 2:
+        gt[:] = True  # nothing to evaluate without two samples: keep them (the metrics say NaN, not crash)
+    changes: dict[str, Any] = {}
+    dropped = int((~gt).sum())
+    if dropped:
+        changes.update(t=s.t[gt], pos=s.pos[gt], quat_wxyz=s.quat_wxyz[gt], vel_world=s.vel_world[gt],
+                       cmd=s.cmd[gt], omega_body=s.omega_body[gt] if len(s.omega_body) else s.omega_body)
+    for tk, k in (("tau_t", "tau"), ("qd_t", "qd"), ("contact_t", "contact"), ("est_t", "est_vel")):
+        tt, a = getattr(s, tk), getattr(s, k)
+        keep = _finite_rows(tt, a.astype(float))
+        if not keep.all():
+            dropped += int((~keep).sum())
+            changes.update({tk: tt[keep], k: a[keep]})
+    keep = _finite_rows(s.mpc_solve_ms)
+    if not keep.all():
+        dropped += int((~keep).sum())
+        changes.update(mpc_solve_ms=s.mpc_solve_ms[keep], mpc_success=s.mpc_success[keep])
+    return (dataclasses.replace(s, **changes) if changes else s), dropped
+
+
 def compute_metrics(s: RunSeries, cfg: MetricsConfig | None = None) -> dict[str, Any]:
-    """All numeric metrics of the module docstring, as a JSON-ready dict (floats, ints, None)."""
+    """All numeric metrics of the module docstring, as a JSON-ready dict (floats, ints, None); non-finite
+    samples are skipped first and counted as `non_finite_samples` (drop_non_finite)."""
     cfg = cfg or MetricsConfig()
+    s, non_finite = drop_non_finite(s)
     t = s.t
     tf = fall_time(s, cfg)
     t_end = tf if tf is not None else float(t[-1])
@@ -278,6 +318,7 @@ def compute_metrics(s: RunSeries, cfg: MetricsConfig | None = None) -> dict[str,
     else:
         out["estimator_velocity_rms_error_mps"] = None
     out["flight_time_fraction"] = flight_fraction(s.contact_t, s.contact, t_end)
+    out["non_finite_samples"] = non_finite
     return out
 
 

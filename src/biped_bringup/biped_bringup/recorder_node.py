@@ -13,6 +13,10 @@ for DRAIN_QUIET_S, at most DRAIN_MAX_S: a recorder behind the graph at the end o
 its last ticks), then closes the bag properly (last segment footer + metadata.yaml). SIGKILL: the closed
 segments stay listed in metadata.yaml and readable; the open one (at most segment_seconds of sim time or
 segment_wall_seconds of wall time) is lost.
+
+Odd input never stops the recording: a message whose header stamp cannot be a log time (negative, beyond
+60 s past /clock, unparsable) is stored at the latest /clock and counted (bagio.StampedRecorder); a callback
+that raises anyway is counted (custom_data recorder.refused) and logged, and the recorder carries on.
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ import time
 
 import rclpy
 from biped_ros.params import declare_config
+from biped_ros.refusals import RefusalCounter
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -54,6 +59,7 @@ class RecorderNode(Node):
         self.writer = SegmentedBagWriter(path, segment_seconds=p.segment_seconds,
                                          custom_data={str(k): str(v) for k, v in custom.items()}).open()
         self.rec = StampedRecorder(self.writer)
+        self.refusals = RefusalCounter(self.get_logger())  # callbacks that raised: counted, never fatal
         self.qos = QoSProfile(depth=p.depth, reliability=ReliabilityPolicy.RELIABLE if p.reliable
                               else ReliabilityPolicy.BEST_EFFORT)
         self.wanted: dict[str, str | None] = {}
@@ -67,7 +73,8 @@ class RecorderNode(Node):
         self.sim_first_ns = 0
         if "/clock" not in self.wanted:  # the fallback time base even when /clock itself is not recorded
             self.subs["/clock#time"] = self.create_subscription(
-                _msg_class(GRAPH_TOPICS["/clock"]), "/clock", self._on_clock, self.qos, raw=True)
+                _msg_class(GRAPH_TOPICS["/clock"]), "/clock", self.refusals.guard("/clock", self._on_clock),
+                self.qos, raw=True)
         self._subscribe_known()
         self.create_timer(0.5, self._subscribe_known)  # topics whose type is discovered later
         self.create_timer(p.segment_wall_seconds, self._roll)
@@ -106,7 +113,8 @@ class RecorderNode(Node):
             if name in TRANSIENT_LOCAL_TOPICS:
                 qos = QoSProfile(depth=self.qos.depth, reliability=self.qos.reliability,
                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
-            self.subs[name] = self.create_subscription(cls, name, cb, qos, raw=True)
+            self.subs[name] = self.create_subscription(cls, name, self.refusals.guard(name, cb), qos,
+                                                       raw=True)
 
     def _stamp_custom_data(self) -> None:
         if self.wall_first is not None:
@@ -114,6 +122,11 @@ class RecorderNode(Node):
             sim = (self.rec.latest_clock_ns - self.sim_first_ns) * 1e-9
             self.writer.set_custom_data("recorder.sim_time_s", f"{sim:.6f}")
         self.writer.set_custom_data("recorder.counts", json.dumps(self.rec.counts))
+        # messages logged at /clock time (odd or unparsable header stamps) and callbacks that raised
+        self.writer.set_custom_data("recorder.odd_stamps", json.dumps(self.rec.odd_stamps))
+        self.writer.set_custom_data("recorder.unparsable", json.dumps(self.rec.unparsable))
+        self.writer.set_custom_data("recorder.refused", json.dumps(
+            {f"{t} {c}": n for (t, c), n in self.refusals.counts.items()}))
 
     def _roll(self) -> None:
         self._stamp_custom_data()

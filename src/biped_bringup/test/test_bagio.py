@@ -17,9 +17,12 @@ from biped_bringup.bagio import (
     SegmentedBagWriter,
     StampedRecorder,
     bag_info,
+    cdr_stamp_ns,
     make_typestore,
     read_bag,
 )
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from rosbags.rosbag2 import Reader
 
 TS = make_typestore()
@@ -190,3 +193,40 @@ def test_sigkill_leaves_closed_segments_readable(tmp_path: Path) -> None:
     n = len(d["/clock"])
     assert n >= 1500 and n % 500 == 0  # whole segments of 0.5 s only
     assert [t for t, _ in d["/clock"]] == pytest.approx([k * 0.001 for k in range(n)])
+
+
+def test_odd_stamps_and_cdr_are_recorded_at_the_clock(tmp_path: Path) -> None:
+    """Negative, zero, far-future and overflowing header stamps and truncated CDR never raise: every message
+    is written (an odd stamp at the latest /clock, counted); a past stamp keeps its stamp."""
+    w = SegmentedBagWriter(tmp_path / "bag", typestore=TS).open()
+    rec = StampedRecorder(w)
+    rec.add_topic("/clock", "rosgraph_msgs/msg/Clock")
+    rec.add_topic("/state_estimate", "biped_msgs/msg/BipedState")
+    rec.on_message("/clock", clock(2_000_000_000))
+    good = bytes(state(1_000_000_000, 1000))
+
+    def with_stamp(sec: int, nsec: int) -> bytes:
+        return good[:4] + np.array([sec], "<i4").tobytes() + np.array([nsec], "<u4").tobytes() + good[12:]
+
+    odd = [with_stamp(-5, 0), with_stamp(2**31 - 1, 0), with_stamp(3, 4_000_000_000), good[:7], b"",
+           good[:30]]
+    times = [rec.on_message("/state_estimate", d) for d in odd]
+    assert times[:5] == [2_000_000_000] * 5  # at the clock
+    assert times[5] == 1_000_000_000  # truncated after its stamp: the stamp is readable
+    assert rec.on_message("/state_estimate", with_stamp(0, 0)) == 0  # zero and past stamps: as stamped
+    assert rec.odd_stamps == {"/state_estimate": 5} and rec.unparsable == {"/state_estimate": 2}
+    assert rec.counts["/state_estimate"] == 7
+    rec.on_message("/clock", b"\x00\x01")  # an unparsable /clock does not move the clock
+    assert rec.latest_clock_ns == 2_000_000_000
+    w.close()
+    with pytest.warns(UserWarning, match="do not deserialize"):
+        d = read_bag(tmp_path / "bag")
+    assert 1 <= len(d["/state_estimate"]) < 7  # the undecodable ones are skipped when read
+    assert len(read_bag(tmp_path / "bag", raw=True)["/state_estimate"]) == 7
+
+
+@given(st.binary(max_size=64))
+@settings(max_examples=200, deadline=None)
+def test_cdr_stamp_ns_is_total(data: bytes) -> None:
+    ns = cdr_stamp_ns(data)
+    assert ns is None or 0 <= ns < 2**31 * 10**9

@@ -176,3 +176,25 @@ def test_window_mean_helper() -> None:
     mean, full = centred_window_mean(t, t.copy(), 0.2)
     assert mean[5] == pytest.approx(0.5) and mean[0] == pytest.approx(0.05)
     assert full.tolist() == [False] + [True] * 9 + [False]
+
+
+def test_non_finite_samples_are_skipped_and_counted() -> None:
+    """A NaN/inf joint speed, torque, ground-truth or estimate sample is skipped (no metric is inf) and
+    counted in non_finite_samples."""
+    n = 3001
+    base = straight()
+    qd = np.zeros((n, 10))
+    qd[100, 3], qd[200, 0] = math.inf, math.nan
+    tau = np.ones((n, 10))
+    tau[5, 5] = -math.inf
+    pos = base.pos.copy()
+    pos[50, 0] = math.nan
+    s = RunSeries(t=base.t, pos=pos, quat_wxyz=base.quat_wxyz, vel_world=base.vel_world, cmd=base.cmd,
+                  qd_t=base.t, qd=qd, tau_t=base.t, tau=tau, est_t=base.t[:10],
+                  est_vel=np.full((10, 3), math.nan))
+    m = compute_metrics(s)
+    assert m["non_finite_samples"] == 2 + 1 + 1 + 10
+    assert m["max_abs_joint_speed_radps"] == 0.0 and m["max_abs_torque_nm"] == 1.0
+    assert m["estimator_velocity_rms_error_mps"] is None
+    assert all(v is None or not isinstance(v, float) or math.isfinite(v) for v in m.values())
+    assert compute_metrics(base)["non_finite_samples"] == 0

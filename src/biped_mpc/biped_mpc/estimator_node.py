@@ -4,6 +4,13 @@ Thin shell around biped_mpc.estimator.StateEstimator. In lockstep it processes t
 states and IMU of tick k have both arrived and the gait state it needs (the MPC tick before k) is there, so a
 run is deterministic (biped_core.lockstep.EstimatorGate). It never reads /ground_truth/odom unless
 `use_ground_truth` is true (debug only: the published estimate then says source "ground_truth").
+
+Input checks (biped_mpc.inputs via ros_io): a /joint_states, /imu, /gait_state or /ground_truth/odom that
+fails them (names, lengths, non-finite or implausible values, stamps out of range or more than
+max_tick_lead ahead) is dropped before it reaches the gate, counted per topic and cause in /diagnostics and
+logged (biped_ros.refusals): the last valid data stay; a tick whose own sensor data were refused is left to
+the sim's lockstep timeout (it then publishes the next tick), one whose gait state was refused to
+gait_wait_timeout. A non-finite estimate is never published.
 """
 
 from __future__ import annotations
@@ -14,11 +21,12 @@ import numpy as np
 import rclpy
 from biped_core.lockstep import EstimatorGate, EstimatorStep, RepeatTick
 from biped_core.ticks import period_ticks, tick_to_seconds
+from biped_core.validate import Refusal, stamp_tick
 from biped_ros.diagnostics import diagnostic_array
 from biped_ros.node import CONTROL_QOS, NODE_OPTIONS, fast_publisher, fast_subscription
 from biped_ros.params import declare_config
+from biped_ros.refusals import RefusalCounter
 from biped_ros.spin import spin_node
-from biped_ros.stamps import stamp_to_tick
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -26,9 +34,17 @@ from sensor_msgs.msg import Imu, JointState
 
 from biped_mpc.controller import estimator_contact
 from biped_mpc.estimator import StateEstimator
+from biped_mpc.inputs import BOUNDS, GaitHalf, plan_of
 from biped_mpc.kinematics import BipedKinematics
 from biped_mpc.params import EstimatorNodeConfig
-from biped_mpc.ros_io import estimate_to_msg, gait_timing_plan, ground_truth_estimate, imu_to_arrays
+from biped_mpc.ros_io import (
+    estimate_to_msg,
+    gait_half,
+    ground_truth_arrays,
+    ground_truth_estimate,
+    imu_to_arrays,
+    joint_states_to_arrays,
+)
 from biped_msgs.msg import BipedState, GaitState
 
 
@@ -43,38 +59,52 @@ class EstimatorNode(Node):
         self.kin = BipedKinematics()
         self.names = self.kin.joint_names
         self.est = StateEstimator(self.cfg, self.kin)
-        self.gait_msg: GaitState | None = None
+        self.gait: GaitHalf | None = None  # the newest valid /gait_state
         self.plan = None
         self.msg = BipedState()
         self.pub = fast_publisher(self, BipedState, "/state_estimate", CONTROL_QOS)
         self.diag_pub = fast_publisher(self, DiagnosticArray, "/diagnostics", 10)
-        fast_subscription(self, JointState, "/joint_states", self.on_joints, CONTROL_QOS)
-        fast_subscription(self, Imu, "/imu", self.on_imu, CONTROL_QOS)
-        fast_subscription(self, GaitState, "/gait_state", self.on_gait, CONTROL_QOS)
+        self.refusals = RefusalCounter(self.get_logger())
+        subs = [(JointState, "/joint_states", self.on_joints), (Imu, "/imu", self.on_imu),
+                (GaitState, "/gait_state", self.on_gait)]
         if self.use_gt:
             self.get_logger().warn(
                 "use_ground_truth is ON: the estimate is the simulator's ground truth (debug)")
-            fast_subscription(self, Odometry, "/ground_truth/odom", self.on_gt, CONTROL_QOS)
+            subs.append((Odometry, "/ground_truth/odom", self.on_gt))
+        for msg_type, topic, callback in subs:
+            fast_subscription(self, msg_type, topic, self.refusals.guard(topic, callback), CONTROL_QOS)
         self.create_timer(0.05, self.on_timer)
-        self.rejected = 0
+
+    def _stamp_tick(self, topic: str, stamp) -> int | None:
+        """The checked tick of a header stamp (at most max_tick_lead past the last answered tick), or None
+        (refused and counted)."""
+        k = stamp_tick(stamp.sec, stamp.nanosec, "header.stamp", self.gate.last_tick, BOUNDS.max_tick_lead)
+        return None if self.refusals.refused(topic, k) else k
 
     def on_joints(self, msg: JointState) -> None:
-        if list(msg.name) != self.names:
-            self.rejected += 1
-            self.get_logger().error(f"/joint_states names {list(msg.name)} are not the model's {self.names}",
-                                    throttle_duration_sec=5.0)
-            return
-        self.run(self.gate.offer_joints(stamp_to_tick(msg.header.stamp), msg, time.monotonic()))
+        data = joint_states_to_arrays(msg, self.names)
+        k = self._stamp_tick("/joint_states", msg.header.stamp)
+        if k is not None and not self.refusals.refused("/joint_states", data):
+            self.run(self.gate.offer_joints(k, data, time.monotonic()))
 
     def on_imu(self, msg: Imu) -> None:
-        self.run(self.gate.offer_imu(stamp_to_tick(msg.header.stamp), msg, time.monotonic()))
+        data = imu_to_arrays(msg)
+        k = self._stamp_tick("/imu", msg.header.stamp)
+        if k is not None and not self.refusals.refused("/imu", data):
+            self.run(self.gate.offer_imu(k, data, time.monotonic()))
 
     def on_gt(self, msg: Odometry) -> None:
-        self.run(self.gate.offer_ground_truth(stamp_to_tick(msg.header.stamp), msg, time.monotonic()))
+        data = ground_truth_arrays(msg)
+        k = self._stamp_tick("/ground_truth/odom", msg.header.stamp)
+        if k is not None and not self.refusals.refused("/ground_truth/odom", data):
+            self.run(self.gate.offer_ground_truth(k, data, time.monotonic()))
 
     def on_gait(self, msg: GaitState) -> None:
-        self.gait_msg = msg
-        self.run(self.gate.offer_gait(int(msg.tick), time.monotonic()))
+        half = gait_half(msg, latest=max(self.gate.last_tick, self.gate.gait_tick))
+        if self.refusals.refused("/gait_state", half):
+            return
+        self.gait = half
+        self.run(self.gate.offer_gait(half.tick, time.monotonic()))
 
     def on_timer(self) -> None:
         self.run(self.gate.poll(time.monotonic()))  # a gait wait past gait_wait_timeout: estimate without it
@@ -82,7 +112,8 @@ class EstimatorNode(Node):
         self.diag_pub.publish(diagnostic_array("estimator_node", max(g.last_tick, 0), g.timeouts == 0,
                                                "ok" if g.timeouts == 0 else "gait state timeouts",
                                                {"tick": g.last_tick, "gait_timeouts": g.timeouts,
-                                                "rejected": self.rejected, "source": self.msg.source}))
+                                                "rejected": self.refusals.total, "source": self.msg.source,
+                                                **self.refusals.values()}))
 
     def run(self, steps: list[EstimatorStep]) -> None:
         """Do what the gate released: estimate a tick, or publish the last estimate again."""
@@ -92,15 +123,18 @@ class EstimatorNode(Node):
             else:
                 self.process(step.tick, step.joints, step.imu, step.ground_truth)
 
-    def process(self, k: int, js: JointState, imu: Imu, gt: Odometry | None) -> None:
-        if self.gait_msg is not None and (self.plan is None or self.plan.tick != self.gate.gait_tick):
-            self.plan = gait_timing_plan(self.gait_msg)
+    def process(self, k: int, js: tuple[np.ndarray, np.ndarray], imu: tuple[np.ndarray, ...],
+                gt: tuple[np.ndarray, ...] | None) -> None:
+        """Estimate tick k from checked joint states (q, dq), IMU (quat, gyro, accel) and ground truth."""
+        if self.gait is not None and (self.plan is None or self.plan.tick != self.gate.gait_tick):
+            self.plan = plan_of(None, self.gait)
         contact = estimator_contact(self.plan, tick_to_seconds(k))
-        quat, gyro, accel = imu_to_arrays(imu)
-        est = self.est.update(k, np.asarray(js.position), np.asarray(js.velocity), quat, gyro, accel, contact)
+        quat, gyro, accel = imu
+        est = self.est.update(k, js[0], js[1], quat, gyro, accel, contact)
         if gt is not None:
             est = ground_truth_estimate(gt, est)
         if not est.is_finite():
+            self.refusals.refuse("/state_estimate", Refusal("non_finite", f"estimate of tick {k}"))
             self.get_logger().error(f"non-finite estimate at tick {k}: resetting the filter")
             self.est.initialized = False
             return

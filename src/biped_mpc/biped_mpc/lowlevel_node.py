@@ -5,6 +5,12 @@ Lockstep: on a tick that is a multiple of the MPC period it waits for the plan o
 answering (deterministic runs; biped_core.lockstep.PlanGate). Watchdogs: a plan older than `max_plan_age`
 ticks (3 MPC periods) or, in realtime, no state for `state_timeout` s -> safe mode (joint damping), reported
 on /diagnostics; it recovers when data returns. It never publishes a non-finite torque.
+
+Input checks (biped_mpc.inputs via ros_io): a refused /state_estimate, /foot_wrenches or /gait_state is
+dropped (counted per topic and cause in /diagnostics, logged throttled; biped_ros.refusals): it is never
+offered to the gate, so the last valid plan stays and, in lockstep, the tick a refused message would have
+answered is left to the gate's and the sim's timeouts (a stranger's copy of a tick never answers it). A
+callback that raises anyway is a counted "exception" refusal and puts the controller in safe mode.
 """
 
 from __future__ import annotations
@@ -18,14 +24,17 @@ from biped_core.ticks import period_ticks
 from biped_ros.diagnostics import diagnostic_array
 from biped_ros.node import CONTROL_QOS, NODE_OPTIONS, fast_publisher, fast_subscription
 from biped_ros.params import declare_config
+from biped_ros.refusals import RefusalCounter
 from biped_ros.spin import spin_node
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 
+from biped_mpc.inputs import plan_of
 from biped_mpc.kinematics import BipedKinematics
 from biped_mpc.lowlevel import LowLevelController
 from biped_mpc.params import LowLevelNodeConfig
-from biped_mpc.ros_io import command_msg, msg_to_estimate, msgs_to_plan
+from biped_mpc.ros_io import command_msg, gait_half, msg_to_estimate, wrenches_half
+from biped_mpc.state import BodyEstimate
 from biped_msgs.msg import BipedState, FootWrenches, GaitState, JointCommand
 
 
@@ -44,43 +53,66 @@ class LowLevelNode(Node):
         self.cmd = JointCommand()
         self.pub = fast_publisher(self, JointCommand, "/joint_command", CONTROL_QOS)
         self.diag_pub = fast_publisher(self, DiagnosticArray, "/diagnostics", 10)
-        fast_subscription(self, BipedState, "/state_estimate", self.on_state, CONTROL_QOS)
-        fast_subscription(self, FootWrenches, "/foot_wrenches", self.on_wrenches, CONTROL_QOS)
-        fast_subscription(self, GaitState, "/gait_state", self.on_gait, CONTROL_QOS)
+        self.refusals = RefusalCounter(self.get_logger())
+        for msg_type, topic, callback in ((BipedState, "/state_estimate", self.on_state),
+                                          (FootWrenches, "/foot_wrenches", self.on_wrenches),
+                                          (GaitState, "/gait_state", self.on_gait)):
+            fast_subscription(self, msg_type, topic, self.refusals.guard(topic, callback, self.enter_safe),
+                              CONTROL_QOS)
         self.create_timer(0.02, self.on_timer)
         self._diag_count = 0
 
+    def _latest(self) -> int:
+        """The newest tick this node has seen valid (the reference of the tick-lead check)."""
+        return max(self.gate.last_tick, self.gate.plan_tick if self.gate.plan_tick is not None else -1)
+
     def on_wrenches(self, msg: FootWrenches) -> None:
-        self._take_plan(self.gate.offer_wrenches(int(msg.tick), msg))
+        half = wrenches_half(msg, latest=self._latest())
+        if not self.refusals.refused("/foot_wrenches", half):
+            self._take_plan(self.gate.offer_wrenches(half.tick, half))
 
     def on_gait(self, msg: GaitState) -> None:
-        self._take_plan(self.gate.offer_gait(int(msg.tick), msg))
+        half = gait_half(msg, latest=self._latest())
+        if not self.refusals.refused("/gait_state", half):
+            self._take_plan(self.gate.offer_gait(half.tick, half))
 
     def _take_plan(self, release: PlanRelease) -> None:
         if release.plan is not None:
-            self.plan = msgs_to_plan(*release.plan)
+            self.plan = plan_of(*release.plan)
         if release.state is not None:  # the state that waited for this plan
             self.answer(release.state.payload)
 
     def on_state(self, msg: BipedState) -> None:
-        verdict = self.gate.offer_state(int(msg.tick), msg, time.monotonic())
+        est = msg_to_estimate(msg, self.names, latest=self._latest())
+        if self.refusals.refused("/state_estimate", est):
+            return
+        verdict = self.gate.offer_state(est.tick, est, time.monotonic())
         if verdict is Verdict.REPEAT:  # re-published tick: answer again
             self.pub.publish(self.cmd)
         elif verdict is Verdict.ANSWER:
-            self.answer(msg)
+            self.answer(est)
 
-    def answer(self, msg: BipedState) -> None:
+    def answer(self, est: BodyEstimate) -> None:
         was_safe = self.ctl.mode == LowLevelController.MODE_SAFE
-        tau = self.ctl.step(msg_to_estimate(msg), self.plan)
+        tau = self.ctl.step(est, self.plan)
         if self.ctl.mode == LowLevelController.MODE_SAFE and not was_safe:
             self.safe_entries += 1
             self.get_logger().warn(
-                f"safe mode (joint damping) at tick {msg.tick}: stale or invalid plan/state")
-        if not np.all(np.isfinite(tau)):
-            tau = np.zeros(10)
-        command_msg(int(msg.tick), self.names, tau, self.ctl.mode, self.cmd)
+                f"safe mode (joint damping) at tick {est.tick}: stale or invalid plan/state")
+        if not self.refusals.check_finite("/joint_command", tau):  # publish the safe damping instead
+            self.ctl.mode = LowLevelController.MODE_SAFE
+            tau = self.ctl.safe_torques(est.dq)
+            if not np.all(np.isfinite(tau)):
+                tau = np.zeros(len(self.names))
+        command_msg(est.tick, self.names, tau, self.ctl.mode, self.cmd)
         self.pub.publish(self.cmd)
-        self.gate.answered(int(msg.tick))
+        self.gate.answered(est.tick)
+
+    def enter_safe(self) -> None:
+        """After an unexpected exception in a callback: joint damping until the next good answer."""
+        if self.ctl.mode != LowLevelController.MODE_SAFE:
+            self.safe_entries += 1
+        self.ctl.mode = LowLevelController.MODE_SAFE
 
     def on_timer(self) -> None:
         now = time.monotonic()
@@ -100,7 +132,7 @@ class LowLevelNode(Node):
                 "lowlevel_node", max(tick, 0), ok, "ok" if ok else "safe mode",
                 {"tick": tick, "mode": "normal" if ok else "safe_damping",
                  "safe_entries": self.safe_entries, "safe_ticks": self.ctl.safe_ticks,
-                 "plan_timeouts": self.gate.timeouts}))
+                 "plan_timeouts": self.gate.timeouts, **self.refusals.values()}))
 
 
 def main() -> None:

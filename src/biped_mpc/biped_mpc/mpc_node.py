@@ -6,7 +6,14 @@ Scripted runs (`biped run`) send /cmd_vel_stamped (TwistStamped) and /posture_cm
 instead, each stamped with the sim time from which it applies: at MPC tick t every sample stamped <= t is
 applied in stamp order, and with `scripted_commands: true` (lockstep runs) the node waits, at most
 `scripted_wait_timeout` s wall, until samples stamped >= t have arrived on both, so the run does not depend on
-when a message arrives (biped_mpc.command.StampedCommands, biped_core.lockstep.CommandWaitGate)."""
+when a message arrives (biped_mpc.command.StampedCommands, biped_core.lockstep.CommandWaitGate).
+
+Input checks: a /state_estimate whose raw header does not parse, whose stamp is out of range, that does not
+deserialize or fails biped_mpc.inputs.check_estimate is dropped before the gate (the MPC tick it would have
+answered is then left to the low level's plan_wait_timeout); non-finite or out-of-range commands and
+postures, unknown or oversized gait names and out-of-range stamps are refused; every refusal is counted per
+topic and cause in /diagnostics and logged throttled (biped_ros.refusals), and a callback that raises is a
+counted "exception" refusal. A plan with a non-finite number is never published."""
 
 from __future__ import annotations
 
@@ -17,12 +24,13 @@ import numpy as np
 import rclpy
 from biped_core.lockstep import CommandWaitGate, Verdict
 from biped_core.ticks import period_ticks, tick_to_seconds
+from biped_core.validate import Refusal, cdr_stamp, stamp_tick, text
 from biped_gait.gait import GAITS
 from biped_ros.diagnostics import diagnostic_array
 from biped_ros.node import CONTROL_QOS, NODE_OPTIONS, SCRIPTED_COMMAND_QOS, fast_publisher, fast_subscription
 from biped_ros.params import declare_config
+from biped_ros.refusals import RefusalCounter
 from biped_ros.spin import spin_node
-from biped_ros.stamps import raw_header_tick, stamp_to_tick
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist, TwistStamped, Vector3, Vector3Stamped
 from rclpy.event_handler import SubscriptionEventCallbacks
@@ -31,10 +39,12 @@ from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
 
 from biped_mpc.command import CommandFilter, StampedCommands
+from biped_mpc.inputs import BOUNDS, plan_is_finite
 from biped_mpc.kinematics import BipedKinematics
 from biped_mpc.params import MpcNodeConfig
 from biped_mpc.planner import LocomotionPlanner
 from biped_mpc.ros_io import msg_to_estimate, plan_to_msgs, solve_diagnostics_msg
+from biped_mpc.state import BodyEstimate
 from biped_msgs.msg import BipedState, FootWrenches, GaitState, MpcDiagnostics
 
 
@@ -44,7 +54,9 @@ class MpcNode(Node):
         p = declare_config(self, MpcNodeConfig)
         self.cfg, self.cmd_cfg = p.planner, p.command
         period = period_ticks(self.cfg.mpc.dt)
-        self.planner = LocomotionPlanner(self.cfg, BipedKinematics())
+        kin = BipedKinematics()
+        self.names = kin.joint_names
+        self.planner = LocomotionPlanner(self.cfg, kin)
         self.cmd = CommandFilter(self.cmd_cfg)
         self.posture = np.zeros(2)
         self.t_now = 0.0
@@ -54,11 +66,14 @@ class MpcNode(Node):
         self.gs_pub = fast_publisher(self, GaitState, "/gait_state", CONTROL_QOS)
         self.diag_pub = fast_publisher(self, MpcDiagnostics, "/mpc/diagnostics", CONTROL_QOS)
         self.ros_diag_pub = fast_publisher(self, DiagnosticArray, "/diagnostics", 10)
+        self.refusals = RefusalCounter(self.get_logger())
+        guard = self.refusals.guard
         # raw: only one estimate in `period` is used, so the others are never deserialized
-        fast_subscription(self, BipedState, "/state_estimate", self.on_raw_state, CONTROL_QOS, raw=True)
-        fast_subscription(self, Twist, "/cmd_vel", self.on_cmd, 10)
-        fast_subscription(self, Vector3, "/posture_cmd", self.on_posture, 10)
-        fast_subscription(self, String, "/gait_cmd", self.on_gait, 10)
+        fast_subscription(self, BipedState, "/state_estimate", guard("/state_estimate", self.on_raw_state),
+                          CONTROL_QOS, raw=True)
+        fast_subscription(self, Twist, "/cmd_vel", guard("/cmd_vel", self.on_cmd), 10)
+        fast_subscription(self, Vector3, "/posture_cmd", guard("/posture_cmd", self.on_posture), 10)
+        fast_subscription(self, String, "/gait_cmd", guard("/gait_cmd", self.on_gait), 10)
         self.create_timer(1.0, self.on_diag_timer)
         self.stamped_cmd, self.stamped_posture = StampedCommands(), StampedCommands()
         self.gate = CommandWaitGate(period, p.scripted_commands, p.scripted_wait_timeout, self._covered)
@@ -68,7 +83,8 @@ class MpcNode(Node):
                                           (Vector3Stamped, "/posture_cmd_stamped", self.on_posture_stamped)):
             events = SubscriptionEventCallbacks(incompatible_qos=self._incompatible_qos(topic),
                                                 use_default_callbacks=False)
-            self.create_subscription(msg_type, topic, callback, SCRIPTED_COMMAND_QOS, event_callbacks=events)
+            self.create_subscription(msg_type, topic, guard(topic, callback), SCRIPTED_COMMAND_QOS,
+                                     event_callbacks=events)
         self.create_timer(0.02, self.on_wait_timer)
 
     def _incompatible_qos(self, topic: str):
@@ -88,10 +104,14 @@ class MpcNode(Node):
                           (msg.vector.x, msg.vector.y))
 
     def _add_stamped(self, buffer: StampedCommands, topic: str, stamp, values: tuple[float, ...]) -> None:
+        k = stamp_tick(stamp.sec, stamp.nanosec, "header.stamp")
+        if self.refusals.refused(topic, k):
+            return
         # the stamp's tick * 1e-3: the same float as the MPC's t
-        if not buffer.add(tick_to_seconds(stamp_to_tick(stamp)), values, self.t_now):
-            self.get_logger().warn(f"refused a {topic}: non-finite, or stamped more than {buffer.max_lead} s "
-                                   "ahead", throttle_duration_sec=2.0)
+        if not buffer.add(tick_to_seconds(k), values, self.t_now):
+            cause = "non_finite" if not all(map(math.isfinite, values)) else "stamp_range"
+            self.refusals.refuse(topic, Refusal(cause, f"non-finite, or stamped more than {buffer.max_lead} "
+                                                "s ahead"))
         self._resume_if_covered()
 
     def _covered(self, tick: int) -> bool:
@@ -120,38 +140,49 @@ class MpcNode(Node):
 
     def on_cmd(self, msg: Twist) -> None:
         if not self.cmd.receive(self.t_now, msg.linear.x, msg.linear.y, msg.angular.z):
-            self.get_logger().warn("refused a non-finite /cmd_vel; keeping the last good command",
-                                   throttle_duration_sec=2.0)
+            self.refusals.refuse("/cmd_vel", Refusal("non_finite", "keeping the last good command"))
 
     def on_posture(self, msg: Vector3) -> None:
-        self._set_posture(msg.x, msg.y)
+        self._set_posture(msg.x, msg.y, "/posture_cmd")
 
-    def _set_posture(self, roll: float, pitch: float) -> None:
+    def _set_posture(self, roll: float, pitch: float, topic: str = "/posture_cmd_stamped") -> None:
         limit = self.cmd_cfg.max_posture
         if not (math.isfinite(roll) and math.isfinite(pitch)) or max(abs(roll), abs(pitch)) > limit:
             self.posture_refused += 1
-            self.get_logger().warn(
-                f"refused posture ({roll}, {pitch}) rad: must be finite and within {limit} rad",
-                throttle_duration_sec=2.0)
+            self.refusals.refuse(topic, Refusal(
+                "non_finite" if not (math.isfinite(roll) and math.isfinite(pitch)) else "magnitude",
+                f"posture ({roll:.3g}, {pitch:.3g}) rad: must be finite and within {limit} rad"))
             return
         self.posture = np.array([roll, pitch])
 
     def on_gait(self, msg: String) -> None:
-        if msg.data not in GAITS:
-            self.get_logger().warn(f"refused gait {msg.data!r}: not one of {'|'.join(GAITS)}")
-            return
-        self.planner.request_gait(msg.data, self.t_now)
+        gait = text(msg.data, BOUNDS.max_text, "data", GAITS)
+        if not self.refusals.refused("/gait_cmd", gait):
+            self.planner.request_gait(gait, self.t_now)
 
     def on_raw_state(self, data: bytes) -> None:
-        tick = raw_header_tick(data)
+        stamp = cdr_stamp(data, "header")
+        if self.refusals.refused("/state_estimate", stamp):
+            return
+        tick = stamp_tick(*stamp, "header.stamp", self.gate.last_tick, BOUNDS.max_tick_lead)
+        if self.refusals.refused("/state_estimate", tick):
+            return
         self.t_now = tick_to_seconds(tick)
-        if self.gate.is_planning_tick(tick):
-            self.on_state(deserialize_message(data, BipedState))
+        if not self.gate.is_planning_tick(tick):
+            return
+        try:
+            msg = deserialize_message(data, BipedState)
+        except Exception as e:  # noqa: BLE001 (rclpy raises a bare RuntimeError-like error on bad CDR)
+            self.refusals.refuse("/state_estimate", Refusal("cdr", f"does not deserialize: {str(e)[:100]}"))
+            return
+        est = msg_to_estimate(msg, self.names, latest=self.gate.last_tick)
+        if not self.refusals.refused("/state_estimate", est):
+            self.on_state(est)
 
-    def on_state(self, msg: BipedState, waited: bool = False) -> None:
-        tick = int(msg.tick)
+    def on_state(self, est: BodyEstimate, waited: bool = False) -> None:
+        tick = est.tick
         self.t_now = tick_to_seconds(tick)
-        verdict = self.gate.offer_state(tick, msg, time.monotonic(), wait=not waited)
+        verdict = self.gate.offer_state(tick, est, time.monotonic(), wait=not waited)
         if verdict is Verdict.REPEAT:  # a re-published tick: publish the same answer again
             self.gs_pub.publish(self.gs)
             self.fw_pub.publish(self.fw)
@@ -159,13 +190,13 @@ class MpcNode(Node):
         if verdict is not Verdict.ANSWER:  # not an MPC tick, or waiting for its stamped commands
             return
         self._apply_stamped(self.t_now)
-        est = msg_to_estimate(msg)
-        if not est.is_finite():
-            self.get_logger().error(f"non-finite state estimate at tick {tick}: skipped")
-            return
         cmd = self.cmd.update(self.t_now)
         plan = self.planner.update(self.t_now, est, cmd, self.posture)
         res = self.planner.last_result
+        if not plan_is_finite(plan):  # never on the graph: the low level's plan wait times out instead
+            self.refusals.refuse("/foot_wrenches", Refusal("non_finite",
+                                                           f"plan of tick {tick} not published"))
+            return
         plan_to_msgs(plan, self.cfg.mpc.model, self.fw, self.gs)
         self.gs_pub.publish(self.gs)
         self.fw_pub.publish(self.fw)
@@ -185,7 +216,8 @@ class MpcNode(Node):
             {"updates": self.updates, "failures": self.failures, "model": self.cfg.mpc.model,
              "gait": self.planner.gait.pattern.name, "cmd_refused": self.cmd.refused,
              "stamped_refused": self.stamped_cmd.refused + self.stamped_posture.refused,
-             "scripted_timeouts": self.gate.timeouts, "posture_refused": self.posture_refused}))
+             "scripted_timeouts": self.gate.timeouts, "posture_refused": self.posture_refused,
+             **self.refusals.values()}))
 
 
 def main() -> None:

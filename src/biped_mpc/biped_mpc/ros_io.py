@@ -8,10 +8,24 @@ import math
 
 import numpy as np
 from biped_core.ticks import tick_to_seconds
+from biped_core.validate import Refusal
 from biped_ros.stamps import tick_to_stamp
 from nav_msgs.msg import Odometry
-from sensor_msgs.msg import Imu
+from sensor_msgs.msg import Imu, JointState
 
+from biped_mpc.inputs import (
+    BOUNDS,
+    GaitHalf,
+    InputBounds,
+    WrenchHalf,
+    check_estimate,
+    check_foot_wrenches,
+    check_gait_state,
+    check_imu,
+    check_joint_states,
+    check_odometry,
+    plan_of,
+)
 from biped_mpc.state import BodyEstimate, Plan, quat_to_rot
 from biped_msgs.msg import BipedState, FootWrenches, GaitState, JointCommand, MpcDiagnostics
 
@@ -24,20 +38,33 @@ def _f64(a: np.ndarray) -> array.array:
     return array.array("d", np.ascontiguousarray(a, dtype=np.float64).tobytes())
 
 
-def imu_to_arrays(imu: Imu) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(quaternion (4,) w x y z, gyro (3,) rad/s, accelerometer (3,) m/s^2) of an Imu message."""
+def imu_to_arrays(imu: Imu, b: InputBounds = BOUNDS) -> tuple[np.ndarray, np.ndarray, np.ndarray] | Refusal:
+    """(quaternion (4,) w x y z, gyro (3,) rad/s, accelerometer (3,) m/s^2) of an Imu message, checked
+    (biped_mpc.inputs.check_imu), or the Refusal."""
     o, w, a = imu.orientation, imu.angular_velocity, imu.linear_acceleration
-    return np.array([o.w, o.x, o.y, o.z]), np.array([w.x, w.y, w.z]), np.array([a.x, a.y, a.z])
+    return check_imu([o.w, o.x, o.y, o.z], [w.x, w.y, w.z], [a.x, a.y, a.z], b)
 
 
-def ground_truth_estimate(gt: Odometry, est: BodyEstimate) -> BodyEstimate:
-    """`est` with the trunk pose and velocities of the simulator's ground truth (source "ground_truth");
-    the odometry's angular velocity is in the trunk frame, the estimate's in the world frame."""
+def joint_states_to_arrays(js: JointState, names: list[str],
+                           b: InputBounds = BOUNDS) -> tuple[np.ndarray, np.ndarray] | Refusal:
+    """(q (n,) rad, dq (n,) rad/s) of a JointState in the model's order `names`, checked, or the Refusal."""
+    return check_joint_states(js.name, js.position, js.velocity, names, b)
+
+
+def ground_truth_arrays(gt: Odometry, b: InputBounds = BOUNDS) -> tuple[np.ndarray, ...] | Refusal:
+    """(position (3,), quaternion (4,), linear velocity (3,), trunk-frame angular velocity (3,)) of the
+    simulator's ground truth, checked, or the Refusal."""
     p, q = gt.pose.pose.position, gt.pose.pose.orientation
     v, av = gt.twist.twist.linear, gt.twist.twist.angular
-    gq = np.array([q.w, q.x, q.y, q.z])
-    return BodyEstimate(est.tick, np.array([p.x, p.y, p.z]), gq, np.array([v.x, v.y, v.z]),
-                        quat_to_rot(gq) @ np.array([av.x, av.y, av.z]), est.q, est.dq, est.foot_contact,
+    return check_odometry([p.x, p.y, p.z], [q.w, q.x, q.y, q.z], [v.x, v.y, v.z], [av.x, av.y, av.z], b)
+
+
+def ground_truth_estimate(gt: tuple[np.ndarray, ...], est: BodyEstimate) -> BodyEstimate:
+    """`est` with the trunk pose and velocities of the simulator's ground truth (`ground_truth_arrays`;
+    source "ground_truth"); the odometry's angular velocity is in the trunk frame, the estimate's in the
+    world frame."""
+    pos, gq, lin, ang = gt
+    return BodyEstimate(est.tick, pos, gq, lin, quat_to_rot(gq) @ ang, est.q, est.dq, est.foot_contact,
                         "ground_truth")
 
 
@@ -61,13 +88,15 @@ def estimate_to_msg(est: BodyEstimate, msg: BipedState, names: list[str]) -> Bip
     return msg
 
 
-def msg_to_estimate(msg: BipedState) -> BodyEstimate:
+def msg_to_estimate(msg: BipedState, names: list[str], b: InputBounds = BOUNDS,
+                    latest: int = -1) -> BodyEstimate | Refusal:
+    """The BodyEstimate of a /state_estimate, checked (biped_mpc.inputs.check_estimate: joint names
+    `names` in model order, tick at most b.max_tick_lead past `latest`), or the Refusal."""
     p, o = msg.pose.position, msg.pose.orientation
     lv, av = msg.linear_velocity, msg.angular_velocity
-    return BodyEstimate(int(msg.tick), np.array([p.x, p.y, p.z]), np.array([o.w, o.x, o.y, o.z]),
-                        np.array([lv.x, lv.y, lv.z]), np.array([av.x, av.y, av.z]),
-                        np.asarray(msg.position, float), np.asarray(msg.velocity, float),
-                        np.asarray(msg.foot_contact, bool), msg.source)
+    return check_estimate(msg.tick, [p.x, p.y, p.z], [o.w, o.x, o.y, o.z], [lv.x, lv.y, lv.z],
+                          [av.x, av.y, av.z], msg.name, msg.position, msg.velocity, msg.foot_contact,
+                          msg.source, names, b, latest)
 
 
 def plan_to_msgs(plan: Plan, model: int, fw: FootWrenches, gs: GaitState) -> tuple[FootWrenches, GaitState]:
@@ -104,25 +133,35 @@ def plan_to_msgs(plan: Plan, model: int, fw: FootWrenches, gs: GaitState) -> tup
     return fw, gs
 
 
-def msgs_to_plan(fw: FootWrenches, gs: GaitState) -> Plan:
-    wrenches = np.array([[f.force.x, f.force.y, f.force.z, f.moment.x, f.moment.y, f.moment.z]
-                         for f in fw.feet])
-    contact = np.asarray(gs.horizon_contact, bool).reshape(-1, 2)
-    return Plan(tick=int(fw.tick), wrenches=wrenches, mpc_contact=np.array([f.in_contact for f in fw.feet]),
-                valid=bool(fw.valid), gait=gs.gait, phase=float(gs.phase),
-                swing_start=np.asarray(gs.swing_start, float),
-                swing_duration=np.asarray(gs.swing_duration, float),
-                touchdown=np.array([[p.x, p.y, p.z] for p in gs.touchdown]),
-                touchdown_yaw=np.asarray(gs.touchdown_yaw, float), apex_height=float(gs.apex_height),
-                horizon_contact=contact, cycle_time=float(gs.cycle_time),
-                foot_yaw=np.array([f.foot_yaw for f in fw.feet]))
+def wrenches_half(fw: FootWrenches, b: InputBounds = BOUNDS, latest: int = -1) -> WrenchHalf | Refusal:
+    """The checked /foot_wrenches half of a plan (biped_mpc.inputs.check_foot_wrenches), or the Refusal."""
+    feet = fw.feet
+    return check_foot_wrenches(fw.tick, [[f.force.x, f.force.y, f.force.z] for f in feet],
+                               [[f.moment.x, f.moment.y, f.moment.z] for f in feet],
+                               [f.in_contact for f in feet], [f.foot_yaw for f in feet], fw.valid, b, latest)
 
 
-def gait_timing_plan(gs: GaitState) -> Plan:
-    """A Plan carrying only the swing timing of a GaitState (all the estimator needs)."""
-    fw = FootWrenches()
-    fw.tick = gs.tick
-    return msgs_to_plan(fw, gs)
+def gait_half(gs: GaitState, b: InputBounds = BOUNDS, latest: int = -1) -> GaitHalf | Refusal:
+    """The checked /gait_state half of a plan (biped_mpc.inputs.check_gait_state), or the Refusal."""
+    return check_gait_state(gs.tick, gs.gait, gs.phase, gs.cycle_time, gs.swing_start, gs.swing_duration,
+                            [[p.x, p.y, p.z] for p in gs.touchdown], gs.touchdown_yaw, gs.apex_height,
+                            gs.horizon_contact, b, latest)
+
+
+def msgs_to_plan(fw: FootWrenches, gs: GaitState) -> Plan | Refusal:
+    """The Plan of a /foot_wrenches + /gait_state pair, checked, or the first half's Refusal."""
+    w, g = wrenches_half(fw), gait_half(gs)
+    if isinstance(w, Refusal):
+        return w
+    if isinstance(g, Refusal):
+        return g
+    return plan_of(w, g)
+
+
+def gait_timing_plan(gs: GaitState) -> Plan | Refusal:
+    """A Plan carrying only the swing timing of a GaitState (all the estimator needs), or the Refusal."""
+    g = gait_half(gs)
+    return g if isinstance(g, Refusal) else plan_of(None, g)
 
 
 def solve_diagnostics_msg(tick: int, model: int, res, msg: MpcDiagnostics) -> MpcDiagnostics:

@@ -13,7 +13,9 @@ a wait times out (`timeout_sec` of silence), so entities created later are picke
 Shutdown is what `rclpy.spin` does: the loop ends when the context is shut down (rclpy's SIGINT/SIGTERM
 handler does that, and a signal guard condition wakes the wait), raising ExternalShutdownException as the
 executor does (or returning when the context is found shut down between waits, as `rclpy.spin` does);
-KeyboardInterrupt and exceptions of callbacks propagate.
+KeyboardInterrupt and exceptions of callbacks propagate (the nodes wrap theirs in
+biped_ros.refusals.RefusalCounter.guard). A message that cannot be taken (its CDR does not deserialize) is
+a "cdr" refusal of the node's `refusals` counter when it has one (logged otherwise), not an exception.
 """
 
 from __future__ import annotations
@@ -26,6 +28,8 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.signals import SignalHandlerGuardCondition
 from rclpy.subscription import Subscription
+
+from biped_ros.refusals import take_failed
 
 
 def _run(coro_or_value):
@@ -94,7 +98,8 @@ def _spin_entities(node, ctx, sigint_gc, timeout_ns: int) -> None:
             n_events += c.num_events
         ws = _rclpy.WaitSet(n_subs, n_guards, n_timers, n_clients, n_services, n_events, ctx.handle)
         sub_by_ptr = {s.handle.pointer: (s.handle, s.msg_type, s.raw, s.callback,
-                                         s._callback_type is Subscription.CallbackType.MessageOnly)
+                                         s._callback_type is Subscription.CallbackType.MessageOnly,
+                                         s.topic_name)
                       for s in subs}
         tmr_by_ptr = {t.handle.pointer: t for t in timers}
         srv_by_ptr = {s.handle.pointer: s for s in services}
@@ -133,9 +138,14 @@ def _spin_entities(node, ctx, sigint_gc, timeout_ns: int) -> None:
                 entry = sub_by_ptr.get(ptr)
                 if entry is None:
                     continue
-                handle, msg_type, raw, callback, msg_only = entry
+                handle, msg_type, raw, callback, msg_only, topic = entry
                 while True:  # every queued message, not just one per wait
-                    taken = handle.take_message(msg_type, raw)
+                    try:
+                        taken = handle.take_message(msg_type, raw)
+                    except Exception as e:  # noqa: BLE001 (rmw: a sample that does not deserialize)
+                        take_failed(node, topic, e)
+                        worked = True
+                        break
                     if taken is None:
                         break
                     worked = True

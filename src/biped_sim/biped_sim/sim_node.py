@@ -14,6 +14,12 @@ Synchronisation (docs/DESIGN.md):
   command (state 0 re-published every 0.1 s wall meanwhile) and its wall clock starts then: otherwise the
   robot fell under zero torque while the controller nodes were still starting.
 
+Bad commands: a /joint_command whose names are not the model's joints, whose length is wrong or whose efforts
+are not finite is refused (counted per cause in /diagnostics, logged throttled; biped_ros.refusals): in
+lockstep it does not step the sim (the valid command of that tick, or the lockstep timeout, does), in realtime
+the last valid command stays. A callback that raises is a counted "exception" refusal, never a dead node.
+Published state that is not finite is never sent (counted; the sim's divergence check ends the run).
+
 Exit codes: 0 at ``duration`` (after a "done" event) or on Ctrl-C, 1 on divergence, 2 on a bad parameter.
 """
 
@@ -35,9 +41,11 @@ import rclpy  # noqa: E402
 import yaml  # noqa: E402
 from biped_core.lockstep import CommandVerdict, StepGate  # noqa: E402
 from biped_core.ticks import tick_to_sec_nanosec  # noqa: E402
+from biped_core.validate import Refusal  # noqa: E402
 from biped_ros.diagnostics import diagnostic_array  # noqa: E402
 from biped_ros.node import CONTROL_QOS, NODE_OPTIONS, fast_publisher, fast_subscription  # noqa: E402
 from biped_ros.params import declare_config  # noqa: E402
+from biped_ros.refusals import RefusalCounter  # noqa: E402
 from biped_ros.spin import spin  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
@@ -62,6 +70,10 @@ from biped_sim.terrain import load_terrain  # noqa: E402
 REPUBLISH_PERIOD = 0.1  # s wall, state 0 re-published until the first command (discovery)
 WATCH_PERIOD = 0.02  # s wall, how often the lockstep timeout is checked
 MAX_CATCH_UP = 5  # realtime: most ticks stepped in one timer callback
+
+
+_COMMAND_CAUSES = {CommandStatus.REFUSED_NAMES: "names", CommandStatus.REFUSED_LENGTH: "length",
+                   CommandStatus.REFUSED_NONFINITE: "non_finite"}
 
 
 class _Stop(Exception):
@@ -109,7 +121,9 @@ class SimNode(Node):
         self.pub_contact = fast_publisher(self, FootContacts, "/ground_truth/foot_contact", qos)
         self.pub_diag = fast_publisher(self, DiagnosticArray, "/diagnostics", qos)
         self.pub_events = fast_publisher(self, String, "/sim/events", qos)
-        fast_subscription(self, JointCommand, "/joint_command", self._on_command, qos)
+        self.refusals = RefusalCounter(self.get_logger())
+        fast_subscription(self, JointCommand, "/joint_command",
+                          self.refusals.guard("/joint_command", self._on_command, passthrough=(_Stop,)), qos)
 
         # preallocated messages, refilled every tick
         self.m_clock = Clock()
@@ -129,7 +143,6 @@ class SimNode(Node):
         self.gate = StepGate(self.timeout, time.monotonic())
         self.late_ticks = 0
         self.last_cmd = np.zeros(self.sim.n)
-        self.last_err_log = -1.0e9
 
         self._publish_state()
         self.create_timer(REPUBLISH_PERIOD, self._republish_before_first)
@@ -160,18 +173,16 @@ class SimNode(Node):
     def _on_command(self, msg: JointCommand) -> None:
         if not self.gate.listening(self._subscribers_ready):
             return
+        status, tau = self.sim.check_command(msg.effort, msg.name)
         if self.sync == "lockstep":
+            if tau is None:  # refused: the valid command of this tick (or the lockstep timeout) steps
+                self.sim.counters.refused_commands += 1
+                self._log_refused(status, msg)
+                return
             if self.gate.offer_command(int(msg.tick), self.sim.tick) is not CommandVerdict.STEP:
                 return
-
-            def step() -> None:
-                status = self.sim.step(msg.effort, msg.name)
-                if status is not CommandStatus.OK:
-                    self._log_refused(status, msg)
-
-            self._guarded(step)
+            self._guarded(lambda: self.sim.step(tau))
         else:
-            status, tau = self.sim.check_command(msg.effort, msg.name)
             if tau is None:
                 self.sim.counters.refused_commands += 1
                 self._log_refused(status, msg)
@@ -184,14 +195,11 @@ class SimNode(Node):
                     self.t0 = time.monotonic()
 
     def _log_refused(self, status: CommandStatus, msg: JointCommand) -> None:
-        now = time.monotonic()
-        if now - self.last_err_log >= 1.0:  # at most one line per second; the count is in /diagnostics
-            self.last_err_log = now
-            self.get_logger().error(
-                f"refused /joint_command of tick {msg.tick}: {status.name} ({len(msg.name)} names "
-                f"{list(msg.name)[:3]}..., {len(msg.effort)} efforts); expected the {self.sim.n} joints "
-                f"{self.names} with finite efforts; refused so far: {self.sim.counters.refused_commands}"
-            )
+        """Count (per cause) and log, throttled, a refused command."""
+        cause = _COMMAND_CAUSES.get(status, "value")
+        self.refusals.refuse("/joint_command", Refusal(
+            cause, f"tick {msg.tick}: {status.name} ({len(msg.name)} names, {len(msg.effort)} efforts); "
+            f"expected the {self.sim.n} joints {self.names[:2]}... with finite efforts"))
 
     def _step_held(self) -> None:
         self.sim.step(self.last_cmd if self.sync == "realtime" else self.sim.last_valid)
@@ -259,6 +267,9 @@ class SimNode(Node):
         k = sim.tick
         st = sim.state()
         gt = sim.ground_truth()
+        if not self.refusals.check_finite("/joint_states", st.q, st.dq, st.tau, st.quat, st.gyro, st.accel,
+                                          gt.pos, gt.quat, gt.linvel, gt.angvel):
+            return  # never on the graph (a diverging sim raises SimulationDiverged on its next step)
         sec, nsec = tick_to_sec_nanosec(k)
 
         # the estimator's inputs first (the lockstep's critical path), then /clock and the ground truth
@@ -320,6 +331,7 @@ class SimNode(Node):
             "late_ticks": self.late_ticks,
             "fell": self.sim.fallen,
             "fall_tick": c.fall_tick,
+            **self.refusals.values(),
         }
         bad = self.sim.fallen or c.refused_commands or self.gate.timeouts
         message = "fell" if self.sim.fallen else ("running" if not bad else "commands refused or late")
