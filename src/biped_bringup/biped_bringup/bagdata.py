@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections import Counter
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -129,6 +130,16 @@ def fk_contact(d: BagData, terrain: dict[str, Any]) -> tuple[np.ndarray, np.ndar
     return d.js_t.copy(), contact
 
 
+def _same_shape(msgs: list[tuple[float, Any]], *fields: str) -> list[tuple[float, Any]]:
+    """The messages whose `fields` all have the most common length (a stranger's 9- or 1000-element
+    /joint_states in the bag is skipped, not a crash)."""
+    lengths = [tuple(len(getattr(m, f)) for f in fields) for _, m in msgs]
+    if not lengths:
+        return msgs
+    common = Counter(n for n in lengths if len(set(n)) == 1).most_common(1)
+    return [x for x, n in zip(msgs, lengths, strict=True) if common and n == common[0][0]]
+
+
 def bag_data(bag: dict[str, list[tuple[float, Any]]], scenario: Scenario | None) -> BagData:
     """Extract the arrays of a run from ``bagio.read_bag`` output."""
     odom = bag.get("/ground_truth/odom", [])
@@ -153,13 +164,13 @@ def bag_data(bag: dict[str, list[tuple[float, Any]]], scenario: Scenario | None)
                         np.zeros(2))
     d = BagData(t=t, pos=pos, quat_wxyz=quat, vel_world=vel, omega_body=omega, yaw_rate=yaw_rate, cmd=cmd,
                 posture=posture)
-    js = bag.get("/joint_states", [])
+    js = _same_shape(bag.get("/joint_states", []), "name", "position", "velocity")
     if js:
         d.joint_names = list(js[0][1].name)
         d.js_t = np.array([_stamp(m.header) for _, m in js])
         d.q = np.array([np.asarray(m.position, float) for _, m in js])
         d.qd = np.array([np.asarray(m.velocity, float) for _, m in js])
-    jc = bag.get("/joint_command", [])
+    jc = _same_shape(bag.get("/joint_command", []), "effort")
     if jc:
         d.tau_t = np.array([_stamp(m.header) for _, m in jc])
         d.tau = np.array([np.asarray(m.effort, float) for _, m in jc])
