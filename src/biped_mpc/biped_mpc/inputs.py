@@ -219,7 +219,9 @@ def plan_of(w: WrenchHalf | None, g: GaitHalf) -> Plan:
 
 
 def plan_is_finite(plan: Plan) -> bool:
-    """Every float of a Plan is finite (what mpc_node checks before publishing one)."""
+    """Every float a Plan puts on the wire is finite (what mpc_node checks before publishing one); the
+    swing start of a leg that never swings (duration 0: +inf in the gait core) is sent as 0 (ros_io)."""
+    start = np.where(np.asarray(plan.swing_duration) > 0, plan.swing_start, 0.0)
     return bool(all(np.all(np.isfinite(np.asarray(a, float))) for a in (
-        plan.wrenches, plan.swing_start, plan.swing_duration, plan.touchdown, plan.touchdown_yaw,
+        plan.wrenches, start, plan.swing_duration, plan.touchdown, plan.touchdown_yaw,
         plan.foot_yaw, [plan.phase, plan.cycle_time, plan.apex_height])))

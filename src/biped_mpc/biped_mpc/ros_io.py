@@ -127,7 +127,10 @@ def plan_to_msgs(plan: Plan, model: int, fw: FootWrenches, gs: GaitState) -> tup
     for i in range(2):
         gs.touchdown[i].x, gs.touchdown[i].y, gs.touchdown[i].z = (float(v) for v in plan.touchdown[i])
     gs.touchdown_yaw = [float(v) for v in plan.touchdown_yaw]
-    gs.swing_start = [float(v) for v in plan.swing_start]
+    # a leg that never swings (duration 0, e.g. gait stand) has start +inf in the core: 0.0 on the wire,
+    # where no number is non-finite (every consumer looks at the start only when the duration is > 0)
+    gs.swing_start = [float(v) if d > 0 else 0.0 for v, d in zip(plan.swing_start, plan.swing_duration,
+                                                                   strict=True)]
     gs.swing_duration = [float(v) for v in plan.swing_duration]
     gs.apex_height = float(plan.apex_height)
     return fw, gs

@@ -3,6 +3,7 @@ within InputBounds or a Refusal, never an exception (hypothesis); valid messages
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -124,3 +125,21 @@ def test_bounds_are_checked() -> None:
     with pytest.raises(ValueError):
         InputBounds(force_n=0.0)
     assert BOUNDS.force_n > 1000.0 and BOUNDS.joint_effort_nm > 100.0  # far above a valid run
+
+
+def test_a_leg_that_never_swings_is_finite_on_the_wire() -> None:
+    """Gait stand: the core's swing start is +inf with duration 0; the plan counts as finite and its
+    GaitState (ros_io) carries 0.0 there, which passes check_gait_state."""
+    from biped_mpc.ros_io import gait_half, plan_to_msgs
+    from biped_mpc.state import Plan
+
+    from biped_msgs.msg import FootWrenches, GaitState
+
+    plan = Plan(tick=0, wrenches=np.zeros((2, 6)), mpc_contact=np.ones(2, bool), valid=True, gait="stand",
+                phase=0.0, swing_start=np.array([math.inf, math.inf]), swing_duration=np.zeros(2),
+                touchdown=np.zeros((2, 3)), touchdown_yaw=np.zeros(2), apex_height=0.05)
+    assert plan_is_finite(plan)
+    _, gs = plan_to_msgs(plan, 3, FootWrenches(), GaitState())
+    assert list(gs.swing_start) == [0.0, 0.0]
+    assert not isinstance(gait_half(gs), Refusal)
+    assert not plan_is_finite(dataclasses.replace(plan, swing_duration=np.array([0.1, 0.0])))
