@@ -116,7 +116,7 @@ def test_bad_commands_refused_and_sim_keeps_stepping(tmp_path):
     # NaN at ticks 10-14, 9 efforts at 20-24, an unknown joint at 30-34; reversed names at 40-44 are fine
     assert d["refused_commands"] == "15"
     assert d["tick"] == "300"
-    assert "refused /joint_command" in rec["sim_log"]
+    assert "refused a /joint_command message [non_finite]" in rec["sim_log"]  # biped_ros.refusals
     assert "REFUSED_NONFINITE" in rec["sim_log"]
 
 
