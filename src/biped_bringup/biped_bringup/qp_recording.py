@@ -60,9 +60,12 @@ def command_at(t: float) -> tuple[str, np.ndarray]:
 
 
 def record_walk(n: int, progress: bool = False, overrides: Mapping[str, Mapping[str, Any]] | None = None,
-                config_dir: Path | None = None) -> Recording:
+                config_dir: Path | None = None, horizon: int | None = None) -> Recording:
     """Capture `n` MPC updates from the plain loop walking the cyclic programme; `overrides` and `config_dir`
-    as in `loop_runner.controller_config`."""
+    as in `loop_runner.controller_config`; `horizon` (steps), if given, is mpc_node's MPC horizon."""
+    if horizon is not None:
+        overrides = {**(overrides or {})}
+        overrides["mpc_node"] = {**overrides.get("mpc_node", {}), "horizon": horizon}
     problems: list[MpcProblem] = []
     live: list[tuple[float, float, int, bool]] = []  # the live MpcResult's figures of each problem
     falls, sim_ticks = 0, 0

@@ -107,11 +107,13 @@ def _deviation(mpc: ConvexMpc, z: np.ndarray | None, ref: np.ndarray) -> tuple[f
 def mpc_label(cfg: MpcConfig) -> str:
     """Name of a ConvexMpc run in the results: the solver plus any setting that differs from MpcConfig()."""
     d = MpcConfig()
-    name = cfg.solver if cfg.solver == "osqp" else f"{cfg.solver} in ConvexMpc"
+    name = {"osqp": "osqp", "osqp_sparse": "osqp sparse"}.get(cfg.solver, f"{cfg.solver} in ConvexMpc")
+    if cfg.horizon != d.horizon:
+        name += f" k={cfg.horizon}"
     extra = []
     if cfg.r_weight != d.r_weight:
         extra.append(f"r_weight {cfg.r_weight:g}")
-    if cfg.solver == "osqp":
+    if cfg.solver in ("osqp", "osqp_sparse"):
         if cfg.polishing != d.polishing:
             extra.append("polishing" if cfg.polishing else "no polishing")
         if (cfg.eps_abs, cfg.eps_rel) != (d.eps_abs, d.eps_rel):
@@ -208,7 +210,7 @@ def run_mpc_bench(rec: Recording, cfg: MpcConfig | None = None,
     refs = refs_for(cfg)
     result: dict[str, Any] = {"solvers": {}, "mpc_updates": {}}
     for c in mpc_configs:
-        default_refs = refs_for(MpcConfig()) if c.r_weight != MpcConfig().r_weight else None
+        default_refs = refs_for(MpcConfig(horizon=c.horizon)) if c.r_weight != MpcConfig().r_weight else None
         qp, upd = bench_mpc(c, probs, refs_for(c), default_refs)
         result["solvers"][mpc_label(c)] = qp
         result["mpc_updates"][mpc_label(c)] = upd
@@ -251,8 +253,8 @@ def print_table(res: dict[str, Any]) -> None:
 
 
 def mpc_main(argv: Sequence[str], record: Callable[..., Recording] | None = None) -> int:
-    """`biped bench mpc`'s command line. record(n, progress=True) records n MPC updates (the simulator's
-    plain loop: biped_bringup.qp_recording.record_walk); without it only --load replays."""
+    """`biped bench mpc`'s command line. record(n, progress=True, horizon=k or None) records n MPC updates
+    (the simulator's plain loop: biped_bringup.qp_recording.record_walk); without it only --load replays."""
     p = argparse.ArgumentParser(prog="biped bench mpc", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--n", type=int, default=10000, help="number of MPC updates to record (default 10000)")
@@ -261,9 +263,13 @@ def mpc_main(argv: Sequence[str], record: Callable[..., Recording] | None = None
     p.add_argument("--load", help="replay problems from this .npz instead of recording a walk")
     p.add_argument("--solvers", default=",".join(OTHER_SOLVERS),
                    help="qpsolvers solvers, called cold on the default QP ('' for none)")
-    p.add_argument("--solver", default="daqp,osqp",
-                   help="ConvexMpc solver(s), comma-separated: daqp | osqp (MpcConfig.solver; default both, "
-                        "daqp first: the controller's default)")
+    p.add_argument("--solver", default="daqp,osqp,osqp_sparse",
+                   help="ConvexMpc solver(s), comma-separated: daqp | osqp | osqp_sparse (MpcConfig.solver; "
+                        "default all three, daqp first: the controller's default)")
+    p.add_argument("--horizon", default="",
+                   help="MPC horizon(s) in steps, comma-separated (default: the params files' horizon). Each "
+                        "records its own walk with that horizon (--n updates) and replays it; the first is "
+                        "the main result, a last table compares the update cost of all")
     p.add_argument("--r-weight", type=float, default=MpcConfig().r_weight,
                    help="MpcConfig.r_weight of the ConvexMpc runs (default %(default)g)")
     p.add_argument("--polishing", action="store_true",
@@ -275,35 +281,66 @@ def mpc_main(argv: Sequence[str], record: Callable[..., Recording] | None = None
         p.error("recording a walk needs the simulator's plain loop: run `biped bench mpc` "
                 "(biped_bringup.qp_recording), or replay one with --load")
     try:
-        mpc_configs = [MpcConfig(solver=s, r_weight=a.r_weight, polishing=a.polishing)
-                       for s in a.solver.split(",") if s]
+        horizons: list[int | None] = [int(h) for h in a.horizon.split(",") if h] or [None]
+        solvers = [s for s in a.solver.split(",") if s]
+        for s in solvers:
+            MpcConfig(solver=s)
     except ValueError as e:
         p.error(str(e))
+    if a.load and len(horizons) > 1:
+        p.error("--load replays one recording: give at most one --horizon")
     blas = single_thread_blas()
     warnings.filterwarnings("ignore", module="qpsolvers")
-    t0 = time.time()
-    if a.load:
-        rec = load(a.load)
-        rec.problems = rec.problems[:a.n]
-    else:
-        assert record is not None  # p.error above otherwise
-        print(f"recording {a.n} MPC updates from a walk (plain loop, MuJoCo) ...", flush=True)
-        rec = record(a.n, progress=True)
-        if a.save:
-            save(a.save, rec)
-    t_rec = time.time() - t0
-    print(f"{len(rec.problems)} QPs ({rec.sim_seconds:.0f} s simulated, {rec.falls} falls) in {t_rec:.0f} s; "
-          "replaying ...", flush=True)
-    res = run_mpc_bench(rec, solvers=[s for s in a.solvers.split(",") if s], mpc_configs=mpc_configs or None)
+    runs: dict[int, dict[str, Any]] = {}
+    for horizon in horizons:
+        t0 = time.time()
+        if a.load:
+            rec = load(a.load)
+            rec.problems = rec.problems[:a.n]
+        else:
+            assert record is not None  # p.error above otherwise
+            print(f"recording {a.n} MPC updates from a walk (plain loop, MuJoCo"
+                  f"{'' if horizon is None else f', horizon {horizon}'}) ...", flush=True)
+            rec = record(a.n, progress=True, horizon=horizon)
+            if a.save:
+                save(a.save if len(horizons) == 1 else a.save.replace(".npz", f"_k{horizon}.npz"), rec)
+        k = rec.problems[0].x_ref.shape[0]
+        if horizon is not None and k != horizon:
+            p.error(f"the recording's horizon is {k}, not {horizon}")
+        t_rec = time.time() - t0
+        print(f"{len(rec.problems)} QPs, horizon {k} ({rec.sim_seconds:.0f} s simulated, {rec.falls} falls) "
+              f"in {t_rec:.0f} s; replaying ...", flush=True)
+        mpc_configs = [MpcConfig(solver=s, r_weight=a.r_weight, polishing=a.polishing, horizon=k)
+                       for s in solvers]
+        res = run_mpc_bench(rec, cfg=MpcConfig(horizon=k), solvers=[s for s in a.solvers.split(",") if s],
+                            mpc_configs=mpc_configs or None)
+        res["horizon"] = k
+        print_table(res)
+        runs[k] = res
+    res = dict(next(iter(runs.values())))
+    if len(runs) > 1:
+        res["horizons"] = {str(k): r for k, r in runs.items()}
+        print_horizons(runs)
     res["machine"] = machine_info()
     res["machine"]["blas_single_thread"] = bool(blas)
     res["command"] = "biped bench mpc " + " ".join(argv)
-    print_table(res)
     if a.json:
         with open(a.json, "w") as fh:
             json.dump(res, fh, indent=2)
         print(f"wrote {a.json}")
     return 0
+
+
+def print_horizons(runs: dict[int, dict[str, Any]]) -> None:
+    """One row per horizon and ConvexMpc solver: the whole update (build + QP) and its deviation."""
+    print("\nthe MPC update (ConvexMpc.solve: build + QP) by horizon")
+    print(f"{'horizon':>7s} {'solver':24s} {'n':>6s} {'p50 ms':>8s} {'p99 ms':>8s} {'max ms':>8s} "
+          f"{'max dev':>9s} {'fail':>4s}")
+    for k, res in runs.items():
+        for name, u in res["mpc_updates"].items():
+            s = res["solvers"][name]
+            print(f"{k:7d} {name:24s} {u['n']:6d} {u['p50_ms']:8.3f} {u['p99_ms']:8.3f} {u['max_ms']:8.3f} "
+                  f"{_fmt(s['max_dev'])} {s['failures']:4d}")
 
 
 def main(argv: Sequence[str] | None = None) -> int:

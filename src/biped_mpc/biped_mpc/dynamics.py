@@ -120,3 +120,69 @@ def discretize(a: FloatArray, b: FloatArray, dt: float) -> tuple[FloatArray, Flo
     ad = eye + a * dt + a2 * (dt**2 / 2.0)
     bd = (eye * dt + a * (dt**2 / 2.0) + a2 * (dt**3 / 6.0)) @ b
     return ad, bd
+
+
+# --- batched forms: the same operations in the same order over stacks of feet and steps --------------------
+# (np.matmul on stacks calls the same BLAS kernel per matrix as the 2-D products above, so every entry is
+# bit-identical to the one-at-a-time functions; tests/test_mpc.py checks it)
+
+def rot_z_stack(psi: FloatArray) -> FloatArray:
+    """(..., 3, 3) rotations about z by psi (...,) rad: rot_z of each entry."""
+    c, s = np.cos(psi), np.sin(psi)
+    out = np.zeros((*np.shape(psi), 3, 3))
+    out[..., 0, 0] = c
+    out[..., 0, 1] = -s
+    out[..., 1, 0] = s
+    out[..., 1, 1] = c
+    out[..., 2, 2] = 1.0
+    return out
+
+
+def skew_stack(v: FloatArray) -> FloatArray:
+    """(..., 3, 3) cross-product matrices of v (..., 3): skew of each vector."""
+    out = np.zeros((*v.shape[:-1], 3, 3))
+    out[..., 0, 1] = -v[..., 2]
+    out[..., 0, 2] = v[..., 1]
+    out[..., 1, 0] = v[..., 2]
+    out[..., 1, 2] = -v[..., 0]
+    out[..., 2, 0] = -v[..., 1]
+    out[..., 2, 1] = v[..., 0]
+    return out
+
+
+def wrench_maps(spec: ModelSpec, foot_yaws: FloatArray) -> FloatArray:
+    """(..., 6, n_f) wrench maps W_f of wrench_map for foot yaws (...,) rad."""
+    rz = rot_z_stack(foot_yaws)
+    w = np.zeros((*np.shape(foot_yaws), 6, spec.inputs_per_foot))
+    w[..., :3, :3] = np.eye(3)
+    if spec.model == 3:
+        w[..., 3:, 3:] = rz @ L_MAP
+    elif spec.model == 2:
+        w[..., 3:, 3:] = rz
+    else:
+        w[..., :3, 3:] = np.eye(3)
+        w[..., 3:, :3] = skew_stack(rz @ np.array([spec.l_toe, 0.0, 0.0]))
+        w[..., 3:, 3:] = skew_stack(rz @ np.array([-spec.l_heel, 0.0, 0.0]))
+    return w
+
+
+def discrete_steps(spec: ModelSpec, mass: float, inertia_body: FloatArray, yaw: float, r_feet: FloatArray,
+                   foot_yaws: FloatArray, dt: float) -> tuple[FloatArray, FloatArray]:
+    """A_d (13, 13) and B_d (k, 13, 2 n_f) of every horizon step (eq. (12)): discretize(continuous_a(yaw),
+    continuous_b(..., r_feet[i], foot_yaws[i]), dt) for i < k, in one pass. r_feet (k, 2, 3) m; foot_yaws
+    (k, 2) rad; yaw rad (A_c's and I_G's); dt s."""
+    k, n = foot_yaws.shape[0], spec.inputs_per_foot
+    rz = rot_z(yaw)
+    inv_i = np.linalg.inv(rz @ inertia_body @ rz.T)  # I_G^-1, eq. (10)
+    force_to_state = np.zeros((k, 2, N_STATE, 6))
+    force_to_state[..., 6:9, :3] = inv_i @ skew_stack(r_feet)
+    force_to_state[..., 6:9, 3:] = inv_i
+    force_to_state[..., 9:12, :3] = np.eye(3) / mass
+    b_feet = force_to_state @ wrench_maps(spec, foot_yaws)  # (k, 2, 13, n_f)
+    b_c = b_feet.transpose(0, 2, 1, 3).reshape(k, N_STATE, 2 * n)
+    a = continuous_a(yaw)
+    a2 = a @ a
+    eye = np.eye(N_STATE)
+    ad = eye + a * dt + a2 * (dt**2 / 2.0)
+    bd = (eye * dt + a * (dt**2 / 2.0) + a2 * (dt**3 / 6.0)) @ b_c
+    return ad, bd

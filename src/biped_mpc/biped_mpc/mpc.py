@@ -17,7 +17,9 @@ up to round-off; rows with lower == upper as equalities, rows free on both sides
 on this QP several times faster than OSQP, and exact (README Benchmarks, `biped bench mpc`).
 MpcConfig.solver "osqp" sets the problem structure up once, then updates values and warm-starts each call
 (ADMM: its answer is within eps of the optimum, its iteration count has a long tail on this ill-conditioned
-QP).
+QP). MpcConfig.solver "osqp_sparse" gives OSQP the same QP before condensing (biped_mpc.sparse_qp: the
+states as variables, the dynamics as equality rows), the form ADMM is made for.
+The structure is built once and only what changes is filled in each tick (biped_mpc.qp_build).
 Decision variables are scaled (forces in 100 N, moments in 10 N m) for conditioning.
 """
 
@@ -34,19 +36,12 @@ from biped_core.arrays import BoolArray, FloatArray
 from biped_core.config import mpc_dt_param, param
 from biped_sim.robot_model import robot_constants
 
-from biped_mpc.dynamics import (
-    MODELS,
-    N_STATE,
-    ModelSpec,
-    continuous_a,
-    continuous_b,
-    discretize,
-    rot_z,
-    wrench_map,
-)
+from biped_mpc.dynamics import MODELS, N_STATE, ModelSpec, wrench_map
+from biped_mpc.qp_build import INF, CondensedQp, FootConstraints
+from biped_mpc.sparse_qp import SparseMpcQp
 
-INF = 1e20
-SOLVERS = ("osqp", "daqp")
+__all__ = ["INF", "SOLVERS", "ConvexMpc", "MpcConfig", "MpcProblem", "MpcResult"]
+SOLVERS = ("osqp", "daqp", "osqp_sparse")
 _ROBOT = robot_constants()
 DAQP_INF = 1e30  # DAQP's own infinity
 # DAQP exit flags (daqp/include/constants.h)
@@ -80,8 +75,10 @@ class MpcConfig:
     eps_abs: float = param(1e-5, "", "OSQP absolute tolerance")
     eps_rel: float = param(1e-5, "", "OSQP relative tolerance")
     max_iter: int = param(4000, "", "OSQP iteration limit")
-    solver: str = param("daqp", "", "QP solver: daqp (exact dual active set, cold) or osqp (warm-started "
-                        "ADMM, set up once)", choices=SOLVERS, name="qp_solver")
+    solver: str = param("daqp", "", "QP solver: daqp (the condensed QP, exact dual active set, cold), osqp "
+                        "(the condensed QP, warm-started ADMM, set up once) or osqp_sparse (OSQP on the "
+                        "non-condensed sparse QP, states as variables, set up once, warm-started)",
+                        choices=SOLVERS, name="qp_solver")
     polishing: bool = param(False, "", "OSQP solution polishing")
 
     def __post_init__(self) -> None:
@@ -169,157 +166,68 @@ class ConvexMpc:
         if cfg.model != 1:
             scale_f[3:] = 10.0
         self.scale = np.tile(scale_f, 2 * cfg.horizon)  # U = scale * z
-        self._rows_per_foot = self._foot_rows(0.0, np.ones((6, 5)), True)[0].shape[0]
+        self.feet = FootConstraints(cfg.mu, cfg.fz_min, cfg.fz_max, cfg.l_toe, cfg.l_heel, cfg.torque_limit,
+                                    cfg.torque_constraint, self.spec)
+        self._rows_per_foot = self.feet.rows
         self.n_con = cfg.horizon * 2 * self._rows_per_foot
+        self._qp = CondensedQp(cfg.horizon, cfg.dt, cfg.mass, self.inertia, self.q_diag, self.r_diag,
+                               self.scale, self.feet)
         self._p_mask = np.triu(np.ones((self.n_var, self.n_var), dtype=bool))
         self._a_mask = self._constraint_mask()
         self._solver: osqp.OSQP | None = None
+        self._sparse = SparseMpcQp(cfg.horizon, cfg.dt, cfg.mass, self.inertia, self.q_diag, self.r_diag,
+                                   self.scale, self.feet, self._osqp_settings()) \
+            if cfg.solver == "osqp_sparse" else None
         self._last_inputs: FloatArray | None = None
 
-    # --- constraints -------------------------------------------------------------------------------------
-    def _foot_rows(self, yaw: float, jac: FloatArray | None, stance: bool
-                   ) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Constraint rows (n_rows, n_f) on one foot's inputs and their bounds (n_rows,) each: friction
-        (eq. (17)), F_z (eq. (18)), centre of pressure and torsion, joint torques (eq. (19)) and, for a swing
-        foot, u = 0 (eq. (16)). yaw rad, the foot's; jac (6, 5) or None (no torque bound)."""
-        cfg, nf = self.cfg, self.nf
-        rz_t = rot_z(yaw).T
-        rows, lo, hi = [], [], []
+    def _osqp_settings(self) -> dict[str, object]:
+        cfg = self.cfg
+        return dict(eps_abs=cfg.eps_abs, eps_rel=cfg.eps_rel, max_iter=cfg.max_iter, polishing=cfg.polishing,
+                    warm_starting=True, adaptive_rho=True)
 
-        def add(row: FloatArray, low: float, high: float) -> None:
-            rows.append(row)
-            lo.append(low if stance else -INF)
-            hi.append(high if stance else INF)
-
-        def force_rows(sel: slice, fz_low: float) -> None:
-            e = np.zeros((3, nf))
-            e[:, sel] = rz_t  # force in the foot yaw frame
-            fx, fy, fz = e
-            for comp in (fx, fy):
-                add(comp - cfg.mu * fz, -INF, 0.0)
-                add(comp + cfg.mu * fz, 0.0, INF)
-            add(fz, fz_low, cfg.fz_max)
-
-        if cfg.model == 1:
-            force_rows(slice(0, 3), 0.0)
-            force_rows(slice(3, 6), 0.0)
-            total = np.zeros(nf)
-            total[2] = total[5] = 1.0
-            add(total, cfg.fz_min, 2 * cfg.fz_max)
-        else:
-            force_rows(slice(0, 3), cfg.fz_min)
-            fz = np.zeros(nf)
-            fz[2] = 1.0
-            m_local = np.zeros((3, nf))
-            if cfg.model == 3:
-                m_local[1, 3] = 1.0
-                m_local[2, 4] = 1.0
-            else:
-                m_local[:, 3:] = np.eye(3)
-            my, mz = m_local[1], m_local[2]
-            add(my + cfg.l_toe * fz, 0.0, INF)  # CoP not ahead of the toe
-            add(my - cfg.l_heel * fz, -INF, 0.0)  # CoP not behind the heel
-            mu_t = cfg.mu * (cfg.l_toe + cfg.l_heel) / 2.0
-            add(mz - mu_t * fz, -INF, 0.0)
-            add(mz + mu_t * fz, 0.0, INF)
-            if cfg.model == 2:
-                mx = m_local[0]
-                add(mx - cfg.l_heel * fz, -INF, 0.0)
-                add(mx + cfg.l_heel * fz, 0.0, INF)
-        if cfg.torque_constraint:
-            w = wrench_map(self.spec, yaw)
-            tau_map = -(jac.T @ w) if jac is not None else np.zeros((5, nf))  # tau = -J^T W u (eq. (26))
-            lim = cfg.torque_limit if jac is not None else INF
-            for r in tau_map:
-                add(r, -lim, lim)
-        for i in range(nf):  # eq. (16): a swing foot exerts nothing
-            e = np.zeros(nf)
-            e[i] = 1.0
-            rows.append(e)
-            lo.append(-INF if stance else 0.0)
-            hi.append(INF if stance else 0.0)
-        return np.array(rows), np.array(lo), np.array(hi)
-
-    def _constraint_mask(self) -> BoolArray:
-        rng = np.random.default_rng(0)
-        a, _, _ = self._constraint_matrix(np.full((self.cfg.horizon, 2), 0.3),
-                                          rng.normal(size=(2, 6, 5)), np.ones((self.cfg.horizon, 2), bool))
-        mask: BoolArray = a != 0.0
-        return mask
-
-    def _constraint_matrix(self, foot_yaw: FloatArray, jacs: FloatArray | None, contact: BoolArray
-                           ) -> tuple[FloatArray, FloatArray, FloatArray]:
-        k, nf, rpf = self.cfg.horizon, self.nf, self._rows_per_foot
-        a = np.zeros((self.n_con, self.n_var))
-        lo = np.empty(self.n_con)
-        hi = np.empty(self.n_con)
-        for step in range(k):
-            for foot in range(2):
-                jac = None if jacs is None else jacs[foot]
-                rows, l_, h_ = self._foot_rows(foot_yaw[step, foot], jac, bool(contact[step, foot]))
-                r0 = (step * 2 + foot) * rpf
-                c0 = step * self.nu + foot * nf
-                a[r0:r0 + rpf, c0:c0 + nf] = rows
-                lo[r0:r0 + rpf] = l_
-                hi[r0:r0 + rpf] = h_
-        return a, lo, hi
-
-    # --- condensing --------------------------------------------------------------------------------------
+    # --- the QP data --------------------------------------------------------------------------------------
     def condense(self, prob: MpcProblem) -> tuple[FloatArray, FloatArray]:
         """A_qp (13k, 13) and B_qp (13k, k n_u) of eq. (20): A_d from the average reference yaw, B_d of each
-        step from that step's foot positions (eq. (12)), discretised over cfg.dt s."""
-        cfg = self.cfg
-        k, n = cfg.horizon, N_STATE
-        a_c = continuous_a(prob.yaw_avg)
-        a_qp = np.zeros((n * k, n))
-        b_qp = np.zeros((n * k, self.n_var))
-        b_steps = []
-        for step in range(k):
-            b_c = continuous_b(self.spec, cfg.mass, self.inertia, prob.yaw_avg, prob.r_feet[step],
-                               prob.foot_yaw[step])
-            a_d, b_d = discretize(a_c, b_c, cfg.dt)
-            b_steps.append(b_d)
-        power = np.eye(n)
-        for step in range(k):
-            power = a_d @ power
-            a_qp[step * n:(step + 1) * n] = power
-        # block (i, j) = A^(i-j) B_j for j <= i
-        for j in range(k):
-            block = b_steps[j]
-            for i in range(j, k):
-                b_qp[i * n:(i + 1) * n, j * self.nu:(j + 1) * self.nu] = block
-                block = a_d @ block
-        return a_qp, b_qp
+        step from that step's foot positions (eq. (12)), discretised over cfg.dt s. Copies."""
+        a_qp, b_qp = self._qp.condense(prob.yaw_avg, prob.r_feet, prob.foot_yaw)
+        return a_qp.copy(), b_qp.copy()
 
     def qp_matrices(self, prob: MpcProblem
                     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
         """Scaled QP data of eq. (21)-(25): H (n, n), f (n,), C (m, n), lower (m,), upper (m,) in the variable
-        z = U / scale (n = k n_u inputs, m constraint rows)."""
-        a_qp, b_qp = self.condense(prob)
-        y = prob.x_ref.reshape(-1)
-        bq = b_qp * self.q_diag[:, None]
-        h = 2.0 * (b_qp.T @ bq + np.diag(self.r_diag))  # eq. (24)
-        free = a_qp @ prob.x0  # the prediction without inputs (eq. (20)) ...
-        if prob.disturbance is not None:  # ... plus the known increments, D_i = A D_(i-1) + d_i
-            a_d = a_qp[:N_STATE]  # A_qp's first block is A itself
-            d_acc = np.zeros(N_STATE)
-            for step, d in enumerate(np.asarray(prob.disturbance, float)):
-                d_acc = a_d @ d_acc + d
-                free[step * N_STATE:(step + 1) * N_STATE] += d_acc
-        f = 2.0 * bq.T @ (free - y)  # eq. (25)
-        c, lo, hi = self._constraint_matrix(prob.foot_yaw, prob.leg_jacobians, prob.contact)
-        s = self.scale
-        return h * np.outer(s, s), f * s, c * s[None, :], lo, hi
+        z = U / scale (n = k n_u inputs, m constraint rows). Copies (the solver's own buffers are reused)."""
+        h, f, c, lo, hi = self._build(prob)
+        return h, f, c.copy(), lo, hi
+
+    def _build(self, prob: MpcProblem) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+        return self._qp.build(prob.x0, prob.x_ref, prob.contact, prob.r_feet, prob.foot_yaw,
+                              prob.leg_jacobians, prob.yaw_avg, prob.disturbance)
+
+    def _constraint_mask(self) -> BoolArray:
+        """The structural nonzeros of C (m, n): its pattern at a generic yaw and random Jacobians."""
+        k = self.cfg.horizon
+        self._qp.constraints(np.full((k, 2), 0.3), np.random.default_rng(0).normal(size=(2, 6, 5)),
+                             np.ones((k, 2), bool))
+        mask: BoolArray = self._qp.c != 0.0
+        return mask
 
     # --- solve -------------------------------------------------------------------------------------------
     def solve(self, prob: MpcProblem) -> MpcResult:
         """Build and solve one MPC update. Never returns non-finite wrenches."""
         t0 = time.perf_counter()
-        h, f, c, lo, hi = self.qp_matrices(prob)
-        if self.cfg.solver == "daqp":
-            x, cost, status, iters, qp_s = self._solve_daqp(h, f, c, lo, hi)
+        predicted = np.zeros((0, N_STATE))
+        if self._sparse is not None:
+            sol = self._sparse.solve(prob.x0, prob.x_ref, prob.contact, prob.r_feet, prob.foot_yaw,
+                                     prob.leg_jacobians, prob.yaw_avg, prob.disturbance)
+            x, cost, status, iters, qp_s = sol.z, sol.cost, sol.status, sol.iterations, sol.solve_s
+            if sol.states is not None:
+                predicted = sol.states
         else:
-            x, cost, status, iters, qp_s = self._solve_osqp(h, f, c, lo, hi)
+            h, f, c, lo, hi = self._build(prob)
+            if self.cfg.solver == "daqp":
+                x, cost, status, iters, qp_s = self._solve_daqp(h, f, c, lo, hi)
+            else:
+                x, cost, status, iters, qp_s = self._solve_osqp(h, f, c, lo, hi)
         ok = x is not None and bool(np.all(np.isfinite(x)))
         k = self.cfg.horizon
         if ok:
@@ -331,7 +239,8 @@ class ConvexMpc:
             inputs = self._fallback_inputs(prob)
         wrenches = self.first_step_wrenches(inputs[0], prob.foot_yaw[0])
         return MpcResult(ok, status, iters, qp_s * 1e3, (time.perf_counter() - t0) * 1e3,
-                         cost if ok else float("nan"), inputs, wrenches)
+                         cost if ok else float("nan"), inputs, wrenches,
+                         predicted if ok else np.zeros((0, N_STATE)))
 
     def _solve_osqp(self, h: FloatArray, f: FloatArray, c: FloatArray, lo: FloatArray, hi: FloatArray
                     ) -> tuple[FloatArray | None, float, str, int, float]:
@@ -343,9 +252,7 @@ class ConvexMpc:
             a_csc = sp.csc_matrix((ax, *self._pattern(self._a_mask)), shape=c.shape)
             t1 = time.perf_counter()
             self._solver = osqp.OSQP()
-            self._solver.setup(p_csc, f, a_csc, lo, hi, verbose=False, eps_abs=self.cfg.eps_abs,
-                               eps_rel=self.cfg.eps_rel, max_iter=self.cfg.max_iter,
-                               polishing=self.cfg.polishing, warm_starting=True, adaptive_rho=True)
+            self._solver.setup(p_csc, f, a_csc, lo, hi, verbose=False, **self._osqp_settings())
         else:
             t1 = time.perf_counter()
             self._solver.update(q=f, l=lo, u=hi, Px=px, Ax=ax)

@@ -340,3 +340,28 @@ def test_known_disturbance_enters_the_cost_as_in_a_rollout(home_legs, name):
     np.testing.assert_allclose(qp_cost(u1) - qp_cost(u2), rollout_cost(u1) - rollout_cost(u2), rtol=1e-8)
     no_d = build(home_legs, cfg, name)
     assert not np.allclose(mpc.qp_matrices(no_d)[1], f)  # the disturbance does change the QP
+
+
+# --- the non-condensed QP with OSQP (solver "osqp_sparse", biped_mpc.sparse_qp) ---------------------------
+
+SPARSE_TIGHT = dict(eps_abs=1e-9, eps_rel=1e-9, max_iter=100000)
+
+
+@pytest.mark.parametrize("model", [1, 2, 3])
+@pytest.mark.parametrize("name", list(CASES))
+def test_sparse_osqp_equals_the_condensed_optimum(home_legs, model, name):
+    """At tight eps every input of the horizon is within 0.01 N (N m) of the condensed QP's exact optimum, and
+    the states OSQP keeps as variables are the condensed prediction A_qp x0 + B_qp U of its inputs."""
+    cfg = MpcConfig(model=model, solver="osqp_sparse", **SPARSE_TIGHT)
+    prob = build(home_legs, cfg, name)
+    exact = ConvexMpc(MpcConfig(model=model)).solve(prob)
+    mpc = ConvexMpc(cfg)
+    res = mpc.solve(prob)
+    assert exact.success and res.success, res.status
+    np.testing.assert_allclose(res.inputs, exact.inputs, atol=0.01)
+    a_qp, b_qp = mpc.condense(prob)
+    pred = (a_qp @ prob.x0 + b_qp @ res.inputs.reshape(-1)).reshape(cfg.horizon, N_STATE)
+    np.testing.assert_allclose(res.predicted, pred, atol=1e-6)
+    check_constraints(cfg, mpc, prob, res.inputs, tol=1e-4)
+    if name != "stand":
+        np.testing.assert_array_equal(res.wrenches[1], 0.0)  # the right foot swings in the first step
