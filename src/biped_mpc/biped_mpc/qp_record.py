@@ -72,10 +72,11 @@ def save(path: str, rec: Recording) -> None:
 
 
 def load(path: str) -> Recording:
-    z = np.load(path)
+    with np.load(path) as npz:  # each npz[key] reads and decompresses the whole array: read each once
+        z = {key: npz[key] for key in npz.files}
     n = len(z["x0"])
     jac = z["leg_jacobians"]
-    dist = z["disturbance"] if "disturbance" in z.files else np.zeros(0)
+    dist = z["disturbance"] if "disturbance" in z else np.zeros(0)
     ps = [MpcProblem(z["x0"][i], z["x_ref"][i], z["contact"][i], z["r_feet"][i], z["foot_yaw"][i],
                      jac[i] if jac.size else None, float(z["yaw_avg"][i]), dist[i] if dist.size else None)
           for i in range(n)]
