@@ -1,6 +1,7 @@
 """The incremental QP build (biped_mpc.qp_build) against the from-scratch, one-step-at-a-time construction it
 replaced (kept here as the reference): bit for bit, for every model, with and without the torque rows, the
 disturbance and the Jacobians, and after the builder has served other problems (no state leaks between ticks).
+And the sparse (non-condensed) OSQP formulation on sequences of such problems against the condensed optimum.
 """
 
 import numpy as np
