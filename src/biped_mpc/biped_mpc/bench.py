@@ -17,7 +17,9 @@ bench mpc
       qpsolvers.solve_problem (wrapper overhead included), the problem conversion is not timed.
     Each solver's max_dev is its largest deviation over all problems and all horizon inputs from the
     reference (Clarabel, tolerances 1e-10), unscaled: N for forces, N m for moments; max_dev_u0 the same on
-    the first step's inputs only (the wrench the robot applies). OpenBLAS is limited to one thread first.
+    the first step's inputs only (the wrench the robot applies). The reference is polished on Clarabel's
+    active set (the exact KKT solution, when it checks): at 1e-10 alone it is ~0.01 N off along the QP's
+    flat directions. OpenBLAS is limited to one thread first.
 """
 
 from __future__ import annotations
@@ -83,17 +85,48 @@ def qpsolvers_problem(h: FloatArray, f: FloatArray, c: FloatArray, lo: FloatArra
     return qpsolvers.Problem(h, f, g, np.concatenate([hi[up], -lo[dn]]), c[eq], lo[eq])
 
 
+def polish_on_active_set(h: FloatArray, f: FloatArray, g: FloatArray, hv: FloatArray, a: FloatArray,
+                         b: FloatArray, z: FloatArray) -> FloatArray | None:
+    """The exact optimum of min 1/2 z'Hz + f'z s.t. G z <= hv, A z = b from an interior-point solution z:
+    for a guessed active set (the rows with slack hv - G z < tol, tol from 1e-6 up to 3e-2) the KKT system
+    [H Ga' A'; Ga 0 0; A 0 0] [z; l] = [-f; hv_a; b], solved by least squares; the first guess whose result
+    is feasible (1e-9) with inequality multipliers >= -1e-6 (so it satisfies the KKT conditions: the
+    optimum) is returned, None if none does. An interior-point method stopped at 1e-10 keeps its iterate
+    strictly inside, ~1e-2 (scaled) from weakly active rows, which on this QP's nearly flat directions
+    (cond(H) ~ 3e8) leaves ~0.01 N in the inputs."""
+    slack = hv - g @ z
+    n, ne = z.size, a.shape[0]
+    for tol in (1e-6, 1e-4, 1e-3, 1e-2, 3e-2):
+        act = slack < tol
+        ga = g[act]
+        na = int(act.sum())
+        kkt = np.zeros((n + na + ne, n + na + ne))
+        kkt[:n, :n] = h
+        kkt[:n, n:n + na] = ga.T
+        kkt[n:n + na, :n] = ga
+        kkt[:n, n + na:] = a.T
+        kkt[n + na:, :n] = a
+        sol = np.linalg.lstsq(kkt, np.concatenate([-f, hv[act], b]), rcond=None)[0]
+        zp, lam = sol[:n], sol[n:n + na]
+        if np.all(g @ zp <= hv + 1e-9) and np.allclose(a @ zp, b, atol=1e-9) and np.all(lam >= -1e-6):
+            return zp
+    return None
+
+
 def reference_solutions(mpc: ConvexMpc, problems: Sequence[MpcProblem]) -> np.ndarray:
+    """The reference optimum of each problem's default scaled QP: Clarabel at 1e-10, then polished on its
+    active set (polish_on_active_set) when that checks; NaN rows where Clarabel failed."""
     import qpsolvers
+    import scipy.sparse as sp
     out = np.full((len(problems), mpc.n_var), np.nan)
     for i, p in enumerate(problems):
-        import scipy.sparse as sp
         pr = qpsolvers_problem(*mpc.qp_matrices(p))
-        pr = qpsolvers.Problem(sp.csc_matrix(pr.P), pr.q, sp.csc_matrix(pr.G), pr.h,
-                               sp.csc_matrix(pr.A), pr.b)
-        sol = qpsolvers.solve_problem(pr, solver=REFERENCE_SOLVER, **REFERENCE_OPTIONS)
+        sparse = qpsolvers.Problem(sp.csc_matrix(pr.P), pr.q, sp.csc_matrix(pr.G), pr.h,
+                                   sp.csc_matrix(pr.A), pr.b)
+        sol = qpsolvers.solve_problem(sparse, solver=REFERENCE_SOLVER, **REFERENCE_OPTIONS)
         if sol.x is not None:
-            out[i] = sol.x
+            polished = polish_on_active_set(0.5 * (pr.P + pr.P.T), pr.q, pr.G, pr.h, pr.A, pr.b, sol.x)
+            out[i] = sol.x if polished is None else polished
     return out
 
 

@@ -22,3 +22,18 @@ def test_bench_mpc_without_a_recorder_only_replays(capsys):
         bench.main(["bench", "mpc", "--n", "5"])
     assert e.value.code == 2
     assert "--load" in capsys.readouterr().err
+
+
+def test_reference_polish_recovers_the_exact_optimum_from_an_interior_iterate():
+    """min 1/2 |z - (2, 2)|^2 s.t. z_0 + z_1 <= 1, z_0 >= 0: optimum (0.5, 0.5), one row active. From an
+    interior point 1e-3 away from it (as an interior-point method stops) the polish returns it to 1e-12; from
+    a point whose near-active rows are the wrong set it returns None rather than a wrong answer."""
+    import numpy as np
+    h, f = np.eye(2), -np.array([2.0, 2.0])
+    g, hv = np.array([[1.0, 1.0], [-1.0, 0.0]]), np.array([1.0, 0.0])
+    a, b = np.zeros((0, 2)), np.zeros(0)
+    z = bench.polish_on_active_set(h, f, g, hv, a, b, np.array([0.4995, 0.4995]))
+    assert z is not None
+    np.testing.assert_allclose(z, [0.5, 0.5], atol=1e-12)
+    # only z_0 >= 0 near-active (slack 1e-7) and the true active row far (slack 0.9): no guess satisfies KKT
+    assert bench.polish_on_active_set(h, f, g, hv, a, b, np.array([1e-7, 0.1])) is None
