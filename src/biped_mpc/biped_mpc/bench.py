@@ -107,7 +107,8 @@ def polish_on_active_set(h: FloatArray, f: FloatArray, g: FloatArray, hv: FloatA
         kkt[:n, n + na:] = a.T
         kkt[n + na:, :n] = a
         sol = np.linalg.lstsq(kkt, np.concatenate([-f, hv[act], b]), rcond=None)[0]
-        zp, lam = sol[:n], sol[n:n + na]
+        zp: FloatArray = sol[:n]
+        lam = sol[n:n + na]
         if np.all(g @ zp <= hv + 1e-9) and np.allclose(a @ zp, b, atol=1e-9) and np.all(lam >= -1e-6):
             return zp
     return None
