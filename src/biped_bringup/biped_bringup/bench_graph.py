@@ -34,7 +34,6 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from biped_core.config import param
 from biped_mpc.bench import machine_info, stats
 
 from biped_bringup.launcher import Launcher, NodeSpec
@@ -42,15 +41,6 @@ from biped_bringup.runner import GraphSession, RunClient, build_specs
 from biped_bringup.scenario import load_scenario
 
 CLOCK_TICKS = os.sysconf("SC_CLK_TCK")  # /proc/<pid>/stat time unit (1/s)
-
-
-@dataclasses.dataclass(frozen=True)
-class RelayConfig:
-    """relay_node's parameters (the floor of `biped bench graph`)."""
-
-    role: str = param("source", "", "link of the chain", choices=("source", "state", "command"))
-    ticks: int = param(3000, "ticks", "round trips the source runs before it writes out_json and exits")
-    out_json: str = param("", "", "source: JSON file of the measured round trips")
 
 
 def process_group_cpu_s(pgid: int) -> float:
@@ -103,20 +93,6 @@ def cpu_per_tick_ms(samples: Sequence[tuple[float, dict[str, float]]], t0: float
     out = {n: round((b[n] - a.get(n, 0.0)) * 1e3 / span_ticks, 3) for n in b if n in a}
     out["total"] = round(sum(out.values()), 3)
     return out
-
-
-@dataclasses.dataclass(frozen=True)
-class ProbeConfig:
-    """bench_probe_node's parameters."""
-
-    out_json: str = param("", "", "JSON file of the first-arrival wall times, written on shutdown (required)")
-    wall_limit: float = param(600.0, "s wall", "longest run, a guard against a launcher that never stops it")
-
-    def __post_init__(self) -> None:
-        if not self.out_json:
-            raise ValueError("bench_probe_node: parameter out_json is required")
-        if not self.wall_limit > 0:
-            raise ValueError(f"bench_probe_node: wall_limit must be > 0 s, got {self.wall_limit}")
 
 
 def graph_stats(state: dict, command: dict, warmup_s: float, mpc_period: int = 30) -> dict:

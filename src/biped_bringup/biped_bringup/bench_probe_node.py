@@ -5,7 +5,7 @@ header stamp, which both carry = k ms), the wall time (time.monotonic, s) at whi
 state of tick k and the command answering it. On shutdown (SIGINT/SIGTERM from the launcher, or after
 ``wall_limit`` s) it writes ``{"state": {k: t}, "command": {k: t}}`` to ``out_json``.
 
-Parameters: biped_bringup.bench_graph.ProbeConfig (out_json, required; wall_limit).
+Parameters: biped_bringup.bench_configs.ProbeConfig (out_json, required; wall_limit).
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-from biped_bringup.bench_graph import ProbeConfig
+from biped_bringup.bench_configs import ProbeConfig
 from biped_msgs.msg import JointCommand
 
 NODE_NAME = "bench_probe"

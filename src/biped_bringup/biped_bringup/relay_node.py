@@ -7,7 +7,7 @@ Three processes, no work at all, the same message traffic per tick as the lockst
   command /relay/state -> /relay/command (Float64MultiArray: [k, tau (10)]).
 Reliable, keep-last 10, rclpy's own executor (`rclpy.spin`): what a plain rclpy graph gets on this machine.
 The source stops after `ticks` round trips and writes {"ticks": n, "wall_s": t, "t0": ..., "t1": ...}
-(time.monotonic) to `out_json`. Parameters: biped_bringup.bench_graph.RelayConfig.
+(time.monotonic) to `out_json`. Parameters: biped_bringup.bench_configs.RelayConfig.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from biped_bringup.bench_graph import RelayConfig
+from biped_bringup.bench_configs import RelayConfig
 
 QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=10)
 N_JOINTS = 10

@@ -155,10 +155,11 @@ class MpcNode(Node):
 
     def _set_posture(self, roll: float, pitch: float, topic: str = "/posture_cmd_stamped") -> None:
         limit = self.cmd_cfg.max_posture
-        if not (math.isfinite(roll) and math.isfinite(pitch)) or max(abs(roll), abs(pitch)) > limit:
+        finite = math.isfinite(roll) and math.isfinite(pitch)
+        if not finite or max(abs(roll), abs(pitch)) > limit:
             self.posture_refused += 1
             self.refusals.refuse(topic, Refusal(
-                "non_finite" if not (math.isfinite(roll) and math.isfinite(pitch)) else "magnitude",
+                "magnitude" if finite else "non_finite",
                 f"posture ({roll:.3g}, {pitch:.3g}) rad: must be finite and within {limit} rad"))
             return
         self.posture = np.array([roll, pitch])

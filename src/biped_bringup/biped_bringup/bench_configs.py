@@ -1,0 +1,33 @@
+"""The parameters of the benchmark nodes (relay_node, bench_probe_node), apart from bench_graph.py so that
+those processes start without its imports (the MPC benchmark, the solvers, MuJoCo): the floor relay is
+meant to be bare. No rclpy.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from biped_core.config import param
+
+
+@dataclasses.dataclass(frozen=True)
+class RelayConfig:
+    """relay_node's parameters (the floor of `biped bench graph`)."""
+
+    role: str = param("source", "", "link of the chain", choices=("source", "state", "command"))
+    ticks: int = param(3000, "ticks", "round trips the source runs before it writes out_json and exits")
+    out_json: str = param("", "", "source: JSON file of the measured round trips")
+
+
+@dataclasses.dataclass(frozen=True)
+class ProbeConfig:
+    """bench_probe_node's parameters."""
+
+    out_json: str = param("", "", "JSON file of the first-arrival wall times, written on shutdown (required)")
+    wall_limit: float = param(600.0, "s wall", "longest run, a guard against a launcher that never stops it")
+
+    def __post_init__(self) -> None:
+        if not self.out_json:
+            raise ValueError("bench_probe_node: parameter out_json is required")
+        if not self.wall_limit > 0:
+            raise ValueError(f"bench_probe_node: wall_limit must be > 0 s, got {self.wall_limit}")
