@@ -144,6 +144,7 @@ class SimNode(Node):
         # sim re-publishes while it waits at the start) and lockstep timeouts
         self.gate = StepGate(self.timeout, time.monotonic())
         self.late_ticks = 0
+        self._ready_republished = False  # state 0 re-published once the subscribers matched (see below)
         self.cmd_age = CommandAgeHistogram()  # age of the applied command per step (ticks)
         self.cmd_tick = -1  # the state tick the command now applied answered (-1: none yet)
         self.last_cmd = np.zeros(self.sim.n)
@@ -171,8 +172,17 @@ class SimNode(Node):
     # ------------------------------------------------------------------ commands and stepping
     def _subscribers_ready(self) -> bool:
         """Before the first step: are `min_state_subscribers` matched on /joint_states (the estimator, and a
-        recorder if one is meant to see tick 0)? Until then the sim holds at tick 0 and re-publishes it."""
-        return self.pub_js.get_subscription_count() >= self.min_state_subscribers
+        recorder if one is meant to see tick 0)? Until then the sim holds at tick 0 and re-publishes it.
+        The first time they are, the command at hand may answer a state 0 published before the last of
+        them (often the recorder) matched, which would then miss tick 0: state 0 is published once more
+        for all of them and the sim steps on an answer to that copy instead."""
+        if self.pub_js.get_subscription_count() < self.min_state_subscribers:
+            return False
+        if not self._ready_republished:
+            self._ready_republished = True
+            self._publish_state()
+            return False
+        return True
 
     def _on_command(self, msg: JointCommand) -> None:
         if not self.gate.listening(self._subscribers_ready):
