@@ -17,6 +17,8 @@ class RelayConfig:
     role: str = param("source", "", "link of the chain", choices=("source", "state", "command"))
     ticks: int = param(3000, "ticks", "round trips the source runs before it writes out_json and exits")
     out_json: str = param("", "", "source: JSON file of the measured round trips")
+    spin: str = param("rclpy", "", "executor: rclpy (rclpy.spin, the issue's floor) or lean (biped_ros.spin, "
+                      "the loop the graph's nodes run)", choices=("rclpy", "lean"))
 
 
 @dataclasses.dataclass(frozen=True)

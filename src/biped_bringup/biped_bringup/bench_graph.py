@@ -4,7 +4,8 @@ against the DDS floor measured in the same run. No rclpy here.
 1. The floor (skip with --floor-ticks 0): a bare relay chain of three rclpy processes (relay_node.py: sim ->
    "estimator" -> "low level" -> sim, a JointState and two float arrays per tick, reliable depth 10,
    rclpy's executor, no work at all) runs --floor-ticks round trips; its ticks per wall second / 1000 is the
-   floor RTF, the most a lockstep graph of Python nodes can reach here.
+   floor RTF, the most a lockstep graph of Python nodes can reach here. Then the same chain spinning the
+   graph nodes' own loop (biped_ros.spin, "lean"): the floor of this project's nodes.
 2. The graph: a :class:`runner.GraphSession` as ``biped run`` builds it (recorder, sim_node, estimator_node,
    mpc_node, lowlevel_node, with the run client publishing the scenario's stamped commands; --no-recorder
    leaves the recorder out) on a scenario (default walk_0p5.yaml, duration --seconds), plus the probe node
@@ -17,8 +18,9 @@ the others.
 
 CPU per tick: every 0.2 s of wall time the benchmark reads the CPU time (user + system, all threads, all
 processes of the node's process group, /proc/<pid>/stat) of every node it started, and divides the CPU spent
-between the first and the last measured state by the ticks in between. Both phases are printed, and the
-graph's RTF as a fraction of the floor's.
+between the first and the last measured state by the ticks in between; the same for the main threads alone
+(/proc/<pid>/task/<pid>/stat: the node's Python; the rest is Fast DDS's threads). Both phases are printed,
+and the graph's RTF as a fraction of each floor's.
 """
 
 from __future__ import annotations
@@ -43,33 +45,53 @@ from biped_bringup.scenario import load_scenario
 CLOCK_TICKS = os.sysconf("SC_CLK_TCK")  # /proc/<pid>/stat time unit (1/s)
 
 
+def _stat_fields(path: Path) -> list[str] | None:
+    """The fields of a /proc stat file after the command name (state ppid pgrp ... utime(11) stime(12)), or
+    None when the process or thread ended meanwhile."""
+    try:
+        return path.read_text().rsplit(")", 1)[1].split()
+    except (OSError, IndexError):
+        return None
+
+
 def process_group_cpu_s(pgid: int) -> float:
     """CPU time (s, user + system, all threads) of the live processes of process group `pgid`."""
-    total = 0
+    return process_group_cpu_split_s(pgid)[0]
+
+
+def process_group_cpu_split_s(pgid: int) -> tuple[float, float]:
+    """(all threads, main threads only) CPU time (s, user + system) of the live processes of process group
+    `pgid`. A node's main thread runs its Python (callbacks, rclpy take/publish, the math); the other threads
+    are Fast DDS's (shared-memory and UDP receive, events) and any BLAS threads."""
+    total = main = 0
     for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except (OSError, IndexError):
-            continue  # the process ended meanwhile
-        if int(fields[2]) == pgid:  # fields after the name: state ppid pgrp ... utime(11) stime(12)
-            total += int(fields[11]) + int(fields[12])
-    return total / CLOCK_TICKS
+        fields = _stat_fields(stat)
+        if fields is None or int(fields[2]) != pgid:
+            continue
+        total += int(fields[11]) + int(fields[12])
+        thread = _stat_fields(stat.parent / "task" / stat.parent.name / "stat")  # tid == pid: the main thread
+        if thread is not None:
+            main += int(thread[11]) + int(thread[12])
+    return total / CLOCK_TICKS, main / CLOCK_TICKS
 
 
 class CpuSampler:
     """Samples the CPU time of named process groups every `period` s in a thread: `samples` is a list of
-    (time.monotonic, {name: cpu s})."""
+    (time.monotonic, {name: cpu s}) over all threads, `main_samples` the same for the main threads only."""
 
     def __init__(self, groups: Callable[[], dict[str, int]], period: float = 0.2) -> None:
         self.groups, self.period = groups, period
         self.samples: list[tuple[float, dict[str, float]]] = []
+        self.main_samples: list[tuple[float, dict[str, float]]] = []
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
 
     def _run(self) -> None:
         while not self._stop.is_set():
             now = time.monotonic()
-            self.samples.append((now, {n: process_group_cpu_s(g) for n, g in self.groups().items()}))
+            split = {n: process_group_cpu_split_s(g) for n, g in self.groups().items()}
+            self.samples.append((now, {n: v[0] for n, v in split.items()}))
+            self.main_samples.append((now, {n: v[1] for n, v in split.items()}))
             self._stop.wait(self.period)
 
     def __enter__(self) -> CpuSampler:
@@ -121,14 +143,17 @@ def _groups(launchers: Sequence[Launcher | None]) -> dict[str, int]:
     return {r.spec.name: r.pgid for la in launchers if la is not None for r in la.running}
 
 
-def run_floor(ticks: int, out: Path) -> dict:
-    """The bare relay chain (module docstring, 1.) for `ticks` round trips: its RTF and CPU per tick."""
-    result = out / "relay.json"
+def run_floor(ticks: int, out: Path, spin: str = "rclpy") -> dict:
+    """The bare relay chain (module docstring, 1.) for `ticks` round trips, its nodes spinning `spin`
+    ("rclpy": rclpy.spin; "lean": biped_ros.spin, the graph nodes' loop): its RTF and CPU per tick."""
+    result = out / f"relay_{spin}.json"
+    logs = out / f"relay_logs_{spin}"
     specs = [NodeSpec("biped_bringup", "relay_node", node_name="relay_node", label=f"relay_{role}",
-                      overrides={"role": role, "ticks": ticks, "out_json": str(result.resolve())},
+                      overrides={"role": role, "ticks": ticks, "out_json": str(result.resolve()),
+                                 "spin": spin},
                       on_exit="stop" if role == "source" else "fail")
              for role in ("state", "command", "source")]
-    launcher = Launcher(specs, out_dir=out / "relay_logs")
+    launcher = Launcher(specs, out_dir=logs)
     with CpuSampler(lambda: _groups([launcher])) as cpu:
         try:
             launcher.start()
@@ -136,11 +161,12 @@ def run_floor(ticks: int, out: Path) -> dict:
         finally:
             launcher.stop()
     if not result.exists():
-        raise RuntimeError(f"the relay chain did not finish (exit {code}); logs in {out / 'relay_logs'}")
+        raise RuntimeError(f"the relay chain did not finish (exit {code}); logs in {logs}")
     r = json.loads(result.read_text())
     return {"rtf": round(r["ticks"] / r["wall_s"] / 1000.0, 4), "ticks": r["ticks"],
             "wall_s": round(r["wall_s"], 3),
-            "cpu_ms_per_tick": cpu_per_tick_ms(cpu.samples, r["t0"], r["t1"], r["ticks"])}
+            "cpu_ms_per_tick": cpu_per_tick_ms(cpu.samples, r["t0"], r["t1"], r["ticks"]),
+            "cpu_main_thread_ms_per_tick": cpu_per_tick_ms(cpu.main_samples, r["t0"], r["t1"], r["ticks"])}
 
 
 def _cpu_line(cpu: dict[str, float]) -> str:
@@ -182,13 +208,16 @@ def main(argv: Sequence[str], client: RunClient) -> int:
     sc = dataclasses.replace(load_scenario(a.scenario), duration=a.seconds)
     out = Path(a.out or tempfile.mkdtemp(prefix="bench_graph_"))
     out.mkdir(parents=True, exist_ok=True)
-    floor = None
+    floor = lean_floor = None
     if a.floor_ticks > 0:
-        print(f"bench graph: the floor, {a.floor_ticks} round trips of a bare 3-process relay chain",
-              flush=True)
-        floor = run_floor(a.floor_ticks, out)
-        print(f"floor RTF {floor['rtf']:.3f} ({floor['ticks']} ticks in {floor['wall_s']:.1f} s wall), "
-              f"CPU per tick {_cpu_line(floor['cpu_ms_per_tick'])}", flush=True)
+        for spin in ("rclpy", "lean"):
+            print(f"bench graph: the floor ({spin} spin), {a.floor_ticks} round trips of a bare 3-process "
+                  "relay chain", flush=True)
+            f = run_floor(a.floor_ticks, out, spin)
+            print(f"floor ({spin} spin) RTF {f['rtf']:.3f} ({f['ticks']} ticks in {f['wall_s']:.1f} s wall), "
+                  f"CPU per tick {_cpu_line(f['cpu_ms_per_tick'])}, main threads "
+                  f"{_cpu_line(f['cpu_main_thread_ms_per_tick'])}", flush=True)
+            floor, lean_floor = (f, lean_floor) if spin == "rclpy" else (floor, f)
     rec, graph = build_specs(sc, out, "lockstep", False)
     probe_json = out / "probe.json"
     probe = NodeSpec("biped_bringup", "bench_probe_node", node_name="bench_probe", label="bench_probe",
@@ -212,8 +241,11 @@ def main(argv: Sequence[str], client: RunClient) -> int:
     k0 = min(k for k in ts if k >= a.warmup * 1000)
     k1 = max(ts)
     res["cpu_ms_per_tick"] = cpu_per_tick_ms(cpu.samples, ts[k0], ts[k1], k1 - k0)
+    res["cpu_main_thread_ms_per_tick"] = cpu_per_tick_ms(cpu.main_samples, ts[k0], ts[k1], k1 - k0)
     res["floor"] = floor
     res["rtf_of_floor"] = round(res["rtf"] / floor["rtf"], 3) if floor else None
+    res["floor_lean_spin"] = lean_floor
+    res["rtf_of_lean_floor"] = round(res["rtf"] / lean_floor["rtf"], 3) if lean_floor else None
     res["recorder"] = not a.no_recorder
     res.update(scenario=sc.name, seconds=a.seconds, warmup_s=a.warmup, launcher_exit=code,
                wall_total_s=round(time.monotonic() - t0, 1), machine=machine_info(),
@@ -221,9 +253,11 @@ def main(argv: Sequence[str], client: RunClient) -> int:
     h, hm, ho = res["hop_latency"], res["hop_latency_mpc_ticks"], res["hop_latency_other_ticks"]
     print(f"RTF {res['rtf']:.3f} over {res['sim_seconds_measured']:.1f} s of sim time "
           f"({res['wall_seconds_measured']:.1f} s wall, after {a.warmup} s warm-up)")
-    if floor:
-        print(f"graph RTF / floor RTF = {res['rtf_of_floor']:.2f}")
+    if floor and lean_floor:
+        print(f"graph RTF / floor RTF = {res['rtf_of_floor']:.2f} (rclpy spin), "
+              f"{res['rtf_of_lean_floor']:.2f} (lean spin)")
     print(f"CPU per tick {_cpu_line(res['cpu_ms_per_tick'])}")
+    print(f"  of which main threads (the nodes' Python) {_cpu_line(res['cpu_main_thread_ms_per_tick'])}")
     for name, s in (("all ticks", h), ("MPC ticks", hm), ("other ticks", ho)):
         if s:
             print(f"hop latency state->command, {name:11s}: p50 {s['p50_ms']:.3f} ms  "

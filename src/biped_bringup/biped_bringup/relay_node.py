@@ -5,7 +5,9 @@ Three processes, no work at all, the same message traffic per tick as the lockst
           /relay/command of tick k comes back, the joint states of tick k + 1;
   state   /relay/joint_states -> /relay/state (std_msgs/Float64MultiArray: [k, q (10), dq (10)]);
   command /relay/state -> /relay/command (Float64MultiArray: [k, tau (10)]).
-Reliable, keep-last 10, rclpy's own executor (`rclpy.spin`): what a plain rclpy graph gets on this machine.
+Reliable, keep-last 10, rclpy's own executor (`rclpy.spin`): what a plain rclpy graph gets on this machine;
+with `spin: lean` the graph nodes' own loop (biped_ros.spin.spin) instead: what this project's nodes could
+reach with no work.
 The source stops after `ticks` round trips and writes {"ticks": n, "wall_s": t, "t0": ..., "t1": ...}
 (time.monotonic) to `out_json`. Parameters: biped_bringup.bench_configs.RelayConfig.
 """
@@ -19,6 +21,7 @@ from pathlib import Path
 import rclpy
 from biped_core.ticks import sec_nanosec_to_tick, tick_to_sec_nanosec
 from biped_ros.params import declare_config
+from biped_ros.spin import spin
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -96,7 +99,10 @@ def main() -> None:
     rclpy.init()
     node = RelayNode()
     try:
-        rclpy.spin(node)
+        if node.cfg.spin == "lean":
+            spin(node)
+        else:
+            rclpy.spin(node)
     except (_Done, KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -40,3 +40,20 @@ def test_process_group_cpu_of_this_process_grows() -> None:
     sum(i * i for i in range(2_000_000))  # burn some CPU
     assert process_group_cpu_s(pgid) > before
     assert process_group_cpu_s(2**30) == 0.0  # no such group
+
+
+def test_process_group_cpu_split_counts_a_side_thread_outside_the_main_thread() -> None:
+    import os
+    import threading
+
+    from biped_bringup.bench_graph import process_group_cpu_split_s
+
+    pgid = os.getpgid(0)
+    all0, main0 = process_group_cpu_split_s(pgid)
+    t = threading.Thread(target=lambda: sum(i * i for i in range(3_000_000)))
+    t.start()
+    t.join()  # the main thread waits (no CPU) while the side thread burns ~0.1 s
+    all1, main1 = process_group_cpu_split_s(pgid)
+    assert all1 - all0 >= 0.05
+    assert main1 - main0 < 0.5 * (all1 - all0)
+    assert main1 <= all1
