@@ -70,11 +70,11 @@ def vector(values: Any, n: int, bound: float, what: str) -> np.ndarray | Refusal
         return Refusal("value", f"{what}: not numbers")
     if a.shape != (n,):
         return Refusal("length", f"{what}: {a.size} elements, expected {n}")
+    if all(-bound <= x <= bound for x in a.tolist()):  # the common case, fast; NaN compares false
+        return a
     if not np.all(np.isfinite(a)):
         return Refusal("non_finite", f"{what}: {short(a.tolist())}")
-    if np.any(np.abs(a) > bound):
-        return Refusal("magnitude", f"{what}: |x| = {float(np.max(np.abs(a))):.3g} > {bound:.3g}")
-    return a
+    return Refusal("magnitude", f"{what}: |x| = {float(np.max(np.abs(a))):.3g} > {bound:.3g}")
 
 
 def scalar(value: Any, bound: float, what: str, lo: float | None = None) -> float | Refusal:

@@ -19,6 +19,7 @@ import time
 
 import numpy as np
 import rclpy
+from biped_core.cdr import known_names, read_imu, read_joint_state
 from biped_core.lockstep import EstimatorGate, EstimatorStep, RepeatTick
 from biped_core.ticks import period_ticks, tick_to_seconds
 from biped_core.validate import Refusal, stamp_tick
@@ -34,7 +35,7 @@ from sensor_msgs.msg import Imu, JointState
 
 from biped_mpc.controller import estimator_contact
 from biped_mpc.estimator import StateEstimator
-from biped_mpc.inputs import BOUNDS, GaitHalf, plan_of
+from biped_mpc.inputs import BOUNDS, GaitHalf, check_imu, check_joint_states, plan_of
 from biped_mpc.kinematics import BipedKinematics
 from biped_mpc.params import EstimatorNodeConfig
 from biped_mpc.ros_io import (
@@ -42,8 +43,6 @@ from biped_mpc.ros_io import (
     gait_half,
     ground_truth_arrays,
     ground_truth_estimate,
-    imu_to_arrays,
-    joint_states_to_arrays,
 )
 from biped_msgs.msg import BipedState, GaitState
 
@@ -58,6 +57,7 @@ class EstimatorNode(Node):
                                   use_ground_truth=self.use_gt)
         self.kin = BipedKinematics()
         self.names = self.kin.joint_names
+        self.known_names = known_names(self.names)
         self.est = StateEstimator(self.cfg, self.kin)
         self.gait: GaitHalf | None = None  # the newest valid /gait_state
         self.plan = None
@@ -72,31 +72,39 @@ class EstimatorNode(Node):
                 "use_ground_truth is ON: the estimate is the simulator's ground truth (debug)")
             subs.append((Odometry, "/ground_truth/odom", self.on_gt))
         for msg_type, topic, callback in subs:  # realtime: the sensor streams keep only the newest sample
-            qos = stream_qos(p.sync) if topic in ("/joint_states", "/imu") else CONTROL_QOS
-            fast_subscription(self, msg_type, topic, self.refusals.guard(topic, callback), qos)
+            sensor = topic in ("/joint_states", "/imu")
+            qos = stream_qos(p.sync) if sensor else CONTROL_QOS
+            # raw: the sensor streams are read from their bytes (biped_core.cdr), no Python message object
+            fast_subscription(self, msg_type, topic, self.refusals.guard(topic, callback), qos, raw=sensor)
         self.create_timer(0.05, self.on_timer)
 
-    def _stamp_tick(self, topic: str, stamp) -> int | None:
+    def _stamp_tick(self, topic: str, sec: int, nanosec: int) -> int | None:
         """The checked tick of a header stamp (at most max_tick_lead past the last answered tick), or None
         (refused and counted)."""
-        k = stamp_tick(stamp.sec, stamp.nanosec, "header.stamp", self.gate.last_tick, BOUNDS.max_tick_lead)
+        k = stamp_tick(sec, nanosec, "header.stamp", self.gate.last_tick, BOUNDS.max_tick_lead)
         return None if self.refusals.refused(topic, k) else k
 
-    def on_joints(self, msg: JointState) -> None:
-        data = joint_states_to_arrays(msg, self.names)
-        k = self._stamp_tick("/joint_states", msg.header.stamp)
+    def on_joints(self, raw: bytes) -> None:
+        f = read_joint_state(raw, self.known_names)
+        if self.refusals.refused("/joint_states", f):
+            return
+        data = check_joint_states(f.names, f.position, f.velocity, self.names)
+        k = self._stamp_tick("/joint_states", f.sec, f.nanosec)
         if k is not None and not self.refusals.refused("/joint_states", data):
             self.run(self.gate.offer_joints(k, data, time.monotonic()))
 
-    def on_imu(self, msg: Imu) -> None:
-        data = imu_to_arrays(msg)
-        k = self._stamp_tick("/imu", msg.header.stamp)
+    def on_imu(self, raw: bytes) -> None:
+        f = read_imu(raw)
+        if self.refusals.refused("/imu", f):
+            return
+        data = check_imu(f.quat, f.gyro, f.accel)
+        k = self._stamp_tick("/imu", f.sec, f.nanosec)
         if k is not None and not self.refusals.refused("/imu", data):
             self.run(self.gate.offer_imu(k, data, time.monotonic()))
 
     def on_gt(self, msg: Odometry) -> None:
         data = ground_truth_arrays(msg)
-        k = self._stamp_tick("/ground_truth/odom", msg.header.stamp)
+        k = self._stamp_tick("/ground_truth/odom", msg.header.stamp.sec, msg.header.stamp.nanosec)
         if k is not None and not self.refusals.refused("/ground_truth/odom", data):
             self.run(self.gate.offer_ground_truth(k, data, time.monotonic()))
 

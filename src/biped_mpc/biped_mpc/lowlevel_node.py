@@ -19,6 +19,7 @@ import time
 
 import numpy as np
 import rclpy
+from biped_core.cdr import known_names
 from biped_core.lockstep import PlanGate, PlanRelease, Verdict
 from biped_core.ticks import period_ticks
 from biped_ros.diagnostics import diagnostic_array
@@ -33,7 +34,7 @@ from biped_mpc.inputs import plan_of
 from biped_mpc.kinematics import BipedKinematics
 from biped_mpc.lowlevel import LowLevelController
 from biped_mpc.params import LowLevelNodeConfig
-from biped_mpc.ros_io import command_msg, gait_half, msg_to_estimate, wrenches_half
+from biped_mpc.ros_io import command_msg, estimate_of_cdr, gait_half, wrenches_half
 from biped_mpc.state import BodyEstimate
 from biped_msgs.msg import BipedState, FootWrenches, GaitState, JointCommand
 
@@ -47,6 +48,7 @@ class LowLevelNode(Node):
                              p.state_timeout, time.monotonic())
         self.kin = BipedKinematics()
         self.names = self.kin.joint_names
+        self.known_names = known_names(self.names)
         self.ctl = LowLevelController(self.cfg, self.kin)
         self.plan = None
         self.safe_entries = 0
@@ -57,9 +59,11 @@ class LowLevelNode(Node):
         for msg_type, topic, callback in ((BipedState, "/state_estimate", self.on_state),
                                           (FootWrenches, "/foot_wrenches", self.on_wrenches),
                                           (GaitState, "/gait_state", self.on_gait)):
-            qos = stream_qos(p.sync) if topic == "/state_estimate" else CONTROL_QOS  # realtime: newest only
+            state = topic == "/state_estimate"
+            qos = stream_qos(p.sync) if state else CONTROL_QOS  # realtime: newest only
+            # raw: the 1 kHz estimate is read from its bytes (biped_core.cdr), no Python message object
             fast_subscription(self, msg_type, topic, self.refusals.guard(topic, callback, self.enter_safe),
-                              qos)
+                              qos, raw=state)
         self.create_timer(0.02, self.on_timer)
         self._diag_count = 0
 
@@ -83,8 +87,8 @@ class LowLevelNode(Node):
         if release.state is not None:  # the state that waited for this plan
             self.answer(release.state.payload)
 
-    def on_state(self, msg: BipedState) -> None:
-        est = msg_to_estimate(msg, self.names, latest=self._latest())
+    def on_state(self, raw: bytes) -> None:
+        est = estimate_of_cdr(raw, self.known_names, latest=self._latest())
         if self.refusals.refused("/state_estimate", est):
             return
         verdict = self.gate.offer_state(est.tick, est, time.monotonic())

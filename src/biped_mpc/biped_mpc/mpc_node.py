@@ -22,6 +22,7 @@ import time
 
 import numpy as np
 import rclpy
+from biped_core.cdr import known_names
 from biped_core.lockstep import CommandWaitGate, Verdict
 from biped_core.ticks import period_ticks, tick_to_seconds
 from biped_core.validate import Refusal, cdr_stamp, stamp_tick, text
@@ -42,7 +43,6 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist, TwistStamped, Vector3, Vector3Stamped
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
 
 from biped_mpc.command import CommandFilter, StampedCommands
@@ -50,7 +50,7 @@ from biped_mpc.inputs import BOUNDS, plan_is_finite
 from biped_mpc.kinematics import BipedKinematics
 from biped_mpc.params import MpcNodeConfig
 from biped_mpc.planner import LocomotionPlanner
-from biped_mpc.ros_io import msg_to_estimate, plan_to_msgs, solve_diagnostics_msg
+from biped_mpc.ros_io import estimate_of_cdr, plan_to_msgs, solve_diagnostics_msg
 from biped_mpc.state import BodyEstimate
 from biped_msgs.msg import BipedState, FootWrenches, GaitState, MpcDiagnostics
 
@@ -63,6 +63,7 @@ class MpcNode(Node):
         period = period_ticks(self.cfg.mpc.dt)
         kin = BipedKinematics()
         self.names = kin.joint_names
+        self.known_names = known_names(self.names)
         self.planner = LocomotionPlanner(self.cfg, kin)
         self.cmd = CommandFilter(self.cmd_cfg)
         self.posture = np.zeros(2)
@@ -75,7 +76,8 @@ class MpcNode(Node):
         self.ros_diag_pub = fast_publisher(self, DiagnosticArray, "/diagnostics", 10)
         self.refusals = RefusalCounter(self.get_logger())
         guard = self.refusals.guard
-        # raw: only one estimate in `period` is used, so the others are never deserialized
+        # raw: only one estimate in `period` is used, read from its bytes (biped_core.cdr); the others only
+        # for their stamp
         fast_subscription(self, BipedState, "/state_estimate", guard("/state_estimate", self.on_raw_state),
                           stream_qos(p.sync), raw=True)
         fast_subscription(self, Twist, "/cmd_vel", guard("/cmd_vel", self.on_cmd), 10)
@@ -179,12 +181,7 @@ class MpcNode(Node):
         self.t_now = tick_to_seconds(tick)
         if not self.gate.is_planning_tick(tick):
             return
-        try:
-            msg = deserialize_message(data, BipedState)
-        except Exception as e:  # noqa: BLE001 (rclpy raises a bare RuntimeError-like error on bad CDR)
-            self.refusals.refuse("/state_estimate", Refusal("cdr", f"does not deserialize: {str(e)[:100]}"))
-            return
-        est = msg_to_estimate(msg, self.names, latest=self.gate.last_tick)
+        est = estimate_of_cdr(data, self.known_names, latest=self.gate.last_tick)
         if not self.refusals.refused("/state_estimate", est):
             self.on_state(est)
 

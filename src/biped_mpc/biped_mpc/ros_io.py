@@ -7,6 +7,7 @@ import array
 import math
 
 import numpy as np
+from biped_core.cdr import KnownNames, read_biped_state
 from biped_core.ticks import tick_to_seconds
 from biped_core.validate import Refusal
 from biped_ros.stamps import tick_to_stamp
@@ -97,6 +98,18 @@ def msg_to_estimate(msg: BipedState, names: list[str], b: InputBounds = BOUNDS,
     return check_estimate(msg.tick, [p.x, p.y, p.z], [o.w, o.x, o.y, o.z], [lv.x, lv.y, lv.z],
                           [av.x, av.y, av.z], msg.name, msg.position, msg.velocity, msg.foot_contact,
                           msg.source, names, b, latest)
+
+
+def estimate_of_cdr(raw: bytes, names: KnownNames, b: InputBounds = BOUNDS,
+                    latest: int = -1) -> BodyEstimate | Refusal:
+    """The BodyEstimate of a serialized /state_estimate (read by biped_core.cdr, no message object), checked
+    as `msg_to_estimate` does against the model's joint names `names` (biped_core.cdr.known_names), or the
+    Refusal (cdr when the bytes do not parse)."""
+    f = read_biped_state(raw, names)
+    if isinstance(f, Refusal):
+        return f
+    return check_estimate(f.tick, f.position, f.quat, f.linear_velocity, f.angular_velocity, f.names, f.q,
+                          f.dq, f.foot_contact, f.source, names.names, b, latest)
 
 
 def plan_to_msgs(plan: Plan, model: int, fw: FootWrenches, gs: GaitState) -> tuple[FootWrenches, GaitState]:
