@@ -85,9 +85,9 @@ def test_walk_2p0_beyond_the_paper():
 
 def test_random_stairs_at_1p6_pass_rate():
     """Blind at the paper's 1.6 m/s over random stairs within the paper's bounds, seeds 0-9 (the figure of
-    `python scripts/random_stairs_sweep.py 1.6 10`): loop: 8/10 cross, the crossing runs with no sample above
-    21 rad/s; bounds: at least 6 cross, together fewer than 10 samples above 21 rad/s. Over 60 seeds 49
-    cross (README Results)."""
+    `biped sweep src/biped_bringup/scenarios/sweeps/random_stairs_1p6.yaml --seeds 0-9`):
+    loop: 8/10 cross, the crossing runs with no sample above 21 rad/s; bounds: at least 6 cross, together
+    fewer than 10 samples above 21 rad/s. Over 60 seeds 49 cross (README Results)."""
     passed, fast = 0, 0
     for seed in range(10):
         m = run_scenario_loop(random_stairs_walk(seed, 1.6))

@@ -3,6 +3,7 @@
   biped run SCENARIO.yaml --out DIR [--sync lockstep|realtime] [--video] [--no-plots]
   biped report BAG --out DIR [--no-plots]
   biped validate SCENARIO.yaml...
+  biped sweep SCENARIO.yaml --out DIR ... -> biped_bringup.sweep:sweep_main(argv) (plain-loop runs on Ray)
   biped bench graph ... -> biped_bringup.bench_graph:main(argv, RosRunClient())
   biped bench mpc ...   -> biped_bringup.qp_recording:bench_mpc_main(argv) (records from the plain
                            loop, then biped_mpc.bench replays)
@@ -187,6 +188,8 @@ def _parser() -> argparse.ArgumentParser:
     sub.add_parser("bench", help="benchmarks: mpc (biped_mpc.bench), graph (biped_bringup.bench_graph)",
                    add_help=False)
     sub.add_parser("launch", help="start nodes with the launcher", add_help=False)
+    sub.add_parser("sweep", help="many plain-loop runs (seeds, --set/--grid variants) on Ray: biped sweep -h",
+                   add_help=False)
     return p
 
 
@@ -224,6 +227,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         from biped_bringup.bench_graph import main as bench_graph
 
         return bench_graph(argv[2:], RosRunClient())
+    if argv[:1] == ["sweep"]:
+        from biped_bringup.sweep import sweep_main
+
+        return sweep_main(argv[1:])
     if argv and argv[0] in ("bench", "launch"):
         bench = argv[0] == "bench"
         mod, fn = ("biped_mpc.bench", "main") if bench else ("biped_bringup.launcher", "launch_main")

@@ -19,7 +19,7 @@ paper's results and the MPC benchmark's recording (biped_bringup.qp_recording) r
 `overrides` changes node parameters for one run ({"mpc_node": {"attitude_int_limit": 0.1}}), as a params file
 would in the graph; `observer(tick, sim, controller)` is called every tick after the controller answered and
 before the simulator steps (diagnostics that read the simulator's ground truth, e.g.
-`scripts/random_stairs_sweep.py --touchdowns`, or `trace_observer`; it must not change either object).
+`biped sweep --touchdowns`, or `trace_observer`; it must not change either object).
 """
 
 from __future__ import annotations

@@ -379,7 +379,9 @@ RANDOM_STAIRS_END_X = 3.4  # m: a random-stairs walk has crossed when its trunk 
 def random_stairs_walk(seed: int, vx: float) -> Scenario:
     """Blind walking over random stairs within the paper's bounds (terrain seed `seed`, from x = 1.0 m),
     ramped to `vx` m/s over 0.5-2.0 s and held long enough to end well past the last stair: the run of
-    scripts/random_stairs_sweep.py. It has crossed when it did not fall and x > RANDOM_STAIRS_END_X."""
+    the random-stairs pass rates
+    (scenarios/sweeps/random_stairs_1p6.yaml for `biped sweep`). It has crossed when it did not fall and
+    x > RANDOM_STAIRS_END_X."""
     return scenario_from_dict({
         "name": f"random_stairs_{seed}", "duration": round(2.0 + 4.0 / vx, 1), "gait": "walk", "model": 3,
         "terrain": {"random_stairs": {"seed": seed, "start_x": 1.0}},
