@@ -15,7 +15,7 @@ Output, in DIR (which must not hold a runs.jsonl yet):
   runs.jsonl   one JSON object per run, appended as runs finish: run, seed, overrides ({"NODE.PARAM": value}),
                speed_mps, push_magnitude_n, push_direction_deg, every metrics.json key, passed, error (null,
                or why the run failed: an exception in the run, a crashed worker, the --timeout), host,
-               run_wall_s (s, the task's own wall time)
+               node (Ray's node id), run_wall_s, run_cpu_s (s, the task's own wall and CPU time)
   sweep.json   the sweep: scenario, argv, variants, Ray resources, wall time, whether it was interrupted
   summary.md, plots/   biped_bringup.sweep_report (pass rates per variant and per speed, failures, pushes)
 Ctrl-C stops the sweep: the rows finished so far stay (every row is a flushed line), the summary is written
@@ -52,7 +52,9 @@ from biped_bringup.sweep_variants import (
 # one thread per worker process: the runs are the parallelism (multi-threaded OpenBLAS on busy cores made the
 # MPC's QP build ~4x slower, scripts/env.sh)
 WORKER_ENV: dict[str, str] = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-WALL_TIME_KEYS = frozenset({"wall_time_s", "real_time_factor", "mpc_solve_ms", "run_wall_s", "host"})
+# a row's keys that differ between two makings of the same run (timings, the host); the rest is bit for bit
+WALL_TIME_KEYS = frozenset({"wall_time_s", "real_time_factor", "mpc_solve_ms", "run_wall_s", "run_cpu_s",
+                            "host", "node"})
 DEFAULT_TIMEOUT_S = 900.0  # s of wall time per run, counted from its submission
 
 
@@ -62,7 +64,7 @@ def run_variant(raw: Mapping[str, Any], variant: Variant, name: str = "scenario"
     scenario mapping `raw`. Never raises for a failed run: its exception goes into the row's `error`."""
     from biped_bringup.loop_runner import run_scenario_loop
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     row: dict[str, Any] = {"run": variant.run, "seed": variant.seed, "overrides": variant.overrides()}
     try:
         scenario, overrides = variant_scenario(raw, variant, name)
@@ -82,8 +84,19 @@ def run_variant(raw: Mapping[str, Any], variant: Variant, name: str = "scenario"
             row.update(touchdown_fields(log, m))
     except Exception as e:  # a failed run is a row (KeyboardInterrupt and SystemExit are not failures)
         row.update(passed=False, error=f"{type(e).__name__}: {e}")
-    row.update(host=socket.gethostname(), run_wall_s=time.perf_counter() - t0)
+    row.update(host=socket.gethostname(), node=_ray_node_id(), run_wall_s=time.perf_counter() - t0,
+               run_cpu_s=time.process_time() - c0)
     return row
+
+
+def _ray_node_id() -> str | None:
+    """The Ray node this runs on (None outside a Ray worker)."""
+    try:
+        import ray
+
+        return str(ray.get_runtime_context().get_node_id()) if ray.is_initialized() else None
+    except Exception:  # not in Ray, or no runtime context: the row just has no node
+        return None
 
 
 def touchdown_fields(log: Any, m: Mapping[str, Any]) -> dict[str, Any]:
@@ -152,7 +165,7 @@ def _ray_init(address: str | None, workers: int | None) -> None:
 
     env = {**WORKER_ENV, "PYTHONPATH": os.environ.get("PYTHONPATH", "")}
     common: dict[str, Any] = {"runtime_env": {"env_vars": env}, "logging_level": logging.ERROR,
-                              "log_to_driver": True, "include_dashboard": False}
+                              "log_to_driver": False, "include_dashboard": False}
     address = address or os.environ.get("RAY_ADDRESS") or None
     if address:
         ray.init(address=address, **common)
