@@ -155,6 +155,7 @@ def write_plots(rows: Sequence[Row], out_dir: Path) -> list[Path]:
         rad = [m for m, _ in cells]
         rate = [sum(bool(r.get("passed")) for r in g) / len(g) for g in cells.values()]
         sc = ax.scatter(theta, rad, c=rate, cmap="RdYlGn", vmin=0.0, vmax=1.0, s=120, edgecolors="k")
+        ax.set_ylim(0.0, 1.15 * max(rad))  # the radius of a polar plot
         fig.colorbar(sc, ax=ax, label="pass rate", shrink=0.7)
         ax.set_title("push: direction (deg, world, +x forward) and magnitude (N)", fontsize=9)
         fig.tight_layout()
