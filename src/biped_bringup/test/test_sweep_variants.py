@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 import yaml
 from biped_bringup.scenario import RANDOM_STAIRS_END_X, random_stairs_walk
-from biped_bringup.sweep import run_variant
+from biped_bringup.sweep import run_variant, sweep_main
 from biped_bringup.sweep_report import summary_markdown, wilson, write_plots
 from biped_bringup.sweep_variants import (
     Variant,
@@ -157,3 +157,17 @@ def test_summary_and_plots(tmp_path):
     assert write_plots(rows[:1], tmp_path) == [tmp_path / "pass_rate_per_speed.png"]  # one push: no map
     names = [p.name for p in write_plots(rows, tmp_path)]
     assert names == ["pass_rate_per_speed.png", "push_failure_map.png"]
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--set", "mpc_node.no_such_param=1"], "mpc_node has no parameter ['no_such_param']"),
+    (["--grid", "push.magnitude=30,60"], "push.magnitude: the scenario has no pushes"),
+    (["--seeds", "3-1"], "--seeds '3-1'"),
+    (["--workers", "0"], "--workers 0"),
+])
+def test_bad_arguments_fail_before_any_run(tmp_path, capsys, args, message):
+    """A bad setting is the command's error (exit 2), found before Ray starts or any row is written."""
+    out = tmp_path / "out"
+    assert sweep_main([str(SCENARIOS / "stand.yaml"), "--out", str(out), *args]) == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()
