@@ -1,6 +1,7 @@
 """`biped sweep` on a local Ray with two workers (no DDS): its rows equal the same runs made serially with
-run_scenario_loop, every metrics key but the wall times; a run past --timeout is a row; Ctrl-C (SIGINT to the
-command's process group, as a terminal sends it) keeps the rows finished so far as valid JSON lines."""
+run_scenario_loop, every metrics key but the wall times; a run past --timeout is a row; a worker killed in
+the middle of a run is a row and the sweep goes on; Ctrl-C (SIGINT to the command's process group, as a
+terminal sends it) keeps the rows finished so far as valid JSON lines."""
 
 from __future__ import annotations
 
@@ -81,3 +82,53 @@ def test_ctrl_c_keeps_finished_rows(tmp_path):
     assert "(interrupted)" in (out / "summary.md").read_text()
     assert json.loads((out / "sweep.json").read_text())["interrupted"] is True
     assert "interrupted after" in err
+
+
+def _descendants(pid: int) -> list[int]:
+    """The pids below process `pid` (from /proc: each process's parent)."""
+    parent = {}
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                parent[int(d.name)] = int((d / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            except (OSError, IndexError, ValueError):
+                continue
+    out, frontier = [], [pid]
+    while frontier:
+        kids = [c for c, p in parent.items() if p in frontier]
+        out += kids
+        frontier = kids
+    return out
+
+
+def _running_task(pid: int) -> int | None:
+    """A Ray worker below process `pid` that is executing a run (Ray names the process after the task)."""
+    for child in _descendants(pid):
+        try:
+            if b"ray::run_variant" in Path(f"/proc/{child}/cmdline").read_bytes():
+                return child
+        except OSError:
+            continue
+    return None
+
+
+def test_killed_worker_is_a_row(tmp_path):
+    """SIGKILL of the worker executing a run: that run is a row with Ray's error, the others finish."""
+    out = tmp_path / "kill"
+    cmd = [sys.executable, "-m", "biped_bringup.cli", "sweep", str(SCENARIO), "--seeds", "0-3",
+           "--workers", "2", "--out", str(out)]
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60.0
+    victim = None
+    while victim is None and time.monotonic() < deadline and p.poll() is None:
+        victim = _running_task(p.pid)
+        time.sleep(0.1)
+    assert victim is not None, p.communicate()
+    os.kill(victim, signal.SIGKILL)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 0, err
+    rows = read_rows(out / "runs.jsonl")
+    assert sorted(r["run"] for r in rows) == [0, 1, 2, 3]
+    crashed = [r for r in rows if r["error"] is not None]
+    assert len(crashed) == 1 and "Worker" in crashed[0]["error"] and crashed[0]["passed"] is False, crashed
+    assert all("distance_x_m" in r for r in rows if r["error"] is None)
