@@ -1,7 +1,7 @@
 """`biped sweep`: many independent plain-loop runs of one scenario's variants on Ray, one JSON row per run.
 
     biped sweep SCENARIO.yaml --out DIR [--seeds A-B] [--set NODE.PARAM=V ...] [--grid NODE.PARAM=V1,V2,...]
-                [--address RAY_ADDRESS] [--workers N] [--timeout S] [--touchdowns]
+                [--address RAY_ADDRESS] [--workers N] [--timeout S] [--touchdowns] [--serial]
 
 The variants (biped_bringup.sweep_variants): every seed of --seeds times every point of the --grid product,
 each with the --set settings; each is one `run_scenario_loop` (the same call `biped loop` makes, so a row's
@@ -9,7 +9,8 @@ metrics equal a serial run's, wall times excepted) in a Ray task of one CPU. Ray
 without RAY_ADDRESS) a local Ray is started for the sweep with --workers CPUs (default: all of the machine)
 and shut down after it; with one, the sweep is a job of that cluster and uses all its CPUs. Each worker gets
 one BLAS/OpenMP thread and the driver's PYTHONPATH (runtime_env env_vars), so on a cluster every node must
-have the same workspace install at the same path (see the README's Sweeps section).
+have the same workspace install at the same path (see the README's Sweeps section). --serial runs the same
+rows one after another in this process, without Ray.
 
 Output, in DIR (which must not hold a runs.jsonl yet):
   runs.jsonl   one JSON object per run, appended as runs finish: run, seed, overrides ({"NODE.PARAM": value}),
@@ -175,14 +176,13 @@ def _ray_init(address: str | None, workers: int | None) -> None:
 
 def run_sweep(raw: Mapping[str, Any], variants: Sequence[Variant], out_dir: str | Path, *,
               name: str = "scenario", address: str | None = None, workers: int | None = None,
-              timeout_s: float = DEFAULT_TIMEOUT_S, touchdowns: bool = False,
+              timeout_s: float = DEFAULT_TIMEOUT_S, touchdowns: bool = False, serial: bool = False,
               meta: Mapping[str, Any] | None = None,
               progress: Callable[[Mapping[str, Any]], None] | None = None) -> SweepResult:
     """Run every variant on Ray and write DIR/runs.jsonl, sweep.json, summary.md, plots/ (module docstring).
     Uses the Ray this process is connected to, else starts or joins one (`address`, `workers` as in the CLI)
-    and shuts it down at the end. A KeyboardInterrupt stops it with the rows finished so far."""
-    import ray
-
+    and shuts it down at the end; `serial`: no Ray, the runs one after another in this process (no
+    timeout). A KeyboardInterrupt stops it with the rows finished so far."""
     from biped_bringup.sweep_report import write_report
 
     out = Path(out_dir)
@@ -191,21 +191,8 @@ def run_sweep(raw: Mapping[str, Any], variants: Sequence[Variant], out_dir: str 
     if rows_path.exists():
         raise FileExistsError(f"{rows_path} exists: give a new --out directory")
     t0 = time.monotonic()
-    started = not ray.is_initialized()
-    if started:
-        _ray_init(address, workers)
-    resources = {"cpus": ray.cluster_resources().get("CPU", 0.0),
-                 "nodes": len([n for n in ray.nodes() if n.get("Alive")])}
-    info = {**dict(meta or {}), "name": name, "runs": len(variants), "ray": resources,
-            "ray_version": ray.__version__, "ray_init_s": time.monotonic() - t0, "timeout_s": timeout_s}
-    (out / "sweep.json").write_text(json.dumps(info, indent=2) + "\n")
-    task = ray.remote(num_cpus=1, max_retries=0)(run_variant)
-    raw_ref = ray.put(dict(raw))
-    capacity = max(1, int(resources["cpus"]))  # in flight: a task starts when it is submitted
-    queue = list(variants)
-    pending: dict[Any, tuple[Variant, float]] = {}
     rows: list[dict[str, Any]] = []
-    interrupted = False
+    info: dict[str, Any] = {**dict(meta or {}), "name": name, "runs": len(variants), "timeout_s": timeout_s}
     with rows_path.open("a") as f:
 
         def record(row: dict[str, Any]) -> None:
@@ -215,6 +202,54 @@ def run_sweep(raw: Mapping[str, Any], variants: Sequence[Variant], out_dir: str 
             if progress is not None:
                 progress(row)
 
+        def started(resources: Mapping[str, Any], **more: Any) -> None:
+            info.update(ray=dict(resources), **more)
+            (out / "sweep.json").write_text(json.dumps(info, indent=2) + "\n")
+
+        if serial:
+            interrupted = _run_serially(raw, variants, name, touchdowns, record, started)
+        else:
+            interrupted = _run_on_ray(raw, variants, name, touchdowns, timeout_s, address, workers, record,
+                                      started)
+    wall = time.monotonic() - t0
+    info.update(wall_s=wall, interrupted=interrupted, finished=len(rows))
+    (out / "sweep.json").write_text(json.dumps(info, indent=2) + "\n")
+    write_report(out, rows, info)
+    return SweepResult(rows, interrupted, wall, info["ray"])
+
+
+def _run_serially(raw: Mapping[str, Any], variants: Sequence[Variant], name: str, touchdowns: bool,
+                  record: Callable[[dict[str, Any]], None], started: Callable[..., None]) -> bool:
+    """The variants one after another in this process; True when interrupted."""
+    started({"cpus": 1.0, "nodes": 1}, serial=True)
+    try:
+        for v in variants:
+            record(run_variant(raw, v, name, touchdowns))
+    except KeyboardInterrupt:
+        return True
+    return False
+
+
+def _run_on_ray(raw: Mapping[str, Any], variants: Sequence[Variant], name: str, touchdowns: bool,
+                timeout_s: float, address: str | None, workers: int | None,
+                record: Callable[[dict[str, Any]], None], started: Callable[..., None]) -> bool:
+    """The variants as Ray tasks, as many in flight as the cluster has CPUs; True when interrupted."""
+    import ray
+
+    t0 = time.monotonic()
+    own = not ray.is_initialized()
+    if own:
+        _ray_init(address, workers)
+    interrupted = False
+    try:
+        resources = {"cpus": ray.cluster_resources().get("CPU", 0.0),
+                     "nodes": len([n for n in ray.nodes() if n.get("Alive")])}
+        started(resources, ray_version=ray.__version__, ray_init_s=time.monotonic() - t0)
+        task = ray.remote(num_cpus=1, max_retries=0)(run_variant)
+        raw_ref = ray.put(dict(raw))
+        capacity = max(1, int(resources["cpus"]))  # in flight: a task starts when it is submitted
+        queue = list(variants)
+        pending: dict[Any, tuple[Variant, float]] = {}
         try:
             while queue or pending:
                 while queue and len(pending) < capacity:
@@ -238,14 +273,10 @@ def run_sweep(raw: Mapping[str, Any], variants: Sequence[Variant], out_dir: str 
             interrupted = True
             for ref in pending:
                 ray.cancel(ref, force=True)
-        finally:
-            if started:
-                ray.shutdown()
-    wall = time.monotonic() - t0
-    info.update(wall_s=wall, interrupted=interrupted, finished=len(rows))
-    (out / "sweep.json").write_text(json.dumps(info, indent=2) + "\n")
-    write_report(out, rows, info)
-    return SweepResult(rows, interrupted, wall, resources)
+    finally:
+        if own:
+            ray.shutdown()
+    return interrupted
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -268,6 +299,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, help="CPUs of the local Ray (default: all of the machine)")
     p.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT_S, metavar="S",
                    help=f"s of wall time per run before it is a timeout row (default {DEFAULT_TIMEOUT_S:g})")
+    p.add_argument("--serial", action="store_true",
+                   help="no Ray: the runs one after another in this process (the serial reference; no "
+                        "timeout)")
     p.add_argument("--touchdowns", action="store_true",
                    help="label every landing on stairs and the scuffs before a fall "
                         "(biped_bringup.touchdowns)")
@@ -310,7 +344,8 @@ def sweep_main(argv: Sequence[str]) -> int:
                 "grid": a.grid}
         bar = Progress(len(variants))
         res = run_sweep(raw, variants, a.out, name=name, address=a.address, workers=a.workers,
-                        timeout_s=a.timeout, touchdowns=a.touchdowns, meta=meta, progress=bar.update)
+                        timeout_s=a.timeout, touchdowns=a.touchdowns, serial=a.serial, meta=meta,
+                        progress=bar.update)
     except (OSError, yaml.YAMLError, ValueError) as e:
         print(f"biped sweep: {type(e).__name__}: {e}", file=sys.stderr)
         return 2

@@ -64,11 +64,13 @@ def summary_markdown(rows: Sequence[Row], info: Mapping[str, Any]) -> str:
     if info.get("argv"):
         lines += ["    " + " ".join(info["argv"]), ""]
     state = " (interrupted)" if info.get("interrupted") else ""
+    start = ("(serial, no Ray). " if info.get("serial")
+             else f"(Ray start {_fmt(info.get('ray_init_s'), '.1f')} s). ")
     lines += [f"{n} of {info.get('runs', n)} runs{state}, **{k} passed**"
               + (f" ({100 * k / n:.0f} %)" if n else "")
               + f"; {_fmt(info.get('wall_s'), '.1f')} s of wall time on {ray.get('cpus', '?')} CPUs, "
-              f"{ray.get('nodes', '?')} node(s) (Ray start {_fmt(info.get('ray_init_s'), '.1f')} s). "
-              "Pass: no fall and, on stairs, the trunk past the last stair.", ""]
+              f"{ray.get('nodes', '?')} node(s) " + start
+              + "Pass: no fall and, on stairs, the trunk past the last stair.", ""]
     if not rows:
         return "\n".join(lines) + "\n"
     head = ["| variant | runs | passed | rate | 95 % interval | errors |", "|---|---|---|---|---|---|"]

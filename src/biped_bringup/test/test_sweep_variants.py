@@ -3,6 +3,7 @@ sweep.run_variant's failure path): pure code, no Ray, no DDS."""
 
 from __future__ import annotations
 
+import json
 import math
 from importlib.resources import files
 from pathlib import Path
@@ -10,8 +11,8 @@ from pathlib import Path
 import pytest
 import yaml
 from biped_bringup.scenario import RANDOM_STAIRS_END_X, random_stairs_walk
-from biped_bringup.sweep import run_variant, sweep_main
-from biped_bringup.sweep_report import summary_markdown, wilson, write_plots
+from biped_bringup.sweep import run_sweep, run_variant, sweep_main
+from biped_bringup.sweep_report import read_rows, summary_markdown, wilson, write_plots
 from biped_bringup.sweep_variants import (
     Variant,
     expand,
@@ -171,3 +172,18 @@ def test_bad_arguments_fail_before_any_run(tmp_path, capsys, args, message):
     assert sweep_main([str(SCENARIOS / "stand.yaml"), "--out", str(out), *args]) == 2
     assert message in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_serial_sweep_writes_rows_and_summary(tmp_path):
+    """--serial: the same rows without Ray, one after another in this process (a 0.2 s stand per seed)."""
+    raw = _raw("stand.yaml")
+    variants = expand([0, 1], ["scenario.duration=0.2"], [])
+    res = run_sweep(raw, variants, tmp_path, name="stand", serial=True)
+    rows = read_rows(tmp_path / "runs.jsonl")
+    assert rows == json.loads(json.dumps(res.rows)) and [r["run"] for r in rows] == [0, 1]
+    assert all(r["error"] is None and r["passed"] and r["sim_time_s"] < 0.2 for r in rows)
+    assert [r["seed"] for r in rows] == [0, 1] and rows[0]["node"] is None
+    assert "(serial, no Ray)" in (tmp_path / "summary.md").read_text()
+    assert json.loads((tmp_path / "sweep.json").read_text())["serial"] is True
+    with pytest.raises(FileExistsError):
+        run_sweep(raw, variants, tmp_path, name="stand", serial=True)
