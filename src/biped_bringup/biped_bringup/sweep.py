@@ -338,6 +338,9 @@ def sweep_main(argv: Sequence[str]) -> int:
         check_variants(raw, variants, name)
         if a.workers is not None and a.workers < 1:
             raise ValueError(f"--workers {a.workers}: must be >= 1")
+        if a.address and (a.workers is not None or a.serial):
+            raise ValueError("--address runs on that cluster's CPUs: --workers and --serial are for this "
+                             "machine")
         if not a.timeout > 0 or not math.isfinite(a.timeout):
             raise ValueError(f"--timeout {a.timeout}: must be > 0 s")
         meta = {"scenario": str(path), "argv": ["biped", "sweep", *argv], "seeds": a.seeds, "set": a.set,

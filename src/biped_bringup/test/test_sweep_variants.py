@@ -165,6 +165,7 @@ def test_summary_and_plots(tmp_path):
     (["--grid", "push.magnitude=30,60"], "push.magnitude: the scenario has no pushes"),
     (["--seeds", "3-1"], "--seeds '3-1'"),
     (["--workers", "0"], "--workers 0"),
+    (["--address", "10.0.0.1:6379", "--workers", "2"], "--address runs on that cluster's CPUs"),
 ])
 def test_bad_arguments_fail_before_any_run(tmp_path, capsys, args, message):
     """A bad setting is the command's error (exit 2), found before Ray starts or any row is written."""
