@@ -129,6 +129,13 @@ def swing_acceleration(p0: FloatArray, p1: FloatArray, phase: float, duration: f
     return _swing(p0, p1, phase, duration, cfg)[2]
 
 
+def swing_state(p0: FloatArray, p1: FloatArray, phase: float, duration: float,
+                cfg: SwingConfig) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """`swing_trajectory`'s position (3,) m and velocity (3,) m/s and `swing_acceleration`'s (3,) m/s^2 at
+    the same arguments, in one evaluation (the low level needs all three every tick)."""
+    return _swing(p0, p1, phase, duration, cfg)
+
+
 def _swing(p0: FloatArray, p1: FloatArray, phase: float, duration: float,
            cfg: SwingConfig) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Position (3,) m, velocity (3,) m/s and acceleration (3,) m/s^2 of the swing curve."""

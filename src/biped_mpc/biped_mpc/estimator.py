@@ -23,6 +23,7 @@ from biped_core.config import param
 from biped_core.ticks import PHYSICS_DT
 
 from biped_mpc.kinematics import LEGS, BipedKinematics
+from biped_mpc.small_linalg import solve
 from biped_mpc.state import BodyEstimate, quat_to_rot
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
@@ -68,6 +69,14 @@ class StateEstimator:
         self.s = np.zeros(12)
         self.p = np.eye(12) * 1e-4
         self.initialized = False
+        # per-tick constants
+        self._zero3 = np.zeros(3)
+        self._eye3 = np.eye(3)
+        self._eye12 = np.eye(12)
+        self._q_proc = np.zeros(12)
+        self._q_proc[0:3] = 1e-8
+        self._q_proc[3:6] = (cfg.accel_noise * cfg.dt) ** 2
+        self._foot_q = (cfg.foot_noise_stance**2 * cfg.dt, cfg.foot_noise_swing**2 * cfg.dt)  # stance, swing
 
     def reset(self, position: FloatArray, feet: FloatArray) -> None:
         """Initial state: trunk at `position` (3,) m at rest, feet at `feet` (2, 3) m."""
@@ -85,7 +94,7 @@ class StateEstimator:
         cfg = self.cfg
         rot = quat_to_rot(imu_quat)
         omega = rot @ gyro
-        legs = self.kin.update(np.zeros(3), imu_quat, q, np.zeros(3), omega, dq)
+        legs = self.kin.update(self._zero3, imu_quat, q, self._zero3, omega, dq)
         rel = np.array([legs[leg].foot_pos for leg in LEGS])  # (2, 3) foot - trunk, world
         vrel = np.array([legs[leg].foot_vel for leg in LEGS])  # (2, 3) foot velocity with the trunk at rest
         if not self.initialized:
@@ -94,19 +103,16 @@ class StateEstimator:
         acc_world = rot @ accel + GRAVITY
         # predict
         self.s = self.a @ self.s + self.b @ acc_world
-        q_proc = np.zeros(12)
-        q_proc[0:3] = 1e-8
-        q_proc[3:6] = (cfg.accel_noise * cfg.dt) ** 2
-        trust = np.clip(np.asarray(contact, float), 0.0, 1.0)
+        q_proc = self._q_proc.copy()
+        trust = np.minimum(np.maximum(np.asarray(contact, float), 0.0), 1.0)  # np.clip's operations
         for i in range(2):  # Mahalanobis gate of the "foot at rest" measurement -v = v_rel,i
             if trust[i] > 0.0:
                 innov_v = -vrel[i] - self.s[3:6]
-                s_v = self.p[3:6, 3:6] + np.eye(3) * (cfg.kin_vel_noise / max(trust[i], 1e-3)) ** 2
-                if innov_v @ np.linalg.solve(s_v, innov_v) > cfg.slip_gate:
+                s_v = self.p[3:6, 3:6] + self._eye3 * (cfg.kin_vel_noise / max(trust[i], 1e-3)) ** 2
+                if innov_v @ solve(s_v, innov_v) > cfg.slip_gate:
                     trust[i] = 0.0
         for i in range(2):
-            sigma = cfg.foot_noise_stance if trust[i] >= 1.0 else cfg.foot_noise_swing
-            q_proc[6 + 3 * i:9 + 3 * i] = sigma**2 * cfg.dt
+            q_proc[6 + 3 * i:9 + 3 * i] = self._foot_q[0] if trust[i] >= 1.0 else self._foot_q[1]
         self.p = self.a @ self.p @ self.a.T + np.diag(q_proc)
         # correct
         z = np.concatenate([rel[0], -vrel[0], rel[1], -vrel[1]])
@@ -117,9 +123,9 @@ class StateEstimator:
             r_diag[6 * i + 3:6 * i + 6] = (cfg.kin_vel_noise * k) ** 2
         innov = z - self.h @ self.s
         s_mat = self.h @ self.p @ self.h.T + np.diag(r_diag)
-        gain = np.linalg.solve(s_mat, self.h @ self.p).T
+        gain = solve(s_mat, self.h @ self.p).T
         self.s = self.s + gain @ innov
-        self.p = (np.eye(12) - gain @ self.h) @ self.p
+        self.p = (self._eye12 - gain @ self.h) @ self.p
         self.p = 0.5 * (self.p + self.p.T)
         return BodyEstimate(tick, self.s[0:3].copy(), np.asarray(imu_quat, float).copy(), self.s[3:6].copy(),
                             omega, np.asarray(q, float).copy(), np.asarray(dq, float).copy(),

@@ -70,6 +70,21 @@ class BipedKinematics:
         self._dyn_valid = False  # crba / nonLinearEffects of the current configuration computed
         self._centroidal_data = self.model.createData()  # computeCentroidalMap's own workspace
         self._h = np.zeros(self.model.nv)
+        self._zero_v = np.zeros(self.model.nv)
+        # each leg's joints are consecutive velocity columns: slices instead of fancy indexing
+        self._leg_slice: dict[str, slice] = {}
+        for leg in LEGS:
+            c = self._leg_cols[leg]
+            if not np.array_equal(c, np.arange(c[0], c[0] + JOINTS_PER_LEG)):
+                raise ValueError(f"the {leg} leg's joints are not consecutive in the model: {c}")
+            self._leg_slice[leg] = slice(int(c[0]), int(c[0]) + JOINTS_PER_LEG)
+        # views into data.oMf / data.oMi (eigenpy maps the placements' memory; createData allocates it once),
+        # read after each update: [foot translation, foot rotation, hip, toe, heel] per leg
+        self._views = {leg: (self.data.oMf[self._frame[f"{leg}_foot"]].translation,
+                             self.data.oMf[self._frame[f"{leg}_foot"]].rotation,
+                             self.data.oMi[self._hip_joint[leg]].translation,
+                             self.data.oMf[self._frame[f"{leg}_toe"]].translation,
+                             self.data.oMf[self._frame[f"{leg}_heel"]].translation) for leg in LEGS}
 
     def _site_frame_id(self, name: str) -> int:
         for i, f in enumerate(self.model.frames):
@@ -104,24 +119,25 @@ class BipedKinematics:
             self._v[6:] = dq
         model, data = self.model, self.data
         self._dyn_valid = False
-        pin.forwardKinematics(model, data, self._q, self._v)
-        pin.updateFramePlacements(model, data)
+        # computeJointJacobians runs the forward kinematics of the placements itself (the same products as
+        # forwardKinematics, bit for bit); the foot twists are J v below, so no velocity pass is needed
         pin.computeJointJacobians(model, data, self._q)
+        pin.updateFramePlacements(model, data)
         out = {}
         lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         for leg in LEGS:
-            fid = self._frame[f"{leg}_foot"]
-            jac = pin.getFrameJacobian(model, data, fid, lwa)
+            jac = pin.getFrameJacobian(model, data, self._frame[f"{leg}_foot"], lwa)
             twist = jac @ self._v
+            foot_t, foot_r, hip_t, toe_t, heel_t = self._views[leg]
             out[leg] = LegState(
-                foot_pos=data.oMf[fid].translation.copy(),
-                foot_vel=twist[:3].copy(),
-                foot_rot=data.oMf[fid].rotation.copy(),
-                foot_omega=twist[3:].copy(),
-                jacobian=jac[:, self._leg_cols[leg]].copy(),
-                hip_pos=data.oMi[self._hip_joint[leg]].translation.copy(),
-                toe_pos=data.oMf[self._frame[f"{leg}_toe"]].translation.copy(),
-                heel_pos=data.oMf[self._frame[f"{leg}_heel"]].translation.copy(),
+                foot_pos=foot_t.copy(),
+                foot_vel=twist[:3],
+                foot_rot=foot_r.copy(),
+                foot_omega=twist[3:],
+                jacobian=jac[:, self._leg_slice[leg]].copy(),
+                hip_pos=hip_t.copy(),
+                toe_pos=toe_t.copy(),
+                heel_pos=heel_t.copy(),
             )
         return out
 
@@ -137,7 +153,6 @@ class BipedKinematics:
     def _dynamics(self) -> None:
         if not self._dyn_valid:
             pin.crba(self.model, self.data, self._q)  # upper triangle of data.M
-            self.data.M[:] = np.triu(self.data.M) + np.triu(self.data.M, 1).T
             self._h[:] = pin.nonLinearEffects(self.model, self.data, self._q, self._v)
             self._dyn_valid = True
 
@@ -146,9 +161,11 @@ class BipedKinematics:
         the leg at the configuration of the last `update()`, the trunk's acceleration taken as zero:
             M_ll ddq_l + h_l = tau_l,   a_foot = J ddq_l + dJ/dt dq."""
         self._dynamics()
-        cols = self._leg_cols[leg]
+        cols = self._leg_slice[leg]
         model, data = self.model, self.data
-        pin.forwardKinematics(model, data, self._q, self._v, np.zeros(model.nv))
+        pin.forwardKinematics(model, data, self._q, self._v, self._zero_v)
         bias = pin.getFrameClassicalAcceleration(model, data, self._frame[f"{leg}_foot"],
                                                  pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).vector
-        return data.M[np.ix_(cols, cols)].copy(), self._h[cols].copy(), bias.copy()
+        block = data.M[cols, cols]  # crba fills the upper triangle: mirror it
+        m_ll = np.triu(block) + np.triu(block, 1).T
+        return m_ll, self._h[cols].copy(), bias.copy()

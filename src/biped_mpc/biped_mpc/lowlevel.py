@@ -25,10 +25,11 @@ import numpy as np
 from biped_core.arrays import FloatArray
 from biped_core.config import nested, param
 from biped_core.ticks import tick_to_seconds
-from biped_gait.swing import SwingConfig, swing_acceleration, swing_config_for_gait, swing_trajectory
+from biped_gait.swing import SwingConfig, swing_config_for_gait, swing_state
 from biped_sim.robot_model import robot_constants
 
 from biped_mpc.kinematics import LEGS, BipedKinematics, LegState
+from biped_mpc.small_linalg import solve
 from biped_mpc.state import BodyEstimate, Plan
 
 
@@ -78,6 +79,9 @@ class LowLevelController:
         self.mode = self.MODE_NORMAL
         self.safe_ticks = 0
         self.desired_foot = np.zeros((2, 3))
+        self._kp = np.array(cfg.kp_swing)
+        self._kd = np.array(cfg.kd_swing)
+        self._ff_reg = cfg.feedforward_damping ** 2 * np.eye(5)  # lam^2 I of the damped pseudo-inverse
 
     def safe_torques(self, dq: FloatArray) -> FloatArray:
         """(10,) N m of the safe mode: tau = -safe_damping dq for dq (10,) rad/s, non-finite speeds as 0."""
@@ -99,23 +103,22 @@ class LowLevelController:
         legs = self.kin.update(est.position, est.quat, est.q, est.linear_velocity, est.angular_velocity,
                                est.dq)
         swinging = plan.in_swing(t)
-        phases = plan.swing_phase(t)
+        phases = plan.swing_phase(t, swinging)
         tau = np.zeros(10)
         for i, leg in enumerate(LEGS):
             ls = legs[leg]
             if swinging[i]:
                 if not self.was_swing[i]:
                     self.liftoff[i] = ls.foot_pos
-                swing_args = (self.liftoff[i], plan.touchdown[i], float(phases[i]),
-                              float(plan.swing_duration[i]), swing_config_for_gait(cfg.swing, plan.gait))
-                p_d, v_d = swing_trajectory(*swing_args)
+                p_d, v_d, a_d = swing_state(self.liftoff[i], plan.touchdown[i], float(phases[i]),
+                                            float(plan.swing_duration[i]),
+                                            swing_config_for_gait(cfg.swing, plan.gait))
                 self.desired_foot[i] = p_d
-                force = (np.array(cfg.kp_swing) * (p_d - ls.foot_pos)
-                         + np.array(cfg.kd_swing) * (v_d - ls.foot_vel))
+                force = self._kp * (p_d - ls.foot_pos) + self._kd * (v_d - ls.foot_vel)
                 moment = self._foot_orientation_moment(ls.foot_rot, ls.foot_omega, plan.touchdown_yaw[i])
                 tau_leg = ls.jacobian[:3].T @ force + ls.jacobian[3:].T @ moment
                 if cfg.swing_feedforward > 0:
-                    tau_leg = tau_leg + self._swing_feedforward(leg, ls, swing_acceleration(*swing_args))
+                    tau_leg = tau_leg + self._swing_feedforward(leg, ls, a_d)
                 tau_leg = tau_leg - self._speed_brake(est.dq[self.cols[i]], cfg.speed_brake)
             elif plan.mpc_contact[i]:
                 tau_leg = -ls.jacobian.T @ plan.wrenches[i]
@@ -144,8 +147,7 @@ class LowLevelController:
         lateral = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
         j5 = np.vstack([ls.jacobian[:3], lateral @ ls.jacobian[3:], ls.jacobian[5]])  # (5, 5)
         task = np.concatenate([acc - bias[:3], [-lateral @ bias[3:], -bias[5]]])
-        lam2 = self.cfg.feedforward_damping ** 2
-        ddq: FloatArray = j5.T @ np.linalg.solve(j5 @ j5.T + lam2 * np.eye(5), task)
+        ddq: FloatArray = j5.T @ solve(j5 @ j5.T + self._ff_reg, task)
         return self.cfg.swing_feedforward * (m_ll @ ddq) + h_l
 
     def _foot_orientation_moment(self, rot: FloatArray, omega: FloatArray, yaw_des: float) -> FloatArray:

@@ -49,8 +49,8 @@ class BodyEstimate:
         return quat_to_rot(self.quat)
 
     def is_finite(self) -> bool:
-        return bool(all(np.all(np.isfinite(a)) for a in (self.position, self.quat, self.linear_velocity,
-                                                            self.angular_velocity, self.q, self.dq)))
+        return bool(np.isfinite(np.concatenate((self.position, self.quat, self.linear_velocity,
+                                                self.angular_velocity, self.q, self.dq))).all())
 
 
 @dataclass
@@ -77,7 +77,9 @@ class Plan:
         return (self.swing_duration > 0) & (t >= self.swing_start - 1e-9) & (
             t < self.swing_start + self.swing_duration - 1e-9)
 
-    def swing_phase(self, t: float) -> FloatArray:
-        """(2,) progress in [0, 1] of each leg's swing at time t (0 where not swinging)."""
+    def swing_phase(self, t: float, swinging: BoolArray | None = None) -> FloatArray:
+        """(2,) progress in [0, 1] of each leg's swing at time t (0 where not swinging); `swinging` is
+        in_swing(t) when the caller has it already."""
         dur = np.where(self.swing_duration > 0, self.swing_duration, 1.0)
-        return np.where(self.in_swing(t), np.clip((t - self.swing_start) / dur, 0.0, 1.0), 0.0)
+        swinging = self.in_swing(t) if swinging is None else swinging
+        return np.where(swinging, np.clip((t - self.swing_start) / dur, 0.0, 1.0), 0.0)
