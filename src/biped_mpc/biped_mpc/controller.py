@@ -65,7 +65,8 @@ def estimator_contact(plan: Plan | None, t: float, settle: float = 0.02) -> Floa
         end = start + dur if t >= start + dur - 1e-9 else start - plan.cycle_time + dur
         since = t - end
         until = start - t if t < start else start + plan.cycle_time - t
-        trust[i] = float(np.clip(since / settle, 0.0, 1.0) * np.clip(until / (settle / 2), 0.0, 1.0))
+        # min(max()) is np.clip's operations on a scalar (NaN and -0.0 included)
+        trust[i] = float(min(max(since / settle, 0.0), 1.0) * min(max(until / (settle / 2), 0.0), 1.0))
     return trust
 
 

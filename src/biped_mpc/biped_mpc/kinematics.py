@@ -71,6 +71,7 @@ class BipedKinematics:
         self._centroidal_data = self.model.createData()  # computeCentroidalMap's own workspace
         self._h = np.zeros(self.model.nv)
         self._zero_v = np.zeros(self.model.nv)
+        self._lower = np.tril_indices(JOINTS_PER_LEG, -1)
         # each leg's joints are consecutive velocity columns: slices instead of fancy indexing
         self._leg_slice: dict[str, slice] = {}
         for leg in LEGS:
@@ -105,7 +106,7 @@ class BipedKinematics:
         base_pos (3,) m; base_quat_wxyz (4,); q (10,) rad; base_lin_vel (3,) m/s, base_ang_vel (3,) rad/s,
         world frame; dq (10,) rad/s. Returns {leg: LegState}.
         """
-        w, x, y, z = base_quat_wxyz
+        w, x, y, z = np.asarray(base_quat_wxyz, float).tolist()  # Python floats: the same doubles, faster
         self._q[:3] = base_pos
         self._q[3:7] = (x, y, z, w)
         self._q[7:] = q
@@ -166,6 +167,7 @@ class BipedKinematics:
         pin.forwardKinematics(model, data, self._q, self._v, self._zero_v)
         bias = pin.getFrameClassicalAcceleration(model, data, self._frame[f"{leg}_foot"],
                                                  pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).vector
-        block = data.M[cols, cols]  # crba fills the upper triangle: mirror it
-        m_ll = np.triu(block) + np.triu(block, 1).T
+        # crba fills the upper triangle: mirror it (C order: a product with an F-ordered copy differs in bits)
+        m_ll = np.array(data.M[cols, cols], order="C")
+        m_ll[self._lower] = m_ll.T[self._lower]
         return m_ll, self._h[cols].copy(), bias.copy()

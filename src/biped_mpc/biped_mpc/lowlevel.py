@@ -32,6 +32,8 @@ from biped_mpc.kinematics import LEGS, BipedKinematics, LegState
 from biped_mpc.small_linalg import solve
 from biped_mpc.state import BodyEstimate, Plan
 
+_EZ = np.array([0.0, 0.0, 1.0])
+
 
 @dataclass(frozen=True)
 class LowLevelConfig:
@@ -131,7 +133,7 @@ class LowLevelController:
         if not np.all(np.isfinite(tau)):
             self.mode = self.MODE_SAFE
             return self.safe_torques(est.dq)
-        return np.clip(tau, -cfg.torque_limit, cfg.torque_limit)
+        return np.minimum(np.maximum(tau, -cfg.torque_limit), cfg.torque_limit)  # np.clip's operations
 
     def _speed_brake(self, dq_leg: FloatArray, gain: float) -> FloatArray:
         """(5,) N m, the speed governor: gain (N m s/rad) times each joint's speed beyond soft_speed_limit,
@@ -154,9 +156,9 @@ class LowLevelController:
         """(3,) world moment driving the swing foot flat (pitch 0) and to heading yaw_des."""
         x_axis = rot[:, 0]
         yaw = np.arctan2(x_axis[1], x_axis[0])
-        pitch = -np.arcsin(np.clip(x_axis[2], -1.0, 1.0))
+        pitch = -np.arcsin(min(max(x_axis[2], -1.0), 1.0))  # np.clip's operations on a scalar
         yaw_err = (yaw_des - yaw + np.pi) % (2 * np.pi) - np.pi
         lateral = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
-        m: FloatArray = self.cfg.kp_foot_rot * (-pitch * lateral + yaw_err * np.array([0.0, 0.0, 1.0]))
-        omega_ly: FloatArray = np.dot(omega, lateral) * lateral + omega[2] * np.array([0.0, 0.0, 1.0])
+        m: FloatArray = self.cfg.kp_foot_rot * (-pitch * lateral + yaw_err * _EZ)
+        omega_ly: FloatArray = np.dot(omega, lateral) * lateral + omega[2] * _EZ
         return m - self.cfg.kd_foot_rot * omega_ly

@@ -10,7 +10,9 @@ from biped_core.arrays import BoolArray, FloatArray
 
 def quat_to_rot(q_wxyz: FloatArray) -> FloatArray:
     """(3, 3) rotation matrix of a unit quaternion (w, x, y, z)."""
-    w, x, y, z = q_wxyz / np.linalg.norm(q_wxyz)
+    q = np.asarray(q_wxyz, float)
+    # np.linalg.norm's own operations on a vector, then Python floats (the same doubles as numpy's scalars)
+    w, x, y, z = (q / np.sqrt(q.dot(q))).tolist()
     return np.array([
         [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
         [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
