@@ -9,7 +9,9 @@ bench mpc
     - osqp (and --solver daqp, --r-weight, --polishing variants): a fresh ConvexMpc, problems in recorded
       order, exactly as the controller runs it (OSQP set up once, then update + warm start). The QP time is
       MpcResult.solve_time_ms: OSQP's update() (new values, KKT refactorisation) plus solve(), or DAQP's
-      daqp.solve(); update_time_ms (build + solve) gives the whole MPC update figures ("mpc_updates").
+      daqp.solve(); update_time_ms (build + solve) gives the whole MPC update figures ("mpc_updates"), and
+      the thread's CPU time over the same call their "cpu" figures (the wall time's tail on a loaded
+      machine is the scheduler's, not the update's).
       A run with another r_weight solves another QP: its deviations are against that QP's reference, and
       max_dev_u0_vs_default_qp against the default QP's (how far the weight itself moves the wrench).
     - daqp, quadprog, clarabel through qpsolvers on the default scaled QP (H, f, C, l, u of
@@ -162,13 +164,16 @@ def bench_mpc(cfg: MpcConfig, problems: Sequence[MpcProblem], refs: np.ndarray,
     refs: reference solutions of this cfg's QP; default_refs (if the QP differs from the default config's,
     e.g. another r_weight): those of the default QP, giving how far the changed weights move the wrench."""
     mpc = ConvexMpc(cfg)
-    qp_ms, upd_ms, iters, devs, dev0, dev0_def, fails = [], [], [], [], [], [], 0
+    qp_ms, upd_ms, cpu_ms, iters, devs, dev0, dev0_def, fails = [], [], [], [], [], [], [], 0
     for i, p in enumerate(problems):
+        cpu0 = time.thread_time()
         res = mpc.solve(p)
+        cpu = (time.thread_time() - cpu0) * 1e3
         if i == 0:
             continue  # the set-up call is not a steady-state update
         qp_ms.append(res.solve_time_ms)
         upd_ms.append(res.update_time_ms)
+        cpu_ms.append(cpu)
         iters.append(res.iterations)
         if not res.success:
             fails += 1
@@ -194,6 +199,9 @@ def bench_mpc(cfg: MpcConfig, problems: Sequence[MpcProblem], refs: np.ndarray,
                   p50_dev_u0_vs_default_qp=round(float(np.nanmedian(dev0_def)), 5))
     upd = stats(upd_ms)
     upd["timed"] = f"MpcResult.update_time_ms: ConvexMpc.solve, QP build + {cfg.solver}"
+    # the same calls' CPU time (this thread): what the update costs without the waits of a shared machine,
+    # whose preemptions dominate the wall-time tail under load
+    upd["cpu"] = stats(cpu_ms)
     return qp, upd
 
 
@@ -277,7 +285,11 @@ def print_table(res: dict[str, Any]) -> None:
               f"{_fmt(s['max_dev'])} {_fmt(s['max_dev_u0'])[1:]} {s['failures']:4d} {it:>12s}")
     for name, u in res.get("mpc_updates", {"": res["mpc_update"]}).items():
         print(f"{'update ' + name:{w}s} {u['n']:6d} {u['p50_ms']:8.3f} {u['p99_ms']:8.3f} {u['max_ms']:8.3f}"
-              "   (ConvexMpc.solve: build + QP)")
+              "   (ConvexMpc.solve: build + QP, wall)")
+        if "cpu" in u:
+            c = u["cpu"]
+            print(f"{'  cpu ' + name:{w}s} {c['n']:6d} {c['p50_ms']:8.3f} {c['p99_ms']:8.3f} "
+                  f"{c['max_ms']:8.3f}   (the same, thread CPU time)")
     for name, s in res["solvers"].items():
         if "max_dev_u0_vs_default_qp" in s:
             print(f"{name}: first-step wrench vs the default QP's optimum: "
@@ -369,12 +381,13 @@ def print_horizons(runs: dict[int, dict[str, Any]]) -> None:
     """One row per horizon and ConvexMpc solver: the whole update (build + QP) and its deviation."""
     print("\nthe MPC update (ConvexMpc.solve: build + QP) by horizon")
     print(f"{'horizon':>7s} {'solver':24s} {'n':>6s} {'p50 ms':>8s} {'p99 ms':>8s} {'max ms':>8s} "
-          f"{'max dev':>9s} {'fail':>4s}")
+          f"{'max dev':>9s} {'fail':>4s} {'cpu p50/p99':>12s}")
     for k, res in runs.items():
         for name, u in res["mpc_updates"].items():
             s = res["solvers"][name]
+            cpu = f"{u['cpu']['p50_ms']:.3f}/{u['cpu']['p99_ms']:.3f}" if "cpu" in u else ""
             print(f"{k:7d} {name:24s} {u['n']:6d} {u['p50_ms']:8.3f} {u['p99_ms']:8.3f} {u['max_ms']:8.3f} "
-                  f"{_fmt(s['max_dev'])} {s['failures']:4d}")
+                  f"{_fmt(s['max_dev'])} {s['failures']:4d} {cpu:>12s}")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
