@@ -122,8 +122,9 @@ class StateEstimator:
             r_diag[6 * i:6 * i + 3] = (cfg.kin_pos_noise * k) ** 2
             r_diag[6 * i + 3:6 * i + 6] = (cfg.kin_vel_noise * k) ** 2
         innov = z - self.h @ self.s
-        s_mat = self.h @ self.p @ self.h.T + np.diag(r_diag)
-        gain = solve(s_mat, self.h @ self.p).T
+        hp = self.h @ self.p  # (the left product of H P H^T: computed once, used twice)
+        s_mat = hp @ self.h.T + np.diag(r_diag)
+        gain = solve(s_mat, hp).T
         self.s = self.s + gain @ innov
         self.p = (self._eye12 - gain @ self.h) @ self.p
         self.p = 0.5 * (self.p + self.p.T)

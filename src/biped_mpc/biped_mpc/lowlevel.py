@@ -117,10 +117,14 @@ class LowLevelController:
                                             swing_config_for_gait(cfg.swing, plan.gait))
                 self.desired_foot[i] = p_d
                 force = self._kp * (p_d - ls.foot_pos) + self._kd * (v_d - ls.foot_vel)
-                moment = self._foot_orientation_moment(ls.foot_rot, ls.foot_omega, plan.touchdown_yaw[i])
+                x_axis = ls.foot_rot[:, 0]
+                yaw = np.arctan2(x_axis[1], x_axis[0])
+                lateral = np.array([-np.sin(yaw), np.cos(yaw), 0.0])  # the foot's pitch axis, level
+                moment = self._foot_orientation_moment(ls.foot_rot, ls.foot_omega, plan.touchdown_yaw[i],
+                                                       (yaw, lateral))
                 tau_leg = ls.jacobian[:3].T @ force + ls.jacobian[3:].T @ moment
                 if cfg.swing_feedforward > 0:
-                    tau_leg = tau_leg + self._swing_feedforward(leg, ls, a_d)
+                    tau_leg = tau_leg + self._swing_feedforward(leg, ls, a_d, lateral)
                 tau_leg = tau_leg - self._speed_brake(est.dq[self.cols[i]], cfg.speed_brake)
             elif plan.mpc_contact[i]:
                 tau_leg = -ls.jacobian.T @ plan.wrenches[i]
@@ -141,24 +145,32 @@ class LowLevelController:
         excess = np.maximum(np.abs(dq_leg) - self.cfg.soft_speed_limit, 0.0)
         return gain * np.sign(dq_leg) * excess
 
-    def _swing_feedforward(self, leg: str, ls: LegState, acc: FloatArray) -> FloatArray:
-        """(5,) N m: k_ff M_ll ddq_d + h_l for the foot acceleration acc (3,) m/s^2, foot not rotating."""
+    def _swing_feedforward(self, leg: str, ls: LegState, acc: FloatArray,
+                           lateral: FloatArray | None = None) -> FloatArray:
+        """(5,) N m: k_ff M_ll ddq_d + h_l for the foot acceleration acc (3,) m/s^2, foot not rotating;
+        lateral (3,) the foot's level pitch axis [-sin yaw, cos yaw, 0] (computed from ls when None)."""
         m_ll, h_l, bias = self.kin.leg_dynamics(leg)
-        x_axis = ls.foot_rot[:, 0]
-        yaw = np.arctan2(x_axis[1], x_axis[0])
-        lateral = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
+        if lateral is None:
+            x_axis = ls.foot_rot[:, 0]
+            yaw = np.arctan2(x_axis[1], x_axis[0])
+            lateral = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
         j5 = np.vstack([ls.jacobian[:3], lateral @ ls.jacobian[3:], ls.jacobian[5]])  # (5, 5)
         task = np.concatenate([acc - bias[:3], [-lateral @ bias[3:], -bias[5]]])
         ddq: FloatArray = j5.T @ solve(j5 @ j5.T + self._ff_reg, task)
         return self.cfg.swing_feedforward * (m_ll @ ddq) + h_l
 
-    def _foot_orientation_moment(self, rot: FloatArray, omega: FloatArray, yaw_des: float) -> FloatArray:
-        """(3,) world moment driving the swing foot flat (pitch 0) and to heading yaw_des."""
+    def _foot_orientation_moment(self, rot: FloatArray, omega: FloatArray, yaw_des: float,
+                                 yaw_lateral: tuple[float, FloatArray] | None = None) -> FloatArray:
+        """(3,) world moment driving the swing foot flat (pitch 0) and to heading yaw_des; yaw_lateral the
+        foot's yaw (rad) and level pitch axis (3,) when the caller has them (else computed from rot)."""
         x_axis = rot[:, 0]
-        yaw = np.arctan2(x_axis[1], x_axis[0])
         pitch = -np.arcsin(min(max(x_axis[2], -1.0), 1.0))  # np.clip's operations on a scalar
+        if yaw_lateral is None:
+            yaw = np.arctan2(x_axis[1], x_axis[0])
+            lateral = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
+        else:
+            yaw, lateral = yaw_lateral
         yaw_err = (yaw_des - yaw + np.pi) % (2 * np.pi) - np.pi
-        lateral = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
         m: FloatArray = self.cfg.kp_foot_rot * (-pitch * lateral + yaw_err * _EZ)
         omega_ly: FloatArray = np.dot(omega, lateral) * lateral + omega[2] * _EZ
         return m - self.cfg.kd_foot_rot * omega_ly
