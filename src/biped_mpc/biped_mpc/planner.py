@@ -283,11 +283,13 @@ class LocomotionPlanner:
         cfg, k, dt = self.cfg, self.cfg.mpc.horizon, self.cfg.mpc.dt
         swing_cfg = swing_config_for_gait(cfg.swing, self.gait.pattern.name)
         cycle = self.gait.pattern.cycle_time
-        rel = np.zeros((k + 1, 2, 3))
+        # the feet's planned positions and velocities at the step boundaries, then all relative velocities
+        # in one elementwise pass (the same operations per sample as one np.cross each)
+        feet_p = np.zeros((k + 1, 2, 3))
+        feet_v = np.zeros((k + 1, 2, 3))
+        refs = x_ref[np.maximum(np.arange(k + 1) - 1, 0)]  # (k + 1, 13): the reference of the step before
         for i in range(k + 1):
             ti = t + i * dt
-            ref = x_ref[max(i - 1, 0)]
-            p_c, v_c, w_c = ref[3:6], ref[9:12], ref[6:9]
             for f, leg in enumerate(LEGS):
                 p_foot, v_foot = legs[leg].foot_pos, np.zeros(3)
                 if swing_dur[f] > 0:
@@ -300,7 +302,9 @@ class LocomotionPlanner:
                                                           float(swing_dur[f]), swing_cfg)
                     elif ti >= s0 + swing_dur[f]:
                         p_foot = p1
-                rel[i, f] = v_foot - (v_c + np.cross(w_c, p_foot - p_c))
+                feet_p[i, f], feet_v[i, f] = p_foot, v_foot
+        p_c, v_c, w_c = (refs[:, None, sl] for sl in (slice(3, 6), slice(9, 12), slice(6, 9)))
+        rel = feet_v - (v_c + np.cross(w_c, feet_p - p_c))
         ag, inertia_c = self.kin.centroidal_legs()
         jacs = np.array([legs[leg].jacobian for leg in LEGS])
         h = leg_angular_momentum(ag, jacs, self.leg_cols, rel)
