@@ -25,11 +25,14 @@ import numpy as np
 from biped_core.arrays import FloatArray
 from biped_core.config import nested, param
 from biped_core.ticks import tick_to_seconds
-from biped_gait.swing import SwingConfig, swing_acceleration, swing_config_for_gait, swing_trajectory
+from biped_gait.swing import SwingConfig, swing_config_for_gait, swing_state
 from biped_sim.robot_model import robot_constants
 
 from biped_mpc.kinematics import LEGS, BipedKinematics, LegState
+from biped_mpc.small_linalg import solve
 from biped_mpc.state import BodyEstimate, Plan
+
+_EZ = np.array([0.0, 0.0, 1.0])
 
 
 @dataclass(frozen=True)
@@ -78,6 +81,9 @@ class LowLevelController:
         self.mode = self.MODE_NORMAL
         self.safe_ticks = 0
         self.desired_foot = np.zeros((2, 3))
+        self._kp = np.array(cfg.kp_swing)
+        self._kd = np.array(cfg.kd_swing)
+        self._ff_reg = cfg.feedforward_damping ** 2 * np.eye(5)  # lam^2 I of the damped pseudo-inverse
 
     def safe_torques(self, dq: FloatArray) -> FloatArray:
         """(10,) N m of the safe mode: tau = -safe_damping dq for dq (10,) rad/s, non-finite speeds as 0."""
@@ -99,23 +105,26 @@ class LowLevelController:
         legs = self.kin.update(est.position, est.quat, est.q, est.linear_velocity, est.angular_velocity,
                                est.dq)
         swinging = plan.in_swing(t)
-        phases = plan.swing_phase(t)
+        phases = plan.swing_phase(t, swinging)
         tau = np.zeros(10)
         for i, leg in enumerate(LEGS):
             ls = legs[leg]
             if swinging[i]:
                 if not self.was_swing[i]:
                     self.liftoff[i] = ls.foot_pos
-                swing_args = (self.liftoff[i], plan.touchdown[i], float(phases[i]),
-                              float(plan.swing_duration[i]), swing_config_for_gait(cfg.swing, plan.gait))
-                p_d, v_d = swing_trajectory(*swing_args)
+                p_d, v_d, a_d = swing_state(self.liftoff[i], plan.touchdown[i], float(phases[i]),
+                                            float(plan.swing_duration[i]),
+                                            swing_config_for_gait(cfg.swing, plan.gait))
                 self.desired_foot[i] = p_d
-                force = (np.array(cfg.kp_swing) * (p_d - ls.foot_pos)
-                         + np.array(cfg.kd_swing) * (v_d - ls.foot_vel))
-                moment = self._foot_orientation_moment(ls.foot_rot, ls.foot_omega, plan.touchdown_yaw[i])
+                force = self._kp * (p_d - ls.foot_pos) + self._kd * (v_d - ls.foot_vel)
+                x_axis = ls.foot_rot[:, 0]
+                yaw = np.arctan2(x_axis[1], x_axis[0])
+                lateral = np.array([-np.sin(yaw), np.cos(yaw), 0.0])  # the foot's pitch axis, level
+                moment = self._foot_orientation_moment(ls.foot_rot, ls.foot_omega, plan.touchdown_yaw[i],
+                                                       (yaw, lateral))
                 tau_leg = ls.jacobian[:3].T @ force + ls.jacobian[3:].T @ moment
                 if cfg.swing_feedforward > 0:
-                    tau_leg = tau_leg + self._swing_feedforward(leg, ls, swing_acceleration(*swing_args))
+                    tau_leg = tau_leg + self._swing_feedforward(leg, ls, a_d, lateral)
                 tau_leg = tau_leg - self._speed_brake(est.dq[self.cols[i]], cfg.speed_brake)
             elif plan.mpc_contact[i]:
                 tau_leg = -ls.jacobian.T @ plan.wrenches[i]
@@ -128,7 +137,7 @@ class LowLevelController:
         if not np.all(np.isfinite(tau)):
             self.mode = self.MODE_SAFE
             return self.safe_torques(est.dq)
-        return np.clip(tau, -cfg.torque_limit, cfg.torque_limit)
+        return np.minimum(np.maximum(tau, -cfg.torque_limit), cfg.torque_limit)  # np.clip's operations
 
     def _speed_brake(self, dq_leg: FloatArray, gain: float) -> FloatArray:
         """(5,) N m, the speed governor: gain (N m s/rad) times each joint's speed beyond soft_speed_limit,
@@ -136,25 +145,32 @@ class LowLevelController:
         excess = np.maximum(np.abs(dq_leg) - self.cfg.soft_speed_limit, 0.0)
         return gain * np.sign(dq_leg) * excess
 
-    def _swing_feedforward(self, leg: str, ls: LegState, acc: FloatArray) -> FloatArray:
-        """(5,) N m: k_ff M_ll ddq_d + h_l for the foot acceleration acc (3,) m/s^2, foot not rotating."""
+    def _swing_feedforward(self, leg: str, ls: LegState, acc: FloatArray,
+                           lateral: FloatArray | None = None) -> FloatArray:
+        """(5,) N m: k_ff M_ll ddq_d + h_l for the foot acceleration acc (3,) m/s^2, foot not rotating;
+        lateral (3,) the foot's level pitch axis [-sin yaw, cos yaw, 0] (computed from ls when None)."""
         m_ll, h_l, bias = self.kin.leg_dynamics(leg)
-        x_axis = ls.foot_rot[:, 0]
-        yaw = np.arctan2(x_axis[1], x_axis[0])
-        lateral = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
+        if lateral is None:
+            x_axis = ls.foot_rot[:, 0]
+            yaw = np.arctan2(x_axis[1], x_axis[0])
+            lateral = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
         j5 = np.vstack([ls.jacobian[:3], lateral @ ls.jacobian[3:], ls.jacobian[5]])  # (5, 5)
         task = np.concatenate([acc - bias[:3], [-lateral @ bias[3:], -bias[5]]])
-        lam2 = self.cfg.feedforward_damping ** 2
-        ddq: FloatArray = j5.T @ np.linalg.solve(j5 @ j5.T + lam2 * np.eye(5), task)
+        ddq: FloatArray = j5.T @ solve(j5 @ j5.T + self._ff_reg, task)
         return self.cfg.swing_feedforward * (m_ll @ ddq) + h_l
 
-    def _foot_orientation_moment(self, rot: FloatArray, omega: FloatArray, yaw_des: float) -> FloatArray:
-        """(3,) world moment driving the swing foot flat (pitch 0) and to heading yaw_des."""
+    def _foot_orientation_moment(self, rot: FloatArray, omega: FloatArray, yaw_des: float,
+                                 yaw_lateral: tuple[float, FloatArray] | None = None) -> FloatArray:
+        """(3,) world moment driving the swing foot flat (pitch 0) and to heading yaw_des; yaw_lateral the
+        foot's yaw (rad) and level pitch axis (3,) when the caller has them (else computed from rot)."""
         x_axis = rot[:, 0]
-        yaw = np.arctan2(x_axis[1], x_axis[0])
-        pitch = -np.arcsin(np.clip(x_axis[2], -1.0, 1.0))
+        pitch = -np.arcsin(min(max(x_axis[2], -1.0), 1.0))  # np.clip's operations on a scalar
+        if yaw_lateral is None:
+            yaw = np.arctan2(x_axis[1], x_axis[0])
+            lateral = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
+        else:
+            yaw, lateral = yaw_lateral
         yaw_err = (yaw_des - yaw + np.pi) % (2 * np.pi) - np.pi
-        lateral = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
-        m: FloatArray = self.cfg.kp_foot_rot * (-pitch * lateral + yaw_err * np.array([0.0, 0.0, 1.0]))
-        omega_ly: FloatArray = np.dot(omega, lateral) * lateral + omega[2] * np.array([0.0, 0.0, 1.0])
+        m: FloatArray = self.cfg.kp_foot_rot * (-pitch * lateral + yaw_err * _EZ)
+        omega_ly: FloatArray = np.dot(omega, lateral) * lateral + omega[2] * _EZ
         return m - self.cfg.kd_foot_rot * omega_ly

@@ -10,7 +10,9 @@ from biped_core.arrays import BoolArray, FloatArray
 
 def quat_to_rot(q_wxyz: FloatArray) -> FloatArray:
     """(3, 3) rotation matrix of a unit quaternion (w, x, y, z)."""
-    w, x, y, z = q_wxyz / np.linalg.norm(q_wxyz)
+    q = np.asarray(q_wxyz, float)
+    # np.linalg.norm's own operations on a vector, then Python floats (the same doubles as numpy's scalars)
+    w, x, y, z = (q / np.sqrt(q.dot(q))).tolist()
     return np.array([
         [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
         [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
@@ -49,8 +51,8 @@ class BodyEstimate:
         return quat_to_rot(self.quat)
 
     def is_finite(self) -> bool:
-        return bool(all(np.all(np.isfinite(a)) for a in (self.position, self.quat, self.linear_velocity,
-                                                            self.angular_velocity, self.q, self.dq)))
+        return bool(np.isfinite(np.concatenate((self.position, self.quat, self.linear_velocity,
+                                                self.angular_velocity, self.q, self.dq))).all())
 
 
 @dataclass
@@ -77,7 +79,9 @@ class Plan:
         return (self.swing_duration > 0) & (t >= self.swing_start - 1e-9) & (
             t < self.swing_start + self.swing_duration - 1e-9)
 
-    def swing_phase(self, t: float) -> FloatArray:
-        """(2,) progress in [0, 1] of each leg's swing at time t (0 where not swinging)."""
+    def swing_phase(self, t: float, swinging: BoolArray | None = None) -> FloatArray:
+        """(2,) progress in [0, 1] of each leg's swing at time t (0 where not swinging); `swinging` is
+        in_swing(t) when the caller has it already."""
         dur = np.where(self.swing_duration > 0, self.swing_duration, 1.0)
-        return np.where(self.in_swing(t), np.clip((t - self.swing_start) / dur, 0.0, 1.0), 0.0)
+        swinging = self.in_swing(t) if swinging is None else swinging
+        return np.where(swinging, np.clip((t - self.swing_start) / dur, 0.0, 1.0), 0.0)
