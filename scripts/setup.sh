@@ -79,13 +79,17 @@ build() {
     # The venv prefix is the ROS underlay (share/ament_index, share/<pkg>/cmake); an already sourced native ROS
     # must not leak in, so both prefix paths are set, not prepended. (--log-level error: colcon would warn that
     # the venv, not being a colcon install space, has no local_setup.* files; the packages' stderr still shows.)
+    # src/vendor/tf2_msgs (ros2/geometry2 jazzy, not among the PyPI wheels) is built here unless the underlay
+    # already has tf2_msgs (a wheel of it, one day): then that one is used and the vendored copy skipped.
+    local skip=()
+    if [ -e "$VENV/share/tf2_msgs/package.xml" ]; then skip=(--packages-skip tf2_msgs); fi
     (cd "$WS" && AMENT_PREFIX_PATH="$VENV" CMAKE_PREFIX_PATH="$VENV" PATH="$VENV/bin:$PATH" \
-        "$VENV/bin/colcon" --log-level error build \
+        "$VENV/bin/colcon" --log-level error build ${skip[@]+"${skip[@]}"} \
         --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$VENV/bin/python") \
         || die "colcon build failed; the logs are in $WS/log/latest_build/ (per package: <pkg>/stdout_stderr.log)."
     write_biped_wrapper
     # smoke check: the custom messages import with the environment a user gets from scripts/env.sh
-    bash -c "source '$ROOT/scripts/env.sh' && python -c 'from biped_msgs.msg import FootWrenches, JointCommand'" \
+    bash -c "source '$ROOT/scripts/env.sh' && python -c 'from biped_msgs.msg import FootWrenches, JointCommand; from tf2_msgs.msg import TFMessage'" \
         || die "the workspace built but 'from biped_msgs.msg import FootWrenches' fails with scripts/env.sh sourced."
     echo "setup: workspace ready; 'source scripts/env.sh' to use it by hand"
 }

@@ -7,7 +7,9 @@ wave: tau_i = 4 sin(0.02 k + i) N m (a deterministic function of the tick);
 bad: zero torque, except NaN at ticks 10-14, 9 efforts at 20-24, an unknown joint name at 30-34 and the
 joint names reversed (a valid permutation, efforts reversed too) at 40-44.
 Writes OUT.json when sim_node publishes its "done" event (or at the timeout): the ticks and positions of
-every /joint_states message, the /sim/events, the last /diagnostics values.
+every /joint_states message, the /sim/events, the last /diagnostics values and every sim status (stamp tick,
+level, message), the stamp ticks of /tf and the frames of its first message, /tf_static's frames and the
+/robot_description text (both latched: they arrive whenever the responder starts).
 """
 
 import argparse
@@ -21,9 +23,10 @@ import rclpy.executors
 import rclpy.task
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
+from tf2_msgs.msg import TFMessage
 
 from biped_msgs.msg import JointCommand
 
@@ -37,6 +40,16 @@ class Responder(Node):
         self.create_subscription(JointState, "/joint_states", self.on_state, qos)
         self.create_subscription(String, "/sim/events", self.on_event, qos)
         self.create_subscription(DiagnosticArray, "/diagnostics", self.on_diag, qos)
+        latched = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=1,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.create_subscription(TFMessage, "/tf", self.on_tf, QoSProfile(depth=100))
+        self.create_subscription(TFMessage, "/tf_static", self.on_tf_static, latched)
+        self.create_subscription(String, "/robot_description", self.on_description, latched)
+        self.diag_history: list[list] = []
+        self.tf_ticks: list[int] = []
+        self.tf_frames: list[list[str]] = []
+        self.tf_static: list[list[str]] = []
+        self.description = ""
         self.cmd = JointCommand()
         self.ticks: list[int] = []
         self.positions: list[list[float]] = []
@@ -88,6 +101,21 @@ class Responder(Node):
         for st in msg.status:
             if st.name.startswith("sim_node"):
                 self.diag = {kv.key: kv.value for kv in st.values}
+                stamp = msg.header.stamp
+                self.diag_history.append([stamp.sec * 1000 + stamp.nanosec // 1_000_000, st.level[0],
+                                          st.message])
+
+    def on_tf(self, msg: TFMessage) -> None:
+        stamp = msg.transforms[0].header.stamp
+        self.tf_ticks.append(stamp.sec * 1000 + stamp.nanosec // 1_000_000)
+        if not self.tf_frames:
+            self.tf_frames = [[t.header.frame_id, t.child_frame_id] for t in msg.transforms]
+
+    def on_tf_static(self, msg: TFMessage) -> None:
+        self.tf_static = [[t.header.frame_id, t.child_frame_id] for t in msg.transforms]
+
+    def on_description(self, msg: String) -> None:
+        self.description = msg.data
 
 
 def main() -> None:
@@ -115,6 +143,11 @@ def main() -> None:
                     "positions": node.positions,
                     "events": node.events,
                     "diagnostics": node.diag,
+                    "diagnostics_history": node.diag_history,
+                    "tf_ticks": node.tf_ticks,
+                    "tf_frames": node.tf_frames,
+                    "tf_static": node.tf_static,
+                    "robot_description": node.description,
                     "done": node.done,
                     "wall_s": wall,
                 },

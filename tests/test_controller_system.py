@@ -129,7 +129,9 @@ def test_stand_then_walk_0p3(tmp_path: Path, graph_run) -> None:
     z = np.array([o.pose.pose.position.z for _, o in odom])
     quat = np.array([[o.pose.pose.orientation.w, o.pose.pose.orientation.x, o.pose.pose.orientation.y,
                       o.pose.pose.orientation.z] for _, o in odom])
-    v = np.array([[o.twist.twist.linear.x, o.twist.twist.linear.y, o.twist.twist.linear.z] for _, o in odom])
+    v_body = np.array([[o.twist.twist.linear.x, o.twist.twist.linear.y, o.twist.twist.linear.z]
+                       for _, o in odom])  # nav_msgs/Odometry: the twist in child_frame_id (base_link)
+    v = np.einsum("nij,nj->ni", rotation_matrices(quat), v_body)
     heading = rotation_matrices(quat)[:, :, 0]  # trunk x axis in the world
     heading[:, 2] = 0.0
     heading /= np.linalg.norm(heading, axis=1, keepdims=True)

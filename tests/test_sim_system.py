@@ -95,7 +95,30 @@ def test_zero_torque_1khz_fall_reported(tmp_path):
     assert d["fell"] == "true" and d["tick"] == "1500" and d["refused_commands"] == "0"
     assert d["timeouts"] == "0"
     assert "fall" in rec["sim_log"]  # logged too
+    # /diagnostics: one status per 0.1 s of sim time (stamps 0, 100, ..., 1500, and the final one at "done";
+    # wall heartbeats, "(no sim tick ...)", come only while no tick does), OK before the fall, ERROR from it
+    hist = [h for h in rec["diagnostics_history"] if "no sim tick" not in h[2]]
+    stamps = [k for k, _, _ in hist if k > 0]
+    assert stamps == list(range(100, 1501, 100)) + [1500], rec["diagnostics_history"]
+    fall_tick = falls[0]["tick"]
+    assert all(level == 0 for k, level, _ in hist if 0 < k < fall_tick), hist
+    after = [(level, message) for k, level, message in hist if k >= fall_tick + 100]
+    assert after and all(level == 2 and message.startswith("fell") for level, message in after), hist
     print(f"lockstep with a zero-torque responder: {1500 / rec['wall_s']:.0f} ticks/s")
+
+
+def test_frames_and_robot_description(tmp_path):
+    """/robot_description is the generated URDF, /tf_static its fixed joints, /tf every 5 ms of sim time
+    (odom -> base_link and every joint), all received by a node started before the sim."""
+    from biped_sim.urdf import KinematicTree, load_robot_model, robot_urdf
+
+    rec = run_sim(tmp_path, "zero", 0.3, "frames")
+    assert rec["robot_description"] == robot_urdf()
+    tree = KinematicTree(load_robot_model())
+    assert sorted(map(tuple, rec["tf_static"])) == sorted((j.parent, j.child) for j in tree.fixed)
+    assert rec["tf_frames"] == [["odom", "base_link"]] + [[j.parent, j.child] for j in tree.revolute]
+    ticks = sorted(set(rec["tf_ticks"]))  # tick 0 is re-published while the sim waits for its first command
+    assert ticks == list(range(0, 301, 5)), ticks
 
 
 def test_two_lockstep_runs_identical(tmp_path):

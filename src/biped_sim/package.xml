@@ -13,6 +13,8 @@
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>biped_msgs</exec_depend>
   <exec_depend>biped_core</exec_depend>
   <exec_depend>biped_ros</exec_depend>

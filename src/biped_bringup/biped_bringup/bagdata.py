@@ -1,7 +1,8 @@
 """Bag -> arrays: the data of one run extracted from ``bagio.read_bag`` output (:class:`BagData`). No rclpy.
 
-What is read (topics of docs/DESIGN.md): /ground_truth/odom (pose, world linear velocity, body angular
-velocity), /joint_command (commanded torques), /joint_states (joint velocities and positions),
+What is read (topics of docs/DESIGN.md): /ground_truth/odom (pose in odom; linear and angular velocity in
+base_link, the trunk frame, as nav_msgs/Odometry defines the twist: the linear one is rotated back to the
+world here), /joint_command (commanded torques), /joint_states (joint velocities and positions),
 /state_estimate, /mpc/diagnostics, /foot_wrenches, /gait_state, /sim/events, /cmd_vel, /posture_cmd (when a
 user published them). The commanded velocity at each ground-truth sample is the scenario's profile when the
 bag carries the scenario (``report`` reads it from the metadata), else the last /cmd_vel received (sample
@@ -149,9 +150,10 @@ def bag_data(bag: dict[str, list[tuple[float, Any]]], scenario: Scenario | None)
     pos = np.array([_v3(m.pose.pose.position) for _, m in odom])
     o = [m.pose.pose.orientation for _, m in odom]
     quat = np.array([[q.w, q.x, q.y, q.z] for q in o])
-    vel = np.array([_v3(m.twist.twist.linear) for _, m in odom])
+    rot = rotation_matrices(quat)  # (N, 3, 3) base_link -> odom
+    vel = np.einsum("nij,nj->ni", rot, np.array([_v3(m.twist.twist.linear) for _, m in odom]))
     omega = np.array([_v3(m.twist.twist.angular) for _, m in odom])
-    yaw_rate = np.einsum("nij,nj->ni", rotation_matrices(quat), omega)[:, 2]
+    yaw_rate = np.einsum("nij,nj->ni", rot, omega)[:, 2]
     if scenario is not None:
         cmd = np.array([scenario.command_at(x) for x in t])
         posture = np.array([scenario.posture_at(x) for x in t])

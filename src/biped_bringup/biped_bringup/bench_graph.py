@@ -174,6 +174,10 @@ def main(argv: Sequence[str], client: RunClient) -> int:
     p.add_argument("--floor-ticks", type=int, default=3000,
                    help="round trips of the bare relay chain measured first (0: skip the floor)")
     p.add_argument("--no-recorder", action="store_true", help="leave the recorder out of the graph")
+    p.add_argument("--no-sim-time", action="store_true",
+                   help="start the controller nodes with use_sim_time false (no /clock subscription each)")
+    p.add_argument("--tf-period", type=float, metavar="S",
+                   help="sim_node's tf_period (s of sim time; 0: no /tf) instead of its params file's")
     a = p.parse_args(argv)
     if not a.scenario:
         p.error("--scenario is required (walk_0p5.yaml not found)")
@@ -189,7 +193,9 @@ def main(argv: Sequence[str], client: RunClient) -> int:
         floor = run_floor(a.floor_ticks, out)
         print(f"floor RTF {floor['rtf']:.3f} ({floor['ticks']} ticks in {floor['wall_s']:.1f} s wall), "
               f"CPU per tick {_cpu_line(floor['cpu_ms_per_tick'])}", flush=True)
-    rec, graph = build_specs(sc, out, "lockstep", False)
+    rec, graph = build_specs(sc, out, "lockstep", False, use_sim_time=not a.no_sim_time)
+    if a.tf_period is not None:
+        graph[0] = dataclasses.replace(graph[0], overrides={**graph[0].overrides, "tf_period": a.tf_period})
     probe_json = out / "probe.json"
     probe = NodeSpec("biped_bringup", "bench_probe_node", node_name="bench_probe", label="bench_probe",
                      overrides={"out_json": str(probe_json.resolve()), "wall_limit": 60.0 + 20.0 * a.seconds})

@@ -184,6 +184,7 @@ def _parser() -> argparse.ArgumentParser:
                     help="check the params files (unknown keys, restated defaults, ...): exit 1 on a problem")
     v = sub.add_parser("validate", help="check scenario files")
     v.add_argument("scenarios", nargs="+")
+    sub.add_parser("urdf", help="print the robot's URDF, generated from the MJCF (/robot_description)")
     sub.add_parser("bench", help="benchmarks: mpc (biped_mpc.bench), graph (biped_bringup.bench_graph)",
                    add_help=False)
     sub.add_parser("launch", help="start nodes with the launcher", add_help=False)
@@ -237,6 +238,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(f(argv[1:]) or 0)
     a = _parser().parse_args(argv)
     try:
+        if a.cmd == "urdf":
+            from biped_sim.urdf import robot_urdf
+
+            print(robot_urdf(), end="")
+            return 0
         if a.cmd == "params":
             return _params(a.nodes, a.markdown, a.check)
         if a.cmd == "validate":

@@ -63,9 +63,10 @@ def _files(node: str) -> tuple[str, ...]:
     return tuple(str(p) for p in params_files(node))
 
 
-def build_specs(scenario: Scenario, out: Path, sync: str,
-                video: bool) -> tuple[list[NodeSpec], list[NodeSpec]]:
-    """(recorder specs, graph specs) for the launcher."""
+def build_specs(scenario: Scenario, out: Path, sync: str, video: bool,
+                use_sim_time: bool = True) -> tuple[list[NodeSpec], list[NodeSpec]]:
+    """(recorder specs, graph specs) for the launcher. use_sim_time: the controller nodes' ROS clock follows
+    /clock (their ticks come from the stamps either way; their wall timers stay on the steady clock)."""
     mpc_dt = node_config("mpc_node").planner.mpc.dt
     if seconds_to_tick(mpc_dt) % CMD_STEP_MS:  # every MPC tick must have its own stamped sample
         raise ValueError(f"mpc_dt {mpc_dt} s is not a multiple of the command step {CMD_STEP_MS} ms")
@@ -83,16 +84,18 @@ def build_specs(scenario: Scenario, out: Path, sync: str,
                 "duration": scenario.duration}
     if video:
         sim_over["render_video"] = str((out / "video.mp4").resolve())
+    sim_time = {"use_sim_time": True} if use_sim_time else {}
     graph = [  # the sim first: in lockstep it holds at tick 0 until the controller answers
         NodeSpec("biped_sim", "sim_node", params_files=_files("sim_node"), overrides=sim_over,
                  on_exit="stop"),
         NodeSpec("biped_mpc", "estimator_node", params_files=_files("estimator_node"),
-                 overrides={"sync": sync, "use_ground_truth": scenario.estimator == "ground_truth"}),
+                 overrides={"sync": sync, "use_ground_truth": scenario.estimator == "ground_truth",
+                            **sim_time}),
         NodeSpec("biped_mpc", "mpc_node", params_files=_files("mpc_node"),
                  overrides={"model": scenario.model, "gait": scenario.gait,
-                            "scripted_commands": sync == "lockstep", "sync": sync}),
+                            "scripted_commands": sync == "lockstep", "sync": sync, **sim_time}),
         NodeSpec("biped_mpc", "lowlevel_node", params_files=_files("lowlevel_node"),
-                 overrides={"sync": sync}),
+                 overrides={"sync": sync, **sim_time}),
     ]
     return [rec], graph
 

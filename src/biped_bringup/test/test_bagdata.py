@@ -27,7 +27,7 @@ STEP = {"type": "stairs",
 
 def _header(k: int) -> Any:
     return T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=0, nanosec=k * 1_000_000),
-                                    frame_id="world")
+                                    frame_id="odom")
 
 
 def _v3(x: float, y: float, z: float) -> Any:
@@ -61,7 +61,7 @@ def synthetic_bag(home: tuple, z_offset: float = 0.0, joint_states: bool = True,
             position=T["geometry_msgs/msg/Point"](x=pos[0], y=pos[1], z=z),
             orientation=T["geometry_msgs/msg/Quaternion"](w=quat[0], x=quat[1], y=quat[2], z=quat[3]))
         odom = T["nav_msgs/msg/Odometry"](
-            header=_header(k), child_frame_id="trunk",
+            header=_header(k), child_frame_id="base_link",
             pose=T["geometry_msgs/msg/PoseWithCovariance"](pose=pose, covariance=np.zeros(36)),
             twist=T["geometry_msgs/msg/TwistWithCovariance"](
                 twist=T["geometry_msgs/msg/Twist"](linear=_v3(0, 0, 0), angular=_v3(0, 0, 0)),
@@ -123,3 +123,17 @@ def test_simulator_contact_forces_win(home) -> None:
     d = bag_data(synthetic_bag(home, force_contact=True), None)
     assert d.contact_source == "ground_truth_contact_forces"
     assert not d.contact.any()  # the force topic's [False, False], not the kinematics' True at ticks 0-4
+
+
+def test_odometry_twist_is_read_in_the_child_frame(home) -> None:
+    """nav_msgs/Odometry: the twist is in child_frame_id (base_link). A trunk yawed by 90 deg moving along
+    its own x axis at 1 m/s moves along the world's y axis; its body yaw rate is the world one."""
+    bag = synthetic_bag(home)
+    yaw90 = T["geometry_msgs/msg/Quaternion"](w=np.sqrt(0.5), x=0.0, y=0.0, z=np.sqrt(0.5))
+    for _, odom in bag["/ground_truth/odom"]:
+        odom.pose.pose.orientation = yaw90
+        odom.twist.twist.linear = _v3(1.0, 0.0, 0.0)
+        odom.twist.twist.angular = _v3(0.0, 0.0, 0.3)
+    d = bag_data(bag, None)
+    np.testing.assert_allclose(d.vel_world, np.tile([0.0, 1.0, 0.0], (N, 1)), atol=1e-12)
+    np.testing.assert_allclose(d.yaw_rate, 0.3, atol=1e-12)

@@ -54,3 +54,24 @@ def period_ticks(period_s: float, physics_dt: float = PHYSICS_DT) -> int:
     if n < 1 or abs(n * physics_dt - period_s) > 1e-9:
         raise ValueError(f"period {period_s} s is not an integer multiple of the physics step {physics_dt} s")
     return n
+
+
+class TickSchedule:
+    """Something done once per `period` ticks of sim time, driven by the ticks a node processes (not by a
+    wall timer): `due(k)` is true for the first tick seen in each window [n * period, (n + 1) * period),
+    so a node that skips ticks (the MPC sees one in 30) still reports once per window, and a node that
+    sees a tick twice (a re-published tick 0) reports once."""
+
+    def __init__(self, period: int) -> None:
+        if period < 1:
+            raise ValueError(f"TickSchedule period {period}: need at least 1 tick")
+        self.period = period
+        self._window = -1
+
+    def due(self, tick: int) -> bool:
+        """True (and the window is taken) if tick `tick` opens a window not reported yet."""
+        w = int(tick) // self.period
+        if w <= self._window:
+            return False
+        self._window = w
+        return True

@@ -42,3 +42,15 @@ def test_period_ticks() -> None:
     for bad in (0.0305, 0.0, -0.03, 0.0004):
         with pytest.raises(ValueError, match="integer multiple"):
             period_ticks(bad)
+
+
+def test_tick_schedule_once_per_window() -> None:
+    from biped_core.ticks import TickSchedule
+
+    s = TickSchedule(100)
+    seen = [k for k in [0, 0, 1, 99, 100, 100, 150, 230, 260, 300, 1000] if s.due(k)]
+    assert seen == [0, 100, 230, 300, 1000]  # the first tick of each window, a repeated tick once
+    every_30th = TickSchedule(100)
+    assert [k for k in range(0, 400, 30) if every_30th.due(k)] == [0, 120, 210, 300]
+    with pytest.raises(ValueError, match="at least 1 tick"):
+        TickSchedule(0)

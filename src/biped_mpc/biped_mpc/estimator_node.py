@@ -22,8 +22,15 @@ import rclpy
 from biped_core.lockstep import EstimatorGate, EstimatorStep, RepeatTick
 from biped_core.ticks import period_ticks, tick_to_seconds
 from biped_core.validate import Refusal, stamp_tick
-from biped_ros.diagnostics import diagnostic_array
-from biped_ros.node import CONTROL_QOS, NODE_OPTIONS, fast_publisher, fast_subscription, stream_qos
+from biped_ros.diagnostics import REFUSALS_ERROR, DiagnosticsPublisher, Status, level_of
+from biped_ros.node import (
+    CONTROL_QOS,
+    NODE_OPTIONS,
+    WALL_CLOCK,
+    fast_publisher,
+    fast_subscription,
+    stream_qos,
+)
 from biped_ros.params import declare_config
 from biped_ros.refusals import RefusalCounter
 from biped_ros.spin import spin_node
@@ -74,7 +81,8 @@ class EstimatorNode(Node):
         for msg_type, topic, callback in subs:  # realtime: the sensor streams keep only the newest sample
             qos = stream_qos(p.sync) if topic in ("/joint_states", "/imu") else CONTROL_QOS
             fast_subscription(self, msg_type, topic, self.refusals.guard(topic, callback), qos)
-        self.create_timer(0.05, self.on_timer)
+        self.diag = DiagnosticsPublisher(self.diag_pub, "estimator_node", self._status)
+        self.create_timer(0.05, self.on_timer, clock=WALL_CLOCK)
 
     def _stamp_tick(self, topic: str, stamp) -> int | None:
         """The checked tick of a header stamp (at most max_tick_lead past the last answered tick), or None
@@ -109,12 +117,15 @@ class EstimatorNode(Node):
 
     def on_timer(self) -> None:
         self.run(self.gate.poll(time.monotonic()))  # a gait wait past gait_wait_timeout: estimate without it
-        g = self.gate
-        self.diag_pub.publish(diagnostic_array("estimator_node", max(g.last_tick, 0), g.timeouts == 0,
-                                               "ok" if g.timeouts == 0 else "gait state timeouts",
-                                               {"tick": g.last_tick, "gait_timeouts": g.timeouts,
-                                                "rejected": self.refusals.total, "source": self.msg.source,
-                                                **self.refusals.values()}))
+        self.diag.heartbeat()
+
+    def _status(self) -> Status:
+        g, n = self.gate, self.refusals.total
+        level, message = level_of({"gait state timeouts": g.timeouts > 0,
+                                   "inputs refused": n >= REFUSALS_ERROR},
+                                  {"inputs refused": n > 0})
+        return level, message, {"tick": g.last_tick, "gait_timeouts": g.timeouts, "rejected": n,
+                                "source": self.msg.source, **self.refusals.values()}
 
     def run(self, steps: list[EstimatorStep]) -> None:
         """Do what the gate released: estimate a tick, or publish the last estimate again."""
@@ -142,6 +153,7 @@ class EstimatorNode(Node):
         estimate_to_msg(est, self.msg, self.names)
         self.pub.publish(self.msg)
         self.gate.answered(k)
+        self.diag.on_tick(k)
 
 
 def main() -> None:

@@ -21,8 +21,15 @@ import numpy as np
 import rclpy
 from biped_core.lockstep import PlanGate, PlanRelease, Verdict
 from biped_core.ticks import period_ticks
-from biped_ros.diagnostics import diagnostic_array
-from biped_ros.node import CONTROL_QOS, NODE_OPTIONS, fast_publisher, fast_subscription, stream_qos
+from biped_ros.diagnostics import REFUSALS_ERROR, DiagnosticsPublisher, Status, level_of
+from biped_ros.node import (
+    CONTROL_QOS,
+    NODE_OPTIONS,
+    WALL_CLOCK,
+    fast_publisher,
+    fast_subscription,
+    stream_qos,
+)
 from biped_ros.params import declare_config
 from biped_ros.refusals import RefusalCounter
 from biped_ros.spin import spin_node
@@ -60,8 +67,8 @@ class LowLevelNode(Node):
             qos = stream_qos(p.sync) if topic == "/state_estimate" else CONTROL_QOS  # realtime: newest only
             fast_subscription(self, msg_type, topic, self.refusals.guard(topic, callback, self.enter_safe),
                               qos)
-        self.create_timer(0.02, self.on_timer)
-        self._diag_count = 0
+        self.diag = DiagnosticsPublisher(self.diag_pub, "lowlevel_node", self._status)
+        self.create_timer(0.02, self.on_timer, clock=WALL_CLOCK)
 
     def _latest(self) -> int:
         """The newest tick this node has seen valid (the reference of the tick-lead check)."""
@@ -108,6 +115,7 @@ class LowLevelNode(Node):
         command_msg(est.tick, self.names, tau, self.ctl.mode, self.cmd)
         self.pub.publish(self.cmd)
         self.gate.answered(est.tick)
+        self.diag.on_tick(est.tick)
 
     def enter_safe(self) -> None:
         """After an unexpected exception in a callback: joint damping until the next good answer."""
@@ -125,15 +133,18 @@ class LowLevelNode(Node):
                 self.safe_entries += 1
                 self.get_logger().warn("no state estimate: safe mode until data returns")
             self.ctl.mode = LowLevelController.MODE_SAFE
-        self._diag_count += 1
-        if self._diag_count % 5 == 0:
-            ok = self.ctl.mode == LowLevelController.MODE_NORMAL
-            tick = self.gate.last_tick
-            self.diag_pub.publish(diagnostic_array(
-                "lowlevel_node", max(tick, 0), ok, "ok" if ok else "safe mode",
-                {"tick": tick, "mode": "normal" if ok else "safe_damping",
-                 "safe_entries": self.safe_entries, "safe_ticks": self.ctl.safe_ticks,
-                 "plan_timeouts": self.gate.timeouts, **self.refusals.values()}))
+        self.diag.heartbeat()
+
+    def _status(self) -> Status:
+        normal = self.ctl.mode == LowLevelController.MODE_NORMAL
+        n = self.refusals.total
+        level, message = level_of({"safe mode": not normal, "plan timeouts": self.gate.timeouts > 0,
+                                   "inputs refused": n >= REFUSALS_ERROR},
+                                  {"safe mode entered before": self.safe_entries > 0,
+                                   "inputs refused": n > 0})
+        return level, message, {"tick": self.gate.last_tick, "mode": "normal" if normal else "safe_damping",
+                                "safe_entries": self.safe_entries, "safe_ticks": self.ctl.safe_ticks,
+                                "plan_timeouts": self.gate.timeouts, **self.refusals.values()}
 
 
 def main() -> None:

@@ -26,11 +26,12 @@ from biped_core.lockstep import CommandWaitGate, Verdict
 from biped_core.ticks import period_ticks, tick_to_seconds
 from biped_core.validate import Refusal, cdr_stamp, stamp_tick, text
 from biped_gait.gait import GAITS
-from biped_ros.diagnostics import diagnostic_array
+from biped_ros.diagnostics import REFUSALS_ERROR, DiagnosticsPublisher, Status, level_of
 from biped_ros.node import (
     CONTROL_QOS,
     NODE_OPTIONS,
     SCRIPTED_COMMAND_QOS,
+    WALL_CLOCK,
     fast_publisher,
     fast_subscription,
     stream_qos,
@@ -81,7 +82,7 @@ class MpcNode(Node):
         fast_subscription(self, Twist, "/cmd_vel", guard("/cmd_vel", self.on_cmd), 10)
         fast_subscription(self, Vector3, "/posture_cmd", guard("/posture_cmd", self.on_posture), 10)
         fast_subscription(self, String, "/gait_cmd", guard("/gait_cmd", self.on_gait), 10)
-        self.create_timer(1.0, self.on_diag_timer)
+        self.diag_ros = DiagnosticsPublisher(self.ros_diag_pub, "mpc_node", self._status)
         self.stamped_cmd, self.stamped_posture = StampedCommands(), StampedCommands()
         self.gate = CommandWaitGate(period, p.scripted_commands, p.scripted_wait_timeout, self._covered,
                                     newest_due=p.sync == "realtime")
@@ -93,7 +94,7 @@ class MpcNode(Node):
                                                 use_default_callbacks=False)
             self.create_subscription(msg_type, topic, guard(topic, callback), SCRIPTED_COMMAND_QOS,
                                      event_callbacks=events)
-        self.create_timer(0.02, self.on_wait_timer)
+        self.create_timer(0.02, self.on_wait_timer, clock=WALL_CLOCK)
 
     def _incompatible_qos(self, topic: str):
         def warn(_event) -> None:
@@ -138,6 +139,7 @@ class MpcNode(Node):
             self.get_logger().warn(f"no stamped command covering tick {held.tick}: planning "
                                    "without it", throttle_duration_sec=2.0)
             self.on_state(held.payload, waited=True)
+        self.diag_ros.heartbeat()
 
     def _apply_stamped(self, t: float) -> None:
         """Every stamped command and posture <= t (s), oldest first, as if each arrived at its stamp."""
@@ -177,6 +179,7 @@ class MpcNode(Node):
         if self.refusals.refused("/state_estimate", tick):
             return
         self.t_now = tick_to_seconds(tick)
+        self.diag_ros.on_tick(tick)
         if not self.gate.is_planning_tick(tick):
             return
         try:
@@ -218,15 +221,17 @@ class MpcNode(Node):
                                    throttle_duration_sec=1.0)
         self.gate.answered(tick)
 
-    def on_diag_timer(self) -> None:
-        ok = self.failures == 0
-        self.ros_diag_pub.publish(diagnostic_array(
-            "mpc_node", max(self.gate.last_tick, 0), ok, "ok" if ok else "solver failures",
-            {"updates": self.updates, "failures": self.failures, "model": self.cfg.mpc.model,
-             "gait": self.planner.gait.pattern.name, "cmd_refused": self.cmd.refused,
-             "stamped_refused": self.stamped_cmd.refused + self.stamped_posture.refused,
-             "scripted_timeouts": self.gate.timeouts, "posture_refused": self.posture_refused,
-             **self.refusals.values()}))
+    def _status(self) -> Status:
+        n = self.refusals.total
+        level, message = level_of({"stamped command timeouts": self.gate.timeouts > 0,
+                                   "inputs refused": n >= REFUSALS_ERROR},
+                                  {"solver failures": self.failures > 0, "inputs refused": n > 0})
+        return level, message, {
+            "updates": self.updates, "failures": self.failures, "model": self.cfg.mpc.model,
+            "gait": self.planner.gait.pattern.name, "cmd_refused": self.cmd.refused,
+            "stamped_refused": self.stamped_cmd.refused + self.stamped_posture.refused,
+            "scripted_timeouts": self.gate.timeouts, "posture_refused": self.posture_refused,
+            **self.refusals.values()}
 
 
 def main() -> None:

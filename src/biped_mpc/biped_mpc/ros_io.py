@@ -52,8 +52,9 @@ def joint_states_to_arrays(js: JointState, names: list[str],
 
 
 def ground_truth_arrays(gt: Odometry, b: InputBounds = BOUNDS) -> tuple[np.ndarray, ...] | Refusal:
-    """(position (3,), quaternion (4,), linear velocity (3,), trunk-frame angular velocity (3,)) of the
-    simulator's ground truth, checked, or the Refusal."""
+    """(position (3,) odom, quaternion (4,), linear velocity (3,) and angular velocity (3,), both in the
+    trunk frame base_link as nav_msgs/Odometry defines its twist) of the simulator's ground truth, checked,
+    or the Refusal."""
     p, q = gt.pose.pose.position, gt.pose.pose.orientation
     v, av = gt.twist.twist.linear, gt.twist.twist.angular
     return check_odometry([p.x, p.y, p.z], [q.w, q.x, q.y, q.z], [v.x, v.y, v.z], [av.x, av.y, av.z], b)
@@ -61,15 +62,16 @@ def ground_truth_arrays(gt: Odometry, b: InputBounds = BOUNDS) -> tuple[np.ndarr
 
 def ground_truth_estimate(gt: tuple[np.ndarray, ...], est: BodyEstimate) -> BodyEstimate:
     """`est` with the trunk pose and velocities of the simulator's ground truth (`ground_truth_arrays`;
-    source "ground_truth"); the odometry's angular velocity is in the trunk frame, the estimate's in the
-    world frame."""
+    source "ground_truth"); the odometry's twist is in the trunk frame, the estimate's in the world
+    frame."""
     pos, gq, lin, ang = gt
-    return BodyEstimate(est.tick, pos, gq, lin, quat_to_rot(gq) @ ang, est.q, est.dq, est.foot_contact,
+    rot = quat_to_rot(gq)
+    return BodyEstimate(est.tick, pos, gq, rot @ lin, rot @ ang, est.q, est.dq, est.foot_contact,
                         "ground_truth")
 
 
 def estimate_to_msg(est: BodyEstimate, msg: BipedState, names: list[str]) -> BipedState:
-    msg.header.frame_id = "world"
+    msg.header.frame_id = "odom"
     tick_to_stamp(est.tick, msg.header.stamp)
     msg.tick = int(est.tick)
     msg.source = est.source
@@ -102,7 +104,7 @@ def msg_to_estimate(msg: BipedState, names: list[str], b: InputBounds = BOUNDS,
 def plan_to_msgs(plan: Plan, model: int, fw: FootWrenches, gs: GaitState) -> tuple[FootWrenches, GaitState]:
     for msg in (fw, gs):
         tick_to_stamp(plan.tick, msg.header.stamp)
-        msg.header.frame_id = "world"
+        msg.header.frame_id = "odom"
         msg.tick = int(plan.tick)
     fw.model = int(model)
     fw.valid = bool(plan.valid)

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -25,6 +26,11 @@ def stream_qos(sync: str) -> QoSProfile:
 # local, so the samples published before mpc_node matched still reach it (depth: samples ahead of /clock)
 SCRIPTED_COMMAND_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                                   durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+# The clock of every wall-time timer of the nodes (lockstep waits, timeouts, re-publishing, the diagnostics
+# heartbeat): steady time, also when use_sim_time is true. A timer on the node's clock would then run on
+# /clock, which stands still exactly when these timers must fire (the sim waiting for a command).
+WALL_CLOCK = Clock(clock_type=ClockType.STEADY_TIME)
 
 # The 1 kHz nodes run without the six parameter services: they would add six entities to every executor spin.
 # Parameters are still set at start-up (--ros-args -p / --params-file); they cannot be changed at run time.

@@ -49,3 +49,40 @@ def test_diagnostic_array() -> None:
                                                         ("sync", "lockstep")]
     ok = diagnostic_array("mpc_node", 0, True, "ok", {})
     assert ok.status[0].level == DiagnosticStatus.OK and ok.status[0].hardware_id == "biped"
+
+
+class _Sink:
+    def __init__(self) -> None:
+        self.sent: list = []
+
+    def publish(self, msg) -> None:
+        self.sent.append(msg)
+
+
+def test_diagnostics_publisher_rate_in_sim_time_and_levels(monkeypatch) -> None:
+    from biped_ros import diagnostics as d
+
+    state = {"fell": False, "refused": 0}
+
+    def status():
+        level, message = d.level_of({"fell": state["fell"], "inputs refused": state["refused"] >= 100},
+                                    {"inputs refused": state["refused"] > 0})
+        return level, message, {"refused": state["refused"]}
+
+    sink = _Sink()
+    pub = d.DiagnosticsPublisher(sink, "x", status, period_ticks=100)
+    for k in range(0, 1000):  # 1 s of sim time, every tick: 10 messages, stamped 0, 100, ..., 900
+        state["refused"] = 1 if k >= 300 else 0
+        state["fell"] = k >= 700
+        pub.on_tick(k)
+    stamps = [m.header.stamp.nanosec // 1_000_000 for m in sink.sent]
+    assert stamps == list(range(0, 1000, 100))
+    levels = [m.status[0].level for m in sink.sent]
+    assert levels == [d.OK] * 3 + [d.WARN] * 4 + [d.ERROR] * 3
+    assert [m.status[0].message for m in sink.sent][-1] == "fell"
+    pub.heartbeat()  # a message went out just now: no heartbeat
+    assert len(sink.sent) == 10
+    monkeypatch.setattr(d.time, "monotonic", lambda: 1e12)  # long after: the heartbeat, at the last tick
+    pub.heartbeat()
+    assert len(sink.sent) == 11 and sink.sent[-1].status[0].message == "fell" + d.HEARTBEAT_NOTE
+    assert sink.sent[-1].header.stamp.nanosec // 1_000_000 == 999

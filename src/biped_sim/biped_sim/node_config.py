@@ -48,6 +48,8 @@ class SimNodeConfig:
     render_fps: float = param(30.0, "1/s", "frames per second of sim time in the video")
     duration: float = param(0.0, "s", "sim time, then a 'done' event on /sim/events and exit 0 (0 = forever)")
     diagnostics_period: float = param(0.1, "s", "sim time between /diagnostics messages")
+    tf_period: float = param(0.005, "s", "sim time between /tf messages (odom -> base_link and every joint; "
+                             "0 = no /tf); /tf_static and /robot_description are published once, latched")
     min_state_subscribers: int = param(1, "", "hold at tick 0 until this many subscribers match "
                                        "/joint_states (biped run: 2, the estimator and the recorder)")
 
@@ -59,6 +61,10 @@ class SimNodeConfig:
         if not (PHYSICS_DT <= self.diagnostics_period <= 10.0):
             raise ValueError(f"parameter 'diagnostics_period' = {self.diagnostics_period}: "
                              "allowed [1e-3, 10] s")
+        if not (self.tf_period == 0.0 or PHYSICS_DT <= self.tf_period <= 10.0):
+            raise ValueError(f"parameter 'tf_period' = {self.tf_period}: allowed 0 or [1e-3, 10] s")
+        if abs(self.tf_period / PHYSICS_DT - round(self.tf_period / PHYSICS_DT)) > 1e-9:
+            raise ValueError(f"parameter 'tf_period' = {self.tf_period}: not a whole number of 1 ms ticks")
         if not (math.isfinite(self.render_fps) and 0.0 < self.render_fps <= 1000.0):
             raise ValueError(f"parameter 'render_fps' = {self.render_fps}: allowed (0, 1000]")
         self.sim_config()  # the simulator's own checks (IMU noise, fall thresholds, seed)

@@ -1,7 +1,8 @@
 """``sim_node``: the MuJoCo simulator as a ROS 2 node (thin shell around ``biped_sim.simulator``).
 
-Publishes every tick (1 ms of sim time): /clock, /joint_states, /imu, /ground_truth/odom; /diagnostics at
-``diagnostics_period`` of sim time; /sim/events (std_msgs/String, one JSON object per message:
+Publishes every tick (1 ms of sim time): /clock, /joint_states, /imu, /ground_truth/odom; /tf every
+``tf_period`` of sim time, /tf_static and /robot_description once, latched (biped_ros.frames);
+/diagnostics at ``diagnostics_period`` of sim time; /sim/events (std_msgs/String, one JSON object per message:
 fall, divergence, push, timeout, done). Subscribes /joint_command (biped_msgs/JointCommand).
 
 Synchronisation (docs/DESIGN.md):
@@ -36,14 +37,23 @@ import sys  # noqa: E402
 import time  # noqa: E402
 from typing import Any  # noqa: E402
 
+import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 import yaml  # noqa: E402
 from biped_core.lockstep import CommandVerdict, StepGate  # noqa: E402
 from biped_core.ticks import tick_to_sec_nanosec  # noqa: E402
 from biped_core.validate import Refusal  # noqa: E402
-from biped_ros.diagnostics import diagnostic_array  # noqa: E402
-from biped_ros.node import CONTROL_QOS, NODE_OPTIONS, fast_publisher, fast_subscription, stream_qos  # noqa: E402
+from biped_ros.diagnostics import REFUSALS_ERROR, DiagnosticsPublisher, Status, level_of  # noqa: E402
+from biped_ros.frames import ODOM_FRAME, TfPublisher  # noqa: E402
+from biped_ros.node import (  # noqa: E402
+    CONTROL_QOS,
+    NODE_OPTIONS,
+    WALL_CLOCK,
+    fast_publisher,
+    fast_subscription,
+    stream_qos,
+)
 from biped_ros.params import declare_config  # noqa: E402
 from biped_ros.refusals import RefusalCounter  # noqa: E402
 from biped_ros.spin import spin  # noqa: E402
@@ -67,6 +77,7 @@ from biped_sim.simulator import (  # noqa: E402
     pushes_from_list,
 )
 from biped_sim.terrain import load_terrain  # noqa: E402
+from biped_sim.urdf import BASE_LINK, KinematicTree, robot_urdf  # noqa: E402
 
 REPUBLISH_PERIOD = 0.1  # s wall, state 0 re-published until the first command (discovery)
 WATCH_PERIOD = 0.02  # s wall, how often the lockstep timeout is checked
@@ -121,6 +132,8 @@ class SimNode(Node):
         self.pub_odom = fast_publisher(self, Odometry, "/ground_truth/odom", qos)
         self.pub_contact = fast_publisher(self, FootContacts, "/ground_truth/foot_contact", qos)
         self.pub_diag = fast_publisher(self, DiagnosticArray, "/diagnostics", qos)
+        self.diag = DiagnosticsPublisher(self.pub_diag, "sim_node: simulator", self._status, self.diag_every,
+                                         hardware_id="mujoco")
         self.pub_events = fast_publisher(self, String, "/sim/events", qos)
         self.refusals = RefusalCounter(self.get_logger())
         fast_subscription(self, JointCommand, "/joint_command",
@@ -131,32 +144,37 @@ class SimNode(Node):
         self.m_clock = Clock()
         self.m_js = JointState()
         self.m_js.name = self.names
+        self.m_js.header.frame_id = BASE_LINK  # the joints are of the robot rooted at base_link (its URDF)
         self.m_imu = Imu()
         self.m_imu.header.frame_id = "imu"
         self.m_odom = Odometry()
-        self.m_odom.header.frame_id = "world"
-        self.m_odom.child_frame_id = "trunk"
+        self.m_odom.header.frame_id = ODOM_FRAME
+        self.m_odom.child_frame_id = BASE_LINK
+        self._quat_inv, self._linvel_body = np.zeros(4), np.zeros(3)
         self.m_contact = FootContacts()
         self.m_contact.contact_threshold = CONTACT_FORCE_N
         self.m_event = String()
+        self.tf = TfPublisher(self, robot_urdf(), KinematicTree(self.sim.model), round(p.tf_period / DT))
 
         # counts stale commands (not of the awaited tick), repeated ones (answers to the copies of tick 0 the
         # sim re-publishes while it waits at the start) and lockstep timeouts
         self.gate = StepGate(self.timeout, time.monotonic())
         self.late_ticks = 0
+        self.diverged = False
         self._ready_republished = False  # state 0 re-published once the subscribers matched (see below)
         self.cmd_age = CommandAgeHistogram()  # age of the applied command per step (ticks)
         self.cmd_tick = -1  # the state tick the command now applied answered (-1: none yet)
         self.last_cmd = np.zeros(self.sim.n)
 
         self._publish_state()
-        self.create_timer(REPUBLISH_PERIOD, self._republish_before_first)
+        self.diag.on_tick(0)  # the window of tick 0: then one status at every diagnostics_period of sim time
+        self.create_timer(REPUBLISH_PERIOD, self._republish_before_first, clock=WALL_CLOCK)
         if self.sync == "lockstep":
             if self.timeout > 0.0:
-                self.create_timer(WATCH_PERIOD, self._watch_timeout)
+                self.create_timer(WATCH_PERIOD, self._watch_timeout, clock=WALL_CLOCK)
         else:
             self.t0: float | None = None  # wall time of the first valid command (realtime)
-            self.create_timer(DT, self._on_realtime_tick)
+            self.create_timer(DT, self._on_realtime_tick, clock=WALL_CLOCK)
         self.get_logger().info(
             f"sim_node: {self.sync}, terrain {p.terrain_file or 'flat'}, "
             f"{len(self.config.pushes)} push(es), duration {p.duration} s"
@@ -240,8 +258,7 @@ class SimNode(Node):
                 self._event(ev)
         if self.recorder is not None:
             self.recorder.maybe_capture(sim.data, sim.t)
-        if sim.tick % self.diag_every == 0:
-            self._publish_diagnostics()
+        self.diag.on_tick(sim.tick)
         self._publish_state()
         self.gate.stepped(time.monotonic())
         if self.duration_ticks and sim.tick >= self.duration_ticks:
@@ -252,6 +269,7 @@ class SimNode(Node):
     def _republish_before_first(self) -> None:
         if not self.gate.started:
             self._publish_state()
+        self.diag.heartbeat()  # while the sim waits (for its first command, or in a lockstep timeout)
 
     def _watch_timeout(self) -> None:
         if self.gate.expired(time.monotonic()):
@@ -277,6 +295,7 @@ class SimNode(Node):
         try:
             step()
         except SimulationDiverged as e:
+            self.diverged = True
             self.get_logger().error(str(e))
             for ev in self.sim.pop_events():
                 self._event(ev)
@@ -329,11 +348,16 @@ class SimNode(Node):
         pp.x, pp.y, pp.z = (float(v) for v in gt.pos)
         q = od.pose.pose.orientation
         q.w, q.x, q.y, q.z = (float(v) for v in gt.quat)
+        # nav_msgs/Odometry: the twist in child_frame_id (base_link); MuJoCo's free joint gives the linear
+        # velocity in the world (odom) frame and the angular one in the body frame already
+        mujoco.mju_negQuat(self._quat_inv, gt.quat)
+        mujoco.mju_rotVecQuat(self._linvel_body, gt.linvel, self._quat_inv)
         lv = od.twist.twist.linear
-        lv.x, lv.y, lv.z = (float(v) for v in gt.linvel)
+        lv.x, lv.y, lv.z = (float(v) for v in self._linvel_body)
         av = od.twist.twist.angular
         av.x, av.y, av.z = (float(v) for v in gt.angvel)
         self.pub_odom.publish(od)
+        self.tf.maybe_publish(k, gt.pos, gt.quat, sim.data.qpos)
 
         fc = self.m_contact
         fc.header.stamp.sec, fc.header.stamp.nanosec = sec, nsec
@@ -352,6 +376,9 @@ class SimNode(Node):
                 "command_age_steps": a.steps}
 
     def _publish_diagnostics(self) -> None:
+        self.diag.publish(self.sim.tick)
+
+    def _status(self) -> Status:
         c = self.sim.counters
         values = {
             "tick": self.sim.tick,
@@ -369,10 +396,12 @@ class SimNode(Node):
             "fall_tick": c.fall_tick,
             **self.refusals.values(),
         }
-        bad = self.sim.fallen or c.refused_commands or self.gate.timeouts
-        message = "fell" if self.sim.fallen else ("running" if not bad else "commands refused or late")
-        self.pub_diag.publish(diagnostic_array("sim_node: simulator", self.sim.tick, not bad, message, values,
-                                               hardware_id="mujoco"))
+        refused = self.refusals.total  # every refused /joint_command (and non-finite state held back)
+        level, message = level_of({"fell": self.sim.fallen, "diverged": self.diverged,
+                                   "lockstep timeouts": self.gate.timeouts > 0,
+                                   "commands refused": refused >= REFUSALS_ERROR},
+                                  {"commands refused": refused > 0})
+        return level, message, values
 
     def close(self) -> None:
         if self.recorder is not None:

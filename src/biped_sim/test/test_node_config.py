@@ -13,7 +13,7 @@ CHANGED = {"sync": "realtime", "lockstep_timeout": 2.0, "terrain_file": "x.yaml"
            "imu_noise_orientation": 0.01, "imu_noise_gyro": 0.02, "imu_noise_accel": 0.03, "seed": 3,
            "pushes": "[]", "fall_height": 0.3, "fall_tilt_deg": 45.0, "hold_last_valid": False,
            "render_video": "v.mp4", "render_fps": 25.0, "duration": 4.0, "diagnostics_period": 0.2,
-           "min_state_subscribers": 2}
+           "tf_period": 0.01, "min_state_subscribers": 2}
 
 
 def test_the_simulator_uses_exactly_the_plain_loop_params_and_the_seed() -> None:
@@ -28,6 +28,8 @@ def test_the_simulator_uses_exactly_the_plain_loop_params_and_the_seed() -> None
 @pytest.mark.parametrize(("name", "value", "match"), [
     ("sync", "fast", "not one of lockstep|realtime"),
     ("lockstep_timeout", -1.0, "lockstep_timeout"),
+    ("tf_period", 0.0025, "whole number of 1 ms ticks"),
+    ("tf_period", -0.001, "tf_period"),
     ("diagnostics_period", 0.0, "diagnostics_period"),
     ("fall_height", 2.0, "fall_height"),
     ("imu_noise_gyro", -0.1, "imu noise"),
