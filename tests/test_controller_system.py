@@ -240,8 +240,13 @@ def test_lowlevel_watchdog_when_mpc_dies(tmp_path: Path, ros_domain_module: str)
     low = last_diagnostics(bag)["lowlevel_node"]
     assert any(vals["mode"] == "normal" for tick, _, vals in low if tick < last_plan)
     late = [(msg, vals) for tick, msg, vals in low if tick >= first_safe]
-    assert late and late[-1][0] == "safe mode" and late[-1][1]["mode"] == "safe_damping", low[-3:]
+    assert late and late[-1][0].startswith("safe mode") and late[-1][1]["mode"] == "safe_damping", low[-3:]
     assert int(late[-1][1]["safe_entries"]) == 1 and int(late[-1][1]["plan_timeouts"]) >= 1, late[-1]
+    # /diagnostics levels: OK while it ran normally, ERROR in the safe mode
+    levels = [(_tick(arr), int(st.level if isinstance(st.level, int) else st.level[0]))
+              for _, arr in bag["/diagnostics"] for st in arr.status if st.name == "lowlevel_node"]
+    assert all(level == 0 for tick, level in levels if tick < last_plan - 100), levels[:20]
+    assert all(level == 2 for tick, level in levels if tick >= first_safe), levels[-20:]
 
 
 # ---------------------------------------------------------------------------------------------------------
