@@ -80,8 +80,21 @@ def test_bag_has_every_topic_at_its_rate(run_dir: Path) -> None:
         assert len(t) and t[0] <= 0.3, (topic, t[:1])
         span = 1.0 - t[0] + 1.0 / hz
         assert abs(len(t) - hz * span) <= max(2, 0.03 * hz * span), (topic, len(t), hz, span)
-    t = np.array([x[0] for x in d["/diagnostics"]])
-    assert np.sum((t > 0) & (t <= 1.0)) >= 9  # 10 Hz of sim time per node
+    # /diagnostics: each node's status once per 0.1 s of sim time, stamped at the first tick of the window
+    # it processed (every node sees every tick here: 400, 500, ...); heartbeats only when no tick comes;
+    # all OK in this quiet stand
+    stamps: dict[str, list[int]] = {}
+    for _, arr in d["/diagnostics"]:
+        k = arr.header.stamp.sec * 1000 + arr.header.stamp.nanosec // 1_000_000
+        for st in arr.status:
+            if 300 < k <= 1000 and "no sim tick" not in st.message:
+                stamps.setdefault(st.name, []).append(k)
+                level = int(st.level if isinstance(st.level, int) else st.level[0])
+                assert level == 0 and st.message == "ok", (st.name, k, level, st.message)
+    assert set(stamps) == {"sim_node: simulator", "estimator_node", "mpc_node", "lowlevel_node"}, stamps
+    for name, ks in stamps.items():
+        assert set(range(400, 901, 100)) <= set(ks) <= set(range(400, 1001, 100)), (name, ks)
+        assert len(ks) <= len(set(ks)) + (name == "sim_node: simulator"), (name, ks)  # + the sim's "done"
     from biped_bringup.runner import CMD_STEP_MS
 
     stamped = read_bag(run_dir / "bag", topics=list(STAMPED))
