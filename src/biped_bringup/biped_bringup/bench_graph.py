@@ -174,6 +174,8 @@ def main(argv: Sequence[str], client: RunClient) -> int:
     p.add_argument("--floor-ticks", type=int, default=3000,
                    help="round trips of the bare relay chain measured first (0: skip the floor)")
     p.add_argument("--no-recorder", action="store_true", help="leave the recorder out of the graph")
+    p.add_argument("--foxglove", action="store_true", help="add the live view (foxglove_node), no client")
+    p.add_argument("--foxglove-port", type=int, default=8765, help="its port (default 8765)")
     a = p.parse_args(argv)
     if not a.scenario:
         p.error("--scenario is required (walk_0p5.yaml not found)")
@@ -189,7 +191,7 @@ def main(argv: Sequence[str], client: RunClient) -> int:
         floor = run_floor(a.floor_ticks, out)
         print(f"floor RTF {floor['rtf']:.3f} ({floor['ticks']} ticks in {floor['wall_s']:.1f} s wall), "
               f"CPU per tick {_cpu_line(floor['cpu_ms_per_tick'])}", flush=True)
-    rec, graph = build_specs(sc, out, "lockstep", False)
+    rec, graph = build_specs(sc, out, "lockstep", False, a.foxglove_port if a.foxglove else None)
     probe_json = out / "probe.json"
     probe = NodeSpec("biped_bringup", "bench_probe_node", node_name="bench_probe", label="bench_probe",
                      overrides={"out_json": str(probe_json.resolve()), "wall_limit": 60.0 + 20.0 * a.seconds})
@@ -215,6 +217,7 @@ def main(argv: Sequence[str], client: RunClient) -> int:
     res["floor"] = floor
     res["rtf_of_floor"] = round(res["rtf"] / floor["rtf"], 3) if floor else None
     res["recorder"] = not a.no_recorder
+    res["foxglove"] = a.foxglove
     res.update(scenario=sc.name, seconds=a.seconds, warmup_s=a.warmup, launcher_exit=code,
                wall_total_s=round(time.monotonic() - t0, 1), machine=machine_info(),
                command="biped bench graph " + " ".join(argv))

@@ -1,6 +1,7 @@
 """The `biped` command.
 
   biped run SCENARIO.yaml --out DIR [--sync lockstep|realtime] [--video] [--no-plots]
+            [--foxglove [--foxglove-port 8765]]
   biped report BAG --out DIR [--no-plots]
   biped validate SCENARIO.yaml...
   biped bench graph ... -> biped_bringup.bench_graph:main(argv, RosRunClient())
@@ -165,6 +166,9 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--sync", choices=("lockstep", "realtime"), default="lockstep")
     r.add_argument("--video", action="store_true", help="also DIR/video.mp4 (headless render)")
     r.add_argument("--no-plots", action="store_true")
+    r.add_argument("--foxglove", action="store_true",
+                   help="serve the live 3-D view on a Foxglove WebSocket (foxglove_node)")
+    r.add_argument("--foxglove-port", type=int, default=8765, help="its port (default 8765)")
     rp = sub.add_parser("report", help="metrics.json and plots from a bag alone")
     rp.add_argument("bag")
     rp.add_argument("--out", required=True)
@@ -268,7 +272,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 0
         from biped_bringup.runner import run
 
-        return run(a.scenario, a.out, RosRunClient(), sync=a.sync, video=a.video, plots=not a.no_plots)
+        return run(a.scenario, a.out, RosRunClient(), sync=a.sync, video=a.video, plots=not a.no_plots,
+                   foxglove_port=a.foxglove_port if a.foxglove else None)
     except (ScenarioError, FileExistsError, ValueError) as e:
         print(f"biped {a.cmd}: {type(e).__name__}: {e}", file=sys.stderr)
         return 2

@@ -29,8 +29,10 @@ def node_config_classes() -> dict[str, type]:
     from biped_sim.node_config import SimNodeConfig
 
     from biped_bringup.bagio import RecorderConfig
+    from biped_bringup.foxglove_view import FoxgloveNodeConfig
 
-    return {**NODE_CONFIGS, "sim_node": SimNodeConfig, "recorder_node": RecorderConfig}
+    return {**NODE_CONFIGS, "sim_node": SimNodeConfig, "recorder_node": RecorderConfig,
+            "foxglove_node": FoxgloveNodeConfig}
 
 
 def config_dir() -> Path:

@@ -63,9 +63,10 @@ def _files(node: str) -> tuple[str, ...]:
     return tuple(str(p) for p in params_files(node))
 
 
-def build_specs(scenario: Scenario, out: Path, sync: str,
-                video: bool) -> tuple[list[NodeSpec], list[NodeSpec]]:
-    """(recorder specs, graph specs) for the launcher."""
+def build_specs(scenario: Scenario, out: Path, sync: str, video: bool,
+                foxglove_port: int | None = None) -> tuple[list[NodeSpec], list[NodeSpec]]:
+    """(recorder specs, graph specs) for the launcher; foxglove_port: also foxglove_node (the live view,
+    biped_bringup.foxglove_node) serving that port, last among the graph's nodes."""
     mpc_dt = node_config("mpc_node").planner.mpc.dt
     if seconds_to_tick(mpc_dt) % CMD_STEP_MS:  # every MPC tick must have its own stamped sample
         raise ValueError(f"mpc_dt {mpc_dt} s is not a multiple of the command step {CMD_STEP_MS} ms")
@@ -94,6 +95,9 @@ def build_specs(scenario: Scenario, out: Path, sync: str,
         NodeSpec("biped_mpc", "lowlevel_node", params_files=_files("lowlevel_node"),
                  overrides={"sync": sync}),
     ]
+    if foxglove_port is not None:  # draws the model the sim runs: the same terrain file
+        graph.append(NodeSpec("biped_bringup", "foxglove_node", params_files=_files("foxglove_node"),
+                              overrides={"port": foxglove_port, "terrain_file": terrain_file}))
     return [rec], graph
 
 
@@ -323,11 +327,13 @@ class GraphSession:
 
 def scenario_session(scenario: Scenario, out: Path, client: RunClient, sync: str = "lockstep",
                      video: bool = False, echo: Callable[[str], None] = print,
-                     overrides: Mapping[str, Mapping[str, Any]] | None = None) -> GraphSession:
+                     overrides: Mapping[str, Mapping[str, Any]] | None = None,
+                     foxglove_port: int | None = None) -> GraphSession:
     """The session ``biped run`` runs for ``scenario``: recorder first, then estimator, MPC and low level,
     then the sim (:func:`build_specs`), logs in ``out/logs`` (the launchers' own lines in
-    ``out/logs/launcher.log``). overrides: {node name: {parameter: value}} over build_specs' (tests)."""
-    rec_specs, graph_specs = build_specs(scenario, out, sync, video)
+    ``out/logs/launcher.log``). overrides: {node name: {parameter: value}} over build_specs' (tests);
+    foxglove_port: also the live view (build_specs)."""
+    rec_specs, graph_specs = build_specs(scenario, out, sync, video, foxglove_port)
     if overrides:
         rec_specs = [_override(s, overrides) for s in rec_specs]
         graph_specs = [_override(s, overrides) for s in graph_specs]
@@ -350,10 +356,11 @@ def _override(spec: NodeSpec, overrides: Mapping[str, Mapping[str, Any]]) -> Nod
 
 def run(scenario_path: str | Path, out_dir: str | Path, client: RunClient, sync: str = "lockstep",
         video: bool = False, echo: Callable[[str], None] = print, plots: bool = True,
-        timeout_s: float | None = None) -> int:
+        timeout_s: float | None = None, foxglove_port: int | None = None) -> int:
     """Run one scenario (module docstring) and report it. Returns 0 when the run completed (a fall is a
     result), 1 when a node failed (or ``timeout_s`` s wall passed), 128+signal when interrupted
-    (SIGINT/SIGTERM in any phase: every node started so far is stopped before returning)."""
+    (SIGINT/SIGTERM in any phase: every node started so far is stopped before returning). foxglove_port:
+    with the live view (foxglove_node) serving that port."""
     if sync not in ("lockstep", "realtime"):
         raise ValueError(f"sync: {sync!r} is not one of lockstep|realtime")
     scenario = load_scenario(scenario_path)
@@ -362,7 +369,7 @@ def run(scenario_path: str | Path, out_dir: str | Path, client: RunClient, sync:
         raise FileExistsError(f"{out / 'bag'} exists: choose a new --out directory")
     out.mkdir(parents=True, exist_ok=True)
     (out / "scenario.yaml").write_text(yaml.safe_dump(scenario.to_dict(), sort_keys=False))
-    with scenario_session(scenario, out, client, sync, video, echo) as session:
+    with scenario_session(scenario, out, client, sync, video, echo, foxglove_port=foxglove_port) as session:
         code = session.run(scenario, timeout_s)
     if code != 0:
         return code

@@ -36,7 +36,7 @@ from biped_core.arrays import BoolArray, FloatArray
 from biped_core.config import mpc_dt_param, param
 from biped_sim.robot_model import robot_constants
 
-from biped_mpc.dynamics import MODELS, N_STATE, ModelSpec, wrench_map
+from biped_mpc.dynamics import MODELS, N_STATE, ModelSpec, discrete_steps, wrench_map
 from biped_mpc.qp_build import INF, CondensedQp, FootConstraints
 from biped_mpc.sparse_qp import SparseMpcQp
 
@@ -312,6 +312,23 @@ class ConvexMpc:
                     inputs[step, foot * self.nf:(foot + 1) * self.nf] = 0.0
         self._last_inputs = None
         return inputs
+
+    def predicted_states(self, prob: MpcProblem, inputs: FloatArray) -> FloatArray:
+        """(k, 13) the states x_1..x_k the model predicts for ``inputs`` (k, n_u) (MpcResult.inputs) from
+        prob.x0: x_(i+1) = A_d x_i + B_i u_i + d_i (eq. (12), (14); d_i the problem's disturbance), the
+        X of eq. (20) stepped through instead of condensed. For display (the live view's predicted CoM
+        path, x[:, 3:6]); the solve does not use it."""
+        a_d, b_d = discrete_steps(self.spec, self.cfg.mass, self.inertia, prob.yaw_avg, prob.r_feet,
+                                  prob.foot_yaw, self.cfg.dt)
+        k = self.cfg.horizon
+        out = np.zeros((k, N_STATE))
+        x = np.asarray(prob.x0, float)
+        for i in range(k):
+            x = a_d @ x + b_d[i] @ inputs[i]
+            if prob.disturbance is not None:
+                x = x + prob.disturbance[i]
+            out[i] = x
+        return out
 
     def first_step_wrenches(self, u0: FloatArray, foot_yaw: FloatArray) -> FloatArray:
         """(2, 6) [F; M] at each foot point (world frame) from the first step's inputs."""

@@ -1,6 +1,9 @@
 """mpc_node: every MPC period of sim time, /state_estimate + /cmd_vel + posture + gait -> /foot_wrenches,
 /gait_state and /mpc/diagnostics. Thin shell around biped_mpc.planner.LocomotionPlanner.
 
+Also /mpc/predicted_com (nav_msgs/Path, frame odom): the CoM positions the MPC predicts over its horizon,
+published with each plan while someone subscribes (the live view, foxglove_node).
+
 Commands: /cmd_vel (geometry_msgs/Twist) and /posture_cmd (Vector3, roll/pitch rad) apply when they arrive.
 Scripted runs (`biped run`) send /cmd_vel_stamped (TwistStamped) and /posture_cmd_stamped (Vector3Stamped)
 instead, each stamped with the sim time from which it applies: at MPC tick t every sample stamped <= t is
@@ -40,6 +43,7 @@ from biped_ros.refusals import RefusalCounter
 from biped_ros.spin import spin_node
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist, TwistStamped, Vector3, Vector3Stamped
+from nav_msgs.msg import Path
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
@@ -50,7 +54,7 @@ from biped_mpc.inputs import BOUNDS, plan_is_finite
 from biped_mpc.kinematics import BipedKinematics
 from biped_mpc.params import MpcNodeConfig
 from biped_mpc.planner import LocomotionPlanner
-from biped_mpc.ros_io import msg_to_estimate, plan_to_msgs, solve_diagnostics_msg
+from biped_mpc.ros_io import msg_to_estimate, plan_to_msgs, predicted_path_msg, solve_diagnostics_msg
 from biped_mpc.state import BodyEstimate
 from biped_msgs.msg import BipedState, FootWrenches, GaitState, MpcDiagnostics
 
@@ -73,6 +77,8 @@ class MpcNode(Node):
         self.gs_pub = fast_publisher(self, GaitState, "/gait_state", CONTROL_QOS)
         self.diag_pub = fast_publisher(self, MpcDiagnostics, "/mpc/diagnostics", CONTROL_QOS)
         self.ros_diag_pub = fast_publisher(self, DiagnosticArray, "/diagnostics", 10)
+        # the predicted CoM positions of each solve (the live view draws them): computed only when subscribed
+        self.path_pub = fast_publisher(self, Path, "/mpc/predicted_com", CONTROL_QOS)
         self.refusals = RefusalCounter(self.get_logger())
         guard = self.refusals.guard
         # raw: only one estimate in `period` is used, so the others are never deserialized
@@ -210,6 +216,9 @@ class MpcNode(Node):
         self.gs_pub.publish(self.gs)
         self.fw_pub.publish(self.fw)
         self.diag_pub.publish(solve_diagnostics_msg(tick, self.cfg.mpc.model, res, self.diag))
+        if res.success and self.path_pub.get_subscription_count() > 0:
+            predicted = self.planner.mpc.predicted_states(self.planner.last_problem, res.inputs)
+            self.path_pub.publish(predicted_path_msg(tick, predicted))
         self.updates += 1
         if not res.success:
             self.failures += 1

@@ -10,7 +10,8 @@ import numpy as np
 from biped_core.ticks import tick_to_seconds
 from biped_core.validate import Refusal
 from biped_ros.stamps import tick_to_stamp
-from nav_msgs.msg import Odometry
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry, Path
 from sensor_msgs.msg import Imu, JointState
 
 from biped_mpc.inputs import (
@@ -186,4 +187,23 @@ def command_msg(tick: int, names: list[str], tau: np.ndarray, mode: int, msg: Jo
         msg.name = names
     msg.effort = _f64(tau)
     msg.mode = int(mode)
+    return msg
+
+
+def predicted_path_msg(tick: int, predicted: np.ndarray, frame_id: str = "odom") -> Path:
+    """nav_msgs/Path of the MPC's predicted states (k, 13) (ConvexMpc.predicted_states): pose i is the CoM
+    position x[3:6] m after step i + 1 (i + 1 MPC periods after the plan's tick); every pose carries the
+    plan's stamp, orientation identity."""
+    msg = Path()
+    tick_to_stamp(tick, msg.header.stamp)
+    msg.header.frame_id = frame_id
+    poses = []
+    for x in predicted:
+        ps = PoseStamped()
+        ps.header = msg.header
+        p = ps.pose.position
+        p.x, p.y, p.z = float(x[3]), float(x[4]), float(x[5])
+        ps.pose.orientation.w = 1.0
+        poses.append(ps)
+    msg.poses = poses
     return msg

@@ -365,3 +365,25 @@ def test_sparse_osqp_equals_the_condensed_optimum(home_legs, model, name):
     check_constraints(cfg, mpc, prob, res.inputs, tol=1e-4)
     if name != "stand":
         np.testing.assert_array_equal(res.wrenches[1], 0.0)  # the right foot swings in the first step
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_predicted_states_are_the_condensed_prediction(home_legs, name):
+    """ConvexMpc.predicted_states (the live view's predicted CoM path) steps x_(i+1) = A x_i + B_i u_i + d_i:
+    the condensed X = A_qp x0 + B_qp U of eq. (20), plus the disturbance's accumulated increments."""
+    cfg = MpcConfig()
+    mpc = ConvexMpc(cfg)
+    prob = build(home_legs, cfg, name)
+    res = mpc.solve(prob)
+    assert res.success
+    a_qp, b_qp = mpc.condense(prob)
+    cond = (a_qp @ prob.x0 + b_qp @ res.inputs.reshape(-1)).reshape(cfg.horizon, N_STATE)
+    np.testing.assert_allclose(mpc.predicted_states(prob, res.inputs), cond, rtol=1e-10, atol=1e-10)
+    d = np.zeros((cfg.horizon, N_STATE))
+    d[:, 6:9] = np.random.default_rng(4).normal(scale=2.0, size=(cfg.horizon, 3))
+    prob.disturbance = d
+    acc, shift = np.zeros(N_STATE), np.zeros_like(cond)
+    for step in range(cfg.horizon):
+        acc = a_qp[:N_STATE] @ acc + d[step]
+        shift[step] = acc
+    np.testing.assert_allclose(mpc.predicted_states(prob, res.inputs), cond + shift, rtol=1e-10, atol=1e-10)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 from biped_core.config import param, sync_param
 from biped_core.ticks import PHYSICS_DT
@@ -23,6 +24,12 @@ from biped_sim.simulator import (
 from biped_sim.terrain import FLAT, TerrainConfig
 
 
+def terrain_file_param() -> Any:
+    """The terrain the sim runs (and the live view, foxglove_node, draws): one definition for both."""
+    return param("", "", "terrain YAML path ('' = flat floor), e.g. "
+                 "src/biped_bringup/config/terrain_paper_stairs.yaml", name="terrain_file")
+
+
 @dataclass(frozen=True)
 class SimNodeConfig:
     """sim_node: the simulator (SimConfig, given the terrain and pushes it loads) and the node's timing."""
@@ -30,8 +37,7 @@ class SimNodeConfig:
     sync: str = sync_param()
     lockstep_timeout: float = param(1.0, "s wall", "wait this long for a tick's /joint_command, then step "
                                     "with the last valid one (counted); 0 = never")
-    terrain_file: str = param("", "", "terrain YAML path ('' = flat floor), e.g. "
-                              "src/biped_bringup/config/terrain_paper_stairs.yaml")
+    terrain_file: str = terrain_file_param()
     imu_noise_orientation: float = param(0.0, "rad", "std of a random small rotation of the IMU orientation")
     imu_noise_gyro: float = param(0.0, "rad/s", "std of the gyro noise (body frame)")
     imu_noise_accel: float = param(0.0, "m/s^2", "std of the accelerometer noise (body frame)")
