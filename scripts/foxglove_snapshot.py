@@ -27,7 +27,7 @@ import numpy as np  # noqa: E402
 from biped_bringup.foxglove_client import FoxgloveClient  # noqa: E402
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
 
-SCENES = ("/viz/robot", "/viz/terrain", "/viz/wrenches", "/viz/footholds", "/viz/com_path")
+SCENES = ("/viz/terrain", "/viz/robot", "/viz/footholds", "/viz/wrenches", "/viz/com_path")
 
 
 def rot(q) -> np.ndarray:
@@ -50,42 +50,48 @@ def rgba(c) -> tuple[float, float, float, float]:
     return (c.r, c.g, c.b, c.a)
 
 
-def draw(ax, frames: dict[str, tuple[np.ndarray, np.ndarray]], scenes: dict) -> None:
-    for update in scenes.values():
+def draw(ax, frames: dict[str, tuple[np.ndarray, np.ndarray]], scenes: dict, lo: np.ndarray,
+         hi: np.ndarray) -> None:
+    """The entities of ``scenes`` in world coordinates; boxes clipped to the view box [lo, hi] (matplotlib
+    does not clip 3-D polygons: the 20 m floor would cover the picture)."""
+    ax.computed_zorder = False  # painter's order by layer: floor, stairs, robot, then forces and paths
+    for topic, update in scenes.items():
+        z = {"/viz/terrain": 1, "/viz/robot": 3}.get(topic, 5)
         for e in update.entities:
             fp, fr = frames.get(e.frame_id, (np.zeros(3), np.eye(3)))
             for c in e.cubes:
                 p, r = pose(c.pose)
                 half = np.array([c.size.x, c.size.y, c.size.z]) / 2
                 corners = np.array(list(itertools.product(*[(-1, 1)] * 3))) * half
-                pts = fp + fr @ (p + (r @ corners.T).T).T
-                pts = pts.T
+                pts = np.clip((fp[:, None] + fr @ (p[:, None] + r @ corners.T)).T, lo, hi)  # (8, 3) world
                 faces = [[pts[i] for i in f] for f in ((0, 1, 3, 2), (4, 5, 7, 6), (0, 1, 5, 4), (2, 3, 7, 6),
                                                          (0, 2, 6, 4), (1, 3, 7, 5))]
                 col = rgba(c.color)
+                big = c.size.x > 5.0  # the floor
                 ax.add_collection3d(Poly3DCollection(faces, facecolor=col, edgecolor=(0, 0, 0, 0.15),
-                                                     linewidths=0.3))
+                                                     linewidths=0.3, zorder=0 if big else z))
             for cy in e.cylinders:
                 p, r = pose(cy.pose)
                 axis = r @ np.array([0, 0, cy.size.z / 2])
                 a, b = fp + fr @ (p - axis), fp + fr @ (p + axis)
                 ax.plot(*np.array([a, b]).T, color=rgba(cy.color), linewidth=max(1.0, 220 * cy.size.x),
-                        solid_capstyle="round")
+                        solid_capstyle="round", zorder=z)
             for s in e.spheres:
                 p, _ = pose(s.pose)
                 q = fp + fr @ p
-                ax.scatter(*q, color=rgba(s.color), s=max(4.0, (600 * s.size.x) ** 2 / 8), depthshade=False)
+                ax.scatter(*q, color=rgba(s.color), s=max(4.0, (600 * s.size.x) ** 2 / 8), depthshade=False,
+                           zorder=z)
             for a in e.arrows:
                 p, r = pose(a.pose)
                 d = r @ np.array([a.shaft_length + a.head_length, 0, 0])
                 o, d = fp + fr @ p, fr @ d
-                ax.quiver(*o, *d, color=rgba(a.color), linewidth=2.5, arrow_length_ratio=0.2)
+                ax.quiver(*o, *d, color=rgba(a.color), linewidth=2.5, arrow_length_ratio=0.2, zorder=z)
             for ln in e.lines:
                 p, r = pose(ln.pose)
                 pts = np.array([[q.x, q.y, q.z] for q in ln.points])
                 if len(pts):
-                    w = fp + (fr @ (p + (r @ pts.T).T).T).T
-                    ax.plot(*w.T, color=rgba(ln.color), linewidth=2.0)
+                    w = (fp[:, None] + fr @ (p[:, None] + r @ pts.T)).T
+                    ax.plot(*w.T, color=rgba(ln.color), linewidth=2.0, zorder=z)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -118,12 +124,13 @@ def main(argv: list[str] | None = None) -> int:
                                   rot(tf.rotation)) for tf in newest["/viz/transforms"].transforms}
     fig = plt.figure(figsize=(9, 6), dpi=110)
     ax = fig.add_subplot(projection="3d")
-    draw(ax, frames, {k: newest[k] for k in SCENES})
     c = frames["trunk"][0]
-    ax.set_xlim(c[0] - 0.7, c[0] + 0.9)
-    ax.set_ylim(c[1] - 0.8, c[1] + 0.8)
-    ax.set_zlim(0.0, 1.0)
-    ax.set_box_aspect((1.6, 1.6, 1.0))
+    lo, hi = np.array([c[0] - 0.6, c[1] - 0.6, -0.01]), np.array([c[0] + 0.8, c[1] + 0.6, 0.9])
+    draw(ax, frames, {k: newest[k] for k in SCENES}, lo, hi)
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_zlim(lo[2], hi[2])
+    ax.set_box_aspect((1.4, 1.2, 0.9))
     ax.view_init(elev=18, azim=-60)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
