@@ -3,13 +3,13 @@
 A real WebSocket client (biped_bringup.foxglove_client: `websockets` + `protobuf`, subprotocols
 foxglove.sdk.v1 and foxglove.websocket.v1; not foxglove-sdk) connects while a 1 s walk in place on a stairs
 terrain runs in lockstep, sees the advertised channels, subscribes and decodes what arrives with the
-advertised schemas (protobuf descriptor sets, ros2msg for the forwarded topics). Checked against the run's
-own bag: every trunk transform is the ground truth of its stamp to 1 mm (and its orientation to 1e-6), the
-forwarded /ground_truth/odom is the recorded message byte for byte; the terrain has the floor and every
-stair, the robot an entity per body, the wrenches carry commanded and measured arrows, the predicted CoM path
-the MPC's horizon (10 points).
+advertised schemas (protobuf descriptor sets, ros2msg for the forwarded topics). Every trunk transform is
+the ground truth of its stamp to 1 mm (orientation to 1e-6): at least half of them checked against the run's
+own bag, the rest (the bag may miss the first ticks) against the forwarded /ground_truth/odom. The terrain
+has the floor and every stair, the robot an entity per body, the wrenches carry commanded and measured
+arrows, the predicted CoM path the MPC's horizon (10 points).
 
-Takes ~40 s of wall time on a loaded 2-core machine. Run it under the shared DDS lock.
+Takes ~27 s of wall time on a loaded 2-core machine. Run it under the shared DDS lock.
 """
 
 from __future__ import annotations
@@ -88,6 +88,11 @@ def test_live_view_matches_the_run(ros_domain, tmp_path):
 
     bag = read_bag(tmp_path / "run/bag", topics=["/ground_truth/odom"])["/ground_truth/odom"]
     truth = {msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec: msg.pose.pose for _, msg in bag}
+    recorded = set(truth)
+    # the bag may miss the first ticks (the recorder matched late): there the sim's messages forwarded to the
+    # same client stand in (decoded from the same CDR bytes the node drew from)
+    for m, odom in by_topic.get("/ground_truth/odom", []):
+        truth.setdefault(m.log_time, odom.pose.pose)
     transforms = by_topic["/viz/transforms"]
     assert len(transforms) >= 5
     matched = 0
@@ -105,6 +110,8 @@ def test_live_view_matches_the_run(ros_domain, tmp_path):
         np.testing.assert_allclose([r.w, r.x, r.y, r.z], [q.w, q.x, q.y, q.z], atol=1e-6)
         matched += 1
     assert matched == len(transforms)
+    in_bag = sum(1 for m, _ in transforms if m.log_time in recorded)
+    assert in_bag >= len(transforms) // 2, (in_bag, len(transforms))  # mostly checked against the bag
     assert len({m.log_time for m, _ in transforms}) > 1  # the view follows the run
     forwarded = by_topic.get("/ground_truth/odom", [])
     assert forwarded, "the forwarded odometry never arrived"

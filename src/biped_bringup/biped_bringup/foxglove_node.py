@@ -73,7 +73,8 @@ class FoxgloveNode(Node):
         self.create_timer(WATCH_PERIOD, self.on_watch)
         self.create_timer(1.0 / p.scene_rate, self.on_frame)
         self.get_logger().info(f"Foxglove WebSocket on ws://{p.host}:{self.server.port}: open it in the "
-                               "Foxglove app (Open connection), layout config/foxglove_layout.json")
+                               "Foxglove app (Open connection); layout: "
+                               "src/biped_bringup/config/foxglove_layout.json")
 
     def on_watch(self) -> None:
         """Subscribe to exactly the topics a client's subscriptions need."""
