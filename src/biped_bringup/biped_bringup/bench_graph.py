@@ -204,6 +204,8 @@ def main(argv: Sequence[str], client: RunClient) -> int:
                    help="start the controller nodes with use_sim_time false (no /clock subscription each)")
     p.add_argument("--tf-period", type=float, metavar="S",
                    help="sim_node's tf_period (s of sim time; 0: no /tf) instead of its params file's")
+    p.add_argument("--foxglove", action="store_true", help="add the live view (foxglove_node), no client")
+    p.add_argument("--foxglove-port", type=int, default=8765, help="its port (default 8765)")
     a = p.parse_args(argv)
     if not a.scenario:
         p.error("--scenario is required (walk_0p5.yaml not found)")
@@ -222,7 +224,8 @@ def main(argv: Sequence[str], client: RunClient) -> int:
                   f"CPU per tick {_cpu_line(f['cpu_ms_per_tick'])}, main threads "
                   f"{_cpu_line(f['cpu_main_thread_ms_per_tick'])}", flush=True)
             floor, lean_floor = (f, lean_floor) if spin == "rclpy" else (floor, f)
-    rec, graph = build_specs(sc, out, "lockstep", False, use_sim_time=not a.no_sim_time)
+    rec, graph = build_specs(sc, out, "lockstep", False, a.foxglove_port if a.foxglove else None,
+                              use_sim_time=not a.no_sim_time)
     if a.tf_period is not None:
         graph[0] = dataclasses.replace(graph[0], overrides={**graph[0].overrides, "tf_period": a.tf_period})
     probe_json = out / "probe.json"
@@ -253,6 +256,7 @@ def main(argv: Sequence[str], client: RunClient) -> int:
     res["floor_lean_spin"] = lean_floor
     res["rtf_of_lean_floor"] = round(res["rtf"] / lean_floor["rtf"], 3) if lean_floor else None
     res["recorder"] = not a.no_recorder
+    res["foxglove"] = a.foxglove
     res.update(scenario=sc.name, seconds=a.seconds, warmup_s=a.warmup, launcher_exit=code,
                wall_total_s=round(time.monotonic() - t0, 1), machine=machine_info(),
                command="biped bench graph " + " ".join(argv))
