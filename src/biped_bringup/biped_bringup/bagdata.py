@@ -140,9 +140,16 @@ def _same_shape(msgs: list[tuple[float, Any]], *fields: str) -> list[tuple[float
     return [x for x, n in zip(msgs, lengths, strict=True) if common and n == common[0][0]]
 
 
+def _by_stamp(msgs: list[tuple[float, Any]]) -> list[tuple[float, Any]]:
+    """Header-stamped messages in the order of their stamps (stable). A bag is in log-time order (the sim
+    time of reception): the same order for one publisher, but a stranger's message with an old stamp sits
+    where it arrived."""
+    return sorted(msgs, key=lambda x: _stamp(x[1].header))
+
+
 def bag_data(bag: dict[str, list[tuple[float, Any]]], scenario: Scenario | None) -> BagData:
-    """Extract the arrays of a run from ``bagio.read_bag`` output."""
-    odom = bag.get("/ground_truth/odom", [])
+    """Extract the arrays of a run from ``bagio.read_bag`` output (stamped series in stamp order)."""
+    odom = _by_stamp(bag.get("/ground_truth/odom", []))
     if len(odom) < 2:
         raise ValueError("bag has fewer than 2 /ground_truth/odom messages: nothing to measure")
     t = np.array([_stamp(m.header) for _, m in odom])
@@ -164,19 +171,19 @@ def bag_data(bag: dict[str, list[tuple[float, Any]]], scenario: Scenario | None)
                         np.zeros(2))
     d = BagData(t=t, pos=pos, quat_wxyz=quat, vel_world=vel, omega_body=omega, yaw_rate=yaw_rate, cmd=cmd,
                 posture=posture)
-    js = _same_shape(bag.get("/joint_states", []), "name", "position", "velocity")
+    js = _same_shape(_by_stamp(bag.get("/joint_states", [])), "name", "position", "velocity")
     if js:
         d.joint_names = list(js[0][1].name)
         d.js_t = np.array([_stamp(m.header) for _, m in js])
         d.q = np.array([np.asarray(m.position, float) for _, m in js])
         d.qd = np.array([np.asarray(m.velocity, float) for _, m in js])
-    jc = _same_shape(bag.get("/joint_command", []), "effort")
+    jc = _same_shape(_by_stamp(bag.get("/joint_command", [])), "effort")
     if jc:
         d.tau_t = np.array([_stamp(m.header) for _, m in jc])
         d.tau = np.array([np.asarray(m.effort, float) for _, m in jc])
     elif js and len(js[0][1].effort):
         d.tau_t, d.tau = d.js_t, np.array([np.asarray(m.effort, float) for _, m in js])
-    st = bag.get("/state_estimate", [])
+    st = _by_stamp(bag.get("/state_estimate", []))
     if st:
         d.est_t = np.array([_stamp(m.header) for _, m in st])
         d.est_pos = np.array([[m.pose.position.x, m.pose.position.y, m.pose.position.z] for _, m in st])
@@ -185,12 +192,12 @@ def bag_data(bag: dict[str, list[tuple[float, Any]]], scenario: Scenario | None)
     dg = bag.get("/mpc/diagnostics", [])
     d.mpc_solve_ms = np.array([m.solve_time_ms for _, m in dg], float)
     d.mpc_success = np.array([m.success for _, m in dg], bool)
-    fw = bag.get("/foot_wrenches", [])
+    fw = _by_stamp(bag.get("/foot_wrenches", []))
     if fw:
         d.wrench_t = np.array([_stamp(m.header) for _, m in fw])
         d.forces = np.array([[_v3(f.force) for f in m.feet] for _, m in fw])
         d.moments = np.array([[_v3(f.moment) for f in m.feet] for _, m in fw])
-    gs = bag.get("/gait_state", [])
+    gs = _by_stamp(bag.get("/gait_state", []))
     if gs:
         d.gait_t = np.array([_stamp(m.header) for _, m in gs])
         d.gait_contact = np.array([np.asarray(m.contact, bool) for _, m in gs])
@@ -202,7 +209,7 @@ def bag_data(bag: dict[str, list[tuple[float, Any]]], scenario: Scenario | None)
         d.events.append(ev)
         if ev.get("event") == "fall" and d.fall_event_t is None:
             d.fall_event_t = float(ev.get("t", math.nan))
-    fc = bag.get("/ground_truth/foot_contact", [])
+    fc = _by_stamp(bag.get("/ground_truth/foot_contact", []))
     fk = None if fc else fk_contact(d, dict(scenario.terrain) if scenario is not None else {})
     if fc:  # the simulator's contact forces (MuJoCo), the ground truth of contact
         d.contact_t = np.array([_stamp(m.header) for _, m in fc])

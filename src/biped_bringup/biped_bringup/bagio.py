@@ -1,27 +1,41 @@
-"""Segmented rosbag2 (MCAP) recording and reading with the ``rosbags`` library. No rclpy.
+"""Segmented rosbag2 (MCAP) bags as rosbag2 Jazzy writes them, and reading them with ``rosbags``. No rclpy.
 
 Layout of a bag directory ``DIR`` written by :class:`SegmentedBagWriter`::
 
-    DIR/metadata.yaml        rosbag2 metadata (version 9, storage mcap) listing the CLOSED segments only;
-                             rewritten atomically (tmp file + rename) each time a segment closes
-    DIR/DIR_0.mcap           closed segments, each a complete MCAP file with footer and summary
-    DIR/DIR_1.mcap           (the naming of a natively split rosbag2)
+    DIR/metadata.yaml        rosbag2 metadata (version 9, storage mcap, ros_distro jazzy) listing the CLOSED
+                             segments only; rewritten atomically (tmp file + rename) each time one closes
+    DIR/DIR_0.mcap           closed segments, each a complete MCAP file (bagmcap.McapWriter) with footer and
+    DIR/DIR_1.mcap           summary, in time order (the naming of a natively split rosbag2)
     ...
-    DIR/.open/DIR_<n>/       the segment being written (a rosbags Writer folder); moved to DIR/ on close
+    DIR/.open/DIR_<n>.mcap   the segment being written; moved to DIR/ when it closes
 
-``DIR`` is one ordinary multi-file rosbag2: ``rosbags`` reads it (``rosbags.rosbag2.Reader(DIR)`` or
-``AnyReader([DIR])``) and so does ``ros2 bag info DIR`` / ``ros2 bag play DIR`` on a native install.
-rosbags writes an MCAP footer and the metadata only on close, so a segment is rolled over every
-``segment_seconds`` of message time (and whenever the caller calls :meth:`SegmentedBagWriter.roll`, the
-recorder does on a wall-clock timer): a process killed with SIGKILL loses at most the open segment; the
-closed ones stay listed in ``metadata.yaml`` and readable. :func:`read_bag` warns about an unclosed
-leftover in ``.open/`` and skips it.
+``DIR`` is one ordinary multi-file rosbag2: ``ros2 bag info`` / ``ros2 bag play`` read it on a native
+install, ``rosbags`` (``read_bag`` here) and ``mcap`` + ``mcap-ros2-support`` too
+(tests/test_recorder_system.py checks it with the latter). What a Jazzy
+``ros2 bag record --use-sim-time -s mcap`` writes, and so does this writer (rosbag2 sources: rosbag2_cpp
+SequentialWriter, rosbag2_storage yaml.hpp/qos.cpp, rosbag2_storage_mcap mcap_storage.cpp):
 
-Message timestamps are whatever the caller passes (the recorder passes simulated time, ns; an odd header
-stamp is logged at the latest /clock, see StampedRecorder). A message whose CDR does not deserialize is
-stored as received; :func:`read_bag` skips it with a warning. Data are
-written as the serialized CDR bytes received (no deserialization). The custom ``biped_msgs`` types are
-registered in the typestore from their ``.msg`` files (``get_types_from_msg``), so their definitions and
+- log time of a message = the recorder's clock when it received it (sim time: the newest /clock; see
+  :class:`StampedRecorder`); publish time = the publisher's DDS source timestamp (wall clock). Messages are
+  written in non-decreasing log time (the writer holds an earlier time at the last one written, counted in
+  ``SegmentedBagWriter.clamped``), so no segment overlaps the next and ``ros2 bag play``, which reads the
+  files in ``relative_file_paths`` order, replays them in recording order.
+- a segment rolls when a message's log time is ``segment_seconds`` or more past the segment's first message
+  (sim time only): a process killed with SIGKILL loses at most the open segment; the closed ones stay listed
+  in ``metadata.yaml`` and readable. :func:`read_bag` warns about an unclosed leftover in ``.open/``.
+- metadata.yaml: ``starting_time`` = the first log time (ns since the epoch of sim time: a sim that starts
+  at 0 shows 1970-01-01, as a Jazzy recorder with use_sim_time shows it), ``duration`` = last - first log
+  time, ``files`` per segment likewise, ``offered_qos_profiles`` per topic as a YAML list (one profile per
+  publisher found by the topic's first message, :class:`Qos`), ``type_description_hash`` (RIHS01),
+  ``ros_distro: jazzy``.
+- MCAP: profile ``ros2``; per type a ``ros2msg`` schema (the concatenated .msg definitions); per topic a
+  ``cdr`` channel whose metadata holds ``offered_qos_profiles`` (the YAML text rosbag2 writes) and
+  ``topic_type_hash``; sequence 0; chunks uncompressed; a ``rosbag2`` metadata record holding the
+  bag's serialized metadata as of the segment's close.
+
+A message whose CDR does not deserialize is stored as received; :func:`read_bag` skips it with a warning.
+Data are written as the serialized CDR bytes received (no deserialization). The custom ``biped_msgs`` types
+are registered in the typestore from their ``.msg`` files (``get_types_from_msg``), so their definitions and
 RIHS01 hashes are stored in the bag, which makes a bag self-describing.
 """
 
@@ -30,20 +44,23 @@ from __future__ import annotations
 import os
 import shutil
 import warnings
-from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Final
 
 import yaml
 from biped_core.config import param
 from biped_core.validate import Refusal, cdr_stamp
-from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
+from biped_bringup.bagmcap import McapWriter
+
 ROSBAG2_VERSION: Final = 9  # the metadata version of Jazzy's rosbag2
+ROS_DISTRO: Final = "jazzy"  # what a Jazzy recorder writes (its $ROS_DISTRO); the wheels are Jazzy's
 OPEN_DIR = ".open"
+LIBRARY: Final = "biped_bringup.bagio"  # the MCAP header's library field
 
 
 # Every topic of the graph (docs/DESIGN.md) and its type: what the recorder records by default.
@@ -79,17 +96,16 @@ class RecorderConfig:
     bag_path: str = param("", "", "output bag folder ('' = ./bag_<wall time>)")
     topics: tuple[str, ...] = param(tuple(GRAPH_TOPICS), "", "topics to record: 'name' or "
                                     "'name:pkg/msg/Type' (default: every topic of the graph)")
-    segment_seconds: float = param(2.0, "s", "sim time per MCAP segment (a SIGKILL loses at most the open "
-                                   "one)")
-    segment_wall_seconds: float = param(2.0, "s wall", "wall time per MCAP segment at most")
+    segment_seconds: float = param(2.0, "s", "sim time (log time) per MCAP segment; a SIGKILL loses at "
+                                   "most the open one")
     custom_data: str = param("", "", "JSON object stored as the bag metadata's custom_data")
     reliable: bool = param(True, "", "reliable (true) or best-effort subscriptions")
     depth: int = param(20000, "messages", "subscription queue depth: 20 s of a 1 kHz topic, so a recorder "
                        "that falls behind for a while loses nothing")
 
     def __post_init__(self) -> None:
-        if not self.segment_seconds > 0 or not self.segment_wall_seconds > 0 or self.depth < 1:
-            raise ValueError("recorder_node: segment_seconds, segment_wall_seconds > 0, depth >= 1 needed")
+        if not self.segment_seconds > 0 or self.depth < 1:
+            raise ValueError("recorder_node: segment_seconds > 0 and depth >= 1 needed")
 
 
 class BagError(RuntimeError):
@@ -133,27 +149,87 @@ def normalize_type(msgtype: str) -> str:
     return msgtype
 
 
+INFINITE_NS: Final = 2**63 - 1  # ns: RMW_DURATION_INFINITE ({sec: 9223372036, nsec: 854775807})
+
+
 @dataclass(frozen=True)
+class Qos:
+    """One publisher's offered QoS profile, as rosbag2 Jazzy stores it (rosbag2_storage qos.cpp, version 9):
+    the policies by their rmw names (``rmw_qos_*_policy_to_str``, 'unknown' for UNKNOWN), durations in ns.
+    What DDS discovery reports of a remote publisher (what ``get_publishers_info_by_topic`` gives and so what
+    a Jazzy recorder writes) has history 'unknown' and depth 0: Fast DDS does not announce them."""
+
+    history: str = "unknown"  # keep_last | keep_all | system_default | unknown
+    depth: int = 0  # messages (keep_last)
+    reliability: str = "reliable"  # reliable | best_effort | system_default | best_available | unknown
+    durability: str = "volatile"  # volatile | transient_local | system_default | best_available | unknown
+    deadline_ns: int = INFINITE_NS
+    lifespan_ns: int = INFINITE_NS
+    liveliness: str = "automatic"  # automatic | manual_by_topic | system_default | best_available | unknown
+    liveliness_lease_duration_ns: int = INFINITE_NS
+    avoid_ros_namespace_conventions: bool = False
+
+    def as_yaml(self) -> dict[str, Any]:
+        """The YAML mapping of convert<rclcpp::QoS>::encode(qos, 9), in its key order."""
+        def t(ns: int) -> dict[str, int]:
+            return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+
+        return {"history": self.history, "depth": self.depth, "reliability": self.reliability,
+                "durability": self.durability, "deadline": t(self.deadline_ns),
+                "lifespan": t(self.lifespan_ns),
+                "liveliness": self.liveliness,
+                "liveliness_lease_duration": t(self.liveliness_lease_duration_ns),
+                "avoid_ros_namespace_conventions": self.avoid_ros_namespace_conventions}
+
+
+def qos_yaml_text(profiles: Sequence[Qos]) -> str:
+    """The ``offered_qos_profiles`` string of an MCAP channel: rosbag2's serialize_rclcpp_qos_vector
+    (version 9), a YAML block sequence of :meth:`Qos.as_yaml` mappings ('[]' when empty)."""
+    if not profiles:
+        return "[]"
+    return yaml.safe_dump([p.as_yaml() for p in profiles], sort_keys=False, default_flow_style=False).rstrip()
+
+
+@dataclass
 class _Topic:
     name: str
     msgtype: str
+    msgdef: bytes  # the ros2msg schema: the concatenated .msg definitions
+    type_hash: str  # RIHS01_<sha256 hex>
+    offered_qos: tuple[Qos, ...] = ()
+    count: int = 0  # messages in the closed segments
+    fixed: bool = False  # offered_qos is in a channel: kept as it is (channels and metadata must agree)
+
+
+@dataclass
+class _Segment:
+    """The segment being written: its MCAP writer, schema ids by type, channel ids by topic."""
+
+    index: int
+    mcap: McapWriter
+    schemas: dict[str, int] = field(default_factory=dict)
+    channels: dict[str, int] = field(default_factory=dict)
+    first_ns: int | None = None
 
 
 class SegmentedBagWriter:
-    """Write a rosbag2 folder of MCAP segments (layout in the module docstring).
+    """Write a rosbag2 folder of MCAP segments (layout and format in the module docstring).
 
     Usage::
 
         with SegmentedBagWriter("out/bag", segment_seconds=2.0) as w:
-            w.add_topic("/clock", "rosgraph_msgs/msg/Clock")
+            w.add_topic("/clock", "rosgraph_msgs/msg/Clock", offered_qos=[Qos(durability="volatile")])
             w.write("/clock", t_ns, cdr_bytes)
 
-    segment_seconds: s of message time per segment (> 0). The caller's timestamps should be roughly
-    monotonic; a segment rolls when a message is ``segment_seconds`` past the segment's first message.
+    segment_seconds: s of log time per segment (> 0). Log times (ns) must not decrease; one that does is
+    written at the last log time written and counted in ``clamped``. A topic's channel is added to a segment
+    at its first message there, with the offered QoS known then (:meth:`set_offered_qos`).
+    on_segment_close: called before each segment closes (e.g. to update custom data).
     """
 
     def __init__(self, path: str | Path, segment_seconds: float = 2.0, typestore: Typestore | None = None,
-                 custom_data: dict[str, str] | None = None) -> None:
+                 custom_data: dict[str, str] | None = None,
+                 on_segment_close: Callable[[], None] | None = None) -> None:
         if not segment_seconds > 0.0:
             raise BagError(f"segment_seconds = {segment_seconds!r} must be > 0")
         self.path = Path(path)
@@ -162,13 +238,13 @@ class SegmentedBagWriter:
         self.segment_ns = int(segment_seconds * 1e9)
         self.typestore = typestore or make_typestore()
         self.custom_data: dict[str, str] = dict(custom_data or {})
+        self.on_segment_close = on_segment_close
         self.topics: dict[str, _Topic] = {}
-        self._writer: Writer | None = None
-        self._conns: dict[str, Any] = {}
+        self.clamped = 0  # messages whose log time was earlier than the last one written
+        self._last_ns = 0
+        self._seg: _Segment | None = None
         self._seg_index = 0
-        self._seg_start: int | None = None
-        self._seg_count = 0
-        self._closed: list[dict[str, Any]] = []  # per closed segment: its rosbag2 metadata
+        self._files: list[dict[str, Any]] = []  # per closed segment: its rosbag2 FileInformation
         self._is_open = False
 
     # -- API --------------------------------------------------------------------------------------------
@@ -178,7 +254,7 @@ class SegmentedBagWriter:
         self._is_open = True
         return self
 
-    def add_topic(self, topic: str, msgtype: str) -> None:
+    def add_topic(self, topic: str, msgtype: str, offered_qos: Sequence[Qos] = ()) -> None:
         """Declare a topic (before writing to it). msgtype: 'pkg/msg/Name' (or 'pkg/Name')."""
         msgtype = normalize_type(msgtype)
         if msgtype not in self.typestore.fielddefs:
@@ -188,26 +264,52 @@ class SegmentedBagWriter:
             if old.msgtype != msgtype:
                 raise BagError(f"{topic}: already added with type {old.msgtype}, not {msgtype}")
             return
-        self.topics[topic] = _Topic(topic, msgtype)
-        if self._writer is not None:
-            self._add_conn(topic, msgtype)
+        msgdef, _ = self.typestore.generate_msgdef(msgtype, ros_version=2)
+        self.topics[topic] = _Topic(topic, msgtype, msgdef.encode(), self.typestore.hash_rihs01(msgtype),
+                                    tuple(offered_qos))
 
-    def write(self, topic: str, t_ns: int, data: bytes | memoryview) -> None:
-        """Write one serialized (CDR) message with timestamp t_ns (ns)."""
+    def set_offered_qos(self, topic: str, profiles: Sequence[Qos]) -> bool:
+        """The publishers' QoS profiles of `topic` (one per publisher), for its channels and metadata.yaml.
+        Only until the topic's first message (its first channel); afterwards they stay as they are, as a
+        Jazzy recorder keeps the profiles it found when it subscribed (readers such as rosbags match a
+        file's channels to metadata.yaml by them). Returns whether they were taken."""
+        tp = self.topics[topic]
+        if tp.fixed:
+            return False
+        tp.offered_qos = tuple(profiles)
+        return True
+
+    def qos_fixed(self, topic: str) -> bool:
+        """True once `topic`'s offered QoS can no longer change (it has a channel)."""
+        return self.topics[topic].fixed
+
+    def write(self, topic: str, t_ns: int, data: bytes | memoryview, publish_ns: int | None = None) -> int:
+        """Write one serialized (CDR) message at log time t_ns (ns) with publish time publish_ns (ns; None:
+        t_ns). Returns the log time written (t_ns, or the last one written if t_ns is earlier)."""
         if not self._is_open:
             raise BagError("SegmentedBagWriter is not open")
-        if topic not in self.topics:
+        tp = self.topics.get(topic)
+        if tp is None:
             raise BagError(f"{topic}: add_topic() first")
-        t_ns = int(t_ns)
-        seg_start = self._seg_start
-        if self._writer is not None and seg_start is not None and t_ns - seg_start >= self.segment_ns:
-            self.roll()
-        if self._writer is None:
-            self._start_segment()
-        if self._seg_start is None:
-            self._seg_start = t_ns
-        self._writer.write(self._conns[topic], t_ns, bytes(data))  # type: ignore[union-attr]
-        self._seg_count += 1
+        t = int(t_ns)
+        if t < self._last_ns:
+            self.clamped += 1
+            t = self._last_ns
+        seg = self._seg
+        if seg is not None and seg.first_ns is not None and t - seg.first_ns >= self.segment_ns:
+            self._close_segment()
+            seg = None
+        if seg is None:
+            seg = self._start_segment()
+        if seg.first_ns is None:
+            seg.first_ns = t
+        cid = seg.channels.get(topic)
+        if cid is None:
+            cid = self._add_channel(seg, tp)
+        pub = t if publish_ns is None or publish_ns < 0 else int(publish_ns)
+        seg.mcap.write(cid, t, pub, data)
+        self._last_ns = t
+        return t
 
     def set_custom_data(self, key: str, value: str) -> None:
         """A string stored in metadata.yaml's custom_data (of the whole bag, from the next segment close)."""
@@ -215,21 +317,21 @@ class SegmentedBagWriter:
 
     def roll(self) -> None:
         """Close the open segment now (if it holds messages); the next write starts a new one."""
-        if self._writer is None or self._seg_count == 0:
-            return
-        self._close_segment()
+        if self._seg is not None and self._seg.mcap.message_count:
+            self._close_segment()
 
     def close(self) -> None:
         """Close the open segment and write the final metadata.yaml."""
         if not self._is_open:
             return
-        if self._writer is not None and (self._seg_count or not self._closed):
+        seg = self._seg
+        if seg is not None and (seg.mcap.message_count or not self._files):
             self._close_segment()
-        elif self._writer is not None:
-            self._writer.abort()
-            shutil.rmtree(self._open_dir(self._seg_index), ignore_errors=True)
-            self._writer = None
-        if not self._closed:  # nothing ever written: an empty but valid bag
+        elif seg is not None:
+            seg.mcap.abort()
+            seg.mcap.path.unlink(missing_ok=True)
+            self._seg = None
+        if not self._files:  # nothing ever written: an empty but valid bag
             self._start_segment()
             self._close_segment()
         shutil.rmtree(self.path / OPEN_DIR, ignore_errors=True)
@@ -243,75 +345,74 @@ class SegmentedBagWriter:
 
     @property
     def closed_segments(self) -> int:
-        return len(self._closed)
+        return len(self._files)
 
     # -- internals --------------------------------------------------------------------------------------
     def _file_name(self, i: int) -> str:
-        return f"{self.path.name}_{i}"
+        return f"{self.path.name}_{i}.mcap"
 
-    def _open_dir(self, i: int) -> Path:
-        return self.path / OPEN_DIR / self._file_name(i)
+    def _start_segment(self) -> _Segment:
+        mcap = McapWriter(self.path / OPEN_DIR / self._file_name(self._seg_index), profile="ros2",
+                          library=LIBRARY)
+        self._seg = _Segment(self._seg_index, mcap)
+        return self._seg
 
-    def _add_conn(self, topic: str, msgtype: str) -> None:
-        assert self._writer is not None
-        self._conns[topic] = self._writer.add_connection(topic, msgtype, typestore=self.typestore)
-
-    def _start_segment(self) -> None:
-        w = Writer(self._open_dir(self._seg_index), version=ROSBAG2_VERSION,
-                   storage_plugin=StoragePlugin.MCAP)
-        w.open()
-        self._writer = w
-        self._conns = {}
-        for tp in self.topics.values():
-            self._add_conn(tp.name, tp.msgtype)
-        self._seg_start = None
-        self._seg_count = 0
+    def _add_channel(self, seg: _Segment, tp: _Topic) -> int:
+        sid = seg.schemas.get(tp.msgtype)
+        if sid is None:
+            sid = seg.schemas[tp.msgtype] = seg.mcap.add_schema(tp.msgtype, "ros2msg", tp.msgdef)
+        tp.fixed = True
+        cid = seg.channels[tp.name] = seg.mcap.add_channel(
+            tp.name, "cdr", sid, {"offered_qos_profiles": qos_yaml_text(tp.offered_qos),
+                                  "topic_type_hash": tp.type_hash})
+        return cid
 
     def _close_segment(self) -> None:
-        assert self._writer is not None
-        for k, v in self.custom_data.items():
-            self._writer.set_custom_data(k, v)
-        self._writer.close()
-        self._writer = None
-        src = self._open_dir(self._seg_index)
-        meta = yaml.safe_load((src / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-        name = f"{self._file_name(self._seg_index)}.mcap"
-        os.replace(src / name, self.path / name)
-        shutil.rmtree(src, ignore_errors=True)
-        self._closed.append(meta)
+        seg = self._seg
+        assert seg is not None
+        if self.on_segment_close is not None:
+            self.on_segment_close()
+        m = seg.mcap
+        for topic, cid in seg.channels.items():
+            self.topics[topic].count += m.channel_message_counts[cid]
+        name = self._file_name(seg.index)
+        self._files.append({"path": name, "starting_time": {"nanoseconds_since_epoch": m.message_start_time},
+                            "duration": {"nanoseconds": m.message_end_time - m.message_start_time},
+                            "message_count": m.message_count})
+        info = self._metadata()
+        m.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(info, sort_keys=False)})
+        m.finish()
+        os.replace(m.path, self.path / name)
+        self._seg = None
         self._seg_index += 1
-        self._write_metadata()
-
-    def _write_metadata(self) -> None:
-        segs = self._closed
-        topics: dict[str, dict[str, Any]] = {}
-        for seg in segs:
-            for tw in seg["topics_with_message_count"]:
-                name = tw["topic_metadata"]["name"]
-                if name not in topics:
-                    topics[name] = {"topic_metadata": tw["topic_metadata"], "message_count": 0}
-                topics[name]["message_count"] += tw["message_count"]
-        with_msgs = [s for s in segs if s["message_count"]]
-        start = min((s["starting_time"]["nanoseconds_since_epoch"] for s in with_msgs), default=0)
-        end = max((s["starting_time"]["nanoseconds_since_epoch"] + s["duration"]["nanoseconds"]
-                   for s in with_msgs), default=0)
-        info = {
-            "version": ROSBAG2_VERSION,
-            "storage_identifier": "mcap",
-            "relative_file_paths": [s["relative_file_paths"][0] for s in segs],
-            "duration": {"nanoseconds": max(0, end - start)},
-            "starting_time": {"nanoseconds_since_epoch": start},
-            "message_count": sum(s["message_count"] for s in segs),
-            "topics_with_message_count": list(topics.values()),
-            "compression_format": "",
-            "compression_mode": "",
-            "files": [f for s in segs for f in s["files"]],
-            "custom_data": dict(self.custom_data) or None,
-            "ros_distro": "rosbags",
-        }
         tmp = self.path / "metadata.yaml.tmp"
         tmp.write_text(yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False))
         os.replace(tmp, self.path / "metadata.yaml")
+
+    def _metadata(self) -> dict[str, Any]:
+        """rosbag2 BagMetadata of the closed segments (convert<BagMetadata>::encode's keys and order)."""
+        with_msgs = [f for f in self._files if f["message_count"]]
+        start = min((f["starting_time"]["nanoseconds_since_epoch"] for f in with_msgs), default=0)
+        end = max((f["starting_time"]["nanoseconds_since_epoch"] + f["duration"]["nanoseconds"]
+                   for f in with_msgs), default=0)
+        topics = [{"topic_metadata": {"name": tp.name, "type": tp.msgtype, "serialization_format": "cdr",
+                                      "offered_qos_profiles": [q.as_yaml() for q in tp.offered_qos],
+                                      "type_description_hash": tp.type_hash},
+                   "message_count": tp.count} for tp in self.topics.values()]
+        return {
+            "version": ROSBAG2_VERSION,
+            "storage_identifier": "mcap",
+            "duration": {"nanoseconds": end - start},
+            "starting_time": {"nanoseconds_since_epoch": start},
+            "message_count": sum(f["message_count"] for f in self._files),
+            "topics_with_message_count": topics,
+            "compression_format": "",
+            "compression_mode": "",
+            "relative_file_paths": [f["path"] for f in self._files],
+            "files": list(self._files),
+            "custom_data": dict(self.custom_data) or None,
+            "ros_distro": ROS_DISTRO,
+        }
 
 
 # -- reading ----------------------------------------------------------------------------------------------
@@ -422,60 +523,94 @@ def cdr_stamp_ns(data: bytes | memoryview) -> int | None:
     return sec * 1_000_000_000 + nsec
 
 
-MAX_STAMP_LEAD_NS = 60 * 1_000_000_000  # ns: a header stamp further ahead of /clock is logged at /clock
+MAX_STAMP_LEAD_NS = 60 * 1_000_000_000  # ns: a /clock or header stamp further ahead of /clock is odd
+PRECLOCK_MAX = 10_000  # messages held until the first /clock (then written at 0, as rosbag2 does)
 
 
 class StampedRecorder:
-    """Timestamps incoming serialized messages in simulated time and writes them to a
-    :class:`SegmentedBagWriter`.
+    """Writes incoming serialized messages to a :class:`SegmentedBagWriter` with the log time a Jazzy
+    ``ros2 bag record --use-sim-time`` gives them: the sim time at which the recorder received the message,
+    i.e. the newest /clock received before it (ns). Header stamps stay inside the messages, untouched.
 
-    Timestamp of a message: its header stamp (or a Clock's time) when its type starts with one, otherwise
-    the latest /clock received (0 before the first). Messages are written as they come, every one of them:
-    a header stamp that cannot be a log time (bytes too short to hold one, a negative sec, nanosec >= 1e9,
-    or more than `max_lead_ns` ahead of the latest /clock) is logged at the latest /clock instead and
-    counted in `odd_stamps` (per topic); a message too short to hold its stamp also in `unparsable`.
+    - /clock: each valid one (a Time: sec >= 0, nanosec < 1e9) that is newer than the newest, and at most
+      `max_lead_ns` ahead of it, becomes the newest (a /clock message is logged at its own time). An older
+      one leaves the time as it is (log times never decrease); an unparsable or far-ahead one is odd
+      (counted in ``odd_stamps['/clock']`` when recorded) and ignored.
+    - messages received before the first /clock are held (up to `preclock_max`) and written at the first
+      /clock's time when it comes (at :meth:`flush` time without one: 0). Past `preclock_max` held messages
+      (no /clock on the graph) they and every later one until a /clock are written at 0, what rosbag2 writes
+      before its first /clock. A sim that starts at 0 gets the same bag both ways.
+    - every message is written: nothing about its content can stop the recording. A header stamp that
+      could not be a sim time of this run (bytes too short to hold one, a negative sec, nanosec >= 1e9, or
+      more than `max_lead_ns` ahead of the newest /clock) is counted per topic in ``odd_stamps`` (a message
+      too short to hold its stamp also in ``unparsable``); it does not affect the log time.
     """
 
     def __init__(self, writer: SegmentedBagWriter, clock_topic: str = "/clock",
-                 max_lead_ns: int = MAX_STAMP_LEAD_NS) -> None:
+                 max_lead_ns: int = MAX_STAMP_LEAD_NS, preclock_max: int = PRECLOCK_MAX) -> None:
         self.writer = writer
         self.clock_topic = clock_topic
         self.max_lead_ns = int(max_lead_ns)
-        self.latest_clock_ns = 0
+        self.preclock_max = int(preclock_max)
+        self.clock_ns: int | None = None  # the newest /clock (ns), None before the first
+        self._held: list[tuple[str, bytes | memoryview, int | None]] = []  # (topic, data, publish ns)
+        self._unclocked = False  # preclock_max passed: write at 0 until a /clock comes
+        self.preclock = 0  # messages received before the first /clock
         self._stamped: dict[str, bool] = {}
         self.counts: dict[str, int] = {}
         self.odd_stamps: dict[str, int] = {}
         self.unparsable: dict[str, int] = {}
 
-    def add_topic(self, topic: str, msgtype: str) -> None:
-        self.writer.add_topic(topic, msgtype)
+    @property
+    def latest_clock_ns(self) -> int:
+        """The newest /clock (ns; 0 before the first)."""
+        return self.clock_ns or 0
+
+    def add_topic(self, topic: str, msgtype: str, offered_qos: Sequence[Qos] = ()) -> None:
+        self.writer.add_topic(topic, msgtype, offered_qos)
         self._stamped[topic] = starts_with_stamp(self.writer.typestore, msgtype)
         self.counts.setdefault(topic, 0)
 
-    def _log_time(self, data: bytes | memoryview) -> int | None:
-        """The header stamp of `data` (ns) if it can be its log time, else None."""
-        t_ns = cdr_stamp_ns(data)
-        return t_ns if t_ns is not None and t_ns <= self.latest_clock_ns + self.max_lead_ns else None
+    def _plausible(self, t_ns: int | None) -> bool:
+        return t_ns is not None and t_ns <= self.latest_clock_ns + self.max_lead_ns
 
     def on_clock(self, data: bytes | memoryview) -> None:
-        """A /clock message (recorded or not): advances the fallback time (an odd one does not)."""
-        t_ns = self._log_time(data)
-        if t_ns is not None:
-            self.latest_clock_ns = max(self.latest_clock_ns, t_ns)
+        """A /clock message (recorded or not): advances the log time (module docstring)."""
+        t_ns = cdr_stamp_ns(data)
+        if t_ns is None:
+            return
+        if self.clock_ns is None:
+            self.clock_ns = t_ns
+            self._release(t_ns)
+        elif self.clock_ns < t_ns <= self.clock_ns + self.max_lead_ns:
+            self.clock_ns = t_ns
 
-    def on_message(self, topic: str, data: bytes | memoryview) -> int:
-        """Write one message; returns the timestamp used (ns)."""
+    def on_message(self, topic: str, data: bytes | memoryview, publish_ns: int | None = None) -> int | None:
+        """Write (or hold, before the first /clock) one message; returns its log time (ns; None: held).
+        publish_ns: the publisher's source timestamp (ns), the MCAP publish time."""
         if topic == self.clock_topic:
             self.on_clock(data)
-        t_ns = self.latest_clock_ns
-        if self._stamped[topic]:
-            stamp = self._log_time(data)
-            if stamp is not None:
-                t_ns = stamp
-            else:
-                self.odd_stamps[topic] = self.odd_stamps.get(topic, 0) + 1
-                if isinstance(cdr_stamp(data, "header"), Refusal):
-                    self.unparsable[topic] = self.unparsable.get(topic, 0) + 1
-        self.writer.write(topic, t_ns, data)
+        if self._stamped[topic] and not self._plausible(cdr_stamp_ns(data)):
+            self.odd_stamps[topic] = self.odd_stamps.get(topic, 0) + 1
+            if isinstance(cdr_stamp(data, "header"), Refusal):
+                self.unparsable[topic] = self.unparsable.get(topic, 0) + 1
         self.counts[topic] += 1
-        return t_ns
+        if self.clock_ns is None:
+            self.preclock += 1
+            if not self._unclocked:
+                if len(self._held) < self.preclock_max:
+                    self._held.append((topic, data, publish_ns))
+                    return None
+                self._unclocked = True
+                self._release(0)
+            return self.writer.write(topic, 0, data, publish_ns)
+        return self.writer.write(topic, self.clock_ns, data, publish_ns)
+
+    def flush(self) -> None:
+        """Write the held messages (at 0: no /clock came); before closing the writer."""
+        self._release(0)
+
+    def _release(self, t_ns: int) -> None:
+        held, self._held = self._held, []
+        for topic, data, pub in held:
+            self.writer.write(topic, t_ns, data, pub)
