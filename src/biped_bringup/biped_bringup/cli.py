@@ -182,8 +182,9 @@ def _parser() -> argparse.ArgumentParser:
     pp.add_argument("--markdown", action="store_true", help="print docs/PARAMETERS.md (all nodes, defaults)")
     pp.add_argument("--check", action="store_true",
                     help="check the params files (unknown keys, restated defaults, ...): exit 1 on a problem")
-    v = sub.add_parser("validate", help="check scenario files")
-    v.add_argument("scenarios", nargs="+")
+    v = sub.add_parser("validate", help="check scenario files (every bad field of every file: exit 2)")
+    v.add_argument("scenarios", nargs="*")
+    v.add_argument("--schema", action="store_true", help="print the scenario files' JSON Schema")
     sub.add_parser("bench", help="benchmarks: mpc (biped_mpc.bench), graph (biped_bringup.bench_graph)",
                    add_help=False)
     sub.add_parser("launch", help="start nodes with the launcher", add_help=False)
@@ -218,6 +219,29 @@ def _params(nodes: list[str], markdown: bool, check: bool) -> int:
     return 0
 
 
+def _validate(files: list[str], schema: bool) -> int:
+    """`biped validate`: check every file, print each bad field; 2 when one is bad. --schema: JSON Schema."""
+    if schema:
+        import json
+
+        from biped_bringup.scenario import scenario_json_schema
+
+        print(json.dumps(scenario_json_schema(), indent=2))
+        return 0
+    if not files:
+        raise ValueError("give scenario files to check (or --schema)")
+    bad = 0
+    for f in files:
+        try:
+            s = load_scenario(f)
+        except ScenarioError as e:
+            print(e, file=sys.stderr)
+            bad += 1
+            continue
+        print(f"{f}: ok ({s.name}: {s.gait}, model {s.model}, {s.duration} s)")
+    return 2 if bad else 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:2] == ["bench", "graph"]:
@@ -240,10 +264,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if a.cmd == "params":
             return _params(a.nodes, a.markdown, a.check)
         if a.cmd == "validate":
-            for f in a.scenarios:
-                s = load_scenario(f)
-                print(f"{f}: ok ({s.name}: {s.gait}, model {s.model}, {s.duration} s)")
-            return 0
+            return _validate(a.scenarios, a.schema)
         if a.cmd == "report":
             from biped_bringup.report import report, summary_table
 

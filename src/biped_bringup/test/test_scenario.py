@@ -3,13 +3,17 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 import itertools
 import math
+import re
 from pathlib import Path
 
 import pytest
 import yaml
-from biped_bringup.scenario import ScenarioError, load_scenario, scenario_from_dict
+from biped_bringup.scenario import ScenarioError, load_scenario, scenario_from_dict, scenario_json_schema
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 ISSUE_EXAMPLE = """
 name: stairs_1p6              # free text
@@ -133,7 +137,31 @@ BAD = [
     (["terrain", "stairs", "steps", 1, "depth"], 0.1, r"^terrain\.stairs\.steps\[1\]\.depth: unknown key"),
     (["terrain", "stairs", "steps"], [], r"^terrain\.stairs\.steps:"),
     (["terrain", "hills"], {}, r"^terrain\.hills: unknown key; allowed keys: stairs\|random_stairs"),
-    (["name"], "", r"^name:"),
+    (["name"], "", r"^name: '' must be a non-empty string"),
+    (["name"], 5, r"^name: 5 is not a string"),
+    (["description"], ["x"], r"^description: \['x'\] is not a string"),
+    (["model"], 3.0, r"^model: 3\.0 is not one of 1\|2\|3"),
+    (["model"], "3", r"^model: '3' is not one of 1\|2\|3"),
+    (["gait"], True, r"^gait: True is not one of"),
+    (["duration"], float("nan"), r"^duration: nan is not finite"),
+    (["duration"], 4000.0, r"^duration: 4000\.0 must be <= 3600"),
+    (["duration"], True, r"^duration: True is not a number"),
+    (["seed"], "1", r"^seed: '1' is not an integer"),
+    (["commands", 0], [0.0], r"^commands\[0\]: expected a mapping, got list"),
+    (["commands", 1, "vx"], 11.0, r"^commands\[1\]\.vx: 11\.0 must be <= 10"),
+    (["posture", 0, "pitch_deg"], 21.0, r"^posture\[0\]\.pitch_deg: 21\.0 must be <= 20\.0535"),
+    (["pushes", 0, "force"], "up", r"^pushes\[0\]\.force: 'up' must be a list of 3 numbers"),
+    (["pushes", 0, "force", 2], 2000.0, r"^pushes\[0\]\.force\[2\]: 2000\.0 must be <= 1000"),
+    (["pushes", 0, "force", 0], None, r"^pushes\[0\]\.force\[0\]: None is not a number"),
+    (["terrain"], [1.0], r"^terrain: expected a mapping, got list"),
+    (["terrain", "type"], "hill", r"^terrain\.type: 'hill' is not one of flat\|stairs"),
+    (["terrain", "type"], "flat", r"^terrain: type flat with stairs given"),
+    (["terrain", "random_stairs"], {"seed": 1}, r"^terrain: give either stairs or random_stairs, not both"),
+    (["terrain", "stairs", "start_x"], 101.0, r"^terrain\.stairs\.start_x: 101\.0 must be <= 100"),
+    (["terrain", "stairs", "width"], 0, r"^terrain\.stairs\.width: 0 must be > 0"),
+    (["terrain", "stairs", "steps", 0, "height"], 0.3,
+     r"^terrain\.stairs\.steps\[0\]\.height: 0\.3 must be <= 0\.2"),
+    (["terrain", "stairs", "steps", 0], "step", r"^terrain\.stairs\.steps\[0\]: expected a mapping, got str"),
 ]
 
 
@@ -177,3 +205,132 @@ def test_shipped_scenarios_load() -> None:
     for f in files:
         s = load_scenario(f)
         assert s.name == f.stem, f
+
+
+RANDOM_BAD = [
+    ({"seed": 1.5}, r"^terrain\.random_stairs\.seed: 1\.5 is not an integer"),
+    ({"seed": -1}, r"^terrain\.random_stairs\.seed: -1 must be >= 0"),
+    ({"start_x": 1.0}, r"^terrain\.random_stairs\.seed: is required"),
+    (None, r"^terrain\.random_stairs\.seed: is required"),
+    ({"seed": 1, "heights": [0.1]}, r"^terrain\.random_stairs\.heights: unknown key; allowed keys: seed\|"),
+    ({"seed": 1, "total_length": 0.1}, r"^terrain: random_stairs: need"),  # biped_sim.terrain's own bound
+    ({"seed": 1, "width": -2.0}, r"^terrain\.random_stairs\.width: -2\.0 must be > 0"),
+]
+
+
+@pytest.mark.parametrize(("random_stairs", "pattern"), RANDOM_BAD, ids=[repr(b[0]) for b in RANDOM_BAD])
+def test_bad_random_stairs_refused_by_name(random_stairs, pattern) -> None:
+    d = base()
+    d["terrain"] = {"random_stairs": random_stairs}
+    with pytest.raises(ScenarioError, match=pattern):
+        scenario_from_dict(d)
+
+
+@pytest.mark.parametrize("top", [None, [], "walk", 3])
+def test_not_a_mapping_refused(top) -> None:
+    with pytest.raises(ScenarioError, match=r"^scenario: expected a mapping, got "):
+        scenario_from_dict(top)
+
+
+def test_every_bad_field_reported_one_line_each(tmp_path: Path) -> None:
+    d = base()
+    d.update(duration=-1.0, gait="walkk", seed=1.5)
+    d["commands"][1]["vx"] = "fast"
+    p = tmp_path / "many.yaml"
+    p.write_text(yaml.safe_dump(d))
+    with pytest.raises(ScenarioError) as e:
+        load_scenario(p)
+    lines = str(e.value).splitlines()
+    assert [line.split(": ")[1] for line in lines] == ["duration", "gait", "commands[1].vx", "seed"], lines
+    assert all(line.startswith(f"{p}: ") for line in lines)
+
+
+def test_null_lists_are_empty() -> None:
+    d = base()
+    d.update(commands=None, posture=None, pushes=None, terrain=None)
+    s = scenario_from_dict(d)
+    assert (s.commands, s.posture, s.pushes, s.terrain) == ((), (), (), {})
+
+
+def test_ints_are_floats_and_stairs_get_the_simulator_defaults() -> None:
+    d = base()
+    d["duration"] = 6
+    d["terrain"] = {"stairs": {"steps": [{"length": 1, "height": 0}]}}
+    s = scenario_from_dict(d)
+    assert isinstance(s.duration, float) and s.duration == 6.0
+    assert s.terrain == {"type": "stairs", "stairs": {"start_x": 0.5, "width": 2.0,
+                                                      "steps": [{"length": 1.0, "height": 0.0}]}}
+
+
+def test_replace_validates_again() -> None:
+    s = scenario_from_dict(base())
+    r = dataclasses.replace(s, duration=3.0)
+    assert r.duration == 3.0 and r.terrain == s.terrain and r.commands == s.commands
+    with pytest.raises(ValueError, match="duration"):
+        dataclasses.replace(s, duration=-3.0)
+
+
+# -- property tests: junk anywhere is refused by name; what is accepted the JSON Schema accepts too ------
+JUNK = st.one_of(st.none(), st.booleans(), st.integers(-10**6, 10**6), st.floats(allow_nan=True),
+                 st.text(max_size=4), st.lists(st.integers(), max_size=3),
+                 st.dictionaries(st.text(max_size=3), st.integers(), max_size=2))
+INDEX = r"(\[(\d+|'[^']*')\])*"
+FIELD = re.compile(rf"^(scenario|[a-z_]+{INDEX}(\.[a-z_]+{INDEX})*|{INDEX}): \S")
+
+
+def _paths(d, prefix=()) -> list[tuple]:
+    """Every key/index path inside the nested mapping/list `d`."""
+    items = d.items() if isinstance(d, dict) else enumerate(d) if isinstance(d, list) else []
+    out = []
+    for k, v in items:
+        out.append((*prefix, k))
+        out += _paths(v, (*prefix, k))
+    return out
+
+
+PATHS = _paths(yaml.safe_load(ISSUE_EXAMPLE))
+SCHEMA = scenario_json_schema()
+
+
+def _schema_check(d: object) -> None:
+    """jsonschema's check of `d` against the scenario JSON Schema (raises ValidationError)."""
+    jsonschema = pytest.importorskip("jsonschema")
+    jsonschema.Draft202012Validator(SCHEMA).validate(d)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.sampled_from(PATHS), JUNK)
+def test_junk_is_refused_by_field_or_accepted_by_the_json_schema(path, junk) -> None:
+    d = _set(base(), list(path), junk)
+    try:
+        s = scenario_from_dict(d)
+    except ScenarioError as e:
+        lines = str(e).splitlines()
+        assert lines and all(FIELD.match(line) for line in lines), lines
+        return
+    _schema_check(d)  # the schema is never stricter than the validator
+    assert scenario_from_dict(s.to_dict()) == s
+
+
+POINT = st.fixed_dictionaries({"t": st.floats(0.0, 100.0)}, optional={
+    "vx": st.floats(-10.0, 10.0), "vy": st.integers(-10, 10), "wz": st.floats(-10.0, 10.0)})
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(POINT, max_size=6), st.floats(1e-3, 3600.0), st.sampled_from(["stand", "walk", "hop", "run"]))
+def test_valid_profiles_load_and_match_the_json_schema(points, duration, gait) -> None:
+    d = {"duration": duration, "gait": gait, "model": 2, "commands": sorted(points, key=lambda p: p["t"])}
+    _schema_check(d)
+    s = scenario_from_dict(d)
+    assert [c.t for c in s.commands] == sorted(float(p["t"]) for p in points)
+    assert scenario_from_dict(s.to_dict()) == s
+
+
+def test_json_schema_accepts_every_shipped_scenario() -> None:
+    jsonschema = pytest.importorskip("jsonschema")
+    schema = scenario_json_schema()
+    jsonschema.Draft202012Validator.check_schema(schema)
+    for f in sorted(SCENARIO_DIR.glob("*.yaml")):
+        jsonschema.validate(yaml.safe_load(f.read_text()), schema)
+    assert set(schema["properties"]) >= {"duration", "gait", "model", "terrain", "commands", "pushes"}
+    assert schema["properties"]["gait"]["enum"] == ["stand", "walk", "hop", "run"]
