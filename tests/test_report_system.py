@@ -4,7 +4,8 @@ conftest.py), then `biped report` on its bag.
 - the run exits 0 and writes metrics.json, bag/, plots/*.png;
 - the bag reads back with rosbags with every required topic at its expected rate in simulated time;
 - `biped report BAG` alone reproduces the runner's metrics.json;
-- with --video, video.mp4 is an H.264 MP4 whose frames (30 fps of sim time) span the run and show the robot.
+- with --video (--video-size 320x240), video.mp4 is an H.264 MP4 of that size whose frames (30 fps of sim
+  time) span the run and show the robot.
 
 Skipped ONLY when the controller/simulator executables are not installed (make setup not run).
 Takes ~30 s of wall time on a loaded 2-core machine (1 s of sim time at a real-time factor of ~0.07).
@@ -36,7 +37,7 @@ def run_dir(tmp_path_factory: pytest.TempPathFactory, graph_run) -> Path:
     out = tmp_path_factory.mktemp("run")
     scen = out / "stand_short.yaml"
     scen.write_text("name: stand_short\nduration: 1.0\ngait: stand\nmodel: 3\ncommands:\n  - {t: 0.0}\n")
-    r = graph_run(scen, out / "r", video=True, plots=True, timeout_s=600.0)
+    r = graph_run(scen, out / "r", video=True, plots=True, timeout_s=600.0, video_size=(320, 240))
     assert r.code == 0, r.output[-3000:]
     assert "real-time factor" in r.output  # progress was shown
     return r.out
@@ -108,6 +109,7 @@ def test_video_is_an_mp4_of_the_run(run_dir: Path) -> None:
     gen = imageio_ffmpeg.read_frames(str(path))
     meta = next(gen)
     w, h = meta["size"]
+    assert (w, h) == (320, 240)  # --video-size reached sim_node (the default is 640x480)
     frames = [np.frombuffer(f, np.uint8).reshape(h, w, 3) for f in gen]
     assert meta["codec"] == "h264" and meta["fps"] == pytest.approx(30.0)
     assert 28 <= len(frames) <= 32  # 1 s of sim time at 30 fps (t = 0 included)

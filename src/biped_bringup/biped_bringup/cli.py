@@ -156,6 +156,16 @@ class RosRunClient:
             self._thread = None
 
 
+def _video_size(text: str) -> tuple[int, int]:
+    """argparse type of --video-size: 'WxH' -> (W, H) px (biped_sim.render.parse_size's checks)."""
+    from biped_sim.render import parse_size
+
+    try:
+        return parse_size(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="biped", description="biped MPC: run scenarios, report bags, benchmarks")
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -163,7 +173,9 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("scenario")
     r.add_argument("--out", required=True, help="output directory (bag/, metrics.json, plots/)")
     r.add_argument("--sync", choices=("lockstep", "realtime"), default="lockstep")
-    r.add_argument("--video", action="store_true", help="also DIR/video.mp4 (headless render)")
+    r.add_argument("--video", action="store_true", help="also DIR/video.mp4 (headless render, 640x480)")
+    r.add_argument("--video-size", type=_video_size, metavar="WxH",
+                   help="size of video.mp4 in pixels, e.g. 1280x720 (implies --video)")
     r.add_argument("--no-plots", action="store_true")
     rp = sub.add_parser("report", help="metrics.json and plots from a bag alone")
     rp.add_argument("bag")
@@ -289,7 +301,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 0
         from biped_bringup.runner import run
 
-        return run(a.scenario, a.out, RosRunClient(), sync=a.sync, video=a.video, plots=not a.no_plots)
+        return run(a.scenario, a.out, RosRunClient(), sync=a.sync, video=a.video or a.video_size is not None,
+                   plots=not a.no_plots, video_size=a.video_size)
     except (ScenarioError, FileExistsError, ValueError) as e:
         print(f"biped {a.cmd}: {type(e).__name__}: {e}", file=sys.stderr)
         return 2

@@ -350,10 +350,11 @@ def _override(spec: NodeSpec, overrides: Mapping[str, Mapping[str, Any]]) -> Nod
 
 def run(scenario_path: str | Path, out_dir: str | Path, client: RunClient, sync: str = "lockstep",
         video: bool = False, echo: Callable[[str], None] = print, plots: bool = True,
-        timeout_s: float | None = None) -> int:
+        timeout_s: float | None = None, video_size: tuple[int, int] | None = None) -> int:
     """Run one scenario (module docstring) and report it. Returns 0 when the run completed (a fall is a
     result), 1 when a node failed (or ``timeout_s`` s wall passed), 128+signal when interrupted
-    (SIGINT/SIGTERM in any phase: every node started so far is stopped before returning)."""
+    (SIGINT/SIGTERM in any phase: every node started so far is stopped before returning).
+    video_size: (width, height) px of video.mp4 (None: sim_node's render_width/height, 640x480)."""
     if sync not in ("lockstep", "realtime"):
         raise ValueError(f"sync: {sync!r} is not one of lockstep|realtime")
     scenario = load_scenario(scenario_path)
@@ -362,7 +363,9 @@ def run(scenario_path: str | Path, out_dir: str | Path, client: RunClient, sync:
         raise FileExistsError(f"{out / 'bag'} exists: choose a new --out directory")
     out.mkdir(parents=True, exist_ok=True)
     (out / "scenario.yaml").write_text(yaml.safe_dump(scenario.to_dict(), sort_keys=False))
-    with scenario_session(scenario, out, client, sync, video, echo) as session:
+    size = ({"sim_node": {"render_width": video_size[0], "render_height": video_size[1]}}
+            if video and video_size else None)
+    with scenario_session(scenario, out, client, sync, video, echo, overrides=size) as session:
         code = session.run(scenario, timeout_s)
     if code != 0:
         return code

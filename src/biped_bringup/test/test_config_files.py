@@ -127,3 +127,9 @@ def test_no_node_declares_a_parameter_by_hand() -> None:
                   if c.func.attr in ("declare_parameter", "declare_parameters") and path != allowed]
     assert len(nodes) >= 6, nodes  # the scan found the node shells
     assert found == []
+
+
+def test_video_is_640x480_unless_set() -> None:
+    """`biped run --video` renders at sim_node's render_width x render_height: 640x480 (params files)."""
+    cfg = node_config("sim_node")
+    assert (cfg.render_width, cfg.render_height) == (640, 480)

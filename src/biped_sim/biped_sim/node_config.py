@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from biped_core.config import param, sync_param
 from biped_core.ticks import PHYSICS_DT
 
+from biped_sim.render import DEFAULT_SIZE, check_size
 from biped_sim.simulator import (
     DEFAULT_FALL_HEIGHT,
     DEFAULT_FALL_TILT_DEG,
@@ -44,8 +45,11 @@ class SimNodeConfig:
                                  "robot has fallen")
     hold_last_valid: bool = param(True, "", "a refused command applies the last valid one (false: zero "
                                   "torque)")
-    render_video: str = param("", "", "MP4 path of a headless rendering ('' = off; ~30-40 ms wall per frame)")
+    render_video: str = param("", "", "MP4 path of a headless rendering ('' = off; wall per frame in "
+                              "software EGL: ~35 ms at 320x240, ~120 ms at 640x480)")
     render_fps: float = param(30.0, "1/s", "frames per second of sim time in the video")
+    render_width: int = param(DEFAULT_SIZE[0], "px", "video width (even, 16-1920)")
+    render_height: int = param(DEFAULT_SIZE[1], "px", "video height (even, 16-1080)")
     duration: float = param(0.0, "s", "sim time, then a 'done' event on /sim/events and exit 0 (0 = forever)")
     diagnostics_period: float = param(0.1, "s", "sim time between /diagnostics messages")
     min_state_subscribers: int = param(1, "", "hold at tick 0 until this many subscribers match "
@@ -61,6 +65,7 @@ class SimNodeConfig:
                              "allowed [1e-3, 10] s")
         if not (math.isfinite(self.render_fps) and 0.0 < self.render_fps <= 1000.0):
             raise ValueError(f"parameter 'render_fps' = {self.render_fps}: allowed (0, 1000]")
+        check_size(self.render_width, self.render_height)  # "render size WxH: ..."
         self.sim_config()  # the simulator's own checks (IMU noise, fall thresholds, seed)
 
     def sim_config(self, terrain: TerrainConfig = FLAT, pushes: tuple[Push, ...] = ()) -> SimConfig:

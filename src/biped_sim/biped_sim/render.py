@@ -28,9 +28,31 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 import numpy.typing as npt  # noqa: E402
 
+DEFAULT_SIZE: tuple[int, int] = (640, 480)  # px (width, height) of `biped run --video`
+MAX_SIZE: tuple[int, int] = (1920, 1080)  # px
+MIN_SIDE: int = 16  # px
+
 
 class RenderError(RuntimeError):
     """No offscreen OpenGL context, or no MP4 encoder."""
+
+
+def check_size(width: int, height: int) -> None:
+    """Raise ValueError unless width x height (px) is even (yuv420p) and within 16-1920 x 16-1080."""
+    ok = (isinstance(width, int) and isinstance(height, int) and not width % 2 and not height % 2
+          and MIN_SIDE <= width <= MAX_SIZE[0] and MIN_SIDE <= height <= MAX_SIZE[1])
+    if not ok:
+        raise ValueError(f"render size {width}x{height}: even numbers, {MIN_SIDE}-{MAX_SIZE[0]} x "
+                         f"{MIN_SIDE}-{MAX_SIZE[1]} pixels")
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """'640x480' -> (640, 480) px, checked by :func:`check_size` (ValueError naming the format otherwise)."""
+    w, sep, h = text.strip().lower().partition("x")
+    if not sep or not w.isdigit() or not h.isdigit():
+        raise ValueError(f"video size {text!r}: expected WIDTHxHEIGHT in pixels, e.g. 640x480")
+    check_size(int(w), int(h))
+    return int(w), int(h)
 
 
 def _use_egl_if_asked() -> None:
@@ -52,10 +74,10 @@ def _use_egl_if_asked() -> None:
 class VideoRecorder:
     """Renders frames at ``fps`` of simulated time and streams them into an MP4 file.
 
-    fps: frames per second of sim time (1..120); width, height: pixels (even, for yuv420p);
-    distance (m), azimuth / elevation (deg): the tracking camera around the trunk;
-    shadows, reflections: off by default, they cost most of the frame time in software GL
-    (320x240 measured here: ~100 ms per frame with both, ~37 ms without).
+    fps: frames per second of sim time (1..120); width, height: pixels (even, for yuv420p; default
+    DEFAULT_SIZE); distance (m), azimuth / elevation (deg): the tracking camera around the trunk;
+    shadows, reflections: off by default, they cost most of the frame time in software GL.
+    Frame time (render + encode) with software EGL: see scripts/render_frame_time.py and the README.
     """
 
     def __init__(
@@ -63,8 +85,8 @@ class VideoRecorder:
         model: mujoco.MjModel,
         path: str | os.PathLike[str],
         fps: float = 30.0,
-        width: int = 320,
-        height: int = 240,
+        width: int = DEFAULT_SIZE[0],
+        height: int = DEFAULT_SIZE[1],
         track_body: str = "trunk",
         distance: float = 2.0,
         azimuth: float = 90.0,
@@ -74,8 +96,7 @@ class VideoRecorder:
     ) -> None:
         if not (1.0 <= fps <= 120.0):
             raise ValueError(f"render fps = {fps!r}: allowed range [1, 120]")
-        if width % 2 or height % 2 or not (16 <= width <= 1920) or not (16 <= height <= 1080):
-            raise ValueError(f"render size {width}x{height}: even numbers, 16-1920 x 16-1080 pixels")
+        check_size(width, height)
         try:
             import imageio_ffmpeg
         except ImportError as e:
@@ -128,11 +149,20 @@ class VideoRecorder:
 
     def capture(self, data: mujoco.MjData) -> npt.NDArray[np.uint8]:
         """Render one frame of ``data`` now and write it; returns the (height, width, 3) uint8 image."""
+        img = self.render(data)
+        self.write(img)
+        return img
+
+    def render(self, data: mujoco.MjData) -> npt.NDArray[np.uint8]:
+        """The (height, width, 3) uint8 image of ``data`` seen by the tracking camera (not written)."""
         self.renderer.update_scene(data, camera=self.camera)
         img: npt.NDArray[np.uint8] = self.renderer.render()
+        return img
+
+    def write(self, img: npt.NDArray[np.uint8]) -> None:
+        """Send one (height, width, 3) uint8 frame to the encoder."""
         self._writer.send(np.ascontiguousarray(img))
         self.frames += 1
-        return img
 
     def close(self) -> None:
         """Finish the MP4 file (idempotent)."""

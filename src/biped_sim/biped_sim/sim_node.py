@@ -112,7 +112,8 @@ class SimNode(Node):
         if p.render_video:
             from biped_sim.render import VideoRecorder
 
-            self.recorder = VideoRecorder(self.sim.model, p.render_video, fps=p.render_fps)
+            self.recorder = VideoRecorder(self.sim.model, p.render_video, fps=p.render_fps,
+                                          width=p.render_width, height=p.render_height)
 
         qos = CONTROL_QOS
         self.pub_clock = fast_publisher(self, Clock, "/clock", qos)

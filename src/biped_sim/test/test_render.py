@@ -3,7 +3,7 @@
 import imageio_ffmpeg
 import numpy as np
 import pytest
-from biped_sim.render import VideoRecorder
+from biped_sim.render import DEFAULT_SIZE, VideoRecorder, parse_size
 from biped_sim.simulator import Simulator
 
 
@@ -30,3 +30,26 @@ def test_bad_render_settings_refused():
         VideoRecorder(sim.model, "/tmp/x.mp4", fps=0)
     with pytest.raises(ValueError, match="size"):
         VideoRecorder(sim.model, "/tmp/x.mp4", width=161)
+
+
+def test_default_size_is_640x480(tmp_path):
+    sim = Simulator()
+    with VideoRecorder(sim.model, tmp_path / "d.mp4") as rec:
+        img = rec.capture(sim.data)
+    assert DEFAULT_SIZE == (640, 480) and img.shape == (480, 640, 3) and rec.frames == 1
+    meta = next(imageio_ffmpeg.read_frames(str(tmp_path / "d.mp4")))
+    assert tuple(meta["size"]) == (640, 480)
+
+
+@pytest.mark.parametrize(("text", "size"), [("640x480", (640, 480)), (" 1280X720 ", (1280, 720)),
+                                            ("16x16", (16, 16))])
+def test_parse_size(text, size):
+    assert parse_size(text) == size
+
+
+@pytest.mark.parametrize(("text", "match"), [("640", "WIDTHxHEIGHT"), ("640x", "WIDTHxHEIGHT"),
+                                             ("-640x480", "WIDTHxHEIGHT"), ("641x480", "even"),
+                                             ("1920x1082", "even"), ("8x8", "16-1920")])
+def test_parse_size_refuses(text, match):
+    with pytest.raises(ValueError, match=match):
+        parse_size(text)
