@@ -39,6 +39,7 @@ setup(
             "recorder_node = biped_bringup.recorder_node:main",
             "bench_probe_node = biped_bringup.bench_probe_node:main",
             "relay_node = biped_bringup.relay_node:main",
+            "teleop_node = biped_bringup.teleop_node:main",
             "biped = biped_bringup.cli:main",
         ],
     },

@@ -1,8 +1,9 @@
 """The `biped` command.
 
-  biped run SCENARIO.yaml --out DIR [--sync lockstep|realtime] [--video] [--no-plots]
+  biped run SCENARIO.yaml --out DIR [--sync lockstep|realtime] [--video] [--video-size WxH] [--no-plots]
   biped report BAG --out DIR [--no-plots]
-  biped validate SCENARIO.yaml...
+  biped validate SCENARIO.yaml... | --schema
+  biped teleop          -> biped_bringup.teleop_node:main(argv) (keyboard -> /cmd_vel, /gait_cmd)
   biped bench graph ... -> biped_bringup.bench_graph:main(argv, RosRunClient())
   biped bench mpc ...   -> biped_bringup.qp_recording:bench_mpc_main(argv) (records from the plain
                            loop, then biped_mpc.bench replays)
@@ -200,6 +201,8 @@ def _parser() -> argparse.ArgumentParser:
     sub.add_parser("bench", help="benchmarks: mpc (biped_mpc.bench), graph (biped_bringup.bench_graph)",
                    add_help=False)
     sub.add_parser("launch", help="start nodes with the launcher", add_help=False)
+    sub.add_parser("teleop", help="drive /cmd_vel and /gait_cmd from the keyboard (needs a terminal)",
+                   add_help=False)
     return p
 
 
@@ -256,6 +259,10 @@ def _validate(files: list[str], schema: bool) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["teleop"]:  # keyboard driving (its own argument parser; exit 2 without a terminal)
+        from biped_bringup.teleop_node import main as teleop
+
+        return teleop(argv[1:])
     if argv[:2] == ["bench", "graph"]:
         from biped_bringup.bench_graph import main as bench_graph
 
