@@ -7,7 +7,11 @@
   <maintainer email="maintainers@biped-mpc.dev">biped-mpc maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- third-party Python: rosdep keys of ros/rosdistro rosdep/python.yaml (pinocchio: a Jazzy package) -->
+  <exec_depend>python3-numpy</exec_depend>
+
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -19,7 +19,16 @@
   <exec_depend>biped_ros</exec_depend>
   <exec_depend>biped_sim</exec_depend>
 
+  <!-- third-party Python: rosdep keys of ros/rosdistro rosdep/python.yaml (pinocchio: a Jazzy package) -->
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>pinocchio</exec_depend>
+  <exec_depend>python3-mujoco-pip</exec_depend>
+  <exec_depend>python3-qpsolvers-pip</exec_depend>
+  <!-- no rosdep key exists for: osqp (pip), daqp (pip); requirements.txt installs them -->
+
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

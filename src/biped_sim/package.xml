@@ -17,6 +17,12 @@
   <exec_depend>biped_core</exec_depend>
   <exec_depend>biped_ros</exec_depend>
 
+  <!-- third-party Python: rosdep keys of ros/rosdistro rosdep/python.yaml (pinocchio: a Jazzy package) -->
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-mujoco-pip</exec_depend>
+  <!-- no rosdep key exists for: imageio-ffmpeg (pip; videos only); requirements.txt installs them -->
+
   <test_depend>python3-pytest</test_depend>
 
   <export>
