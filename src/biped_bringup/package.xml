@@ -19,6 +19,10 @@
   <exec_depend>biped_mpc</exec_depend>
   <exec_depend>biped_core</exec_depend>
   <exec_depend>biped_ros</exec_depend>
+  <!-- launch/biped.launch.py (ros2 launch) -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
 
   <!-- third-party Python: rosdep keys of ros/rosdistro rosdep/python.yaml (pinocchio: a Jazzy package) -->
   <exec_depend>python3-numpy</exec_depend>

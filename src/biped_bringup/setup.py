@@ -26,6 +26,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/launch", rel_glob("launch/*.launch.py")),
     ]
     + [(f"share/{package_name}/{d}", rel_glob(f"{d}/*.yaml")) for d in data_dirs],
     install_requires=["setuptools"],

@@ -1,0 +1,36 @@
+"""ros2 launch biped_bringup biped.launch.py scenario:=PATH out:=DIR
+
+The graph `biped run SCENARIO --out DIR --sync realtime` starts (recorder, sim, estimator, MPC, low level,
+with the same params files and overrides: biped_bringup.launch_spec), under ros2 launch. Commands come from
+/cmd_vel (e.g. `biped teleop`); the launch ends when the sim exits at the scenario's duration. Needs a native
+ROS 2 Jazzy with launch_ros (docker/); the PyPI-wheel workspace of `make setup` has no launch_ros.
+"""
+
+from __future__ import annotations
+
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from biped_bringup.launch_spec import launch_nodes
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction, Shutdown
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+
+def _nodes(context, *args, **kwargs):
+    scenario = LaunchConfiguration("scenario").perform(context)
+    out = LaunchConfiguration("out").perform(context)
+    return [Node(package=n.package, executable=n.executable, name=n.name, parameters=list(n.parameters),
+                 output="screen", on_exit=Shutdown() if n.stops_launch else None)
+            for n in launch_nodes(scenario, out)]
+
+
+def generate_launch_description() -> LaunchDescription:
+    share = get_package_share_directory("biped_bringup")
+    return LaunchDescription([
+        DeclareLaunchArgument("scenario", default_value=os.path.join(share, "scenarios", "stand.yaml"),
+                              description="scenario YAML (duration, gait, model, terrain, pushes, seed)"),
+        DeclareLaunchArgument("out", default_value="out/launch", description="output directory (bag/)"),
+        OpaqueFunction(function=_nodes),
+    ])
