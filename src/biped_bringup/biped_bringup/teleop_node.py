@@ -30,16 +30,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     from geometry_msgs.msg import Twist
     from rclpy.duration import Duration
     from rclpy.executors import ExternalShutdownException
+    from rclpy.node import Node
     from rclpy.signals import SignalHandlerOptions
     from std_msgs.msg import String
 
     from biped_bringup.config_files import node_config
-    from biped_bringup.teleop import Teleop, help_text
+    from biped_bringup.teleop import Teleop, TeleopConfig, help_text
 
-    core = Teleop(limits=node_config("mpc_node").command)
+    class TeleopNode(Node):
+        """The publishers, and TeleopConfig's parameters (step sizes, repeat period)."""
+
+        def __init__(self) -> None:
+            super().__init__("teleop_node")
+            self.cfg = declare_config(self, TeleopConfig)
+
+    from biped_ros.params import declare_config
+
     # no rclpy signal handler: Ctrl-C is a KeyboardInterrupt here and the context stays up for the stop
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    node = rclpy.create_node("teleop_node")
+    node = TeleopNode()
+    core = Teleop(limits=node_config("mpc_node").command, config=node.cfg)
     pub_cmd = node.create_publisher(Twist, "/cmd_vel", 10)
     pub_gait = node.create_publisher(String, "/gait_cmd", 10)
 
