@@ -26,6 +26,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/launch", rel_glob("launch/*.launch.py")),
     ]
     + [(f"share/{package_name}/{d}", rel_glob(f"{d}/*.yaml")) for d in data_dirs],
     install_requires=["setuptools"],
@@ -40,6 +41,7 @@ setup(
             "bench_probe_node = biped_bringup.bench_probe_node:main",
             "relay_node = biped_bringup.relay_node:main",
             "foxglove_node = biped_bringup.foxglove_node:main",
+            "teleop_node = biped_bringup.teleop_node:main",
             "biped = biped_bringup.cli:main",
         ],
     },

@@ -1,10 +1,11 @@
 """The `biped` command.
 
-  biped run SCENARIO.yaml --out DIR [--sync lockstep|realtime] [--video] [--no-plots]
+  biped run SCENARIO.yaml --out DIR [--sync lockstep|realtime] [--video] [--video-size WxH] [--no-plots]
             [--foxglove [--foxglove-port 8765]]
   biped report BAG --out DIR [--no-plots]
-  biped validate SCENARIO.yaml...
+  biped validate SCENARIO.yaml... | --schema
   biped sweep SCENARIO.yaml --out DIR ... -> biped_bringup.sweep:sweep_main(argv) (plain-loop runs on Ray)
+  biped teleop          -> biped_bringup.teleop_node:main(argv) (keyboard -> /cmd_vel, /gait_cmd)
   biped bench graph ... -> biped_bringup.bench_graph:main(argv, RosRunClient())
   biped bench mpc ...   -> biped_bringup.qp_recording:bench_mpc_main(argv) (records from the plain
                            loop, then biped_mpc.bench replays)
@@ -158,6 +159,16 @@ class RosRunClient:
             self._thread = None
 
 
+def _video_size(text: str) -> tuple[int, int]:
+    """argparse type of --video-size: 'WxH' -> (W, H) px (biped_sim.render.parse_size's checks)."""
+    from biped_sim.render import parse_size
+
+    try:
+        return parse_size(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="biped", description="biped MPC: run scenarios, report bags, benchmarks")
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -165,7 +176,9 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("scenario")
     r.add_argument("--out", required=True, help="output directory (bag/, metrics.json, plots/)")
     r.add_argument("--sync", choices=("lockstep", "realtime"), default="lockstep")
-    r.add_argument("--video", action="store_true", help="also DIR/video.mp4 (headless render)")
+    r.add_argument("--video", action="store_true", help="also DIR/video.mp4 (headless render, 640x480)")
+    r.add_argument("--video-size", type=_video_size, metavar="WxH",
+                   help="size of video.mp4 in pixels, e.g. 1280x720 (implies --video)")
     r.add_argument("--no-plots", action="store_true")
     r.add_argument("--foxglove", action="store_true",
                    help="serve the live 3-D view on a Foxglove WebSocket (foxglove_node)")
@@ -187,12 +200,15 @@ def _parser() -> argparse.ArgumentParser:
     pp.add_argument("--markdown", action="store_true", help="print docs/PARAMETERS.md (all nodes, defaults)")
     pp.add_argument("--check", action="store_true",
                     help="check the params files (unknown keys, restated defaults, ...): exit 1 on a problem")
-    v = sub.add_parser("validate", help="check scenario files")
-    v.add_argument("scenarios", nargs="+")
+    v = sub.add_parser("validate", help="check scenario files (every bad field of every file: exit 2)")
+    v.add_argument("scenarios", nargs="*")
+    v.add_argument("--schema", action="store_true", help="print the scenario files' JSON Schema")
     sub.add_parser("urdf", help="print the robot's URDF, generated from the MJCF (/robot_description)")
     sub.add_parser("bench", help="benchmarks: mpc (biped_mpc.bench), graph (biped_bringup.bench_graph)",
                    add_help=False)
     sub.add_parser("launch", help="start nodes with the launcher", add_help=False)
+    sub.add_parser("teleop", help="drive /cmd_vel and /gait_cmd from the keyboard (needs a terminal)",
+                   add_help=False)
     sub.add_parser("sweep", help="many plain-loop runs (seeds, --set/--grid variants) on Ray: biped sweep -h",
                    add_help=False)
     return p
@@ -226,8 +242,35 @@ def _params(nodes: list[str], markdown: bool, check: bool) -> int:
     return 0
 
 
+def _validate(files: list[str], schema: bool) -> int:
+    """`biped validate`: check every file, print each bad field; 2 when one is bad. --schema: JSON Schema."""
+    if schema:
+        import json
+
+        from biped_bringup.scenario import scenario_json_schema
+
+        print(json.dumps(scenario_json_schema(), indent=2))
+        return 0
+    if not files:
+        raise ValueError("give scenario files to check (or --schema)")
+    bad = 0
+    for f in files:
+        try:
+            s = load_scenario(f)
+        except ScenarioError as e:
+            print(e, file=sys.stderr)
+            bad += 1
+            continue
+        print(f"{f}: ok ({s.name}: {s.gait}, model {s.model}, {s.duration} s)")
+    return 2 if bad else 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["teleop"]:  # keyboard driving (its own argument parser; exit 2 without a terminal)
+        from biped_bringup.teleop_node import main as teleop
+
+        return teleop(argv[1:])
     if argv[:2] == ["bench", "graph"]:
         from biped_bringup.bench_graph import main as bench_graph
 
@@ -257,10 +300,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if a.cmd == "params":
             return _params(a.nodes, a.markdown, a.check)
         if a.cmd == "validate":
-            for f in a.scenarios:
-                s = load_scenario(f)
-                print(f"{f}: ok ({s.name}: {s.gait}, model {s.model}, {s.duration} s)")
-            return 0
+            return _validate(a.scenarios, a.schema)
         if a.cmd == "report":
             from biped_bringup.report import report, summary_table
 
@@ -285,7 +325,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 0
         from biped_bringup.runner import run
 
-        return run(a.scenario, a.out, RosRunClient(), sync=a.sync, video=a.video, plots=not a.no_plots,
+        return run(a.scenario, a.out, RosRunClient(), sync=a.sync, video=a.video or a.video_size is not None,
+                   plots=not a.no_plots, video_size=a.video_size,
                    foxglove_port=a.foxglove_port if a.foxglove else None)
     except (ScenarioError, FileExistsError, ValueError) as e:
         print(f"biped {a.cmd}: {type(e).__name__}: {e}", file=sys.stderr)
