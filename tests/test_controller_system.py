@@ -221,9 +221,11 @@ def test_lowlevel_watchdog_when_mpc_dies(tmp_path: Path, ros_domain_module: str)
     ticks = sorted(cmds)
     assert ticks[0] <= 300 and ticks[-1] - ticks[0] + 1 == len(ticks), (ticks[0], ticks[-1], len(ticks))
     last_plan = max(int(w.tick) for _, w in bag["/foot_wrenches"])
-    assert kill_at * 1000 - 30 <= last_plan <= ticks[-1] - 91 - safe_ticks + 1, (last_plan, ticks[-1])
+    assert kill_at * 1000 - 30 <= last_plan <= ticks[-1] - 30 - safe_ticks + 1, (last_plan, ticks[-1])
     first_safe = min(k for k in ticks if cmds[k].mode == 1)
-    assert first_safe == last_plan + 91  # the plan is older than max_plan_age = 90 ticks
+    # the plan of the next MPC tick never came (plan_wait_timeout): the low level drops the old plan and
+    # damps from that tick on, within one MPC period (not only once the plan is max_plan_age = 90 ticks old)
+    assert first_safe == last_plan + 30
     assert all(cmds[k].mode == 0 for k in ticks if k < first_safe)
     assert all(cmds[k].mode == 1 for k in ticks if k >= first_safe)  # and it stays: no plan comes back
     # safe mode = joint damping -d*dq of the very state it answers (safe_damping 1 N m s/rad), clamped

@@ -1,6 +1,7 @@
 """The `biped` command.
 
-  biped run SCENARIO.yaml --out DIR [--sync lockstep|realtime] [--video] [--no-plots]
+  biped run SCENARIO.yaml --out DIR [--sync lockstep|realtime] [--video] [--no-plots] [--respawn]
+            [--discovery localhost|subnet|env]
   biped report BAG --out DIR [--no-plots]
   biped validate SCENARIO.yaml...
   biped bench graph ... -> biped_bringup.bench_graph:main(argv, RosRunClient())
@@ -165,6 +166,12 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--sync", choices=("lockstep", "realtime"), default="lockstep")
     r.add_argument("--video", action="store_true", help="also DIR/video.mp4 (headless render)")
     r.add_argument("--no-plots", action="store_true")
+    r.add_argument("--respawn", action="store_true",
+                   help="restart a controller node (estimator, mpc, lowlevel) that dies, as launch's "
+                        "respawn=True does; metrics.json reports the respawns and whether the robot fell")
+    r.add_argument("--discovery", choices=("localhost", "subnet", "env"), default="localhost",
+                   help="DDS discovery range of the run's nodes (ROS_AUTOMATIC_DISCOVERY_RANGE): this host "
+                        "only (default), the subnet, or as the environment sets it")
     rp = sub.add_parser("report", help="metrics.json and plots from a bag alone")
     rp.add_argument("bag")
     rp.add_argument("--out", required=True)
@@ -268,7 +275,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 0
         from biped_bringup.runner import run
 
-        return run(a.scenario, a.out, RosRunClient(), sync=a.sync, video=a.video, plots=not a.no_plots)
+        return run(a.scenario, a.out, RosRunClient(), sync=a.sync, video=a.video, plots=not a.no_plots,
+                   respawn=a.respawn, discovery=a.discovery)
     except (ScenarioError, FileExistsError, ValueError) as e:
         print(f"biped {a.cmd}: {type(e).__name__}: {e}", file=sys.stderr)
         return 2

@@ -13,7 +13,11 @@ Supervision (``Launcher.wait``):
   ``duration``), the others are stopped and the launch ends with 0; otherwise the launcher names it, prints
   the last lines of its log, stops the rest and ends with 1.
 - whole process groups are signalled, so the ros-wheels bootstrapper's re-exec (an ``execve``, same pid) and
-  any child a node starts go too; ``stop()`` returns only when no process of any group is left.
+  any child a node starts go too; ``stop()`` returns only when no process of any group is left. A stopped
+  (SIGSTOP) group gets SIGCONT after the SIGINT, so that it can act on it (close its bag, say).
+- for a supervisor of its own (``runner.GraphSession``): ``poll_exited()`` (the next node that exited),
+  ``stopped(min_s)`` (nodes whose process has been stopped, state T in /proc, for ``min_s`` s or more) and
+  ``restart(name)`` (start one exited node again, as launch's ``respawn=True`` does).
 
 API::
 
@@ -89,6 +93,19 @@ class Running:
     log_path: Path
     pgid: int
     returncode: int | None = None
+    stopped_since: float | None = None  # time.monotonic() the process was first seen stopped (SIGSTOP)
+    starts: int = 1  # 1 + the number of restarts
+
+
+def process_stopped(pid: int) -> bool:
+    """True if process ``pid`` is stopped by a signal (SIGSTOP/SIGTSTP: state T in /proc/<pid>/stat; a
+    traced stop, t, too)."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as f:
+            state = f.read().rsplit(b")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return False
+    return state in (b"T", b"t")
 
 
 def find_executable(package: str, executable: str, prefixes: Sequence[str] | None = None) -> Path:
@@ -128,7 +145,7 @@ def group_alive(pgid: int) -> bool:
     return True
 
 
-def _signame(code: int | None) -> str:
+def describe_exit(code: int | None) -> str:
     if code is None:
         return "running"
     if code < 0:
@@ -190,26 +207,61 @@ class Launcher:
         self.out_dir.mkdir(parents=True, exist_ok=True)
         try:
             for spec in self.specs:
-                argv = self.argv(spec)
-                log_path = self.out_dir / f"{spec.name}.log"
-                env = {**os.environ, **spec.env}
-                with open(log_path, "wb") as log:
-                    log.write(f"# {' '.join(argv)}\n".encode())
-                    log.flush()
-                    proc = subprocess.Popen(
-                        argv,
-                        stdin=subprocess.DEVNULL,
-                        stdout=log,
-                        stderr=subprocess.STDOUT,
-                        env=env,
-                        start_new_session=True,  # own session and process group: Ctrl-C of the terminal
-                    )  # reaches only the launcher, which forwards it
-                self.running.append(Running(spec, proc, log_path, pgid=proc.pid))
-                self.echo(f"launcher: started {spec.name} (pid {proc.pid}), log {log_path}")
+                self.running.append(self._spawn(spec))
         except (OSError, LaunchError) as e:
             self.stop()
             raise LaunchError(str(e)) from e
         return self
+
+    def _spawn(self, spec: NodeSpec, mode: str = "wb") -> Running:
+        argv = self.argv(spec)
+        log_path = self.out_dir / f"{spec.name}.log"
+        env = {**os.environ, **spec.env}
+        with open(log_path, mode) as log:
+            log.write(f"# {' '.join(argv)}\n".encode())
+            log.flush()
+            proc = subprocess.Popen(
+                argv,
+                stdin=subprocess.DEVNULL,
+                stdout=log,
+                stderr=subprocess.STDOUT,
+                env=env,
+                start_new_session=True,  # own session and process group: Ctrl-C of the terminal
+            )  # reaches only the launcher, which forwards it
+        self.echo(f"launcher: started {spec.name} (pid {proc.pid}), log {log_path}")
+        return Running(spec, proc, log_path, pgid=proc.pid)
+
+    def restart(self, name: str) -> Running:
+        """Start the exited node ``name`` again (its log continues; what is left of its old process group is
+        killed first). Raises ValueError if it is still running, LaunchError if it cannot start."""
+        i, old = next((i, r) for i, r in enumerate(self.running) if r.spec.name == name)
+        if old.returncode is None and old.proc.poll() is None:
+            raise ValueError(f"restart({name!r}): still running")
+        if group_alive(old.pgid):
+            self._signal_groups([old], signal.SIGKILL)
+        new = self._spawn(old.spec, mode="ab")
+        new.starts = old.starts + 1
+        self.running[i] = new
+        return new
+
+    def poll_exited(self) -> Running | None:
+        """The next node that exited since the last call (its ``returncode`` set), or None."""
+        return self._poll()
+
+    def stopped(self, min_s: float, now: float | None = None) -> list[Running]:
+        """Running nodes whose process has been stopped (SIGSTOP) for at least ``min_s`` s (as seen by the
+        calls of this method: call it every poll)."""
+        now = time.monotonic() if now is None else now
+        out = []
+        for r in self.running:
+            if r.returncode is not None or not process_stopped(r.proc.pid):
+                r.stopped_since = None
+                continue
+            if r.stopped_since is None:
+                r.stopped_since = now
+            if now - r.stopped_since >= min_s:
+                out.append(r)
+        return out
 
     # ------------------------------------------------------------------ supervise
     def _on_signal(self, signum: int, _frame: Any) -> None:
@@ -247,7 +299,7 @@ class Launcher:
                         self.failure_lines = tail(r.log_path)
                         self.echo(
                             f"launcher: {r.spec.name} (pid {r.proc.pid}) died unexpectedly: "
-                            f"{_signame(r.returncode)}; last lines of {r.log_path}:\n"
+                            f"{describe_exit(r.returncode)}; last lines of {r.log_path}:\n"
                             + "\n".join("    " + ln for ln in self.failure_lines)
                         )
                         code = 1
@@ -309,6 +361,8 @@ class Launcher:
                     f"launcher: {[r.spec.name for r in alive]} still running: {signal.Signals(sig).name}"
                 )
             self._signal_groups(alive, sig)
+            if sig != signal.SIGKILL:  # a stopped (SIGSTOP) process acts on the signal only once continued
+                self._signal_groups(alive, signal.SIGCONT)
             alive = self._wait_gone(self.grace if sig != signal.SIGKILL else 10.0)
         for r in self.running:
             if r.returncode is None:

@@ -19,10 +19,12 @@ stores the scenario in the bag's metadata (custom_data ``biped.scenario``, ``bip
 from __future__ import annotations
 
 import json
+import os
 import signal
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -30,7 +32,7 @@ import yaml
 from biped_core.ticks import seconds_to_tick
 
 from biped_bringup.config_files import node_config, params_files
-from biped_bringup.launcher import Launcher, NodeSpec
+from biped_bringup.launcher import Launcher, NodeSpec, Running, describe_exit
 from biped_bringup.report import report, summary_table
 from biped_bringup.scenario import Scenario, load_scenario
 
@@ -43,6 +45,10 @@ CMD_START_MS = 2000
 CONTROLLER_TOPICS = ("/state_estimate", "/foot_wrenches", "/gait_state", "/mpc/diagnostics", "/joint_command")
 FIRST_DISCOVERY_S = 20.0  # s wall, longest wait for the client to discover the first processes' nodes
 CONTROLLER_DISCOVERY_S = 30.0  # s wall, longest wait for the controller's publishers
+STOPPED_S = 2.0  # s wall a node's process may stay stopped (SIGSTOP) before the run is stopped as faulty
+STALL_S = 20.0  # s wall without any sim progress once it has started (above a few lockstep timeouts)
+RESPAWNABLE = ("estimator_node", "mpc_node", "lowlevel_node")  # what --respawn restarts
+MAX_RESPAWNS = 3  # per node and run
 
 
 class RunClient(Protocol):
@@ -156,6 +162,22 @@ class _SignalGuard:
     def stopping(self) -> None:
         self._stopping = True
 
+@dataclass(frozen=True)
+class Fault:
+    """Why a run was stopped early: the node, what happened to it (e.g. "killed by SIGKILL", "stopped
+    (SIGSTOP) for 1.0 s", "exit code 1"), and the sim time (s) the supervisor noticed it at."""
+
+    node: str
+    cause: str
+    sim_time_s: float
+
+    def line(self) -> str:
+        return f"run: node {self.node} {self.cause} at sim t = {self.sim_time_s:.3f} s: stopping the run"
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"node": self.node, "cause": self.cause, "sim_time_s": round(self.sim_time_s, 3)}
+
+
 class GraphSession:
     """One run of the node graph, started in the order its lockstep needs, supervised and stopped.
 
@@ -167,8 +189,12 @@ class GraphSession:
        until it sees a publisher of every CONTROLLER_TOPICS topic, and so, very likely, the recorder too;
     4. the ``sim``: in lockstep it holds at tick 0 until both the estimator and the recorder (or probe) match
        /joint_states (``min_state_subscribers`` = 2), so the bag starts at tick 0 on every topic.
-    ``wait()``: until the client reports ``done`` or a fall, the sim exits, a node dies, SIGINT/SIGTERM, or
-    ``timeout_s`` s wall; then the sim and the controller are stopped. ``stop()`` (idempotent; also on leaving
+    ``wait()``: until the client reports ``done`` or a fall, the sim exits, a node faults, SIGINT/SIGTERM, or
+    ``timeout_s`` s wall; then the sim and the controller are stopped. A fault (``self.fault``, one line
+    naming the node): any node's process exits (the recorder's too), or stays stopped (SIGSTOP) for
+    STOPPED_S s, or the sim time does not advance for STALL_S s wall. With ``respawn`` a controller node
+    (RESPAWNABLE) that exits is started again instead, at most MAX_RESPAWNS times (``self.respawns``).
+    ``stop()`` (idempotent; also on leaving
     ``with``): the controller, the sim, then after 0.5 s (the last messages reach the recorder) the first
     processes, and the client is closed. ``run(scenario)`` = start + wait + stop, returning the exit code.
 
@@ -179,9 +205,11 @@ class GraphSession:
 
     def __init__(self, client: RunClient, first: Sequence[NodeSpec], controller: Sequence[NodeSpec],
                  sim: Sequence[NodeSpec], logs: Path, echo: Callable[[str], None] = print,
-                 launcher_echo: Callable[[str], None] | None = None, progress: bool = True) -> None:
+                 launcher_echo: Callable[[str], None] | None = None, progress: bool = True,
+                 respawn: bool = False) -> None:
         """logs: the launchers' log directory; echo: where the session's messages go (the progress line
-        every second of wall time when ``progress``); launcher_echo: the launchers' (None: stderr)."""
+        every second of wall time when ``progress``); launcher_echo: the launchers' (None: stderr);
+        respawn: restart a controller node that exits (class docstring)."""
         self.client = client
         self.logs = Path(logs)
         self.echo = echo
@@ -192,6 +220,9 @@ class GraphSession:
         self.controller: Launcher | None = None
         self.sim: Launcher | None = None
         self.failed: str | None = None  # the node whose exit failed the run
+        self.fault: Fault | None = None  # why the run was stopped early (class docstring)
+        self.respawn = respawn
+        self.respawns: dict[str, int] = {}  # node -> times restarted
         self.timed_out = False
         self._guard = _SignalGuard()
         self._client_started = False
@@ -252,43 +283,81 @@ class GraphSession:
         client, ctrl, sim = self.client, self.controller, self.sim
         last = 0.0
         sim_start: tuple[float, float] | None = None
+        progress = (-1.0, time.monotonic())  # (sim time, wall time it was first seen)
         t_end = None if timeout_s is None else time.monotonic() + timeout_s
-        failed: list[str] = []
 
         def until() -> bool:
-            nonlocal last, sim_start
+            nonlocal last, sim_start, progress
             client.poll()
             now = time.monotonic()
+            ts = client.sim_time()
             if self.progress and now - last >= 1.0:
                 last = now
-                ts = client.sim_time()
                 if sim_start is None and ts > 0:
                     sim_start = (now, ts)
                 s0 = sim_start
                 rtf = (ts - s0[1]) / (now - s0[0]) if s0 and now > s0[0] else 0.0
                 self.echo(f"  sim t = {ts:6.2f} / {self._duration:.2f} s   real-time factor {rtf:5.2f}"
                           f"   wall {now - self._wall0:6.1f} s")
-            dead = [r for r in ctrl.running if r.proc.poll() is not None]
-            if dead:
-                failed.append(dead[0].spec.name)
+            if ts != progress[0]:
+                progress = (ts, now)
+            elif ts > 0 and now - progress[1] > STALL_S:
+                self.fault = Fault("sim_node", f"made no progress for {STALL_S:.0f} s wall", ts)
+            if self.fault is None:
+                self.fault = self._check_nodes(now, ts)
             if t_end is not None and now >= t_end:
                 self.timed_out = True
-            return client.fell() or client.done() or bool(dead) or self.timed_out
+            return client.fell() or client.done() or self.fault is not None or self.timed_out
 
         code = sim.wait(until=until)
         if code > 128:
             self.echo(f"run: {signal.Signals(code - 128).name}, stopping all nodes")
+        elif sim.failed and self.fault is None:
+            r = sim.running[0]
+            self.fault = Fault(sim.failed, describe_exit(r.returncode), client.sim_time())
         ctrl.stop()
         if client.fell():
             self.echo(f"  fall at sim t = {client.sim_time():.2f} s")
-        if code <= 128 and (failed or sim.failed):
+        if code <= 128 and self.fault is not None:
             code = 1
-            self.failed = failed[0] if failed else sim.failed
-            self.echo(f"run: node {self.failed} failed; logs in {self.logs}")
+            self.failed = self.fault.node
+            self.echo(self.fault.line())
+            self.echo(f"run: logs in {self.logs}")
         elif code == 0 and self.timed_out:
             code = 1
             self.echo(f"run: neither done nor a fall within {timeout_s} s wall; logs in {self.logs}")
         return code
+
+    def _check_nodes(self, now: float, sim_time: float) -> Fault | None:
+        """A fault of the recorder (first) or controller processes: an exit (respawned instead when that is
+        on and allowed) or a stop (SIGSTOP) of STOPPED_S s; the sim's exit is its launcher's (wait)."""
+        assert self.controller is not None and self.sim is not None
+        launchers = [x for x in (self.first, self.controller, self.sim) if x is not None]
+        for launcher in launchers[:-1]:
+            r = launcher.poll_exited()
+            if r is None:
+                continue
+            if launcher is self.controller and self._respawn(r, sim_time):
+                continue
+            return Fault(r.spec.name, describe_exit(r.returncode), sim_time)
+        for launcher in launchers:
+            stopped = launcher.stopped(STOPPED_S, now)
+            if stopped:
+                return Fault(stopped[0].spec.name, f"stopped (SIGSTOP) for {STOPPED_S:.1f} s", sim_time)
+        return None
+
+    def _respawn(self, r: Running, sim_time: float) -> bool:
+        """Restart the exited controller node ``r`` if respawn is on and it may be (True), else False."""
+        name = r.spec.name
+        n = self.respawns.get(name, 0)
+        if not self.respawn or name not in RESPAWNABLE or n >= MAX_RESPAWNS:
+            return False
+        assert self.controller is not None
+        self.echo(f"run: node {name} {describe_exit(r.returncode)} at sim t = {sim_time:.3f} s: "
+                  f"respawning it ({n + 1} of at most {MAX_RESPAWNS})")
+        self.controller.restart(name)
+        self.respawns[name] = n + 1
+        return True
 
     def stop(self) -> None:
         """Stop every node started so far and close the client (class docstring); idempotent."""
@@ -323,14 +392,19 @@ class GraphSession:
 
 def scenario_session(scenario: Scenario, out: Path, client: RunClient, sync: str = "lockstep",
                      video: bool = False, echo: Callable[[str], None] = print,
-                     overrides: Mapping[str, Mapping[str, Any]] | None = None) -> GraphSession:
+                     overrides: Mapping[str, Mapping[str, Any]] | None = None, respawn: bool = False,
+                     discovery: str = "localhost") -> GraphSession:
     """The session ``biped run`` runs for ``scenario``: recorder first, then estimator, MPC and low level,
     then the sim (:func:`build_specs`), logs in ``out/logs`` (the launchers' own lines in
-    ``out/logs/launcher.log``). overrides: {node name: {parameter: value}} over build_specs' (tests)."""
+    ``out/logs/launcher.log``). overrides: {node name: {parameter: value}} over build_specs' (tests);
+    respawn: GraphSession's; discovery: the nodes' ROS_AUTOMATIC_DISCOVERY_RANGE (DISCOVERY_RANGES)."""
     rec_specs, graph_specs = build_specs(scenario, out, sync, video)
     if overrides:
         rec_specs = [_override(s, overrides) for s in rec_specs]
         graph_specs = [_override(s, overrides) for s in graph_specs]
+    env = discovery_env(discovery)
+    rec_specs = [_with_env(s, env) for s in rec_specs]
+    graph_specs = [_with_env(s, env) for s in graph_specs]
     logs = out / "logs"
     logs.mkdir(parents=True, exist_ok=True)
 
@@ -339,7 +413,26 @@ def scenario_session(scenario: Scenario, out: Path, client: RunClient, sync: str
             f.write(s + "\n")
 
     return GraphSession(client, rec_specs, graph_specs[1:], graph_specs[:1], logs=logs, echo=echo,
-                        launcher_echo=quiet)
+                        launcher_echo=quiet, respawn=respawn)
+
+
+# `biped run --discovery`: ROS_AUTOMATIC_DISCOVERY_RANGE of the run's processes (rmw, ROS 2 Jazzy): only
+# participants on this host (default), or the whole subnet (multicast), or what the environment says
+DISCOVERY_RANGES = {"localhost": "LOCALHOST", "subnet": "SUBNET", "env": None}
+
+
+def discovery_env(discovery: str) -> dict[str, str]:
+    """The environment variables that give a run's processes the discovery range ``discovery``."""
+    if discovery not in DISCOVERY_RANGES:
+        raise ValueError(f"discovery: {discovery!r} is not one of {'|'.join(DISCOVERY_RANGES)}")
+    value = DISCOVERY_RANGES[discovery]
+    return {} if value is None else {"ROS_AUTOMATIC_DISCOVERY_RANGE": value}
+
+
+def _with_env(spec: NodeSpec, env: Mapping[str, str]) -> NodeSpec:
+    import dataclasses
+
+    return dataclasses.replace(spec, env={**spec.env, **env}) if env else spec
 
 
 def _override(spec: NodeSpec, overrides: Mapping[str, Mapping[str, Any]]) -> NodeSpec:
@@ -350,10 +443,13 @@ def _override(spec: NodeSpec, overrides: Mapping[str, Mapping[str, Any]]) -> Nod
 
 def run(scenario_path: str | Path, out_dir: str | Path, client: RunClient, sync: str = "lockstep",
         video: bool = False, echo: Callable[[str], None] = print, plots: bool = True,
-        timeout_s: float | None = None) -> int:
+        timeout_s: float | None = None, respawn: bool = False, discovery: str = "localhost") -> int:
     """Run one scenario (module docstring) and report it. Returns 0 when the run completed (a fall is a
-    result), 1 when a node failed (or ``timeout_s`` s wall passed), 128+signal when interrupted
-    (SIGINT/SIGTERM in any phase: every node started so far is stopped before returning)."""
+    result), 1 when a node faulted (or ``timeout_s`` s wall passed), 128+signal when interrupted
+    (SIGINT/SIGTERM in any phase: every node started so far is stopped before returning). After a fault,
+    or with respawns, metrics.json is still written from the bag up to the end (fault_report.run_summary).
+    respawn: restart a controller node that dies (GraphSession); discovery: ``localhost`` (default: only
+    processes on this host take part), ``subnet`` or ``env`` (ROS_AUTOMATIC_DISCOVERY_RANGE as set)."""
     if sync not in ("lockstep", "realtime"):
         raise ValueError(f"sync: {sync!r} is not one of lockstep|realtime")
     scenario = load_scenario(scenario_path)
@@ -362,8 +458,25 @@ def run(scenario_path: str | Path, out_dir: str | Path, client: RunClient, sync:
         raise FileExistsError(f"{out / 'bag'} exists: choose a new --out directory")
     out.mkdir(parents=True, exist_ok=True)
     (out / "scenario.yaml").write_text(yaml.safe_dump(scenario.to_dict(), sort_keys=False))
-    with scenario_session(scenario, out, client, sync, video, echo) as session:
-        code = session.run(scenario, timeout_s)
+    env = discovery_env(discovery)
+    saved = {k: os.environ.get(k) for k in env}
+    os.environ.update(env)  # the client (this process) discovers in the same range as the nodes
+    try:
+        with scenario_session(scenario, out, client, sync, video, echo, respawn=respawn,
+                              discovery=discovery) as session:
+            code = session.run(scenario, timeout_s)
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+    if session.fault is not None or session.respawns:
+        from biped_bringup.fault_report import run_summary
+
+        fault = session.fault.as_dict() if session.fault is not None else None
+        run_summary(out, code, fault, session.respawns, plots=plots, echo=echo)
+        return code
     if code != 0:
         return code
     m = report(out / "bag", out, plots=plots)

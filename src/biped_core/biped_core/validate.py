@@ -30,8 +30,9 @@ import numpy as np
 
 from biped_core.ticks import NS_PER_TICK, TICKS_PER_SECOND
 
+# "unsigned" / "forged": a message without / with a wrong run MAC (biped_core.authority)
 CAUSES = ("length", "names", "non_finite", "magnitude", "tick_range", "stamp_range", "cdr", "value",
-          "exception")
+          "exception", "unsigned", "forged")
 
 MAX_TICK = 10**10  # ticks (115 days of sim time): the largest tick any message may carry
 NS_PER_SECOND = 1_000_000_000

@@ -2,9 +2,12 @@
 /foot_wrenches + /gait_state. Thin shell around biped_mpc.lowlevel.LowLevelController.
 
 Lockstep: on a tick that is a multiple of the MPC period it waits for the plan of that very tick before
-answering (deterministic runs; biped_core.lockstep.PlanGate). Watchdogs: a plan older than `max_plan_age`
-ticks (3 MPC periods) or, in realtime, no state for `state_timeout` s -> safe mode (joint damping), reported
-on /diagnostics; it recovers when data returns. It never publishes a non-finite torque.
+answering (deterministic runs; biped_core.lockstep.PlanGate). Watchdogs: in lockstep, the plan of an MPC
+tick not there within `plan_wait_timeout` s (a dead or stopped MPC or estimator) -> the old plan is dropped
+and the safe mode (joint damping) holds until a new plan comes, so the low level damps within one MPC
+period of sim time; a plan older than `max_plan_age` ticks (3 MPC periods) or, in realtime, no state for
+`state_timeout` s -> safe mode too. Reported on /diagnostics; it recovers when data returns. It never
+publishes a non-finite torque.
 
 Input checks (biped_mpc.inputs via ros_io): a refused /state_estimate, /foot_wrenches or /gait_state is
 dropped (counted per topic and cause in /diagnostics, logged throttled; biped_ros.refusals): it is never
@@ -117,8 +120,12 @@ class LowLevelNode(Node):
 
     def on_timer(self) -> None:
         now = time.monotonic()
-        held = self.gate.poll(now)  # a state waiting past plan_wait_timeout: answer with the plan there is
+        held = self.gate.poll(now)  # a state waiting past plan_wait_timeout
         if held is not None:
+            if self.gate.lockstep and self.plan is not None:  # its plan never came: damp until one does
+                self.get_logger().warn(f"no plan for MPC tick {held.tick} within the plan wait: dropping "
+                                       f"the plan of tick {self.plan.tick}")
+                self.plan = None
             self.answer(held.payload)
         if self.gate.state_silent(now):
             if self.ctl.mode != LowLevelController.MODE_SAFE:

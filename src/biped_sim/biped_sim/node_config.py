@@ -44,6 +44,11 @@ class SimNodeConfig:
                                  "robot has fallen")
     hold_last_valid: bool = param(True, "", "a refused command applies the last valid one (false: zero "
                                   "torque)")
+    stale_damping: float = param(1.0, "N m s/rad", "joint damping -d dq the sim applies while commands have "
+                                 "stopped: from the 2nd consecutive lockstep timeout, or in realtime after "
+                                 "command_timeout (a dead or stopped low level)")
+    command_timeout: float = param(0.03, "s wall", "realtime: no valid /joint_command for this long -> "
+                                   "stale_damping (one MPC period)")
     render_video: str = param("", "", "MP4 path of a headless rendering ('' = off; ~30-40 ms wall per frame)")
     render_fps: float = param(30.0, "1/s", "frames per second of sim time in the video")
     duration: float = param(0.0, "s", "sim time, then a 'done' event on /sim/events and exit 0 (0 = forever)")
@@ -54,6 +59,9 @@ class SimNodeConfig:
     def __post_init__(self) -> None:
         if not (0.0 <= self.lockstep_timeout <= 3600.0):
             raise ValueError(f"parameter 'lockstep_timeout' = {self.lockstep_timeout}: allowed [0, 3600] s")
+        if not (0.0 <= self.stale_damping <= 100.0 and 0.0 < self.command_timeout <= 10.0):
+            raise ValueError(f"parameters 'stale_damping' = {self.stale_damping} (allowed [0, 100] "
+                             f"N m s/rad), 'command_timeout' = {self.command_timeout} (allowed (0, 10] s)")
         if not (0.0 <= self.duration <= 1e6):
             raise ValueError(f"parameter 'duration' = {self.duration}: allowed [0, 1e6] s")
         if not (PHYSICS_DT <= self.diagnostics_period <= 10.0):

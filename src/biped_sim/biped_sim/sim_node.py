@@ -9,10 +9,14 @@ Synchronisation (docs/DESIGN.md):
   /joint_command callback, which publishes state k + 1 right away. A wall timer counts a timeout when no such
   command came within ``lockstep_timeout`` s (the last valid command is then applied). Before the first
   command the sim does not step and re-publishes state 0 every 0.1 s wall (biped_core.lockstep.StepGate).
+  Safe when the commands stop (a dead or stopped controller node): the simulated world holds still while
+  the sim waits (nothing moves between two steps), and from the second consecutive timeout on it steps
+  with joint damping -stale_damping dq instead of the last command ("stale_steps" in /diagnostics).
 - realtime: a 1 kHz wall timer steps with the last valid command; ticks that ran late are counted (the sim
   catches up by up to 5 ticks per callback). As in lockstep, the sim does not step before the first valid
   command (state 0 re-published every 0.1 s wall meanwhile) and its wall clock starts then: otherwise the
-  robot fell under zero torque while the controller nodes were still starting.
+  robot fell under zero torque while the controller nodes were still starting. No valid command for
+  ``command_timeout`` s wall (one MPC period) -> joint damping until one comes ("stale_steps").
 
 Bad commands: a /joint_command whose names are not the model's joints, whose length is wrong or whose efforts
 are not finite is refused (counted per cause in /diagnostics, logged throttled; biped_ros.refusals): in
@@ -105,6 +109,12 @@ class SimNode(Node):
         self.duration_ticks: int = round(p.duration / DT)
         self.diag_every: int = round(p.diagnostics_period / DT)
         self.min_state_subscribers: int = int(p.min_state_subscribers)
+        self.stale_damping: float = p.stale_damping
+        self.command_timeout: float = p.command_timeout
+        self.held_steps = 0  # lockstep: consecutive timeout steps (no command came)
+        self.stale_steps = 0  # steps with the stale-command damping
+        self.last_cmd_wall = 0.0  # realtime: time.monotonic() of the last valid command
+        self._stale = False  # the last held step was damped
 
         self.sim = Simulator(self.config)
         self.names = list(self.sim.joint_names)
@@ -197,6 +207,7 @@ class SimNode(Node):
                 return
             k = self.sim.tick
             self.cmd_tick = int(msg.tick)
+            self.held_steps = 0
 
             def step() -> None:
                 self.sim.step(tau)
@@ -211,6 +222,7 @@ class SimNode(Node):
                     self.last_cmd = np.zeros(self.sim.n)
             else:
                 self.last_cmd = tau
+                self.last_cmd_wall = time.monotonic()
                 self.cmd_tick = int(msg.tick)
                 if not self.gate.started:
                     self.gate.start()
@@ -224,8 +236,22 @@ class SimNode(Node):
             f"expected the {self.sim.n} joints {self.names[:2]}... with finite efforts"))
 
     def _step_held(self) -> None:
+        """One step without a new command: the last valid one, or the stale-command damping (docstring)."""
         k = self.sim.tick
-        self.sim.step(self.last_cmd if self.sync == "realtime" else self.sim.last_valid)
+        if self.sync == "realtime":
+            stale = time.monotonic() - self.last_cmd_wall > self.command_timeout
+            tau = self.last_cmd
+        else:
+            self.held_steps += 1
+            stale = self.held_steps >= 2
+            tau = self.sim.last_valid
+        if stale:
+            self.stale_steps += 1
+            if not self._stale:
+                self.get_logger().warning(f"tick {k}: no /joint_command: joint damping until commands return")
+            tau = -self.stale_damping * self.sim.state().dq
+        self._stale = stale
+        self.sim.step(tau)
         self._count_age(k)
 
     def _count_age(self, k: int) -> None:
@@ -364,6 +390,7 @@ class SimNode(Node):
             "torque_saturations": c.saturated,
             "speed_violations": c.speed_violations,
             "late_ticks": self.late_ticks,
+            "stale_steps": self.stale_steps,
             **self._age_values(),
             "fell": self.sim.fallen,
             "fall_tick": c.fall_tick,

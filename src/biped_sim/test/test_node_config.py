@@ -13,7 +13,7 @@ CHANGED = {"sync": "realtime", "lockstep_timeout": 2.0, "terrain_file": "x.yaml"
            "imu_noise_orientation": 0.01, "imu_noise_gyro": 0.02, "imu_noise_accel": 0.03, "seed": 3,
            "pushes": "[]", "fall_height": 0.3, "fall_tilt_deg": 45.0, "hold_last_valid": False,
            "render_video": "v.mp4", "render_fps": 25.0, "duration": 4.0, "diagnostics_period": 0.2,
-           "min_state_subscribers": 2}
+           "min_state_subscribers": 2, "stale_damping": 2.0, "command_timeout": 0.05}
 
 
 def test_the_simulator_uses_exactly_the_plain_loop_params_and_the_seed() -> None:
@@ -32,6 +32,8 @@ def test_the_simulator_uses_exactly_the_plain_loop_params_and_the_seed() -> None
     ("fall_height", 2.0, "fall_height"),
     ("imu_noise_gyro", -0.1, "imu noise"),
     ("render_fps", 0.0, "render_fps"),
+    ("stale_damping", -1.0, "stale_damping"),
+    ("command_timeout", 0.0, "command_timeout"),
 ])
 def test_bad_values_are_refused_by_name(name, value, match) -> None:
     with pytest.raises((ConfigError, ValueError), match=match):
