@@ -227,6 +227,16 @@ def cases(names: list[str]):
         m.pose.pose.orientation.w = 1.0
         return m
     add("ground_truth/odom nan (recorded, skipped by the metrics)", "/ground_truth/odom", odom, {})
+    # a stranger's well-formed messages on the controlled topics (item 3): no run MAC, refused as unsigned;
+    # 30 N m on every joint of the current tick would throw the robot over if the sim took it
+    add("joint_command from a stranger (valid, 30 N m)", "/joint_command",
+        lambda S, P: jc(S, P, effort=[30.0] * 10), {SIM: ("/joint_command", "unsigned")})
+    add("state_estimate from a stranger (valid)", "/state_estimate", lambda S, P: est(S, P),
+        {n: ("/state_estimate", "unsigned") for n in both})
+    add("foot_wrenches from a stranger (valid)", "/foot_wrenches", lambda S, P: fw(S, P, f=500.0),
+        {LOW: ("/foot_wrenches", "unsigned")})
+    add("gait_state from a stranger (valid)", "/gait_state", lambda S, P: gs(S, P),
+        {EST: ("/gait_state", "unsigned"), LOW: ("/gait_state", "unsigned")})
     return out
 
 

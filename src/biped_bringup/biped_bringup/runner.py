@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any, Protocol
 
 import yaml
+from biped_core.authority import KEY_ENV, new_key
 from biped_core.ticks import seconds_to_tick
 
 from biped_bringup.config_files import node_config, params_files
@@ -47,6 +48,7 @@ FIRST_DISCOVERY_S = 20.0  # s wall, longest wait for the client to discover the 
 CONTROLLER_DISCOVERY_S = 30.0  # s wall, longest wait for the controller's publishers
 STOPPED_S = 2.0  # s wall a node's process may stay stopped (SIGSTOP) before the run is stopped as faulty
 STALL_S = 20.0  # s wall without any sim progress once it has started (above a few lockstep timeouts)
+START_S = 90.0  # s wall the sim may stay at tick 0 (discovery) once wait() began
 RESPAWNABLE = ("estimator_node", "mpc_node", "lowlevel_node")  # what --respawn restarts
 MAX_RESPAWNS = 3  # per node and run
 
@@ -192,9 +194,9 @@ class GraphSession:
     ``wait()``: until the client reports ``done`` or a fall, the sim exits, a node faults, SIGINT/SIGTERM, or
     ``timeout_s`` s wall; then the sim and the controller are stopped. A fault (``self.fault``, one line
     naming the node): any node's process exits (the recorder's too), or stays stopped (SIGSTOP) for
-    STOPPED_S s, or the sim time does not advance for STALL_S s wall. With ``respawn`` a controller node
-    (RESPAWNABLE) that exits is started again instead, at most MAX_RESPAWNS times (``self.respawns``).
-    ``stop()`` (idempotent; also on leaving
+    STOPPED_S s, or the sim time does not advance for STALL_S s wall (START_S at tick 0). With
+    ``respawn`` a controller node (RESPAWNABLE) that exits is started again instead, at most MAX_RESPAWNS
+    times (``self.respawns``). ``stop()`` (idempotent; also on leaving
     ``with``): the controller, the sim, then after 0.5 s (the last messages reach the recorder) the first
     processes, and the client is closed. ``run(scenario)`` = start + wait + stop, returning the exit code.
 
@@ -301,7 +303,7 @@ class GraphSession:
                           f"   wall {now - self._wall0:6.1f} s")
             if ts != progress[0]:
                 progress = (ts, now)
-            elif ts > 0 and now - progress[1] > STALL_S:
+            elif now - progress[1] > (STALL_S if ts > 0 else START_S):
                 self.fault = Fault("sim_node", f"made no progress for {STALL_S:.0f} s wall", ts)
             if self.fault is None:
                 self.fault = self._check_nodes(now, ts)
@@ -404,7 +406,9 @@ def scenario_session(scenario: Scenario, out: Path, client: RunClient, sync: str
         graph_specs = [_override(s, overrides) for s in graph_specs]
     env = discovery_env(discovery)
     rec_specs = [_with_env(s, env) for s in rec_specs]
-    graph_specs = [_with_env(s, env) for s in graph_specs]
+    # the run's key (biped_core.authority): its nodes sign and check the controlled topics with it
+    run_env = {**env, KEY_ENV: new_key()}
+    graph_specs = [_with_env(s, run_env) for s in graph_specs]
     logs = out / "logs"
     logs.mkdir(parents=True, exist_ok=True)
 

@@ -19,9 +19,11 @@ import time
 
 import numpy as np
 import rclpy
+from biped_core.authority import Authority
 from biped_core.lockstep import EstimatorGate, EstimatorStep, RepeatTick
 from biped_core.ticks import period_ticks, tick_to_seconds
 from biped_core.validate import Refusal, stamp_tick
+from biped_ros.authority import sign, verify
 from biped_ros.diagnostics import diagnostic_array
 from biped_ros.node import CONTROL_QOS, NODE_OPTIONS, fast_publisher, fast_subscription, stream_qos
 from biped_ros.params import declare_config
@@ -62,6 +64,7 @@ class EstimatorNode(Node):
         self.gait: GaitHalf | None = None  # the newest valid /gait_state
         self.plan = None
         self.msg = BipedState()
+        self.auth = Authority.from_env()  # the run MAC: /state_estimate signed, /gait_state checked
         self.pub = fast_publisher(self, BipedState, "/state_estimate", CONTROL_QOS)
         self.diag_pub = fast_publisher(self, DiagnosticArray, "/diagnostics", 10)
         self.refusals = RefusalCounter(self.get_logger())
@@ -102,7 +105,8 @@ class EstimatorNode(Node):
 
     def on_gait(self, msg: GaitState) -> None:
         half = gait_half(msg, latest=max(self.gate.last_tick, self.gate.gait_tick))
-        if self.refusals.refused("/gait_state", half):
+        if self.refusals.refused("/gait_state", half) or \
+                self.refusals.refused("/gait_state", verify(self.auth, "/gait_state", msg)):
             return
         self.gait = half
         self.run(self.gate.offer_gait(half.tick, time.monotonic()))
@@ -140,7 +144,7 @@ class EstimatorNode(Node):
             self.est.initialized = False
             return
         estimate_to_msg(est, self.msg, self.names)
-        self.pub.publish(self.msg)
+        self.pub.publish(sign(self.auth, "/state_estimate", self.msg))
         self.gate.answered(k)
 
 

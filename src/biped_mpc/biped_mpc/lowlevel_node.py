@@ -22,8 +22,10 @@ import time
 
 import numpy as np
 import rclpy
+from biped_core.authority import Authority
 from biped_core.lockstep import PlanGate, PlanRelease, Verdict
 from biped_core.ticks import period_ticks
+from biped_ros.authority import sign, verify
 from biped_ros.diagnostics import diagnostic_array
 from biped_ros.node import CONTROL_QOS, NODE_OPTIONS, fast_publisher, fast_subscription, stream_qos
 from biped_ros.params import declare_config
@@ -54,6 +56,7 @@ class LowLevelNode(Node):
         self.plan = None
         self.safe_entries = 0
         self.cmd = JointCommand()
+        self.auth = Authority.from_env()  # the run MAC: /joint_command signed, plan and estimate checked
         self.pub = fast_publisher(self, JointCommand, "/joint_command", CONTROL_QOS)
         self.diag_pub = fast_publisher(self, DiagnosticArray, "/diagnostics", 10)
         self.refusals = RefusalCounter(self.get_logger())
@@ -72,12 +75,14 @@ class LowLevelNode(Node):
 
     def on_wrenches(self, msg: FootWrenches) -> None:
         half = wrenches_half(msg, latest=self._latest())
-        if not self.refusals.refused("/foot_wrenches", half):
+        if not self.refusals.refused("/foot_wrenches", half) and \
+                not self.refusals.refused("/foot_wrenches", verify(self.auth, "/foot_wrenches", msg)):
             self._take_plan(self.gate.offer_wrenches(half.tick, half))
 
     def on_gait(self, msg: GaitState) -> None:
         half = gait_half(msg, latest=self._latest())
-        if not self.refusals.refused("/gait_state", half):
+        if not self.refusals.refused("/gait_state", half) and \
+                not self.refusals.refused("/gait_state", verify(self.auth, "/gait_state", msg)):
             self._take_plan(self.gate.offer_gait(half.tick, half))
 
     def _take_plan(self, release: PlanRelease) -> None:
@@ -88,7 +93,8 @@ class LowLevelNode(Node):
 
     def on_state(self, msg: BipedState) -> None:
         est = msg_to_estimate(msg, self.names, latest=self._latest())
-        if self.refusals.refused("/state_estimate", est):
+        if self.refusals.refused("/state_estimate", est) or \
+                self.refusals.refused("/state_estimate", verify(self.auth, "/state_estimate", msg)):
             return
         verdict = self.gate.offer_state(est.tick, est, time.monotonic())
         if verdict is Verdict.REPEAT:  # re-published tick: answer again
@@ -109,6 +115,7 @@ class LowLevelNode(Node):
             if not np.all(np.isfinite(tau)):
                 tau = np.zeros(len(self.names))
         command_msg(est.tick, self.names, tau, self.ctl.mode, self.cmd)
+        sign(self.auth, "/joint_command", self.cmd)
         self.pub.publish(self.cmd)
         self.gate.answered(est.tick)
 

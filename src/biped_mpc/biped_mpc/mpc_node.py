@@ -22,10 +22,12 @@ import time
 
 import numpy as np
 import rclpy
+from biped_core.authority import Authority
 from biped_core.lockstep import CommandWaitGate, Verdict
 from biped_core.ticks import period_ticks, tick_to_seconds
 from biped_core.validate import Refusal, cdr_stamp, stamp_tick, text
 from biped_gait.gait import GAITS
+from biped_ros.authority import sign, verify
 from biped_ros.diagnostics import diagnostic_array
 from biped_ros.node import (
     CONTROL_QOS,
@@ -68,6 +70,7 @@ class MpcNode(Node):
         self.posture = np.zeros(2)
         self.t_now = 0.0
         self.fw, self.gs, self.diag = FootWrenches(), GaitState(), MpcDiagnostics()
+        self.auth = Authority.from_env()  # the run MAC of the plan (biped_ros.authority)
         self.updates = self.failures = 0
         self.fw_pub = fast_publisher(self, FootWrenches, "/foot_wrenches", CONTROL_QOS)
         self.gs_pub = fast_publisher(self, GaitState, "/gait_state", CONTROL_QOS)
@@ -185,7 +188,8 @@ class MpcNode(Node):
             self.refusals.refuse("/state_estimate", Refusal("cdr", f"does not deserialize: {str(e)[:100]}"))
             return
         est = msg_to_estimate(msg, self.names, latest=self.gate.last_tick)
-        if not self.refusals.refused("/state_estimate", est):
+        if not self.refusals.refused("/state_estimate", est) and \
+                not self.refusals.refused("/state_estimate", verify(self.auth, "/state_estimate", msg)):
             self.on_state(est)
 
     def on_state(self, est: BodyEstimate, waited: bool = False) -> None:
@@ -207,6 +211,8 @@ class MpcNode(Node):
                                                            f"plan of tick {tick} not published"))
             return
         plan_to_msgs(plan, self.cfg.mpc.model, self.fw, self.gs)
+        sign(self.auth, "/gait_state", self.gs)
+        sign(self.auth, "/foot_wrenches", self.fw)
         self.gs_pub.publish(self.gs)
         self.fw_pub.publish(self.fw)
         self.diag_pub.publish(solve_diagnostics_msg(tick, self.cfg.mpc.model, res, self.diag))

@@ -8,3 +8,4 @@ string[] name                   # joint names (model order)
 float64[] position              # rad
 float64[] velocity              # rad/s
 bool[2] foot_contact            # [left, right] contact the estimator assumed
+string auth                     # run MAC (biped_core.authority): keyed hash of topic, tick and content; "" unsigned

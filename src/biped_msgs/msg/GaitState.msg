@@ -12,3 +12,4 @@ float64[2] touchdown_yaw        # rad, planned foot yaw at touch-down
 float64[2] swing_start          # s, sim time the current swing began
 float64[2] swing_duration       # s
 float64 apex_height             # m, swing apex above the higher of liftoff and touchdown
+string auth                     # run MAC (biped_core.authority): keyed hash of topic, tick and content; "" unsigned

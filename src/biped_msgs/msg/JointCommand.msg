@@ -5,3 +5,4 @@ float64[] effort                # N m, joint torques
 uint8 MODE_NORMAL=0
 uint8 MODE_SAFE_DAMPING=1
 uint8 mode                      # MODE_NORMAL or MODE_SAFE_DAMPING (watchdog tripped)
+string auth                     # run MAC (biped_core.authority): keyed hash of topic, tick and content; "" unsigned

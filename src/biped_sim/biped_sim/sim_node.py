@@ -18,6 +18,10 @@ Synchronisation (docs/DESIGN.md):
   robot fell under zero torque while the controller nodes were still starting. No valid command for
   ``command_timeout`` s wall (one MPC period) -> joint damping until one comes ("stale_steps").
 
+Who may command: with the run key in the environment (``biped run``: biped_core.authority) a /joint_command
+without this run's MAC ("unsigned": any publisher outside the run) or with a wrong one ("forged") is refused
+like a bad one, counted per cause; without the key (nodes started by hand) every publisher is taken.
+
 Bad commands: a /joint_command whose names are not the model's joints, whose length is wrong or whose efforts
 are not finite is refused (counted per cause in /diagnostics, logged throttled; biped_ros.refusals): in
 lockstep it does not step the sim (the valid command of that tick, or the lockstep timeout, does), in realtime
@@ -43,9 +47,11 @@ from typing import Any  # noqa: E402
 import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 import yaml  # noqa: E402
+from biped_core.authority import Authority  # noqa: E402
 from biped_core.lockstep import CommandVerdict, StepGate  # noqa: E402
 from biped_core.ticks import tick_to_sec_nanosec  # noqa: E402
 from biped_core.validate import Refusal  # noqa: E402
+from biped_ros.authority import verify  # noqa: E402
 from biped_ros.diagnostics import diagnostic_array  # noqa: E402
 from biped_ros.node import CONTROL_QOS, NODE_OPTIONS, fast_publisher, fast_subscription, stream_qos  # noqa: E402
 from biped_ros.params import declare_config  # noqa: E402
@@ -133,6 +139,7 @@ class SimNode(Node):
         self.pub_diag = fast_publisher(self, DiagnosticArray, "/diagnostics", qos)
         self.pub_events = fast_publisher(self, String, "/sim/events", qos)
         self.refusals = RefusalCounter(self.get_logger())
+        self.auth = Authority.from_env()  # only the run's own low level may command (biped_core.authority)
         fast_subscription(self, JointCommand, "/joint_command",
                           self.refusals.guard("/joint_command", self._on_command, passthrough=(_Stop,)),
                           stream_qos(self.sync))
@@ -198,6 +205,9 @@ class SimNode(Node):
         if not self.gate.listening(self._subscribers_ready):
             return
         status, tau = self.sim.check_command(msg.effort, msg.name)
+        if tau is not None and self.refusals.refused("/joint_command",
+                                                     verify(self.auth, "/joint_command", msg)):
+            return  # not from this run's low level: as if it never came
         if self.sync == "lockstep":
             if tau is None:  # refused: the valid command of this tick (or the lockstep timeout) steps
                 self.sim.counters.refused_commands += 1

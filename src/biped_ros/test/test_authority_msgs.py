@@ -1,0 +1,49 @@
+"""biped_ros.authority: sign and verify the run MAC of the four controlled messages."""
+
+from __future__ import annotations
+
+import array
+
+import pytest
+from biped_core.authority import Authority, new_key
+from biped_ros.authority import sign, verify
+from rclpy.serialization import deserialize_message, serialize_message
+
+from biped_msgs.msg import BipedState, FootWrenches, GaitState, JointCommand
+
+NAMES = [f"j{i}" for i in range(10)]
+
+
+def _messages():
+    cmd = JointCommand(tick=30, name=NAMES, effort=array.array("d", [0.5] * 10))
+    est = BipedState(tick=31, name=NAMES, position=array.array("d", [0.1] * 10),
+                     velocity=array.array("d", [0.0] * 10), source="kf")
+    fw = FootWrenches(tick=30, model=3)
+    fw.feet[0].force.z = 100.0
+    gs = GaitState(tick=30, gait="walk", horizon_contact=[1] * 20)
+    return [("/joint_command", cmd, lambda m: m.effort.__setitem__(3, 0.6)),
+            ("/state_estimate", est, lambda m: setattr(m.pose.position, "x", 0.01)),
+            ("/foot_wrenches", fw, lambda m: setattr(m.feet[1].force, "z", 1.0)),
+            ("/gait_state", gs, lambda m: setattr(m, "phase", 0.5))]
+
+
+@pytest.mark.parametrize("case", range(4))
+def test_signed_passes_changed_or_unsigned_is_refused(case: int) -> None:
+    auth = Authority(new_key())
+    topic, msg, change = _messages()[case]
+    assert verify(auth, topic, msg).cause == "unsigned"
+    sign(auth, topic, msg)
+    assert len(msg.auth) == 32 and verify(auth, topic, msg) is None
+    copy = deserialize_message(serialize_message(msg), type(msg))  # what a subscriber gets
+    assert verify(auth, topic, copy) is None
+    assert verify(Authority(new_key()), topic, msg).cause == "forged"  # another run's key
+    change(msg)
+    assert verify(auth, topic, msg).cause == "forged"
+    msg.tick += 1
+    assert verify(auth, topic, msg).cause == "forged"
+
+
+def test_off_without_a_key() -> None:
+    auth = Authority(None)
+    for topic, msg, _ in _messages():
+        assert sign(auth, topic, msg).auth == "" and verify(auth, topic, msg) is None
