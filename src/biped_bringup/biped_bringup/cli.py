@@ -5,6 +5,7 @@
   biped report BAG --out DIR [--no-plots]
   biped validate SCENARIO.yaml...
   biped bench graph ... -> biped_bringup.bench_graph:main(argv, RosRunClient())
+  biped bench soak ...  -> biped_bringup.soak:main(argv, RosRunClient()) (memory of a long lockstep run)
   biped bench mpc ...   -> biped_bringup.qp_recording:bench_mpc_main(argv) (records from the plain
                            loop, then biped_mpc.bench replays)
   biped launch ...      -> biped_bringup.launcher:launch_main(argv)
@@ -231,6 +232,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         from biped_bringup.bench_graph import main as bench_graph
 
         return bench_graph(argv[2:], RosRunClient())
+    if argv[:2] == ["bench", "soak"]:
+        from biped_bringup.soak import main as bench_soak
+
+        return bench_soak(argv[2:], RosRunClient())
     if argv and argv[0] in ("bench", "launch"):
         bench = argv[0] == "bench"
         mod, fn = ("biped_mpc.bench", "main") if bench else ("biped_bringup.launcher", "launch_main")
