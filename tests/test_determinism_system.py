@@ -3,7 +3,8 @@
 The node graph in lockstep answers each tick only once its inputs of that tick are there, so the physics
 sees the same torques in the same order on every run, whatever the scheduling. Compared exactly (float64
 bits): every /joint_states sample (positions, velocities, efforts by tick), every /joint_command's efforts,
-the /ground_truth/odom poses, and metrics.json without its wall-clock figures. About 40 s of wall time.
+the /ground_truth/odom poses, the /state_estimate of every tick, and metrics.json without its wall-clock
+figures (WALL_KEYS). About 40 s of wall time.
 """
 
 from __future__ import annotations
@@ -16,13 +17,18 @@ from installed import ROOT, requires_install
 
 pytestmark = requires_install()
 SCENARIO = ROOT / "tests/scenarios/walk_1p5s.yaml"
-WALL_KEYS = ("wall_time_s", "real_time_factor", "mpc_solve_ms", "mpc_update_ms", "bag")
+# wall-clock figures, and one that counts every copy of tick 0 the sim re-publishes while it waits
+# for discovery (a wall-time matter: 1504-1507 samples for the same 1501 ticks); the estimates by tick are
+# compared instead
+WALL_KEYS = ("wall_time_s", "real_time_factor", "mpc_solve_ms", "mpc_update_ms", "bag",
+             "estimator_velocity_rms_error_mps")
 
 
 def _series(out: Path) -> dict[str, np.ndarray]:
     from biped_bringup.bagio import read_bag
 
-    bag = read_bag(out / "bag", topics=["/joint_states", "/joint_command", "/ground_truth/odom"])
+    bag = read_bag(out / "bag", topics=["/joint_states", "/joint_command", "/ground_truth/odom",
+                                        "/state_estimate"])
     js = {}
     for _, m in bag["/joint_states"]:
         k = m.header.stamp.sec * 1000 + m.header.stamp.nanosec // 1_000_000
@@ -35,8 +41,12 @@ def _series(out: Path) -> dict[str, np.ndarray]:
         k = o.header.stamp.sec * 1000 + o.header.stamp.nanosec // 1_000_000
         p, q = o.pose.pose.position, o.pose.pose.orientation
         odom.setdefault(k, np.array([p.x, p.y, p.z, q.w, q.x, q.y, q.z]))
+    est = {}
+    for _, e in bag["/state_estimate"]:
+        p, v = e.pose.position, e.linear_velocity
+        est.setdefault(int(e.tick), np.concatenate([[p.x, p.y, p.z, v.x, v.y, v.z], e.position, e.velocity]))
     return {name: np.stack([d[k] for k in sorted(d)]) for name, d in
-            (("joint_states", js), ("joint_command", cmd), ("odom", odom))}
+            (("joint_states", js), ("joint_command", cmd), ("odom", odom), ("state_estimate", est))}
 
 
 def test_three_lockstep_runs_are_identical(tmp_path: Path, graph_run) -> None:

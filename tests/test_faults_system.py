@@ -78,10 +78,13 @@ def test_sigkill_names_node_and_keeps_bag(tmp_path: Path, ros_domain: str, node:
     info = bag_info(out / "bag")
     if node == "recorder_node":  # closed segments only: the note says so, the report uses them
         assert not m["run"]["bag_complete"] and "lost" in m["run"]["note"], m["run"]
+        assert 0.0 < m["sim_time_s"] <= t_kill + 0.1, (m["sim_time_s"], t_kill)  # what the segments hold
     else:
         assert info.unclosed == () and m["run"]["bag_complete"], (info.unclosed, m["run"])
         # the bag goes up to the fault: at least to the sim time the signal was sent at
-        assert m["run"]["recorded_sim_time_s"] >= t_kill - 0.05, (m["run"], t_kill)
+        # (t_kill is the progress line's sim time, printed to 0.01 s)
+        assert m["run"]["recorded_sim_time_s"] == round(m["sim_time_s"], 3), m["run"]
+        assert m["sim_time_s"] >= t_kill - 0.0051, (m["sim_time_s"], t_kill)
     bag = read_bag(out / "bag", topics=["/joint_states"])
     assert len(bag["/joint_states"]) >= 1
     assert "sim_time_s" in m and m["fell"] is False, m

@@ -41,16 +41,16 @@ def run_summary(out: Path, code: int, fault: Mapping[str, Any] | None, respawns:
         _write(out, m)
         echo(f"run: {run['note']}; wrote {out / 'metrics.json'}")
         return m
-    recorded = (info.end_ns - info.start_ns) * 1e-9
     complete = not info.unclosed
-    run.update(bag_complete=complete, recorded_sim_time_s=round(recorded, 3))
+    m = report(bag, out, plots=plots)
+    recorded = float(m.get("sim_time_s") or 0.0)  # of the sim's state in the bag (not the commands' stamps,
+    run.update(bag_complete=complete, recorded_sim_time_s=round(recorded, 3))  # published ahead of /clock)
     if recorder_lost or not complete:
         run["note"] = (f"the recorder did not close its bag: its closed segments are readable and cover "
                        f"{recorded:.2f} s of sim time; the open segment ({len(info.unclosed)} file(s)) and "
                        "everything after the recorder's end are lost")
     else:
         run["note"] = f"the bag is complete up to the end of the run ({recorded:.2f} s of sim time)"
-    m = report(bag, out, plots=plots)
     m["run"] = run
     _write(out, m)
     echo(f"run: {run['note']}; wrote {out / 'metrics.json'}")
