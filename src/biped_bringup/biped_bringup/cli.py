@@ -1,12 +1,13 @@
 """The `biped` command.
 
   biped run SCENARIO.yaml --out DIR [--sync lockstep|realtime] [--video] [--video-size WxH] [--no-plots]
-            [--foxglove [--foxglove-port 8765]]
+            [--foxglove [--foxglove-port 8765]] [--respawn] [--discovery localhost|subnet|env]
   biped report BAG --out DIR [--no-plots]
   biped validate SCENARIO.yaml... | --schema
   biped sweep SCENARIO.yaml --out DIR ... -> biped_bringup.sweep:sweep_main(argv) (plain-loop runs on Ray)
   biped teleop          -> biped_bringup.teleop_node:main(argv) (keyboard -> /cmd_vel, /gait_cmd)
   biped bench graph ... -> biped_bringup.bench_graph:main(argv, RosRunClient())
+  biped bench soak ...  -> biped_bringup.soak:main(argv, RosRunClient()) (memory of a long lockstep run)
   biped bench mpc ...   -> biped_bringup.qp_recording:bench_mpc_main(argv) (records from the plain
                            loop, then biped_mpc.bench replays)
   biped launch ...      -> biped_bringup.launcher:launch_main(argv)
@@ -183,6 +184,12 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--foxglove", action="store_true",
                    help="serve the live 3-D view on a Foxglove WebSocket (foxglove_node)")
     r.add_argument("--foxglove-port", type=int, default=8765, help="its port (default 8765)")
+    r.add_argument("--respawn", action="store_true",
+                   help="restart a controller node (estimator, mpc, lowlevel) that dies, as launch's "
+                        "respawn=True does; metrics.json reports the respawns and whether the robot fell")
+    r.add_argument("--discovery", choices=("localhost", "subnet", "env"), default="localhost",
+                   help="DDS discovery range of the run's nodes (ROS_AUTOMATIC_DISCOVERY_RANGE): this host "
+                        "only (default), the subnet, or as the environment sets it")
     rp = sub.add_parser("report", help="metrics.json and plots from a bag alone")
     rp.add_argument("bag")
     rp.add_argument("--out", required=True)
@@ -279,6 +286,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         from biped_bringup.sweep import sweep_main
 
         return sweep_main(argv[1:])
+    if argv[:2] == ["bench", "soak"]:
+        from biped_bringup.soak import main as bench_soak
+
+        return bench_soak(argv[2:], RosRunClient())
     if argv and argv[0] in ("bench", "launch"):
         bench = argv[0] == "bench"
         mod, fn = ("biped_mpc.bench", "main") if bench else ("biped_bringup.launcher", "launch_main")
@@ -327,7 +338,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         return run(a.scenario, a.out, RosRunClient(), sync=a.sync, video=a.video or a.video_size is not None,
                    plots=not a.no_plots, video_size=a.video_size,
-                   foxglove_port=a.foxglove_port if a.foxglove else None)
+                   foxglove_port=a.foxglove_port if a.foxglove else None, respawn=a.respawn,
+                   discovery=a.discovery)
     except (ScenarioError, FileExistsError, ValueError) as e:
         print(f"biped {a.cmd}: {type(e).__name__}: {e}", file=sys.stderr)
         return 2

@@ -169,7 +169,7 @@ class JointStateFields(NamedTuple):
 
 class BipedStateFields(NamedTuple):
     """biped_msgs/BipedState: stamp, tick, source, position (3,), quat (4,) w x y z, linear and angular
-    velocity (3,), joint names, q (n,), dq (n,), foot_contact (2,) bool."""
+    velocity (3,), joint names, q (n,), dq (n,), foot_contact (2,) bool, auth (the run MAC)."""
 
     sec: int
     nanosec: int
@@ -183,10 +183,11 @@ class BipedStateFields(NamedTuple):
     q: np.ndarray
     dq: np.ndarray
     foot_contact: np.ndarray
+    auth: str
 
 
 class JointCommandFields(NamedTuple):
-    """biped_msgs/JointCommand: stamp, tick, names, effort (n,) N m, mode."""
+    """biped_msgs/JointCommand: stamp, tick, names, effort (n,) N m, mode, auth (the run MAC)."""
 
     sec: int
     nanosec: int
@@ -194,6 +195,7 @@ class JointCommandFields(NamedTuple):
     names: list[str]
     effort: np.ndarray
     mode: int
+    auth: str
 
 
 def _xyzw_to_wxyz(r: CdrReader) -> np.ndarray:
@@ -242,9 +244,10 @@ def read_biped_state(data: Bytes, known: KnownNames | None = None) -> BipedState
         names = r.seq_string(known)
         q, dq = r.seq_f64(), r.seq_f64()
         contact = np.array([r.boolean(), r.boolean()])
+        auth = r.string()
     except _Truncated as e:
         return Refusal("cdr", f"biped_msgs/BipedState: {e}")
-    return BipedStateFields(sec, nanosec, tick, source, position, quat, lin, ang, names, q, dq, contact)
+    return BipedStateFields(sec, nanosec, tick, source, position, quat, lin, ang, names, q, dq, contact, auth)
 
 
 def read_joint_command(data: Bytes, known: KnownNames | None = None) -> JointCommandFields | Refusal:
@@ -256,6 +259,7 @@ def read_joint_command(data: Bytes, known: KnownNames | None = None) -> JointCom
         names = r.seq_string(known)
         effort = r.seq_f64()
         mode = r.u8()
+        auth = r.string()
     except _Truncated as e:
         return Refusal("cdr", f"biped_msgs/JointCommand: {e}")
-    return JointCommandFields(sec, nanosec, tick, names, effort, mode)
+    return JointCommandFields(sec, nanosec, tick, names, effort, mode, auth)

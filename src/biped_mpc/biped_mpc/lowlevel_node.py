@@ -2,9 +2,12 @@
 /foot_wrenches + /gait_state. Thin shell around biped_mpc.lowlevel.LowLevelController.
 
 Lockstep: on a tick that is a multiple of the MPC period it waits for the plan of that very tick before
-answering (deterministic runs; biped_core.lockstep.PlanGate). Watchdogs: a plan older than `max_plan_age`
-ticks (3 MPC periods) or, in realtime, no state for `state_timeout` s -> safe mode (joint damping), reported
-on /diagnostics; it recovers when data returns. It never publishes a non-finite torque.
+answering (deterministic runs; biped_core.lockstep.PlanGate). Watchdogs: in lockstep, the plan of an MPC
+tick not there within `plan_wait_timeout` s (a dead or stopped MPC or estimator) -> the old plan is dropped
+and the safe mode (joint damping) holds until a new plan comes, so the low level damps within one MPC
+period of sim time; a plan older than `max_plan_age` ticks (3 MPC periods) or, in realtime, no state for
+`state_timeout` s -> safe mode too. Reported on /diagnostics; it recovers when data returns. It never
+publishes a non-finite torque.
 
 Input checks (biped_mpc.inputs via ros_io): a refused /state_estimate, /foot_wrenches or /gait_state is
 dropped (counted per topic and cause in /diagnostics, logged throttled; biped_ros.refusals): it is never
@@ -19,9 +22,11 @@ import time
 
 import numpy as np
 import rclpy
+from biped_core.authority import Authority
 from biped_core.cdr import known_names
 from biped_core.lockstep import PlanGate, PlanRelease, Verdict
 from biped_core.ticks import period_ticks
+from biped_ros.authority import sign, verify, verify_fields
 from biped_ros.diagnostics import REFUSALS_ERROR, DiagnosticsPublisher, Status, level_of
 from biped_ros.node import (
     CONTROL_QOS,
@@ -60,6 +65,7 @@ class LowLevelNode(Node):
         self.plan = None
         self.safe_entries = 0
         self.cmd = JointCommand()
+        self.auth = Authority.from_env()  # the run MAC: /joint_command signed, plan and estimate checked
         self.pub = fast_publisher(self, JointCommand, "/joint_command", CONTROL_QOS)
         self.diag_pub = fast_publisher(self, DiagnosticArray, "/diagnostics", 10)
         self.refusals = RefusalCounter(self.get_logger())
@@ -80,12 +86,14 @@ class LowLevelNode(Node):
 
     def on_wrenches(self, msg: FootWrenches) -> None:
         half = wrenches_half(msg, latest=self._latest())
-        if not self.refusals.refused("/foot_wrenches", half):
+        if not self.refusals.refused("/foot_wrenches", half) and \
+                not self.refusals.refused("/foot_wrenches", verify(self.auth, "/foot_wrenches", msg)):
             self._take_plan(self.gate.offer_wrenches(half.tick, half))
 
     def on_gait(self, msg: GaitState) -> None:
         half = gait_half(msg, latest=self._latest())
-        if not self.refusals.refused("/gait_state", half):
+        if not self.refusals.refused("/gait_state", half) and \
+                not self.refusals.refused("/gait_state", verify(self.auth, "/gait_state", msg)):
             self._take_plan(self.gate.offer_gait(half.tick, half))
 
     def _take_plan(self, release: PlanRelease) -> None:
@@ -95,8 +103,11 @@ class LowLevelNode(Node):
             self.answer(release.state.payload)
 
     def on_state(self, raw: bytes) -> None:
-        est = estimate_of_cdr(raw, self.known_names, latest=self._latest())
-        if self.refusals.refused("/state_estimate", est):
+        read = estimate_of_cdr(raw, self.known_names, latest=self._latest())
+        if self.refusals.refused("/state_estimate", read):
+            return
+        est, fields = read
+        if self.refusals.refused("/state_estimate", verify_fields(self.auth, "/state_estimate", fields)):
             return
         verdict = self.gate.offer_state(est.tick, est, time.monotonic())
         if verdict is Verdict.REPEAT:  # re-published tick: answer again
@@ -117,6 +128,7 @@ class LowLevelNode(Node):
             if not np.all(np.isfinite(tau)):
                 tau = np.zeros(len(self.names))
         command_msg(est.tick, self.names, tau, self.ctl.mode, self.cmd)
+        sign(self.auth, "/joint_command", self.cmd)
         self.pub.publish(self.cmd)
         self.gate.answered(est.tick)
         self.diag.on_tick(est.tick)
@@ -129,8 +141,12 @@ class LowLevelNode(Node):
 
     def on_timer(self) -> None:
         now = time.monotonic()
-        held = self.gate.poll(now)  # a state waiting past plan_wait_timeout: answer with the plan there is
+        held = self.gate.poll(now)  # a state waiting past plan_wait_timeout
         if held is not None:
+            if self.gate.lockstep and self.plan is not None:  # its plan never came: damp until one does
+                self.get_logger().warn(f"no plan for MPC tick {held.tick} within the plan wait: dropping "
+                                       f"the plan of tick {self.plan.tick}")
+                self.plan = None
             self.answer(held.payload)
         if self.gate.state_silent(now):
             if self.ctl.mode != LowLevelController.MODE_SAFE:

@@ -25,11 +25,13 @@ import time
 
 import numpy as np
 import rclpy
+from biped_core.authority import Authority
 from biped_core.cdr import known_names
 from biped_core.lockstep import CommandWaitGate, Verdict
 from biped_core.ticks import period_ticks, tick_to_seconds
 from biped_core.validate import Refusal, cdr_stamp, stamp_tick, text
 from biped_gait.gait import GAITS
+from biped_ros.authority import sign, verify_fields
 from biped_ros.diagnostics import REFUSALS_ERROR, DiagnosticsPublisher, Status, level_of
 from biped_ros.node import (
     CONTROL_QOS,
@@ -74,6 +76,7 @@ class MpcNode(Node):
         self.posture = np.zeros(2)
         self.t_now = 0.0
         self.fw, self.gs, self.diag = FootWrenches(), GaitState(), MpcDiagnostics()
+        self.auth = Authority.from_env()  # the run MAC of the plan (biped_ros.authority)
         self.updates = self.failures = 0
         self.fw_pub = fast_publisher(self, FootWrenches, "/foot_wrenches", CONTROL_QOS)
         self.gs_pub = fast_publisher(self, GaitState, "/gait_state", CONTROL_QOS)
@@ -190,8 +193,11 @@ class MpcNode(Node):
         self.diag_ros.on_tick(tick)
         if not self.gate.is_planning_tick(tick):
             return
-        est = estimate_of_cdr(data, self.known_names, latest=self.gate.last_tick)
-        if not self.refusals.refused("/state_estimate", est):
+        read = estimate_of_cdr(data, self.known_names, latest=self.gate.last_tick)
+        if self.refusals.refused("/state_estimate", read):
+            return
+        est, fields = read
+        if not self.refusals.refused("/state_estimate", verify_fields(self.auth, "/state_estimate", fields)):
             self.on_state(est)
 
     def on_state(self, est: BodyEstimate, waited: bool = False) -> None:
@@ -213,6 +219,8 @@ class MpcNode(Node):
                                                            f"plan of tick {tick} not published"))
             return
         plan_to_msgs(plan, self.cfg.mpc.model, self.fw, self.gs)
+        sign(self.auth, "/gait_state", self.gs)
+        sign(self.auth, "/foot_wrenches", self.fw)
         self.gs_pub.publish(self.gs)
         self.fw_pub.publish(self.fw)
         self.diag_pub.publish(solve_diagnostics_msg(tick, self.cfg.mpc.model, res, self.diag))

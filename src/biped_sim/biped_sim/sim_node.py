@@ -10,10 +10,18 @@ Synchronisation (docs/DESIGN.md):
   /joint_command callback, which publishes state k + 1 right away. A wall timer counts a timeout when no such
   command came within ``lockstep_timeout`` s (the last valid command is then applied). Before the first
   command the sim does not step and re-publishes state 0 every 0.1 s wall (biped_core.lockstep.StepGate).
+  Safe when the commands stop (a dead or stopped controller node): the simulated world holds still while
+  the sim waits (nothing moves between two steps), and from the second consecutive timeout on it steps
+  with joint damping -stale_damping dq instead of the last command ("stale_steps" in /diagnostics).
 - realtime: a 1 kHz wall timer steps with the last valid command; ticks that ran late are counted (the sim
   catches up by up to 5 ticks per callback). As in lockstep, the sim does not step before the first valid
   command (state 0 re-published every 0.1 s wall meanwhile) and its wall clock starts then: otherwise the
-  robot fell under zero torque while the controller nodes were still starting.
+  robot fell under zero torque while the controller nodes were still starting. No valid command for
+  ``command_timeout`` s wall (one MPC period) -> joint damping until one comes ("stale_steps").
+
+Who may command: with the run key in the environment (``biped run``: biped_core.authority) a /joint_command
+without this run's MAC ("unsigned": any publisher outside the run) or with a wrong one ("forged") is refused
+like a bad one, counted per cause; without the key (nodes started by hand) every publisher is taken.
 
 Bad commands: a /joint_command whose names are not the model's joints, whose length is wrong or whose efforts
 are not finite is refused (counted per cause in /diagnostics, logged throttled; biped_ros.refusals): in
@@ -41,9 +49,11 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 import yaml  # noqa: E402
+from biped_core.authority import Authority  # noqa: E402
 from biped_core.lockstep import CommandVerdict, StepGate  # noqa: E402
 from biped_core.ticks import tick_to_sec_nanosec  # noqa: E402
 from biped_core.validate import Refusal  # noqa: E402
+from biped_ros.authority import verify  # noqa: E402
 from biped_ros.diagnostics import REFUSALS_ERROR, DiagnosticsPublisher, Status, level_of  # noqa: E402
 from biped_ros.frames import ODOM_FRAME, TfPublisher  # noqa: E402
 from biped_ros.node import (  # noqa: E402
@@ -116,6 +126,12 @@ class SimNode(Node):
         self.duration_ticks: int = round(p.duration / DT)
         self.diag_every: int = round(p.diagnostics_period / DT)
         self.min_state_subscribers: int = int(p.min_state_subscribers)
+        self.stale_damping: float = p.stale_damping
+        self.command_timeout: float = p.command_timeout
+        self.held_steps = 0  # lockstep: consecutive timeout steps (no command came)
+        self.stale_steps = 0  # steps with the stale-command damping
+        self.last_cmd_wall = 0.0  # realtime: time.monotonic() of the last valid command
+        self._stale = False  # the last held step was damped
 
         self.sim = Simulator(self.config)
         self.names = list(self.sim.joint_names)
@@ -137,6 +153,7 @@ class SimNode(Node):
                                          hardware_id="mujoco")
         self.pub_events = fast_publisher(self, String, "/sim/events", qos)
         self.refusals = RefusalCounter(self.get_logger())
+        self.auth = Authority.from_env()  # only the run's own low level may command (biped_core.authority)
         fast_subscription(self, JointCommand, "/joint_command",
                           self.refusals.guard("/joint_command", self._on_command, passthrough=(_Stop,)),
                           stream_qos(self.sync))
@@ -207,6 +224,9 @@ class SimNode(Node):
         if not self.gate.listening(self._subscribers_ready):
             return
         status, tau = self.sim.check_command(msg.effort, msg.name)
+        if tau is not None and self.refusals.refused("/joint_command",
+                                                     verify(self.auth, "/joint_command", msg)):
+            return  # not from this run's low level: as if it never came
         if self.sync == "lockstep":
             if tau is None:  # refused: the valid command of this tick (or the lockstep timeout) steps
                 self.sim.counters.refused_commands += 1
@@ -216,6 +236,7 @@ class SimNode(Node):
                 return
             k = self.sim.tick
             self.cmd_tick = int(msg.tick)
+            self.held_steps = 0
 
             def step() -> None:
                 self.sim.step(tau)
@@ -230,6 +251,7 @@ class SimNode(Node):
                     self.last_cmd = np.zeros(self.sim.n)
             else:
                 self.last_cmd = tau
+                self.last_cmd_wall = time.monotonic()
                 self.cmd_tick = int(msg.tick)
                 if not self.gate.started:
                     self.gate.start()
@@ -243,8 +265,22 @@ class SimNode(Node):
             f"expected the {self.sim.n} joints {self.names[:2]}... with finite efforts"))
 
     def _step_held(self) -> None:
+        """One step without a new command: the last valid one, or the stale-command damping (docstring)."""
         k = self.sim.tick
-        self.sim.step(self.last_cmd if self.sync == "realtime" else self.sim.last_valid)
+        if self.sync == "realtime":
+            stale = time.monotonic() - self.last_cmd_wall > self.command_timeout
+            tau = self.last_cmd
+        else:
+            self.held_steps += 1
+            stale = self.held_steps >= 2
+            tau = self.sim.last_valid
+        if stale:
+            self.stale_steps += 1
+            if not self._stale:
+                self.get_logger().warning(f"tick {k}: no /joint_command: joint damping until commands return")
+            tau = -self.stale_damping * self.sim.state().dq
+        self._stale = stale
+        self.sim.step(tau)
         self._count_age(k)
 
     def _count_age(self, k: int) -> None:
@@ -392,6 +428,7 @@ class SimNode(Node):
             "torque_saturations": c.saturated,
             "speed_violations": c.speed_violations,
             "late_ticks": self.late_ticks,
+            "stale_steps": self.stale_steps,
             **self._age_values(),
             "fell": self.sim.fallen,
             "fall_tick": c.fall_tick,
