@@ -17,11 +17,9 @@ from installed import ROOT, requires_install
 
 pytestmark = requires_install()
 SCENARIO = ROOT / "tests/scenarios/walk_1p5s.yaml"
-# wall-clock figures; and means over every sample of a topic, which count each copy of tick 0 the sim
-# re-publishes while it waits for discovery (a wall-time matter: 1504-1507 /state_estimate samples for the
-# same 1501 ticks; biped_bringup.bagdata does not drop the copies): the bags are compared by tick instead
-WALL_KEYS = ("wall_time_s", "real_time_factor", "mpc_solve_ms", "mpc_update_ms", "bag",
-             "estimator_velocity_rms_error_mps", "height_mean_m")
+# wall-clock figures (the means over a run count each tick once: biped_bringup.bagdata drops the copies of
+# tick 0 the sim re-publishes while it waits for discovery, 1504-1507 /state_estimate samples for 1501 ticks)
+WALL_KEYS = ("wall_time_s", "real_time_factor", "mpc_solve_ms", "mpc_update_ms", "bag")
 
 
 def _series(out: Path) -> dict[str, np.ndarray]:

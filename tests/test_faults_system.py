@@ -30,7 +30,8 @@ def _pid(out: Path, node: str) -> int:
     return int(re.findall(rf"started {node} \(pid (\d+)\)", text)[-1])
 
 
-def _run(out: Path, node: str, sig: int, respawn: bool = False) -> tuple[int, list[str], float]:
+def _run(out: Path, node: str, sig: int, respawn: bool = False,
+         overrides: dict | None = None) -> tuple[int, list[str], float]:
     """(exit code, printed lines, sim time of the signal) of one run with ``node`` signalled."""
     from biped_bringup.cli import RosRunClient
     from biped_bringup.runner import run
@@ -45,7 +46,8 @@ def _run(out: Path, node: str, sig: int, respawn: bool = False) -> tuple[int, li
             os.killpg(_pid(out, node), sig)
             sent.append(float(m.group(1)))
 
-    code = run(SCENARIO, out, RosRunClient(), echo=echo, plots=False, timeout_s=120.0, respawn=respawn)
+    code = run(SCENARIO, out, RosRunClient(), echo=echo, plots=False, timeout_s=120.0, respawn=respawn,
+               overrides=overrides)
     if sig == signal.SIGSTOP and sent:  # a stopped group left behind would outlive the test
         try:
             os.killpg(_pid(out, node), signal.SIGKILL)
@@ -68,7 +70,10 @@ def test_sigkill_names_node_and_keeps_bag(tmp_path: Path, ros_domain: str, node:
     from biped_bringup.bagio import bag_info, read_bag
 
     out = tmp_path / "r"
-    code, lines, t_kill = _run(out, node, signal.SIGKILL)
+    # segments roll on sim time (2 s by default): for the recorder's own kill at 0.3 s, 0.1 s segments, so
+    # that closed segments exist before it (what a killed recorder leaves: its closed segments, not the open)
+    seg = {"recorder_node": {"segment_seconds": 0.1}} if node == "recorder_node" else None
+    code, lines, t_kill = _run(out, node, signal.SIGKILL, overrides=seg)
     text = "\n".join(lines)
     assert code == 1, text
     assert f"run: node {node} killed by SIGKILL at sim t = " in text, text

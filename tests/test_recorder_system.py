@@ -274,8 +274,11 @@ def test_sigkill_leaves_closed_segments_readable(tmp_path: Path) -> None:
 INFINITE = {"sec": 9223372036, "nsec": 854775807}  # RMW_DURATION_INFINITE: the publishers' default
 # what the graph's publishers offer (biped_ros.node: CONTROL_QOS, SCRIPTED_COMMAND_QOS for the runner's
 # stamped commands): (reliability, durability)
-OFFERED = {"/cmd_vel_stamped": ("reliable", "transient_local"), "/posture_cmd_stamped": ("reliable",
-                                                                                          "transient_local")}
+OFFERED = {"/cmd_vel_stamped": ("reliable", "transient_local"),
+           "/posture_cmd_stamped": ("reliable", "transient_local"),
+           # the sim's latched robot model and static frames (biped_ros.frames)
+           "/robot_description": ("reliable", "transient_local"),
+           "/tf_static": ("reliable", "transient_local")}
 
 
 def _rosidl_hash(msgtype: str) -> str:

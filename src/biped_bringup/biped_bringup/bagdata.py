@@ -142,10 +142,20 @@ def _same_shape(msgs: list[tuple[float, Any]], *fields: str) -> list[tuple[float
 
 
 def _by_stamp(msgs: list[tuple[float, Any]]) -> list[tuple[float, Any]]:
-    """Header-stamped messages in the order of their stamps (stable). A bag is in log-time order (the sim
-    time of reception): the same order for one publisher, but a stranger's message with an old stamp sits
-    where it arrived."""
-    return sorted(msgs, key=lambda x: _stamp(x[1].header))
+    """Header-stamped messages in the order of their stamps, one per stamp: the first received (stable
+    sort). A bag is in log-time order (the sim time of reception): the same order for one publisher, but a
+    stranger's message with an old stamp sits where it arrived. One per stamp: the sim re-publishes the
+    state of tick 0 until its subscribers have matched (a wall-time matter: 1-7 copies) and the controller
+    answers each copy, so without this the means over a run would depend on how long discovery took."""
+    out: list[tuple[float, Any]] = []
+    last: tuple[int, int] | None = None
+    for x in sorted(msgs, key=lambda x: _stamp(x[1].header)):
+        st = x[1].header.stamp
+        key = (int(st.sec), int(st.nanosec))
+        if key != last:
+            out.append(x)
+            last = key
+    return out
 
 
 def bag_data(bag: dict[str, list[tuple[float, Any]]], scenario: Scenario | None) -> BagData:

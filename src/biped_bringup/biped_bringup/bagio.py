@@ -81,12 +81,18 @@ GRAPH_TOPICS: dict[str, str] = {
     "/mpc/diagnostics": "biped_msgs/msg/MpcDiagnostics",
     "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
     "/sim/events": "std_msgs/msg/String",
+    # the robot model and its frames (sim_node, biped_ros.frames): a replayed bag draws the robot
+    "/robot_description": "std_msgs/msg/String",
+    "/tf_static": "tf2_msgs/msg/TFMessage",
+    "/tf": "tf2_msgs/msg/TFMessage",
 }
 
 
 # Topics whose publisher keeps its history for late subscribers (transient local: the runner's stamped
-# commands, published before the recorder has matched): the recorder subscribes to them transient local too.
-TRANSIENT_LOCAL_TOPICS: frozenset[str] = frozenset({"/cmd_vel_stamped", "/posture_cmd_stamped"})
+# commands, published before the recorder has matched; the latched robot model and static frames): the
+# recorder subscribes to them transient local too.
+TRANSIENT_LOCAL_TOPICS: frozenset[str] = frozenset({"/cmd_vel_stamped", "/posture_cmd_stamped",
+                                                    "/robot_description", "/tf_static"})
 
 
 @dataclass(frozen=True)

@@ -459,7 +459,8 @@ def _override(spec: NodeSpec, overrides: Mapping[str, Mapping[str, Any]]) -> Nod
 def run(scenario_path: str | Path, out_dir: str | Path, client: RunClient, sync: str = "lockstep",
         video: bool = False, echo: Callable[[str], None] = print, plots: bool = True,
         timeout_s: float | None = None, video_size: tuple[int, int] | None = None,
-        foxglove_port: int | None = None, respawn: bool = False, discovery: str = "localhost") -> int:
+        foxglove_port: int | None = None, respawn: bool = False, discovery: str = "localhost",
+        overrides: Mapping[str, Mapping[str, Any]] | None = None) -> int:
     """Run one scenario (module docstring) and report it. Returns 0 when the run completed (a fall is a
     result), 1 when a node faulted (or ``timeout_s`` s wall passed), 128+signal when interrupted
     (SIGINT/SIGTERM in any phase: every node started so far is stopped before returning). After a fault,
@@ -467,7 +468,8 @@ def run(scenario_path: str | Path, out_dir: str | Path, client: RunClient, sync:
     video_size: (width, height) px of video.mp4 (None: sim_node's render_width/height, 640x480).
     foxglove_port: with the live view (foxglove_node) serving that port. respawn: restart a controller node
     that dies (GraphSession); discovery: ``localhost`` (default: only processes on this host take part),
-    ``subnet`` or ``env`` (ROS_AUTOMATIC_DISCOVERY_RANGE as set)."""
+    ``subnet`` or ``env`` (ROS_AUTOMATIC_DISCOVERY_RANGE as set). overrides: {node: {parameter: value}}
+    over the params files (scenario_session's; tests)."""
     if sync not in ("lockstep", "realtime"):
         raise ValueError(f"sync: {sync!r} is not one of lockstep|realtime")
     scenario = load_scenario(scenario_path)
@@ -476,13 +478,16 @@ def run(scenario_path: str | Path, out_dir: str | Path, client: RunClient, sync:
         raise FileExistsError(f"{out / 'bag'} exists: choose a new --out directory")
     out.mkdir(parents=True, exist_ok=True)
     (out / "scenario.yaml").write_text(yaml.safe_dump(scenario.to_dict(), sort_keys=False))
-    size = ({"sim_node": {"render_width": video_size[0], "render_height": video_size[1]}}
-            if video and video_size else None)
+    size: dict[str, dict[str, Any]] = ({"sim_node": {"render_width": video_size[0],
+                                                      "render_height": video_size[1]}}
+                                        if video and video_size else {})
+    extra = overrides or {}
+    node_overrides = {n: {**size.get(n, {}), **extra.get(n, {})} for n in {*size, *extra}}
     env = discovery_env(discovery)
     saved = {k: os.environ.get(k) for k in env}
     os.environ.update(env)  # the client (this process) discovers in the same range as the nodes
     try:
-        with scenario_session(scenario, out, client, sync, video, echo, overrides=size,
+        with scenario_session(scenario, out, client, sync, video, echo, overrides=node_overrides or None,
                               foxglove_port=foxglove_port, respawn=respawn, discovery=discovery) as session:
             code = session.run(scenario, timeout_s)
     finally:

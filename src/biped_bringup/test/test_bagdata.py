@@ -137,3 +137,17 @@ def test_odometry_twist_is_read_in_the_child_frame(home) -> None:
     d = bag_data(bag, None)
     np.testing.assert_allclose(d.vel_world, np.tile([0.0, 1.0, 0.0], (N, 1)), atol=1e-12)
     np.testing.assert_allclose(d.yaw_rate, 0.3, atol=1e-12)
+
+
+def test_a_republished_tick_counts_once(home) -> None:
+    """The sim re-publishes tick 0 until its subscribers match (and the controller answers each copy): the
+    series hold each stamp once, the first copy received, whatever the number of copies."""
+    bag = synthetic_bag(home, force_contact=True)
+    ref = bag_data(bag, None)
+    for topic in ("/ground_truth/odom", "/joint_states", "/state_estimate", "/ground_truth/foot_contact"):
+        first = bag[topic][0]
+        bag[topic] = [first, first, *bag[topic][1:], first]  # two more copies of tick 0, one arriving late
+    d = bag_data(bag, None)
+    assert len(d.t) == len(ref.t) == N and np.array_equal(d.t, ref.t) and np.array_equal(d.pos, ref.pos)
+    assert np.array_equal(d.js_t, ref.js_t) and np.array_equal(d.est_t, ref.est_t)
+    assert np.array_equal(d.contact_t, ref.contact_t)
