@@ -219,6 +219,7 @@ def test_sigint_closes_bag_with_every_topic_at_its_rate(tmp_path: Path) -> None:
             return m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
         return m.linear.x * 5.0  # linear.x = 0.001 k, sim t = 0.005 k
 
+    clock_times = {round(x[0], 9) for x in d["/clock"]}
     for topic in TOPICS:
         t = np.array([x[0] for x in d[topic]])
         expected = int(round(n * 0.005 / PERIOD[topic]))
@@ -226,11 +227,12 @@ def test_sigint_closes_bag_with_every_topic_at_its_rate(tmp_path: Path) -> None:
         assert np.all(np.diff(t) >= 0), topic  # log times never decrease
         true = np.array([sim_time(m) for _, m in d[topic]])
         assert np.allclose(np.diff(true), PERIOD[topic], atol=1e-6), topic  # the stamps stay as published
-        # log time = the newest /clock at reception; the topics are separate DDS readers served in batches,
-        # so that clock may be some periods ahead of or behind the one current at publication (we saw 30 ms
-        # on a loaded 2-core machine): still within 50 ms
+        # log time = the newest /clock at reception: exactly one of the recorded /clock times (the topics are
+        # separate DDS readers served in batches, so how far that clock is from the message's own stamp
+        # depends on scheduling: 30 ms on a loaded 2-core machine, 80 ms once under a parallel soak; not a
+        # bound to test), and at the stamp for most messages
+        assert set(np.round(t, 9)) <= clock_times, (topic, sorted(set(np.round(t, 9)) - clock_times)[:3])
         lag = t - true
-        assert np.all(np.abs(lag) <= 0.050 + 1e-9), (topic, np.abs(lag).max(), np.argmax(np.abs(lag)))
         assert np.median(np.abs(lag)) <= 0.005 + 1e-9, topic
     assert [x[0] for x in d["/clock"]] == pytest.approx([sim_time(m) for _, m in d["/clock"]], abs=1e-9)
     st = d["/state_estimate"][10][1]

@@ -270,9 +270,10 @@ def _run_on_ray(raw: Mapping[str, Any], variants: Sequence[Variant], name: str, 
                         del pending[ref]
                         record(error_row(v, f"timeout: no result after {timeout_s:g} s"))
         except KeyboardInterrupt:
+            # no ray.cancel here: a Ctrl-C in a terminal reaches the workers too (one process group), and a
+            # cancel racing with a dying worker's reply aborts Ray's core worker ("Tried to complete task that
+            # was not pending", seen once in tests/test_sweep.py); ray.shutdown below ends the workers
             interrupted = True
-            for ref in pending:
-                ray.cancel(ref, force=True)
     finally:
         if own:
             ray.shutdown()
