@@ -29,6 +29,7 @@ from biped_ros.diagnostics import REFUSALS_ERROR, DiagnosticsPublisher, Status, 
 from biped_ros.node import (
     CONTROL_QOS,
     NODE_OPTIONS,
+    STREAM_PUBLISHER_QOS,
     WALL_CLOCK,
     fast_publisher,
     fast_subscription,
@@ -72,7 +73,7 @@ class EstimatorNode(Node):
         self.plan = None
         self.msg = BipedState()
         self.auth = Authority.from_env()  # the run MAC: /state_estimate signed, /gait_state checked
-        self.pub = fast_publisher(self, BipedState, "/state_estimate", CONTROL_QOS)
+        self.pub = fast_publisher(self, BipedState, "/state_estimate", STREAM_PUBLISHER_QOS)
         self.diag_pub = fast_publisher(self, DiagnosticArray, "/diagnostics", 10)
         self.refusals = RefusalCounter(self.get_logger())
         subs = [(JointState, "/joint_states", self.on_joints), (Imu, "/imu", self.on_imu),

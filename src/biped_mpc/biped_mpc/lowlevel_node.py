@@ -31,6 +31,7 @@ from biped_ros.diagnostics import REFUSALS_ERROR, DiagnosticsPublisher, Status, 
 from biped_ros.node import (
     CONTROL_QOS,
     NODE_OPTIONS,
+    STREAM_PUBLISHER_QOS,
     WALL_CLOCK,
     fast_publisher,
     fast_subscription,
@@ -66,7 +67,7 @@ class LowLevelNode(Node):
         self.safe_entries = 0
         self.cmd = JointCommand()
         self.auth = Authority.from_env()  # the run MAC: /joint_command signed, plan and estimate checked
-        self.pub = fast_publisher(self, JointCommand, "/joint_command", CONTROL_QOS)
+        self.pub = fast_publisher(self, JointCommand, "/joint_command", STREAM_PUBLISHER_QOS)
         self.diag_pub = fast_publisher(self, DiagnosticArray, "/diagnostics", 10)
         self.refusals = RefusalCounter(self.get_logger())
         for msg_type, topic, callback in ((BipedState, "/state_estimate", self.on_state),

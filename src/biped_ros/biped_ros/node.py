@@ -9,6 +9,12 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 # every topic of the lockstep loop (sensors, estimate, plan, commands): reliable, the last 10
 CONTROL_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=10)
+# the publishers of the 1 kHz streams (sensors, ground truth, /clock, estimate, joint command): reliable like
+# CONTROL_QOS, but 1 s of samples kept, so a reliable reader that falls behind for a while (the recorder
+# under a 30 kHz /cmd_vel flood lost two /clock samples with depth 10: tests/test_flood_system.py) still gets
+# every one; depth does not enter QoS matching
+STREAM_PUBLISHER_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                                  depth=1000)
 # realtime: what a 1 kHz stream's subscriber takes (sensors, estimate, joint command): best effort, only the
 # newest sample. A consumer that falls behind then works on the newest state instead of a queue of stale
 # ones; the publishers stay CONTROL_QOS (reliable), so a reliable recorder still matches and records all.

@@ -59,6 +59,7 @@ from biped_ros.frames import ODOM_FRAME, TfPublisher  # noqa: E402
 from biped_ros.node import (  # noqa: E402
     CONTROL_QOS,
     NODE_OPTIONS,
+    STREAM_PUBLISHER_QOS,
     WALL_CLOCK,
     fast_publisher,
     fast_subscription,
@@ -142,13 +143,13 @@ class SimNode(Node):
             self.recorder = VideoRecorder(self.sim.model, p.render_video, fps=p.render_fps,
                                           width=p.render_width, height=p.render_height)
 
-        qos = CONTROL_QOS
+        qos = STREAM_PUBLISHER_QOS
         self.pub_clock = fast_publisher(self, Clock, "/clock", qos)
         self.pub_js = fast_publisher(self, JointState, "/joint_states", qos)
         self.pub_imu = fast_publisher(self, Imu, "/imu", qos)
         self.pub_odom = fast_publisher(self, Odometry, "/ground_truth/odom", qos)
         self.pub_contact = fast_publisher(self, FootContacts, "/ground_truth/foot_contact", qos)
-        self.pub_diag = fast_publisher(self, DiagnosticArray, "/diagnostics", qos)
+        self.pub_diag = fast_publisher(self, DiagnosticArray, "/diagnostics", CONTROL_QOS)
         self.diag = DiagnosticsPublisher(self.pub_diag, "sim_node: simulator", self._status, self.diag_every,
                                          hardware_id="mujoco")
         self.pub_events = fast_publisher(self, String, "/sim/events", qos)
