@@ -97,30 +97,14 @@ class CdrReader:
         return self.data[start:start + n - 1].decode("utf-8", errors="replace")
 
     def seq_string(self, known: KnownNames | None = None) -> list[str]:
-        """string[]: the same checks as `string`, in one loop (joint names, 1 kHz). When the bytes are those
-        of `known` (the model's joint names, the usual case), its list is returned without decoding."""
+        """string[]. When the bytes are those of `known` (the model's joint names, the usual case at 1 kHz),
+        its list is returned without decoding."""
         if known is not None:
             pos = self.pos + (-(self.pos - CDR_HEADER)) % 4
             if self.data.startswith(known.blob, pos):
                 self.pos = pos + len(known.blob)
                 return known.names
-        count = self.count(5)  # each string: 4-byte length + NUL at least
-        data, end, unpack = self.data, self.end, self._u32.unpack_from
-        pos, out = self.pos, []
-        for _ in range(count):
-            pos += (-(pos - CDR_HEADER)) % 4
-            if pos + 4 > end:
-                raise _Truncated(f"{end} bytes, a string needs {pos + 4}")
-            n = unpack(data, pos)[0]
-            pos += 4
-            if n == 0 or n > _MAX_TEXT + 1 or pos + n > end:
-                raise _Truncated(f"a string of length field {n} at byte {pos - 4} of {end}")
-            if data[pos + n - 1] != 0:
-                raise _Truncated("a string without its NUL")
-            out.append(data[pos:pos + n - 1].decode("utf-8", errors="replace"))
-            pos += n
-        self.pos = pos
-        return out
+        return [self.string() for _ in range(self.count(5))]  # each: 4-byte length + NUL at least
 
     def stamp_and_frame(self) -> tuple[int, int, str]:
         """std_msgs/Header: (stamp sec, stamp nanosec, frame_id)."""
@@ -186,18 +170,6 @@ class BipedStateFields(NamedTuple):
     auth: str
 
 
-class JointCommandFields(NamedTuple):
-    """biped_msgs/JointCommand: stamp, tick, names, effort (n,) N m, mode, auth (the run MAC)."""
-
-    sec: int
-    nanosec: int
-    tick: int
-    names: list[str]
-    effort: np.ndarray
-    mode: int
-    auth: str
-
-
 def _xyzw_to_wxyz(r: CdrReader) -> np.ndarray:
     x, y, z, w = r.f64s(4)
     return np.array([w, x, y, z])
@@ -248,18 +220,3 @@ def read_biped_state(data: Bytes, known: KnownNames | None = None) -> BipedState
     except _Truncated as e:
         return Refusal("cdr", f"biped_msgs/BipedState: {e}")
     return BipedStateFields(sec, nanosec, tick, source, position, quat, lin, ang, names, q, dq, contact, auth)
-
-
-def read_joint_command(data: Bytes, known: KnownNames | None = None) -> JointCommandFields | Refusal:
-    """The fields of a serialized biped_msgs/JointCommand, or the cdr Refusal (known: as read_joint_state)."""
-    try:
-        r = CdrReader(data)
-        sec, nanosec, _ = r.stamp_and_frame()
-        tick = r.u64()
-        names = r.seq_string(known)
-        effort = r.seq_f64()
-        mode = r.u8()
-        auth = r.string()
-    except _Truncated as e:
-        return Refusal("cdr", f"biped_msgs/JointCommand: {e}")
-    return JointCommandFields(sec, nanosec, tick, names, effort, mode, auth)

@@ -108,7 +108,7 @@ class LowLevelNode(Node):
         if self.refusals.refused("/state_estimate", read):
             return
         est, fields = read
-        if self.refusals.refused("/state_estimate", verify_fields(self.auth, "/state_estimate", fields)):
+        if self.refusals.refused("/state_estimate", verify_fields(self.auth, fields)):
             return
         verdict = self.gate.offer_state(est.tick, est, time.monotonic())
         if verdict is Verdict.REPEAT:  # re-published tick: answer again

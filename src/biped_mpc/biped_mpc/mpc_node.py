@@ -197,7 +197,7 @@ class MpcNode(Node):
         if self.refusals.refused("/state_estimate", read):
             return
         est, fields = read
-        if not self.refusals.refused("/state_estimate", verify_fields(self.auth, "/state_estimate", fields)):
+        if not self.refusals.refused("/state_estimate", verify_fields(self.auth, fields)):
             self.on_state(est)
 
     def on_state(self, est: BodyEstimate, waited: bool = False) -> None:

@@ -13,7 +13,6 @@ from biped_core.validate import Refusal
 from biped_ros.stamps import tick_to_stamp
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
-from sensor_msgs.msg import Imu, JointState
 
 from biped_mpc.inputs import (
     BOUNDS,
@@ -23,8 +22,6 @@ from biped_mpc.inputs import (
     check_estimate,
     check_foot_wrenches,
     check_gait_state,
-    check_imu,
-    check_joint_states,
     check_odometry,
     plan_of,
 )
@@ -38,19 +35,6 @@ def _f64(a: np.ndarray) -> array.array:
     """A float64[] field value: array.array("d") from the numpy buffer (the same doubles, bit for bit; rclpy
     copies an array.array with one memcpy instead of converting a list element by element)."""
     return array.array("d", np.ascontiguousarray(a, dtype=np.float64).tobytes())
-
-
-def imu_to_arrays(imu: Imu, b: InputBounds = BOUNDS) -> tuple[np.ndarray, np.ndarray, np.ndarray] | Refusal:
-    """(quaternion (4,) w x y z, gyro (3,) rad/s, accelerometer (3,) m/s^2) of an Imu message, checked
-    (biped_mpc.inputs.check_imu), or the Refusal."""
-    o, w, a = imu.orientation, imu.angular_velocity, imu.linear_acceleration
-    return check_imu([o.w, o.x, o.y, o.z], [w.x, w.y, w.z], [a.x, a.y, a.z], b)
-
-
-def joint_states_to_arrays(js: JointState, names: list[str],
-                           b: InputBounds = BOUNDS) -> tuple[np.ndarray, np.ndarray] | Refusal:
-    """(q (n,) rad, dq (n,) rad/s) of a JointState in the model's order `names`, checked, or the Refusal."""
-    return check_joint_states(js.name, js.position, js.velocity, names, b)
 
 
 def ground_truth_arrays(gt: Odometry, b: InputBounds = BOUNDS) -> tuple[np.ndarray, ...] | Refusal:
@@ -92,21 +76,10 @@ def estimate_to_msg(est: BodyEstimate, msg: BipedState, names: list[str]) -> Bip
     return msg
 
 
-def msg_to_estimate(msg: BipedState, names: list[str], b: InputBounds = BOUNDS,
-                    latest: int = -1) -> BodyEstimate | Refusal:
-    """The BodyEstimate of a /state_estimate, checked (biped_mpc.inputs.check_estimate: joint names
-    `names` in model order, tick at most b.max_tick_lead past `latest`), or the Refusal."""
-    p, o = msg.pose.position, msg.pose.orientation
-    lv, av = msg.linear_velocity, msg.angular_velocity
-    return check_estimate(msg.tick, [p.x, p.y, p.z], [o.w, o.x, o.y, o.z], [lv.x, lv.y, lv.z],
-                          [av.x, av.y, av.z], msg.name, msg.position, msg.velocity, msg.foot_contact,
-                          msg.source, names, b, latest)
-
-
 def estimate_of_cdr(raw: bytes, names: KnownNames, b: InputBounds = BOUNDS,
                     latest: int = -1) -> tuple[BodyEstimate, BipedStateFields] | Refusal:
     """(the BodyEstimate, the fields read) of a serialized /state_estimate (read by biped_core.cdr, no
-    message object), checked as `msg_to_estimate` does against the model's joint names `names`
+    message object), checked (biped_mpc.inputs.check_estimate) against the model's joint names `names`
     (biped_core.cdr.known_names), or the Refusal (cdr when the bytes do not parse). The fields are for the
     run MAC's check (biped_ros.authority.verify_fields)."""
     f = read_biped_state(raw, names)

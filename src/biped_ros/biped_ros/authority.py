@@ -36,9 +36,9 @@ def _content(topic: str, msg: Any) -> bytes:
     if topic == "/state_estimate":
         p, o = msg.pose.position, msg.pose.orientation
         lv, av = msg.linear_velocity, msg.angular_velocity
-        nums = _D.pack(p.x, p.y, p.z, o.w, o.x, o.y, o.z, lv.x, lv.y, lv.z, av.x, av.y, av.z)
-        return b"".join((head, nums, bytes(bool(c) for c in msg.foot_contact), msg.source.encode(), b"\0",
-                         "\0".join(msg.name).encode(), b"\0", _f64(msg.position), _f64(msg.velocity)))
+        return _estimate_content(st.sec, st.nanosec, (p.x, p.y, p.z, o.w, o.x, o.y, o.z, lv.x, lv.y, lv.z,
+                                                      av.x, av.y, av.z),
+                                 msg.foot_contact, msg.source, msg.name, msg.position, msg.velocity)
     if topic == "/foot_wrenches":
         parts = [head, bytes([msg.model, bool(msg.valid)])]
         for f in msg.feet:
@@ -55,20 +55,23 @@ def _content(topic: str, msg: Any) -> bytes:
     raise ValueError(f"no run MAC for topic {topic}")
 
 
-def _estimate_content(f: BipedStateFields) -> bytes:
-    """`_content("/state_estimate", msg)` from the fields biped_core.cdr read off its bytes (same bytes)."""
-    nums = _D.pack(*f.position, *f.quat, *f.linear_velocity, *f.angular_velocity)
-    return b"".join((struct.pack("<iI", f.sec, f.nanosec), nums, bytes(bool(c) for c in f.foot_contact),
-                     f.source.encode(), b"\0", "\0".join(f.names).encode(), b"\0", _f64(f.q), _f64(f.dq)))
+def _estimate_content(sec: int, nanosec: int, numbers: Any, foot_contact: Any, source: str, names: Any,
+                      q: Any, dq: Any) -> bytes:
+    """The covered content of a /state_estimate, from a message or from the fields biped_core.cdr read:
+    numbers = position (3), quaternion w x y z (4), linear and angular velocity (3 + 3)."""
+    return b"".join((struct.pack("<iI", sec, nanosec), _D.pack(*numbers),
+                     bytes(bool(c) for c in foot_contact), source.encode(), b"\0", "\0".join(names).encode(),
+                     b"\0", _f64(q), _f64(dq)))
 
 
-def verify_fields(auth: Authority, topic: str, f: BipedStateFields) -> Refusal | None:
+def verify_fields(auth: Authority, f: BipedStateFields) -> Refusal | None:
     """`verify` of a /state_estimate taken raw and read by biped_core.cdr.read_biped_state."""
     if not auth.enabled:
         return None
-    if topic != "/state_estimate":
-        raise ValueError(f"verify_fields: only /state_estimate, not {topic}")
-    return auth.check(f.auth, topic, int(f.tick), _estimate_content(f))
+    numbers = (*f.position, *f.quat, *f.linear_velocity, *f.angular_velocity)
+    return auth.check(f.auth, "/state_estimate", int(f.tick),
+                      _estimate_content(f.sec, f.nanosec, numbers, f.foot_contact, f.source, f.names, f.q,
+                                        f.dq))
 
 
 def sign(auth: Authority, topic: str, msg: Any) -> Any:

@@ -2,9 +2,9 @@
 in /diagnostics; and the last-resort guard around every subscription callback.
 
     self.refusals = RefusalCounter(self.get_logger())
-    fast_subscription(self, Imu, "/imu", self.refusals.guard("/imu", self.on_imu), CONTROL_QOS)
+    fast_subscription(self, Imu, "/imu", self.refusals.guard("/imu", self.on_imu), CONTROL_QOS, raw=True)
     ...
-    checked = imu_to_arrays(msg)
+    checked = read_imu(raw)                      # biped_core.cdr; then biped_mpc.inputs.check_imu
     if self.refusals.refused("/imu", checked):   # a biped_core.validate.Refusal: counted, logged
         return                                   # nothing changes: the last valid value stays
     ...

@@ -62,11 +62,11 @@ def test_a_raw_estimate_verifies_as_the_message_does() -> None:
     est.header.stamp.sec, est.header.stamp.nanosec = 0, 31_000_000
     sign(auth, "/state_estimate", est)
     fields = read_biped_state(serialize_message(est), known_names(NAMES))
-    assert verify_fields(auth, "/state_estimate", fields) is None  # type: ignore[arg-type]
+    assert verify_fields(auth, fields) is None  # type: ignore[arg-type]
     est.linear_velocity.x = 0.25  # altered after signing
     tampered = read_biped_state(serialize_message(est), known_names(NAMES))
-    assert verify_fields(auth, "/state_estimate", tampered).cause == "forged"  # type: ignore[arg-type,union-attr]
+    assert verify_fields(auth, tampered).cause == "forged"  # type: ignore[arg-type,union-attr]
     est.auth = ""
     unsigned = read_biped_state(serialize_message(est))
-    assert verify_fields(auth, "/state_estimate", unsigned).cause == "unsigned"  # type: ignore[arg-type,union-attr]
-    assert verify_fields(Authority(None), "/state_estimate", unsigned) is None  # type: ignore[arg-type]
+    assert verify_fields(auth, unsigned).cause == "unsigned"  # type: ignore[arg-type,union-attr]
+    assert verify_fields(Authority(None), unsigned) is None  # type: ignore[arg-type]

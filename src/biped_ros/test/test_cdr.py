@@ -6,14 +6,14 @@ from __future__ import annotations
 import array
 
 import numpy as np
-from biped_core.cdr import known_names, read_biped_state, read_imu, read_joint_command, read_joint_state
+from biped_core.cdr import known_names, read_biped_state, read_imu, read_joint_state
 from biped_core.validate import Refusal
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import Imu, JointState
 
-from biped_msgs.msg import BipedState, JointCommand
+from biped_msgs.msg import BipedState
 
 doubles = st.floats(allow_nan=True, allow_infinity=True, width=64)
 names = st.lists(st.text(max_size=20).filter(lambda s: "\x00" not in s), max_size=12)
@@ -89,19 +89,6 @@ def test_biped_state_reads_back(stamp, tick, source, joint_names, data, contact)
     assert f.foot_contact.tolist() == contact
 
 
-@settings(max_examples=100)
-@given(stamps, st.integers(0, 2**64 - 1), names, st.data(), st.integers(0, 255))
-def test_joint_command_reads_back(stamp, tick, joint_names, data, mode) -> None:
-    tau = data.draw(st.lists(doubles, max_size=12))
-    m = JointCommand()
-    m.header.stamp.sec, m.header.stamp.nanosec = stamp
-    m.tick, m.name, m.effort, m.mode = tick, joint_names, array.array("d", tau), mode
-    f = read_joint_command(serialize_message(m))
-    assert not isinstance(f, Refusal)
-    assert (f.sec, f.nanosec, f.tick, f.names, f.mode) == (*stamp, tick, joint_names, mode)
-    assert same(f.effort, tau)
-
-
 def _full_messages() -> list[tuple[object, bytes]]:
     js = JointState()
     js.name = [f"j{i}" for i in range(10)]
@@ -109,11 +96,8 @@ def _full_messages() -> list[tuple[object, bytes]]:
     bs = BipedState()
     bs.name = js.name
     bs.position = array.array("d", range(10))
-    jc = JointCommand()
-    jc.name = js.name
-    jc.effort = array.array("d", range(10))
     return [(read_imu, serialize_message(Imu())), (read_joint_state, serialize_message(js)),
-            (read_biped_state, serialize_message(bs)), (read_joint_command, serialize_message(jc))]
+            (read_biped_state, serialize_message(bs))]
 
 
 def test_every_truncation_is_a_cdr_refusal() -> None:
@@ -145,7 +129,7 @@ def test_wrong_encapsulation_and_huge_counts_are_refused() -> None:
 @settings(max_examples=300)
 @given(st.binary(max_size=400))
 def test_random_bytes_never_raise(data: bytes) -> None:
-    for reader in (read_imu, read_joint_state, read_biped_state, read_joint_command):
+    for reader in (read_imu, read_joint_state, read_biped_state):
         reader(data)
 
 
