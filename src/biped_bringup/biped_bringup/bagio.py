@@ -108,10 +108,16 @@ class RecorderConfig:
     reliable: bool = param(True, "", "reliable (true) or best-effort subscriptions")
     depth: int = param(20000, "messages", "subscription queue depth: 20 s of a 1 kHz topic, so a recorder "
                        "that falls behind for a while loses nothing")
+    take_period: float = param(0.01, "s", "wall time the recorder sleeps between two takes of its queues: "
+                               "it takes them in batches instead of waking for every message (0: wake for "
+                               "each); must stay far below depth messages of a 1 kHz topic")
 
     def __post_init__(self) -> None:
         if not self.segment_seconds > 0 or self.depth < 1:
             raise ValueError("recorder_node: segment_seconds > 0 and depth >= 1 needed")
+        if not 0.0 <= self.take_period <= 0.5 * self.depth * 1e-3:
+            raise ValueError(f"recorder_node: take_period {self.take_period} s must be in [0, depth/2 ms = "
+                             f"{0.5 * self.depth * 1e-3} s] (half the queue of a 1 kHz topic)")
 
 
 class BagError(RuntimeError):

@@ -2,9 +2,12 @@
 ``ros2 bag record --use-sim-time -s mcap`` writes it (format in bagio's module docstring).
 
 Thin shell: parameters -> raw (serialized CDR) subscriptions -> ``bagio.StampedRecorder``. Log time of a
-message = the sim time at which it was received: the newest /clock taken before it (the recorder subscribes
-to /clock first, so the lean spin takes every queued /clock before the other topics' queues); messages
-received before the first /clock are written at its time. Header stamps stay inside the messages.
+message = the sim time at which it was received: the newest /clock received before it; messages received
+before the first /clock are written at its time. Header stamps stay inside the messages.
+Batches: the recorder sleeps `take_period` (10 ms wall) between two takes of its queues (biped_ros.spin
+`pause_s`), so it wakes some 100 times per second instead of once per message (seven 1 kHz topics); each
+batch is written in the order the messages were received (DDS reception timestamp, every topic of the batch
+merged), so each message still gets the newest /clock received before it.
 Publish time = the publisher's DDS source timestamp (wall clock), as rosbag2 writes it.
 
 Parameters: biped_bringup.bagio.RecorderConfig (docs/PARAMETERS.md). A topic is 'name' (its type from the
@@ -100,13 +103,34 @@ class RecorderNode(Node):
         self.wall_first: float | None = None
         self.wall_last = 0.0
         self.sim_first_ns = 0
+        self.take_period = p.take_period
+        # taken, not yet written: (reception time ns, order taken, handler, (data, info))
+        self._batch: list[tuple[int, int, Any, tuple[bytes, dict[str, Any]]]] = []
         if "/clock" not in self.wanted:  # the log time even when /clock itself is not recorded
+            on_clock = self.refusals.guard("/clock", lambda taken: self._on_clock(taken[0]))
             self.subs["/clock#time"] = self.create_subscription(
-                _msg_class(GRAPH_TOPICS["/clock"]), "/clock", self.refusals.guard("/clock", self._on_clock),
-                self.qos, raw=True)
+                _msg_class(GRAPH_TOPICS["/clock"]), "/clock", self._enqueue(on_clock), self.qos, raw=True)
         self._subscribe_known()
         self.create_timer(DISCOVERY_PERIOD_S, self._discover)
         self.get_logger().info(f"recording {sorted(self.wanted)} to {self.writer.path}")
+
+    def _enqueue(self, handler):
+        """A raw subscription callback that puts (data, info) into the batch for `handler`."""
+        batch = self._batch
+
+        def cb(data: bytes, info: dict[str, Any]) -> None:
+            batch.append((info.get("received_timestamp") or 0, len(batch), handler, (data, info)))
+
+        return cb
+
+    def write_batch(self) -> None:
+        """Write the batch in reception order (module docstring); called by the spin after each take."""
+        if not self._batch:
+            return
+        batch = sorted(self._batch, key=lambda e: (e[0], e[1]))
+        self._batch.clear()
+        for _, _, handler, taken in batch:
+            handler(taken)
 
     def _on_clock(self, data: bytes) -> None:
         self.rec.on_clock(data)
@@ -155,11 +179,7 @@ class RecorderNode(Node):
                 qos = QoSProfile(depth=self.qos.depth, reliability=self.qos.reliability,
                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
             on_message = self.refusals.guard(name, self._message_handler(name))
-
-            def cb(data: bytes, info: dict[str, Any], on_message=on_message) -> None:
-                on_message((data, info))
-
-            self.subs[name] = self.create_subscription(cls, name, cb, qos, raw=True)
+            self.subs[name] = self.create_subscription(cls, name, self._enqueue(on_message), qos, raw=True)
 
     def _message_handler(self, name: str):
         """The callback body of topic `name`: (serialized message, rclpy message info) -> the bag."""
@@ -194,6 +214,7 @@ class RecorderNode(Node):
         self.writer.set_custom_data("recorder.clamped", str(self.writer.clamped))
 
     def close(self) -> None:
+        self.write_batch()
         self.rec.flush()
         self.writer.close()
         self.get_logger().info(f"closed {self.writer.path}: {self.rec.counts}")
@@ -212,11 +233,12 @@ def main(args: list[str] | None = None) -> None:
     try:
         node = RecorderNode()
         # the lean loop: every queued message of every topic per wait, not one callback per executor spin
-        spin(node, 0.1, until=lambda: bool(stop))
+        batching = {"pause_s": node.take_period, "on_batch": node.write_batch}
+        spin(node, 0.1, until=lambda: bool(stop), **batching)
         t0 = time.monotonic()  # drain: take what is still queued before closing
         node.last_msg_wall = max(node.last_msg_wall, t0)
         spin(node, 0.05, until=lambda: (time.monotonic() - node.last_msg_wall >= DRAIN_QUIET_S
-                                        or time.monotonic() - t0 >= DRAIN_MAX_S))
+                                        or time.monotonic() - t0 >= DRAIN_MAX_S), **batching)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

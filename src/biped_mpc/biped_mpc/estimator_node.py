@@ -37,7 +37,7 @@ from biped_ros.node import (
 )
 from biped_ros.params import declare_config
 from biped_ros.refusals import RefusalCounter
-from biped_ros.spin import spin_node
+from biped_ros.spin import CLOCK_POLLED, spin_node
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -171,7 +171,7 @@ class EstimatorNode(Node):
 
 def main() -> None:
     rclpy.init()
-    spin_node(EstimatorNode())
+    spin_node(EstimatorNode(), polled=CLOCK_POLLED)  # its ROS time from /clock, every 10 ms (biped_ros.spin)
 
 
 if __name__ == "__main__":

@@ -39,7 +39,7 @@ from biped_ros.node import (
 )
 from biped_ros.params import declare_config
 from biped_ros.refusals import RefusalCounter
-from biped_ros.spin import spin_node
+from biped_ros.spin import CLOCK_POLLED, spin_node
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 
@@ -170,7 +170,7 @@ class LowLevelNode(Node):
 
 def main() -> None:
     rclpy.init()
-    spin_node(LowLevelNode())
+    spin_node(LowLevelNode(), polled=CLOCK_POLLED)  # its ROS time from /clock, every 10 ms (biped_ros.spin)
 
 
 if __name__ == "__main__":

@@ -44,7 +44,7 @@ from biped_ros.node import (
 )
 from biped_ros.params import declare_config
 from biped_ros.refusals import RefusalCounter
-from biped_ros.spin import spin_node
+from biped_ros.spin import CLOCK_POLLED, spin_node
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist, TwistStamped, Vector3, Vector3Stamped
 from nav_msgs.msg import Path
@@ -250,7 +250,7 @@ class MpcNode(Node):
 
 def main() -> None:
     rclpy.init()
-    spin_node(MpcNode())
+    spin_node(MpcNode(), polled=CLOCK_POLLED)  # its ROS time from /clock, every 10 ms (biped_ros.spin)
 
 
 if __name__ == "__main__":

@@ -16,11 +16,26 @@ executor does (or returning when the context is found shut down between waits, a
 KeyboardInterrupt and exceptions of callbacks propagate (the nodes wrap theirs in
 biped_ros.refusals.RefusalCounter.guard). A message that cannot be taken (its CDR does not deserialize) is
 a "cdr" refusal of the node's `refusals` counter when it has one (logged otherwise), not an exception.
+
+Two ways to wake less (a wake-up of this loop costs some 50-100 us of Python on this machine, more than most
+callbacks), both opt-in per call of `spin`:
+- `polled={topic: period_s}`: those subscriptions are not waited on; after a wake-up, each one whose
+  period has passed (wall time) is drained: every queued message taken and its callback called. For streams a
+  node only needs now and then: the controller nodes' /clock (rclpy's TimeSource sets the node's ROS time
+  from it; nothing of the control reads that clock, their ticks come from the stamps) is polled every 10 ms
+  instead of waking the node 1000 times per second of sim time. Its QoS-event handlers are not waited on
+  either (Fast DDS reports them ready as long as samples are unread), so those events are not handled.
+- `pause_s`, `on_batch`: after each round of callbacks `on_batch()` is called, then the loop sleeps `pause_s`
+  before the next wait, so a node that only stores what it takes (the recorder) takes its messages in
+  batches of several ticks instead of one wake-up per message. Its subscriptions' depth must hold
+  `pause_s` of every topic.
 """
 
 from __future__ import annotations
 
 import os
+import time
+from collections.abc import Callable, Mapping
 from contextlib import ExitStack
 
 import rclpy
@@ -44,30 +59,58 @@ def _run(coro_or_value):
     return coro_or_value
 
 
-def spin(node, timeout_sec: float = 0.1, until=None) -> None:
+def spin(node, timeout_sec: float = 0.1, until=None, polled: Mapping[str, float] | None = None,
+         pause_s: float = 0.0, on_batch: Callable[[], None] | None = None) -> None:
     """Spin `node` alone until its context is shut down, or until `until()` (checked after every wait) is
-    true (module docstring). With BIPED_SPIN=rclpy in the environment this is plain `rclpy.spin(node)` /
-    `spin_once` (for comparisons, or as a fallback)."""
+    true (module docstring; `polled`, `pause_s`, `on_batch` there). With BIPED_SPIN=rclpy in the environment
+    this is plain `rclpy.spin(node)` / `spin_once` (for comparisons, or as a fallback: nothing is polled,
+    `on_batch` runs after every spin_once)."""
     if os.environ.get("BIPED_SPIN", "lean") == "rclpy":
-        if until is None:
+        if until is None and on_batch is None:
             rclpy.spin(node)
-        while until is not None and rclpy.ok(context=node.context) and not until():
+        while rclpy.ok(context=node.context) and not (until is not None and until()):
             rclpy.spin_once(node, timeout_sec=timeout_sec)
+            if on_batch is not None:
+                on_batch()
         return
     ctx = node.context
     sigint_gc = SignalHandlerGuardCondition(ctx)
+    batch = _Batching(dict(polled or {}), pause_s, on_batch)
     try:
         while ctx.ok() and not (until is not None and until()):
-            _spin_entities(node, ctx, sigint_gc, int(timeout_sec * 1e9), until)
+            _spin_entities(node, ctx, sigint_gc, int(timeout_sec * 1e9), until, batch)
     finally:
         sigint_gc.destroy()
 
 
-def spin_node(node) -> None:
-    """main() body per STYLE.md: spin `node` until Ctrl-C or external shutdown, then destroy it and shut
-    rclpy down."""
+class _Batching:
+    """What `spin` does between two waits besides the ready callbacks (module docstring)."""
+
+    __slots__ = ("periods", "pause_s", "on_batch", "due")
+
+    def __init__(self, periods: dict[str, float], pause_s: float,
+                 on_batch: Callable[[], None] | None) -> None:
+        if pause_s < 0 or any(not p >= 0 for p in periods.values()):
+            raise ValueError("spin: pause_s and the polling periods must be >= 0 s")
+        self.periods, self.pause_s, self.on_batch = periods, pause_s, on_batch
+        self.due: dict[str, float] = {}  # topic -> time.monotonic() of its next poll
+
+    def poll_due(self, now: float, topic: str) -> bool:
+        if now < self.due.get(topic, 0.0):
+            return False
+        self.due[topic] = now + self.periods[topic]
+        return True
+
+
+# the controller nodes' /clock (use_sim_time): polled every 10 ms wall instead of waking them for every tick
+CLOCK_POLLED = {"/clock": 0.01}
+
+
+def spin_node(node, **spin_options) -> None:
+    """main() body per STYLE.md: spin `node` until Ctrl-C or external shutdown (`spin_options`: those of
+    `spin`), then destroy it and shut rclpy down."""
     try:
-        spin(node)
+        spin(node, **spin_options)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -75,16 +118,45 @@ def spin_node(node) -> None:
         rclpy.try_shutdown()
 
 
-def _spin_entities(node, ctx, sigint_gc, timeout_ns: int, until=None) -> None:
+def _take_all(node, entry) -> bool:
+    """Take every queued message of one subscription entry and call its callback; True if any work."""
+    handle, msg_type, raw, callback, msg_only, topic = entry
+    worked = False
+    while True:
+        try:
+            taken = handle.take_message(msg_type, raw)
+        except Exception as e:  # noqa: BLE001 (rmw: a sample that does not deserialize)
+            take_failed(node, topic, e)
+            return True
+        if taken is None:
+            return worked
+        worked = True
+        _run(callback(taken[0]) if msg_only else callback(*taken))
+
+
+def _entry(s):
+    """(handle, type, raw, callback, message-only callback, topic) of a subscription."""
+    msg_only = s._callback_type is Subscription.CallbackType.MessageOnly
+    return (s.handle, s.msg_type, s.raw, s.callback, msg_only, s.topic_name)
+
+
+def _spin_entities(node, ctx, sigint_gc, timeout_ns: int, until=None, batch: _Batching | None = None) -> None:
     """Wait and dispatch with the node's current entities until a wait times out, a callback created or
     destroyed a subscription or timer (then the caller refreshes them), or `until()` is true."""
-    subs = list(node.subscriptions)
+    batch = batch or _Batching({}, 0.0, None)
+    all_subs = list(node.subscriptions)
+    subs = [s for s in all_subs if s.topic_name not in batch.periods]
+    polled_subs = [s for s in all_subs if s.topic_name in batch.periods]
+    polled = [_entry(s) for s in polled_subs]
+    # a polled subscription's QoS-event handlers are left out too: with its unread samples pending, Fast DDS
+    # reports them ready on every wait (the loop then never sleeps); their events are not handled
+    unwaited = {id(h) for s in polled_subs for h in getattr(s, "event_handlers", ())}
     timers = list(node.timers)
     services = list(node.services)
     guards = list(node.guards)
-    waitables = list(node.waitables)
+    waitables = [w for w in node.waitables if id(w) not in unwaited]
     with ExitStack() as stack:
-        for e in (*subs, *timers, *services, *guards, sigint_gc):
+        for e in (*all_subs, *timers, *services, *guards, sigint_gc):
             stack.enter_context(e.handle)
         for w in waitables:
             stack.enter_context(w)
@@ -101,10 +173,7 @@ def _spin_entities(node, ctx, sigint_gc, timeout_ns: int, until=None) -> None:
             n_services += c.num_services
             n_events += c.num_events
         ws = _rclpy.WaitSet(n_subs, n_guards, n_timers, n_clients, n_services, n_events, ctx.handle)
-        sub_by_ptr = {s.handle.pointer: (s.handle, s.msg_type, s.raw, s.callback,
-                                         s._callback_type is Subscription.CallbackType.MessageOnly,
-                                         s.topic_name)
-                      for s in subs}
+        sub_by_ptr = {s.handle.pointer: _entry(s) for s in subs}
         tmr_by_ptr = {t.handle.pointer: t for t in timers}
         srv_by_ptr = {s.handle.pointer: s for s in services}
         gc_by_ptr = {g.handle.pointer: g for g in guards}
@@ -140,20 +209,8 @@ def _spin_entities(node, ctx, sigint_gc, timeout_ns: int, until=None) -> None:
                         worked = ran_timer = True
             for ptr in ready("subscription"):
                 entry = sub_by_ptr.get(ptr)
-                if entry is None:
-                    continue
-                handle, msg_type, raw, callback, msg_only, topic = entry
-                while True:  # every queued message, not just one per wait
-                    try:
-                        taken = handle.take_message(msg_type, raw)
-                    except Exception as e:  # noqa: BLE001 (rmw: a sample that does not deserialize)
-                        take_failed(node, topic, e)
-                        worked = True
-                        break
-                    if taken is None:
-                        break
+                if entry is not None and _take_all(node, entry):  # every queued message, not one per wait
                     worked = True
-                    _run(callback(taken[0]) if msg_only else callback(*taken))
             if srv_by_ptr:
                 for ptr in ready("service"):
                     srv = srv_by_ptr.get(ptr)
@@ -173,10 +230,19 @@ def _spin_entities(node, ctx, sigint_gc, timeout_ns: int, until=None) -> None:
                 if w.is_ready(ws):
                     _run(w.execute(w.take_data()))
                     worked = True
+            if polled:
+                now = time.monotonic()
+                for entry in polled:
+                    if batch.poll_due(now, entry[5]):
+                        _take_all(node, entry)
+            if batch.on_batch is not None:
+                batch.on_batch()
             if not worked and not ready("subscription") and not ready("timer"):
                 return  # a timeout or the signal guard condition: refresh the entity lists
             if until is not None and until():
                 return
-            if ran_timer and (sum(1 for _ in node.subscriptions) != len(subs)
+            if batch.pause_s:
+                time.sleep(batch.pause_s)
+            if ran_timer and (sum(1 for _ in node.subscriptions) != len(all_subs)
                               or sum(1 for _ in node.timers) != len(timers)):
                 return  # a timer callback added or removed one (the recorder's discovery): refresh

@@ -1,0 +1,104 @@
+"""biped_ros.spin's two ways to wake less, on real DDS between two processes: a polled /clock (the controller
+nodes' use_sim_time) and batched takes (the recorder's `pause_s` + `on_batch`).
+
+A publisher process sends /clock (1 kHz) and a /joint_states-like stream (1 kHz) for 2 s; the spinning
+process is the node under test. Each case prints one JSON line of counts; the asserts are on those.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+PUBLISHER = textwrap.dedent(
+    """
+    import time, rclpy
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import UInt64
+    from biped_ros.node import STREAM_PUBLISHER_QOS
+    rclpy.init()
+    node = rclpy.create_node("spin_test_pub")
+    clock = node.create_publisher(Clock, "/clock", STREAM_PUBLISHER_QOS)
+    data = node.create_publisher(UInt64, "/stream", STREAM_PUBLISHER_QOS)
+    t0 = time.monotonic()
+    while data.get_subscription_count() < 1 and time.monotonic() - t0 < 20:
+        time.sleep(0.01)
+    time.sleep(0.3)
+    c, d = Clock(), UInt64()
+    for k in range(1, 2001):
+        c.clock.sec, c.clock.nanosec = divmod(k, 1000)
+        c.clock.nanosec *= 1_000_000
+        clock.publish(c)
+        d.data = k
+        data.publish(d)
+        time.sleep(0.001)
+    time.sleep(1.0)
+    """
+)
+
+SPINNER = textwrap.dedent(
+    """
+    import json, sys, time, rclpy
+    from rclpy.parameter import Parameter
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import UInt64
+    from biped_ros.spin import CLOCK_POLLED, spin
+    mode = sys.argv[1]
+    rclpy.init()
+    node = rclpy.create_node("spin_test", parameter_overrides=[Parameter("use_sim_time", value=True)])
+    got, batches, pending, wakeups = [], [], [], [0]
+    qos = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
+    node.create_subscription(UInt64, "/stream", lambda m: pending.append(m.data), qos)
+    def on_batch():
+        if pending:
+            batches.append(len(pending))
+            got.extend(pending)
+            pending.clear()
+    t0 = time.monotonic()
+    def until():
+        wakeups[0] += 1
+        return (got and got[-1] == 2000) or time.monotonic() - t0 > 30
+    options = {"polled": CLOCK_POLLED} if mode == "polled" else {"pause_s": 0.01}
+    spin(node, until=until, on_batch=on_batch, **options)
+    print(json.dumps({"got": len(got), "in_order": got == sorted(got), "last": got[-1] if got else None,
+                      "batches": len(batches), "wakeups": wakeups[0],
+                      "ros_time_s": node.get_clock().now().nanoseconds * 1e-9}))
+    """
+)
+
+
+def _run(mode: str) -> dict:
+    env = dict(os.environ)  # ROS_DOMAIN_ID: the test's own (ros_domain)
+    pub = subprocess.Popen([sys.executable, "-c", PUBLISHER], env=env)
+    try:
+        out = subprocess.run([sys.executable, "-c", SPINNER, mode], env=env, capture_output=True, text=True,
+                             timeout=60)
+    finally:
+        pub.wait(timeout=30)
+    assert out.returncode == 0, out.stderr[-2000:]
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.usefixtures("ros_domain")
+def test_polled_clock_keeps_ros_time_without_waking_for_it() -> None:
+    r = _run("polled")
+    assert r["got"] == 2000 and r["in_order"], r  # the waited stream: every sample, in order
+    # the node woke for the stream (~2000 wake-ups), not also for 2000 /clock samples (a busy loop on a
+    # polled subscription's pending events would give tens of thousands)
+    assert r["wakeups"] < 3000, r
+    # the ROS time follows /clock, at most one 10 ms poll (plus the last samples' 1 ms spacing) behind
+    assert 1.95 <= r["ros_time_s"] <= 2.0, r
+
+
+@pytest.mark.usefixtures("ros_domain")
+def test_paused_spin_takes_in_batches_and_loses_nothing() -> None:
+    r = _run("paused")
+    assert r["got"] == 2000 and r["in_order"], r
+    # 2 s of a 1 kHz stream with a 10 ms pause: some 200 batches of ~10, far fewer than the 2000 samples
+    assert r["batches"] < 600, r
+    assert r["wakeups"] < 800, r
