@@ -36,6 +36,7 @@ START_TICK, SPACING = 800, 25  # first injection, ticks between two
 FAR = 10**6  # ticks: far ahead of any node's latest tick
 MARK = "inject"
 EST, LOW, MPC, SIM = "estimator_node", "lowlevel_node", "mpc_node", "sim_node: simulator"
+MPC_STATE = "/state_estimate/mpc_ticks"  # the estimates the MPC plans from (estimator_node)
 
 
 def cases(names: list[str]):
@@ -128,7 +129,7 @@ def cases(names: list[str]):
         m.position = [0.0] * 10 if q is None else q
         m.velocity = [0.0] * 10
         return m
-    both = (LOW, MPC)
+    # the low level reads /state_estimate, the MPC the copies of its ticks on /state_estimate/mpc_ticks
     for label, kw, cause in (("0 joints", {"q": []}, "length"), ("9 joints", {"q": [0.0] * 9}, "length"),
                              ("1000 joints", {"q": [0.0] * 1000}, "length"),
                              ("nan x", {"x": nan}, "non_finite"), ("1e300 x", {"x": 1e300}, "magnitude"),
@@ -136,14 +137,17 @@ def cases(names: list[str]):
                              ("inf velocity", {"vx": inf}, "non_finite"),
                              ("9 names", {"nm": names[:9]}, "names"),
                              ("odd source", {"source": "x" * 1000}, "value")):
-        add(f"state_estimate {label}", "/state_estimate", lambda S, P, kw=kw: est(S, P, **kw),
-            {n: ("/state_estimate", cause) for n in both})
+        for node, topic in ((LOW, "/state_estimate"), (MPC, MPC_STATE)):
+            add(f"{topic[1:]} {label}", topic, lambda S, P, kw=kw: est(S, P, **kw), {node: (topic, cause)})
     add("state_estimate far-future tick", "/state_estimate", lambda S, P: est(S, P, tick=S + FAR),
-        {LOW: ("/state_estimate", "tick_range"), MPC: ("/state_estimate", "stamp_range")})
-    add("state_estimate truncated CDR (8 bytes)", "/state_estimate",
-        lambda S, P: serialize_message(est(S, P))[:8], {MPC: ("/state_estimate", "cdr")})
-    add("state_estimate truncated CDR (40 bytes)", "/state_estimate",
-        lambda S, P: serialize_message(est(S, P))[:40], {MPC: ("/state_estimate", "cdr")})
+        {LOW: ("/state_estimate", "tick_range")})
+    add("state_estimate/mpc_ticks far-future tick", MPC_STATE, lambda S, P: est(S, P, tick=S + FAR),
+        {MPC: (MPC_STATE, "stamp_range")})
+    for size in (8, 40):
+        add(f"state_estimate truncated CDR ({size} bytes)", "/state_estimate",
+            lambda S, P, size=size: serialize_message(est(S, P))[:size], {LOW: ("/state_estimate", "cdr")})
+        add(f"state_estimate/mpc_ticks truncated CDR ({size} bytes)", MPC_STATE,
+            lambda S, P, size=size: serialize_message(est(S, P))[:size], {MPC: (MPC_STATE, "cdr")})
 
     def fw(S, P, f=0.0, mom=0.0, yaw=0.0, tick=None):
         m = stamp(FootWrenches(), P if tick is None else tick)
@@ -231,8 +235,8 @@ def cases(names: list[str]):
     # 30 N m on every joint of the current tick would throw the robot over if the sim took it
     add("joint_command from a stranger (valid, 30 N m)", "/joint_command",
         lambda S, P: jc(S, P, effort=[30.0] * 10), {SIM: ("/joint_command", "unsigned")})
-    add("state_estimate from a stranger (valid)", "/state_estimate", lambda S, P: est(S, P),
-        {n: ("/state_estimate", "unsigned") for n in both})
+    for node, topic in ((LOW, "/state_estimate"), (MPC, MPC_STATE)):
+        add(f"{topic[1:]} from a stranger (valid)", topic, lambda S, P: est(S, P), {node: (topic, "unsigned")})
     add("foot_wrenches from a stranger (valid)", "/foot_wrenches", lambda S, P: fw(S, P, f=500.0),
         {LOW: ("/foot_wrenches", "unsigned")})
     add("gait_state from a stranger (valid)", "/gait_state", lambda S, P: gs(S, P),
@@ -265,7 +269,7 @@ def inject_main(argv: list[str]) -> int:
             typ = type(sample) if not isinstance(sample, bytes) else None
             pubs[topic] = typ
     from biped_msgs.msg import BipedState
-    pubs["/state_estimate"] = BipedState
+    pubs["/state_estimate"] = pubs[MPC_STATE] = BipedState
     qos = {"/cmd_vel": 10, "/posture_cmd": 10, "/gait_cmd": 10, "/cmd_vel_stamped": SCRIPTED_COMMAND_QOS,
            "/posture_cmd_stamped": SCRIPTED_COMMAND_QOS}
     publishers = {t: node.create_publisher(typ, t, qos.get(t, CONTROL_QOS)) for t, typ in pubs.items()}

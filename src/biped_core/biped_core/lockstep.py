@@ -14,6 +14,8 @@ is a float of monotonic wall seconds the node passes in (`time.monotonic()`), th
 - `CommandWaitGate` (mpc_node): with scripted commands, an MPC tick waits until the stamped commands cover
   it (10x longer at tick 0, where discovery takes time).
 - `StepGate` (sim_node, lockstep): only the command of the awaited tick steps the simulation.
+- `PlanningTicks` (estimator_node): which estimates also go on /state_estimate/mpc_ticks, the MPC's own
+  stream (the MPC then wakes once per MPC period instead of at every tick).
 
 The controller gates learn that a tick was answered from `answered(tick)` (a node may still drop a tick,
 e.g. on a non-finite estimate, and then it counts as not answered); a later copy of the last answered tick
@@ -161,6 +163,31 @@ class EstimatorGate:
             for buf in (self._joints, self._imu, self._gt):
                 for old in [t for t in buf if t < k]:
                     del buf[old]
+
+
+class PlanningTicks:
+    """The estimate ticks the MPC plans from, as the estimator picks them for /state_estimate/mpc_ticks: the
+    same rule as CommandWaitGate.is_planning_tick. Lockstep: every tick k % period == 0. Realtime
+    (`newest_due`, a best-effort sensor stream may drop the very multiple): the first estimate at or after
+    the next multiple of `period` past the last one taken (tick 0 or the first estimate to start). A copy of
+    the last taken tick (the sim re-publishing tick 0) is taken again."""
+
+    def __init__(self, period: int, newest_due: bool) -> None:
+        self.period = int(period)
+        self.newest_due = bool(newest_due)
+        self.last = -1  # the last tick taken
+
+    def take(self, tick: int) -> bool:
+        """Does the estimate of `tick` go to the MPC? (Then it is the last taken.)"""
+        if tick == self.last:
+            return True
+        if self.newest_due:
+            due = self.last < 0 or tick >= self.period * (self.last // self.period + 1)
+        else:
+            due = tick % self.period == 0
+        if due:
+            self.last = int(tick)
+        return due
 
 
 # ---------------------------------------------------------------------------------------------- low level

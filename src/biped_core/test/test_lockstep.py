@@ -8,6 +8,7 @@ from biped_core.lockstep import (
     EstimatorGate,
     Held,
     PlanGate,
+    PlanningTicks,
     PlanRelease,
     RepeatTick,
     SensorSet,
@@ -459,3 +460,17 @@ def test_command_wait_gate_newest_due_plans_the_first_state_of_each_period() -> 
     assert gate.offer_state(150, None, 0.0) is Verdict.REPEAT
     lockstep = CommandWaitGate(30, False, 0.2, lambda _t: True)
     assert [t for t in (0, 31, 60) if lockstep.offer_state(t, None, 0.0) is Verdict.ANSWER] == [0, 60]
+
+
+# ---------------------------------------------------------------------------------------- PlanningTicks
+def test_planning_ticks_lockstep_are_the_multiples_and_their_copies() -> None:
+    p = PlanningTicks(30, newest_due=False)
+    taken = [k for k in [0, 0, 1, 29, 30, 31, 59, 60, 60, 90] if p.take(k)]
+    assert taken == [0, 0, 30, 60, 60, 90]
+
+
+def test_planning_ticks_realtime_take_the_first_at_or_past_each_multiple() -> None:
+    p = PlanningTicks(30, newest_due=True)
+    # a best-effort stream: 30 and 60 dropped; 95 jumps past 90: planned, then the next due is 120
+    taken = [k for k in [3, 3, 10, 29, 31, 32, 61, 95, 100, 119, 120] if p.take(k)]
+    assert taken == [3, 3, 31, 61, 95, 120]

@@ -1,4 +1,6 @@
-"""estimator_node: /joint_states + /imu (+ contact timing from /gait_state) -> /state_estimate at 1 kHz.
+"""estimator_node: /joint_states + /imu (+ contact timing from /gait_state) -> /state_estimate at 1 kHz, and
+the estimates of the MPC's ticks again on /state_estimate/mpc_ticks (biped_core.lockstep.PlanningTicks): the
+MPC takes those, so it wakes once per MPC period instead of at every tick.
 
 Thin shell around biped_mpc.estimator.StateEstimator. In lockstep it processes tick k only when the joint
 states and IMU of tick k have both arrived and the gait state it needs (the MPC tick before k) is there, so a
@@ -21,7 +23,7 @@ import numpy as np
 import rclpy
 from biped_core.authority import Authority
 from biped_core.cdr import known_names, read_imu, read_joint_state
-from biped_core.lockstep import EstimatorGate, EstimatorStep, RepeatTick
+from biped_core.lockstep import EstimatorGate, EstimatorStep, PlanningTicks, RepeatTick
 from biped_core.ticks import period_ticks, tick_to_seconds
 from biped_core.validate import Refusal, stamp_tick
 from biped_ros.authority import sign, verify
@@ -74,6 +76,8 @@ class EstimatorNode(Node):
         self.msg = BipedState()
         self.auth = Authority.from_env()  # the run MAC: /state_estimate signed, /gait_state checked
         self.pub = fast_publisher(self, BipedState, "/state_estimate", STREAM_PUBLISHER_QOS)
+        self.planning = PlanningTicks(period_ticks(p.mpc_dt), newest_due=p.sync == "realtime")
+        self.pub_mpc = fast_publisher(self, BipedState, "/state_estimate/mpc_ticks", CONTROL_QOS)
         self.diag_pub = fast_publisher(self, DiagnosticArray, "/diagnostics", 10)
         self.refusals = RefusalCounter(self.get_logger())
         subs = [(JointState, "/joint_states", self.on_joints), (Imu, "/imu", self.on_imu),
@@ -145,6 +149,8 @@ class EstimatorNode(Node):
         for step in steps:
             if isinstance(step, RepeatTick):
                 self.pub.publish(self.msg)
+                if self.planning.take(step.tick):
+                    self.pub_mpc.publish(self.msg)
             else:
                 self.process(step.tick, step.joints, step.imu, step.ground_truth)
 
@@ -165,6 +171,8 @@ class EstimatorNode(Node):
             return
         estimate_to_msg(est, self.msg, self.names)
         self.pub.publish(sign(self.auth, "/state_estimate", self.msg))
+        if self.planning.take(k):
+            self.pub_mpc.publish(self.msg)  # the same message, the same MAC (it covers the content only)
         self.gate.answered(k)
         self.diag.on_tick(k)
 

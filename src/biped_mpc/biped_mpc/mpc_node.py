@@ -1,4 +1,5 @@
-"""mpc_node: every MPC period of sim time, /state_estimate + /cmd_vel + posture + gait -> /foot_wrenches,
+"""mpc_node: every MPC period of sim time, /state_estimate/mpc_ticks (the estimator's estimates of the MPC's
+ticks) + /cmd_vel + posture + gait -> /foot_wrenches,
 /gait_state and /mpc/diagnostics. Thin shell around biped_mpc.planner.LocomotionPlanner.
 
 Also /mpc/predicted_com (nav_msgs/Path, frame odom): the CoM positions the MPC predicts over its horizon,
@@ -11,7 +12,7 @@ applied in stamp order, and with `scripted_commands: true` (lockstep runs) the n
 `scripted_wait_timeout` s wall, until samples stamped >= t have arrived on both, so the run does not depend on
 when a message arrives (biped_mpc.command.StampedCommands, biped_core.lockstep.CommandWaitGate).
 
-Input checks: a /state_estimate whose raw header does not parse, whose stamp is out of range, that does not
+Input checks: an estimate whose raw header does not parse, whose stamp is out of range, that does not
 deserialize or fails biped_mpc.inputs.check_estimate is dropped before the gate (the MPC tick it would have
 answered is then left to the low level's plan_wait_timeout); non-finite or out-of-range commands and
 postures, unknown or oversized gait names and out-of-range stamps are refused; every refusal is counted per
@@ -61,6 +62,8 @@ from biped_mpc.ros_io import estimate_of_cdr, plan_to_msgs, predicted_path_msg, 
 from biped_mpc.state import BodyEstimate
 from biped_msgs.msg import BipedState, FootWrenches, GaitState, MpcDiagnostics
 
+STATE_TOPIC = "/state_estimate/mpc_ticks"
+
 
 class MpcNode(Node):
     def __init__(self) -> None:
@@ -86,9 +89,9 @@ class MpcNode(Node):
         self.path_pub = fast_publisher(self, Path, "/mpc/predicted_com", CONTROL_QOS)
         self.refusals = RefusalCounter(self.get_logger())
         guard = self.refusals.guard
-        # raw: only one estimate in `period` is used, read from its bytes (biped_core.cdr); the others only
-        # for their stamp
-        fast_subscription(self, BipedState, "/state_estimate", guard("/state_estimate", self.on_raw_state),
+        # the estimates of the MPC's ticks only (the estimator's /state_estimate/mpc_ticks), read from their
+        # bytes (biped_core.cdr): one wake-up per MPC period, not one per tick
+        fast_subscription(self, BipedState, STATE_TOPIC, guard(STATE_TOPIC, self.on_raw_state),
                           stream_qos(p.sync), raw=True)
         fast_subscription(self, Twist, "/cmd_vel", guard("/cmd_vel", self.on_cmd), 10)
         fast_subscription(self, Vector3, "/posture_cmd", guard("/posture_cmd", self.on_posture), 10)
@@ -184,20 +187,20 @@ class MpcNode(Node):
 
     def on_raw_state(self, data: bytes) -> None:
         stamp = cdr_stamp(data, "header")
-        if self.refusals.refused("/state_estimate", stamp):
+        if self.refusals.refused(STATE_TOPIC, stamp):
             return
         tick = stamp_tick(*stamp, "header.stamp", self.gate.last_tick, BOUNDS.max_tick_lead)
-        if self.refusals.refused("/state_estimate", tick):
+        if self.refusals.refused(STATE_TOPIC, tick):
             return
         self.t_now = tick_to_seconds(tick)
         self.diag_ros.on_tick(tick)
         if not self.gate.is_planning_tick(tick):
             return
         read = estimate_of_cdr(data, self.known_names, latest=self.gate.last_tick)
-        if self.refusals.refused("/state_estimate", read):
+        if self.refusals.refused(STATE_TOPIC, read):
             return
         est, fields = read
-        if not self.refusals.refused("/state_estimate", verify_fields(self.auth, fields)):
+        if not self.refusals.refused(STATE_TOPIC, verify_fields(self.auth, fields)):
             self.on_state(est)
 
     def on_state(self, est: BodyEstimate, waited: bool = False) -> None:
