@@ -236,7 +236,8 @@ def cases(names: list[str]):
     add("joint_command from a stranger (valid, 30 N m)", "/joint_command",
         lambda S, P: jc(S, P, effort=[30.0] * 10), {SIM: ("/joint_command", "unsigned")})
     for node, topic in ((LOW, "/state_estimate"), (MPC, MPC_STATE)):
-        add(f"{topic[1:]} from a stranger (valid)", topic, lambda S, P: est(S, P), {node: (topic, "unsigned")})
+        add(f"{topic[1:]} from a stranger (valid)", topic, lambda S, P: est(S, P),
+            {node: (topic, "unsigned")})
     add("foot_wrenches from a stranger (valid)", "/foot_wrenches", lambda S, P: fw(S, P, f=500.0),
         {LOW: ("/foot_wrenches", "unsigned")})
     add("gait_state from a stranger (valid)", "/gait_state", lambda S, P: gs(S, P),
