@@ -82,8 +82,9 @@ def test_bag_has_every_topic_at_its_rate(run_dir: Path) -> None:
         span = 1.0 - t[0] + 1.0 / hz
         assert abs(len(t) - hz * span) <= max(2, 0.03 * hz * span), (topic, len(t), hz, span)
     # /diagnostics: each node's status once per 0.1 s of sim time, stamped at the first tick of the window
-    # it processed (every node sees every tick here: 400, 500, ...); heartbeats only when no tick comes;
-    # all OK in this quiet stand
+    # it processed (the sim, estimator and low level see every tick here: 400, 500, ...; the MPC sees only
+    # its own ticks, every 30th: the first of them in each window, 420, 510, 600, 720, ...); heartbeats only
+    # when no tick comes; all OK in this quiet stand
     stamps: dict[str, list[int]] = {}
     for _, arr in d["/diagnostics"]:
         k = arr.header.stamp.sec * 1000 + arr.header.stamp.nanosec // 1_000_000
@@ -94,7 +95,9 @@ def test_bag_has_every_topic_at_its_rate(run_dir: Path) -> None:
                 assert level == 0 and st.message == "ok", (st.name, k, level, st.message)
     assert set(stamps) == {"sim_node: simulator", "estimator_node", "mpc_node", "lowlevel_node"}, stamps
     for name, ks in stamps.items():
-        assert set(range(400, 901, 100)) <= set(ks) <= set(range(400, 1001, 100)), (name, ks)
+        every = 30 if name == "mpc_node" else 1  # the ticks the node sees
+        first = [every * -(-w // every) for w in range(400, 1001, 100)]  # first tick seen in each window
+        assert set(first[:-1]) <= set(ks) <= set(first), (name, ks)
         assert len(ks) <= len(set(ks)) + (name == "sim_node: simulator"), (name, ks)  # + the sim's "done"
     from biped_bringup.runner import CMD_STEP_MS
 

@@ -17,7 +17,12 @@ deserialize or fails biped_mpc.inputs.check_estimate is dropped before the gate 
 answered is then left to the low level's plan_wait_timeout); non-finite or out-of-range commands and
 postures, unknown or oversized gait names and out-of-range stamps are refused; every refusal is counted per
 topic and cause in /diagnostics and logged throttled (biped_ros.refusals), and a callback that raises is a
-counted "exception" refusal. A plan with a non-finite number is never published."""
+counted "exception" refusal. A plan with a non-finite number is never published.
+
+Realtime (`delay_compensation`): the sim does not wait for the plan, so the node plans at t + d from the
+estimate predicted over d, the expected delay until the plan takes effect (this update's wall time in sim
+time, averaged, plus 1 ms of transport; biped_mpc.delay); the plan's tick is then t + d. /diagnostics says
+the last d (delay_compensation_ms)."""
 
 from __future__ import annotations
 
@@ -54,6 +59,7 @@ from rclpy.node import Node
 from std_msgs.msg import String
 
 from biped_mpc.command import CommandFilter, StampedCommands
+from biped_mpc.delay import DelayEstimate, SimRate, predict_estimate
 from biped_mpc.inputs import BOUNDS, plan_is_finite
 from biped_mpc.kinematics import BipedKinematics
 from biped_mpc.params import MpcNodeConfig
@@ -81,6 +87,12 @@ class MpcNode(Node):
         self.fw, self.gs, self.diag = FootWrenches(), GaitState(), MpcDiagnostics()
         self.auth = Authority.from_env()  # the run MAC of the plan (biped_ros.authority)
         self.updates = self.failures = 0
+        # realtime: plan for when the plan takes effect (biped_mpc.delay); lockstep: the sim waits, d = 0
+        self.compensate = p.sync == "realtime" and p.delay_compensation
+        self.delay = DelayEstimate(max_delay=p.max_delay_compensation)
+        self.rate = SimRate()
+        self.applied: tuple[np.ndarray, np.ndarray] | None = None  # (wrenches (2, 6), contact (2,)) now sent
+        self.delay_s = 0.0  # the d of the last plan
         self.fw_pub = fast_publisher(self, FootWrenches, "/foot_wrenches", CONTROL_QOS)
         self.gs_pub = fast_publisher(self, GaitState, "/gait_state", CONTROL_QOS)
         self.diag_pub = fast_publisher(self, MpcDiagnostics, "/mpc/diagnostics", CONTROL_QOS)
@@ -215,7 +227,13 @@ class MpcNode(Node):
             return
         self._apply_stamped(self.t_now)
         cmd = self.cmd.update(self.t_now)
-        plan = self.planner.update(self.t_now, est, cmd, self.posture)
+        started = time.monotonic()
+        if self.compensate:
+            self.rate.add(tick, started)
+            self.delay_s = round(self.delay.expected, 3)  # whole ticks: the plan's tick is t + d
+            wrenches, contact = self.applied if self.applied is not None else (None, np.zeros(2, bool))
+            est = predict_estimate(est, self.delay_s, wrenches, contact, self.cfg.mpc.mass)
+        plan = self.planner.update(self.t_now + self.delay_s, est, cmd, self.posture)
         res = self.planner.last_result
         if not plan_is_finite(plan):  # never on the graph: the low level's plan wait times out instead
             self.refusals.refuse("/foot_wrenches", Refusal("non_finite",
@@ -226,7 +244,11 @@ class MpcNode(Node):
         sign(self.auth, "/foot_wrenches", self.fw)
         self.gs_pub.publish(self.gs)
         self.fw_pub.publish(self.fw)
-        self.diag_pub.publish(solve_diagnostics_msg(tick, self.cfg.mpc.model, res, self.diag))
+        if self.compensate:  # this update's wall time in sim time: the next plan's expected delay
+            self.delay.add((time.monotonic() - started) * self.rate.rate)
+            self.applied = (plan.wrenches, plan.mpc_contact)
+        self.diag_pub.publish(solve_diagnostics_msg(tick, self.cfg.mpc.model, res, self.diag, cmd,
+                                                    self.delay_s))
         if res.success and self.path_pub.get_subscription_count() > 0:
             predicted = self.planner.mpc.predicted_states(self.planner.last_problem, res.inputs)
             self.path_pub.publish(predicted_path_msg(tick, predicted))
@@ -248,6 +270,7 @@ class MpcNode(Node):
             "gait": self.planner.gait.pattern.name, "cmd_refused": self.cmd.refused,
             "stamped_refused": self.stamped_cmd.refused + self.stamped_posture.refused,
             "scripted_timeouts": self.gate.timeouts, "posture_refused": self.posture_refused,
+            "delay_compensation_ms": round(self.delay_s * 1e3, 3),
             **self.refusals.values()}
 
 

@@ -64,11 +64,17 @@ class MpcNodeConfig:
                                     "/posture_cmd_stamped samples covering it (biped run sets it)")
     # below lowlevel_node's plan_wait_timeout, so the plan still comes first; 10x at tick 0 (discovery)
     scripted_wait_timeout: float = param(0.2, "s wall", "longest such wait; counted in /diagnostics")
+    delay_compensation: bool = param(True, "", "realtime: plan at t + d from the estimate predicted over d, "
+                                     "the measured delay until a plan takes effect (biped_mpc/delay.py)")
+    max_delay_compensation: float = param(0.01, "s", "largest d compensated")
 
     def __post_init__(self) -> None:
         period_ticks(self.planner.mpc.dt)
         if not self.scripted_wait_timeout > 0:
             raise ValueError(f"scripted_wait_timeout must be > 0 s, got {self.scripted_wait_timeout}")
+        if not 0.0 <= self.max_delay_compensation <= self.planner.mpc.dt:
+            raise ValueError("max_delay_compensation must be in [0, mpc_dt] s, got "
+                             f"{self.max_delay_compensation}")
 
 
 NODE_CONFIGS: dict[str, type] = {"estimator_node": EstimatorNodeConfig, "lowlevel_node": LowLevelNodeConfig,

@@ -158,15 +158,20 @@ def gait_timing_plan(gs: GaitState) -> Plan | Refusal:
     return g if isinstance(g, Refusal) else plan_of(None, g)
 
 
-def solve_diagnostics_msg(tick: int, model: int, res, msg: MpcDiagnostics) -> MpcDiagnostics:
-    """Fill /mpc/diagnostics of MPC tick `tick` from a solve result (biped_mpc.mpc); a non-finite cost is
-    sent as 0."""
+def solve_diagnostics_msg(tick: int, model: int, res, msg: MpcDiagnostics,
+                          command: np.ndarray | None = None, delay_s: float = 0.0) -> MpcDiagnostics:
+    """Fill /mpc/diagnostics of MPC tick `tick` from a solve result (biped_mpc.mpc), the filtered command
+    (3,) [vx, vy m/s, wz rad/s] the plan tracks and the compensated delay (s); a non-finite cost is sent
+    as 0."""
     tick_to_stamp(tick, msg.header.stamp)
     msg.tick, msg.model = tick, int(model)
     msg.success, msg.status = bool(res.success), str(res.status)
     msg.iterations = int(res.iterations)
     msg.solve_time_ms, msg.update_time_ms = float(res.solve_time_ms), float(res.update_time_ms)
     msg.cost = float(res.cost) if math.isfinite(res.cost) else 0.0
+    if command is not None:
+        msg.command = [float(v) for v in command]
+    msg.delay_compensation_ms = float(delay_s) * 1e3
     return msg
 
 
