@@ -37,7 +37,7 @@ class RosRunClient:
 
     def __init__(self) -> None:
         self._node: Any = None  # rclpy Node (rclpy is imported in start(), not with the module)
-        self._executor: Any = None
+        self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._t = 0.0
         self._next_cmd_ms = 0  # ms of sim time: the next stamped sample to publish
@@ -51,7 +51,6 @@ class RosRunClient:
         from biped_core.ticks import seconds_to_tick, tick_to_seconds
         from biped_ros.stamps import tick_to_stamp
         from geometry_msgs.msg import TwistStamped, Vector3Stamped
-        from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from rosgraph_msgs.msg import Clock
         from std_msgs.msg import String
@@ -61,7 +60,6 @@ class RosRunClient:
         rclpy.init(args=None, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
         self._rclpy_started = True
         node = rclpy.create_node("biped_run_client")
-        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         # transient local: samples published before the MPC node has matched still reach it
         scripted_qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                                   durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -102,20 +100,24 @@ class RosRunClient:
             elif ev in ("done", "divergence"):
                 self._done = True
 
-        node.create_subscription(Clock, "/clock", on_clock, qos)
+        # /clock is only polled (biped_ros.spin: at each wake-up at most every 10 ms, at least every 0.1 s,
+        # the wait's timeout): the profile runs CMD_LEAD_MS ahead, and waking this process at 1 kHz took a
+        # CPU share the graph needs; best effort, the newest only
+        node.create_subscription(Clock, "/clock", on_clock,
+                                 QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
         node.create_subscription(String, "/sim/events", on_event, QoSProfile(depth=100,
                                  reliability=ReliabilityPolicy.RELIABLE))
         self._node = node
-        self._executor = SingleThreadedExecutor()
-        self._executor.add_node(node)
+        self._stop = threading.Event()
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
 
     def _spin(self) -> None:
+        from biped_ros.spin import spin
         from rclpy.executors import ExternalShutdownException
 
         try:
-            self._executor.spin()
+            spin(self._node, until=self._stop.is_set, polled={"/clock": 0.01})
         except (ExternalShutdownException, RuntimeError):
             pass
 
@@ -143,21 +145,18 @@ class RosRunClient:
             return  # again would fail with "type ... is already registered"); nothing to shut down
         import rclpy
 
-        executor = self._executor
-        if executor is not None:  # also when start() was interrupted half-way
-            executor.shutdown(timeout_sec=1.0)
-            self._executor = None
-        if self._node is not None:
-            self._node.destroy_node()
-            self._node = None
-        rclpy.try_shutdown()
-        # the spin thread must be gone before the interpreter exits: a thread still inside the executor's
-        # C++ wait at exit aborts the process ("terminate called without an active exception", exit 134),
-        # which is what an interrupted run, returning right after close(), did
+        # the spin thread must be gone before the node and rclpy: a thread still inside the C++ wait at exit
+        # aborts the process ("terminate called without an active exception", exit 134), which is what an
+        # interrupted run, returning right after close(), did. The wait ends within its 0.1 s timeout.
+        self._stop.set()
         thread = self._thread
         if thread is not None:
             thread.join(timeout=5.0)
             self._thread = None
+        if self._node is not None:
+            self._node.destroy_node()
+            self._node = None
+        rclpy.try_shutdown()
 
 
 def _video_size(text: str) -> tuple[int, int]:
