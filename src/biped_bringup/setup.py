@@ -39,6 +39,7 @@ setup(
         "console_scripts": [
             "recorder_node = biped_bringup.recorder_node:main",
             "bench_probe_node = biped_bringup.bench_probe_node:main",
+            "cmd_latency_node = biped_bringup.cmd_latency_node:main",
             "relay_node = biped_bringup.relay_node:main",
             "foxglove_node = biped_bringup.foxglove_node:main",
             "teleop_node = biped_bringup.teleop_node:main",

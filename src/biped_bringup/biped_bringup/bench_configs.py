@@ -33,3 +33,22 @@ class ProbeConfig:
             raise ValueError("bench_probe_node: parameter out_json is required")
         if not self.wall_limit > 0:
             raise ValueError(f"bench_probe_node: wall_limit must be > 0 s, got {self.wall_limit}")
+
+
+@dataclasses.dataclass(frozen=True)
+class CmdLatencyConfig:
+    """cmd_latency_node's parameters (the /cmd_vel latency of `biped bench realtime`)."""
+
+    out_json: str = param("", "", "JSON file of the measured latencies, written on shutdown (required)")
+    speed: float = param(0.2, "m/s", "the forward command of every other step (0 in between)")
+    step_period: float = param(1.0, "s wall", "time between two command steps")
+    start_delay: float = param(3.0, "s wall", "wait after the first /mpc/diagnostics before the first step")
+    rate: float = param(20.0, "Hz", "/cmd_vel publishing rate (a teleop's)")
+    wall_limit: float = param(600.0, "s wall", "longest run, a guard against a launcher that never stops it")
+
+    def __post_init__(self) -> None:
+        if not self.out_json:
+            raise ValueError("cmd_latency_node: parameter out_json is required")
+        if not (self.step_period > 0 and self.rate > 0 and self.wall_limit > 0 and self.start_delay >= 0):
+            raise ValueError("cmd_latency_node: step_period, rate, wall_limit > 0 and start_delay >= 0 "
+                             "needed")

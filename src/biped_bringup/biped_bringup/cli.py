@@ -33,9 +33,12 @@ from biped_bringup.scenario import Scenario, ScenarioError, load_scenario
 
 
 class RosRunClient:
-    """rclpy node in a background thread (see the module docstring)."""
+    """rclpy node in a background thread (see the module docstring). scripted=False: the scenario's command
+    and posture profiles are not published (a run driven by users' /cmd_vel, e.g. `biped bench realtime`'s
+    command-latency phase)."""
 
-    def __init__(self) -> None:
+    def __init__(self, scripted: bool = True) -> None:
+        self.scripted = scripted
         self._node: Any = None  # rclpy Node (rclpy is imported in start(), not with the module)
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -68,6 +71,8 @@ class RosRunClient:
         twist, post = TwistStamped(), Vector3Stamped()
 
         def publish_until(until_ms: int) -> None:
+            if not self.scripted:
+                return
             with self._lock:
                 first = self._next_cmd_ms
                 last = until_ms // CMD_STEP_MS * CMD_STEP_MS
@@ -210,7 +215,8 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("scenarios", nargs="*")
     v.add_argument("--schema", action="store_true", help="print the scenario files' JSON Schema")
     sub.add_parser("urdf", help="print the robot's URDF, generated from the MJCF (/robot_description)")
-    sub.add_parser("bench", help="benchmarks: mpc (biped_mpc.bench), graph (biped_bringup.bench_graph)",
+    sub.add_parser("bench", help="benchmarks: mpc (biped_mpc.bench), graph (biped_bringup.bench_graph), "
+                   "realtime (biped_bringup.bench_realtime), soak",
                    add_help=False)
     sub.add_parser("launch", help="start nodes with the launcher", add_help=False)
     sub.add_parser("teleop", help="drive /cmd_vel and /gait_cmd from the keyboard (needs a terminal)",
@@ -281,6 +287,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         from biped_bringup.bench_graph import main as bench_graph
 
         return bench_graph(argv[2:], RosRunClient())
+    if argv[:2] == ["bench", "realtime"]:
+        from biped_bringup.bench_realtime import main as bench_realtime
+
+        return bench_realtime(argv[2:], RosRunClient(), RosRunClient(scripted=False))
     if argv[:1] == ["sweep"]:
         from biped_bringup.sweep import sweep_main
 

@@ -395,7 +395,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if argv and argv[0] == "bench":
         argv = argv[1:]
     if not argv or argv[0] in ("-h", "--help"):
-        print("usage: biped bench {mpc,graph} [options]   (biped bench mpc --help)")
+        print("usage: biped bench {mpc,graph,realtime,soak} [options]   (biped bench mpc --help)")
         return 0 if argv else 2
     if argv[0] == "mpc":
         return mpc_main(argv[1:])
