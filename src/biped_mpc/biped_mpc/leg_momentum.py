@@ -18,6 +18,16 @@ relative to the trunk, v_rel = v_foot - (v_ref + omega_ref x (p_foot - p_c)), wi
 foot and the swing trajectory's velocity (biped_gait.swing) for a swing foot; the foot's angular velocity
 relative to the trunk is taken as 0. The configuration (A_G, J) is held at its current value over the horizon.
 The same plan gives h at t_0, so the increments are those the plan itself causes.
+
+In flight (an MPC step with no foot in stance at its start or its end: a hop's or a run's flight) no ground
+wrench acts and h stays constant exactly, while the feet follow their world-frame curves (the low level
+tracks p_foot_d in the world). A trunk turning at omega then drags the legs: relative to the trunk each foot
+moves by -omega x r (r = foot - CoM), which adds G [r]x omega to h_legs (G = A_G,leg J_leg^+, the (3, 3)
+map of a foot's relative velocity to h). So
+    h = I_f omega + sum_f G_f (v_foot - v_c),   I_f = I_c + sum_f G_f [r_f]x        (`flight_inertia`)
+and over a flight step the trunk's omega changes by -I_f^-1 of the change of sum_f G_f (v_foot - v_c).
+I_f is the trunk's inertia with the feet held on their paths: 0.07 kg m^2 in pitch at home against I_c's
+0.19, so a hop's flight pitches the trunk ~2.7x more than the I_c form predicts, as MuJoCo shows.
 """
 
 from __future__ import annotations
@@ -46,3 +56,16 @@ def omega_increments(h_legs: FloatArray, inertia_world: FloatArray) -> FloatArra
     """(k, 3) rad/s: -I_w^-1 (h_(i+1) - h_i) for h_legs (k + 1, 3) at the step boundaries, inertia (3, 3)."""
     # cast: numpy's stubs type linalg.solve of float64 arrays as floating[Any]; the result is float64
     return cast(FloatArray, -np.linalg.solve(inertia_world, np.diff(h_legs, axis=0).T).T)
+
+
+def flight_inertia(ag_legs: FloatArray, jacobians: FloatArray, cols: Sequence[IntArray], r_feet: FloatArray,
+                   inertia_c: FloatArray) -> FloatArray:
+    """(3, 3) kg m^2, I_f = I_c + sum_f G_f [r_f]x (module docstring): the trunk's inertia in flight with the
+    feet moving along world-frame paths. ag_legs (3, 10) and jacobians (2, 6, 5) as in
+    `leg_angular_momentum`; r_feet (2, 3) m, foot minus CoM; inertia_c (3, 3) the composite inertia."""
+    out = inertia_c.copy()
+    for f in range(2):
+        g = ag_legs[:, cols[f]] @ np.linalg.pinv(jacobians[f])[:, :3]  # (3, 3): relative foot velocity -> h
+        r = r_feet[f]
+        out += g @ np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
+    return out

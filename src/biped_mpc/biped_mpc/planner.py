@@ -33,7 +33,7 @@ from biped_gait.swing import (
 
 from biped_mpc.dynamics import rot_z
 from biped_mpc.kinematics import LEGS, BipedKinematics, LegState
-from biped_mpc.leg_momentum import leg_angular_momentum, omega_increments
+from biped_mpc.leg_momentum import flight_inertia, leg_angular_momentum, omega_increments
 from biped_mpc.mpc import ConvexMpc, MpcConfig, MpcProblem, MpcResult
 from biped_mpc.state import BodyEstimate, Plan, rot_to_rpy, yaw_of
 
@@ -63,6 +63,9 @@ class PlannerConfig:
     placement_int_limit: float = param(0.08, "m", "clamp of that integral's placement shift")
     leg_momentum: bool = param(True, "", "give the MPC the trunk rotation the planned leg motion causes "
                                "(biped_mpc/leg_momentum.py)")
+    flight_inertia: bool = param(True, "", "in flight steps that rotation uses the trunk's inertia with the "
+                                 "feet on their world paths, I_c + sum G [r]x (biped_mpc/leg_momentum.py), "
+                                 "not the composite I_c")
 
     def __post_init__(self) -> None:
         make_pattern(self.gait, self.cycle_time)
@@ -279,7 +282,8 @@ class LocomotionPlanner:
         """(k, 13) known increments of the MPC state: the trunk's angular-velocity change over each step
         caused by the legs' planned motion (biped_mpc.leg_momentum). A swing is the current or next one of
         the leg (liftoff -> touchdown target); the following one (within the horizon) is assumed to repeat
-        it one stride ahead. `legs` is this update's kinematics (self.kin at the estimate)."""
+        it one stride ahead. `legs` is this update's kinematics (self.kin at the estimate). Flight steps
+        (`flight_inertia`) use the trunk's inertia with the feet on their paths (biped_mpc.leg_momentum)."""
         cfg, k, dt = self.cfg, self.cfg.mpc.horizon, self.cfg.mpc.dt
         swing_cfg = swing_config_for_gait(cfg.swing, self.gait.pattern.name)
         cycle = self.gait.pattern.cycle_time
@@ -304,10 +308,17 @@ class LocomotionPlanner:
                         p_foot = p1
                 feet_p[i, f], feet_v[i, f] = p_foot, v_foot
         p_c, v_c, w_c = (refs[:, None, sl] for sl in (slice(3, 6), slice(9, 12), slice(6, 9)))
-        rel = feet_v - (v_c + np.cross(w_c, feet_p - p_c))
         ag, inertia_c = self.kin.centroidal_legs()
         jacs = np.array([legs[leg].jacobian for leg in LEGS])
+        rel = feet_v - (v_c + np.cross(w_c, feet_p - p_c))
         h = leg_angular_momentum(ag, jacs, self.leg_cols, rel)
         d = np.zeros((k, 13))
         d[:, 6:9] = omega_increments(h, inertia_c)
+        if cfg.flight_inertia:
+            airborne = np.logical_not(self.gait.horizon_contacts(t, dt, k + 1).any(axis=1))
+            flight = airborne[:-1] | airborne[1:]  # a step with no stance foot at its start or its end
+            if flight.any():
+                h_world = leg_angular_momentum(ag, jacs, self.leg_cols, feet_v - v_c)
+                inertia_f = flight_inertia(ag, jacs, self.leg_cols, feet_p[0] - refs[0, 3:6], inertia_c)
+                d[flight, 6:9] = omega_increments(h_world, inertia_f)[flight]
         return d

@@ -5,7 +5,7 @@ import mujoco
 import numpy as np
 import pytest
 from biped_mpc.kinematics import LEGS, BipedKinematics
-from biped_mpc.leg_momentum import leg_angular_momentum, omega_increments
+from biped_mpc.leg_momentum import flight_inertia, leg_angular_momentum, omega_increments
 
 from biped_sim import robot_model
 
@@ -74,3 +74,35 @@ def test_momentum_of_planned_foot_velocities_is_linear_and_zero_at_rest():
     np.testing.assert_allclose(leg_angular_momentum(ag, jacs, cols, 2 * v), 2 * h)
     np.testing.assert_allclose(leg_angular_momentum(ag, jacs, cols, np.zeros((1, 2, 3))), 0.0)
     assert omega_increments(np.vstack([h, h[-1:]]), np.eye(3))[-1] == pytest.approx(np.zeros(3))
+
+
+def test_flight_inertia_is_the_composite_inertia_with_the_feet_on_world_paths():
+    """h = I_c omega + sum G (v_foot - v_c - omega x r) equals I_f omega + sum G (v_foot - v_c) with
+    I_f = flight_inertia(...), for any omega: the trunk's turning moved into the inertia."""
+    rng = np.random.default_rng(1)
+    jacs = rng.normal(size=(2, 6, 5))
+    ag = rng.normal(size=(3, 10))
+    cols = [np.arange(5), np.arange(5, 10)]
+    r = rng.normal(size=(2, 3))
+    inertia_c = np.diag([0.19, 0.2, 0.04])
+    omega, v = rng.normal(size=3), rng.normal(size=(1, 2, 3))
+    rel = v - np.cross(omega, r)[None]
+    lhs = inertia_c @ omega + leg_angular_momentum(ag, jacs, cols, rel)[0]
+    rhs = flight_inertia(ag, jacs, cols, r, inertia_c) @ omega + leg_angular_momentum(ag, jacs, cols, v)[0]
+    np.testing.assert_allclose(lhs, rhs, rtol=1e-12, atol=1e-12)
+
+
+def test_flight_inertia_in_pitch_is_far_below_the_composite_at_home():
+    """At the home pose the trunk's pitch inertia with the feet on their paths is ~0.07 kg m^2 against the
+    composite 0.19: a leg swung in flight turns the trunk ~2.7x more than I_c predicts."""
+    kin = BipedKinematics()
+    model, data, r = robot_model.load()
+    mujoco.mj_resetDataKeyframe(model, data, r.home_key_id)
+    legs = kin.update(data.qpos[r.root_pos].copy(), data.qpos[r.root_quat].copy(),
+                      data.qpos[r.qpos_idx].copy())
+    ag, inertia_c = kin.centroidal_legs()
+    jacs = np.array([legs[leg].jacobian for leg in LEGS])
+    r_feet = np.array([legs[leg].foot_pos for leg in LEGS]) - data.qpos[r.root_pos]
+    inertia_f = flight_inertia(ag, jacs, [kin.leg_columns(leg) for leg in LEGS], r_feet, inertia_c)
+    assert inertia_c[1, 1] == pytest.approx(0.195, abs=0.01)
+    assert 0.05 < inertia_f[1, 1] < 0.09
