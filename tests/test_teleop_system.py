@@ -43,7 +43,7 @@ def test_key_press_reaches_cmd_vel(ros_domain: str) -> None:
     node.create_subscription(String, "/gait_cmd", lambda m: gaits.append(m.data), 10)
     try:
         banner = _read_until(master, "Ctrl-C  quit", 60.0)
-        assert "mpc_node limit +-2 m/s" in banner, banner  # config/mpc_node.yaml's max_vx
+        assert "mpc_node limit +-2.5 m/s" in banner, banner  # config/mpc_node.yaml's max_vx
         end = time.monotonic() + 30.0
         while node.count_publishers("/cmd_vel") == 0 and time.monotonic() < end:
             rclpy.spin_once(node, timeout_sec=0.1)

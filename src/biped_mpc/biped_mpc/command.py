@@ -15,7 +15,8 @@ from biped_core.config import param
 class CommandConfig:
     """mpc_node's conditioning of /cmd_vel and /posture_cmd."""
 
-    max_vx: float = param(2.0, "m/s", "/cmd_vel forward speed clamp")
+    # the fastest gait's speed: running reaches 2.5 m/s; walking falls past ~2.0 (README Results)
+    max_vx: float = param(2.5, "m/s", "/cmd_vel forward speed clamp")
     max_vy: float = param(0.5, "m/s", "/cmd_vel lateral speed clamp")
     max_wz: float = param(1.5, "rad/s", "/cmd_vel yaw rate clamp")
     max_accel: tuple[float, float, float] = param((1.5, 1.0, 3.0), "m/s^2, m/s^2, rad/s^2",
