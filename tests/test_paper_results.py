@@ -140,6 +140,21 @@ def test_paper_stairs_crossed_blind_at_1p6():
     assert m["joint_speed_limit_violations"] == 0
 
 
+def test_turn_1p0_walk_0p5_keeps_the_forward_speed():
+    """Turning at 1 rad/s while walking 0.5 m/s: loop: largest forward deviation 0.027 m/s, rms 0.014, lateral
+    rms 0.016, and over the steady part (t >= 2.5 s) a mean forward error of -0.011 m/s (`python
+    scripts/forward_lag.py`; before the placement's centrifugal term: 0.104 / 0.069 / 0.061, mean +0.086);
+    bounds: largest forward deviation < 0.05 m/s (issue 15's lag aim), rms < 0.025, lateral rms < 0.03, no
+    limit violated. The largest centred-window deviation bounds the steady mean error too."""
+    m = run("turn_1p0_walk_0p5")
+    assert not m["fell"]
+    assert m["vx_error_max_mps"] < 0.05
+    assert m["vx_error_rms_mps"] < 0.025
+    assert m["vy_error_rms_mps"] < 0.03
+    assert m["torque_limit_violations"] == 0
+    assert m["joint_speed_limit_violations"] == 0
+
+
 def test_push_recovery():
     """A lateral 30 N push for 0.1 s at 3 s while walking at 0.5 m/s: no fall (loop: max 15.6 rad/s)."""
     m = run("push_recovery")

@@ -1,11 +1,16 @@
 """Swing-foot planning: Raibert-style foot placement (Li & Nguyen eq. (29)) and the swing trajectory.
 
 Foot placement, world frame, at touch-down:
-    p_td = p_hip,td + v T_stance / 2 + k_v (v - v_cmd)                                (eq. (29) + feedback)
+    p_td = p_hip,td + v T_stance / 2 + k_v (v - v_cmd) + k_c (h / g) v x omega_cmd    (eq. (29) + feedback)
 where p_hip,td is the hip position predicted at touch-down (the planner moves the current hip by the estimated
 velocity), v (3,) the body velocity estimate, v_cmd (3,) the commanded velocity, T_stance (s) the stance
-duration. The offset from the hip is clamped to `max_offset` (m). The height of the target is the liftoff
-height: the controller is blind, it knows nothing of the terrain.
+duration, omega_cmd = [0, 0, wz] the commanded yaw rate and h the CoM height: the last term is the
+centrifugal one of the MIT Cheetah placement that eq. (29) comes from (Di Carlo et al. 2018; their k_c is
+1/2, ours 1): turning, the CoM must accelerate toward the centre by v wz, and a linear inverted pendulum
+accelerates by g / h times the CoM's offset from the foot, so over a stance placed symmetrically about the
+hip (the v T / 2 term) the feet must land (h / g) v wz further outward. The offset from the hip is clamped
+to `max_offset` (m). The height of the target is the liftoff height: the controller is blind, it knows
+nothing of the terrain.
 
 Swing trajectory from liftoff p0 to touch-down p1 over swing phase s in [0, 1]: x, y follow a cubic smoothstep
 (or a quintic, minimum-jerk) blend — the cubic's lower peak speed keeps the swing hip under the 21 rad/s
@@ -38,20 +43,29 @@ class FootPlacementConfig:
                               name="placement_max_offset")
     lateral_inset: float = param(0.03, "m", "foot target shifted toward the body centre line, per leg",
                                  name="placement_lateral_inset")
+    centrifugal_gain: float = param(1.0, "", "k_c in k_c (h / g) v x omega_cmd: feet outward while turning "
+                                    "(1: the inverted pendulum's centripetal offset)",
+                                    name="placement_centrifugal_gain")
 
     def __post_init__(self) -> None:
-        if self.velocity_gain < 0 or self.max_offset <= 0:
-            raise ValueError("velocity_gain must be >= 0 s and max_offset > 0 m")
+        if self.velocity_gain < 0 or self.max_offset <= 0 or self.centrifugal_gain < 0:
+            raise ValueError("velocity_gain must be >= 0 s, max_offset > 0 m, centrifugal_gain >= 0")
 
 
 def foot_placement(hip_at_touchdown: FloatArray, velocity: FloatArray, velocity_cmd: FloatArray,
-                   stance_time: float, liftoff_z: float, cfg: FootPlacementConfig) -> FloatArray:
+                   stance_time: float, liftoff_z: float, cfg: FootPlacementConfig, yaw_rate_cmd: float = 0.0,
+                   height: float = 0.5) -> FloatArray:
     """Touch-down target (3,) m in the world frame: eq. (29), p_hip + v dt_stance / 2, plus the velocity
-    feedback k_v (v - v_cmd), the offset clamped to max_offset.
+    feedback k_v (v - v_cmd) and, turning, the centrifugal term k_c (h / g) v x [0, 0, yaw_rate_cmd], the
+    offset clamped to max_offset.
 
     hip_at_touchdown (3,) m world; velocity, velocity_cmd (3,) m/s world (x, y used); stance_time s;
-    liftoff_z m, the target's height (blind: no terrain)."""
+    liftoff_z m, the target's height (blind: no terrain); yaw_rate_cmd rad/s; height m, the CoM above the
+    feet."""
     offset = velocity[:2] * stance_time / 2.0 + cfg.velocity_gain * (velocity[:2] - velocity_cmd[:2])
+    if yaw_rate_cmd != 0.0 and cfg.centrifugal_gain != 0.0:  # (v x omega)_xy = (v_y wz, -v_x wz)
+        offset = offset + cfg.centrifugal_gain * height / 9.81 * yaw_rate_cmd * np.array([velocity[1],
+                                                                                        -velocity[0]])
     offset = np.clip(offset, -cfg.max_offset, cfg.max_offset)
     return np.array([hip_at_touchdown[0] + offset[0], hip_at_touchdown[1] + offset[1], liftoff_z])
 

@@ -70,6 +70,20 @@ def test_foot_placement_formula():
     np.testing.assert_allclose(p, expected, atol=1e-15)
 
 
+def test_foot_placement_centrifugal_term():
+    """Turning left (wz > 0) at 0.5 m/s forward, the feet land (h / g) v wz outward (to the right, -y):
+    k_c (h / g) v x omega; nothing without a yaw-rate command."""
+    cfg = FootPlacementConfig(velocity_gain=0.1, max_offset=0.25, centrifugal_gain=1.0)
+    hip = np.array([1.0, -0.1, 0.45])
+    v = np.array([0.5, 0.0, 0.0])
+    straight = foot_placement(hip, v, v, 0.15, 0.0, cfg)
+    turning = foot_placement(hip, v, v, 0.15, 0.0, cfg, yaw_rate_cmd=1.0, height=0.5)
+    np.testing.assert_allclose(turning - straight, [0.0, -0.5 / 9.81 * 0.5 * 1.0, 0.0], atol=1e-15)
+    np.testing.assert_array_equal(foot_placement(hip, v, v, 0.15, 0.0, cfg, 0.0, 0.5), straight)
+    half = foot_placement(hip, v, v, 0.15, 0.0, FootPlacementConfig(centrifugal_gain=0.5), 1.0, 0.5)
+    assert half[1] - straight[1] == pytest.approx(0.5 * (turning[1] - straight[1]), abs=1e-15)
+
+
 def test_foot_placement_clamped():
     cfg = FootPlacementConfig(velocity_gain=0.1, max_offset=0.25)
     hip = np.array([1.0, -0.1, 0.45])

@@ -141,7 +141,8 @@ def reference_trajectory(p_des: FloatArray, yaw_des: float, cmd: FloatArray, rol
 def touchdown_targets(t: float, swing_start: FloatArray, swing_dur: FloatArray, feet: FloatArray,
                       foot_yaw: FloatArray, position: FloatArray, velocity: FloatArray, yaw: float,
                       cmd: FloatArray, nominal_hip: FloatArray, shift: FloatArray, stance_time: FloatArray,
-                      ground_z: float, cfg: FootPlacementConfig) -> tuple[FloatArray, FloatArray]:
+                      ground_z: float, cfg: FootPlacementConfig, height: float = 0.5
+                      ) -> tuple[FloatArray, FloatArray]:
     """Touch-down targets (2, 3) m and yaws (2,) rad of the current or next swing of each foot (eq. (29)).
 
     For a foot with a swing (swing_dur (2,) s > 0, starting at swing_start (2,) s), with lead = the time
@@ -149,7 +150,8 @@ def touchdown_targets(t: float, swing_start: FloatArray, swing_dur: FloatArray, 
     `velocity` (3,) m/s over the lead, plus the trunk-fixed hip offset `nominal_hip` (2, 3) (moved
     `cfg.lateral_inset` m toward the centre line, plus `shift` (2,) m, the placement integral) rotated by the
     yaw at touch-down, yaw + wz lead; the target is `foot_placement` from it: eq. (29), p_hip + v T_stance/2,
-    plus k_v (v - v_cmd), at `ground_z` (blind). stance_time (2,) s; cmd (3,) [vx, vy, wz]. A foot without
+    plus k_v (v - v_cmd) and the centrifugal term of the yaw-rate command (CoM `height` m above the feet), at
+    `ground_z` (blind). stance_time (2,) s; cmd (3,) [vx, vy, wz]. A foot without
     a swing keeps its position `feet` (2, 3) and yaw `foot_yaw` (2,).
     """
     vx, vy, wz = cmd
@@ -165,7 +167,7 @@ def touchdown_targets(t: float, swing_start: FloatArray, swing_dur: FloatArray, 
         v_xy = np.array([velocity[0], velocity[1], 0.0])
         hip_td = position + v_xy * lead + rot_z(yaw_td) @ (hip_rel + np.array([*shift, 0.0]))
         touchdown[i] = foot_placement(hip_td, velocity, rot_z(yaw_td) @ np.array([vx, vy, 0.0]),
-                                      float(stance_time[i]), ground_z, cfg)
+                                      float(stance_time[i]), ground_z, cfg, float(wz), height)
         td_yaw[i] = yaw_td
     return touchdown, td_yaw
 
@@ -260,7 +262,7 @@ class LocomotionPlanner:
         shift = np.zeros(2) if self.gait.pending_gait == "stand" else self.placement_int
         touchdown, td_yaw = touchdown_targets(t, swing_start, swing_dur, feet, foot_yaw_now, est.position,
                                               est.linear_velocity, yaw, cmd, self.nominal_hip, shift,
-                                              stance_time, self.ground_z, cfg.placement)
+                                              stance_time, self.ground_z, cfg.placement, cfg.height)
         r_feet, foot_yaw = horizon_feet(t, dt, est.position, x_ref, feet, foot_yaw_now, touchdown, td_yaw,
                                         swing_start, swing_dur)
         jac = np.array([legs[leg].jacobian for leg in LEGS]) if cfg.mpc.torque_constraint else None
