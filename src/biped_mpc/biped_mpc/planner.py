@@ -33,7 +33,7 @@ from biped_gait.swing import (
 
 from biped_mpc.dynamics import rot_z
 from biped_mpc.kinematics import LEGS, BipedKinematics, LegState
-from biped_mpc.leg_momentum import leg_angular_momentum, omega_increments
+from biped_mpc.leg_momentum import flight_inertia, leg_angular_momentum, omega_increments
 from biped_mpc.mpc import ConvexMpc, MpcConfig, MpcProblem, MpcResult
 from biped_mpc.state import BodyEstimate, Plan, rot_to_rpy, yaw_of
 
@@ -63,6 +63,9 @@ class PlannerConfig:
     placement_int_limit: float = param(0.08, "m", "clamp of that integral's placement shift")
     leg_momentum: bool = param(True, "", "give the MPC the trunk rotation the planned leg motion causes "
                                "(biped_mpc/leg_momentum.py)")
+    flight_inertia: bool = param(True, "", "in flight steps that rotation uses the trunk's inertia with the "
+                                 "feet on their world paths, I_c + sum G [r]x (biped_mpc/leg_momentum.py), "
+                                 "not the composite I_c")
 
     def __post_init__(self) -> None:
         make_pattern(self.gait, self.cycle_time)
@@ -138,7 +141,8 @@ def reference_trajectory(p_des: FloatArray, yaw_des: float, cmd: FloatArray, rol
 def touchdown_targets(t: float, swing_start: FloatArray, swing_dur: FloatArray, feet: FloatArray,
                       foot_yaw: FloatArray, position: FloatArray, velocity: FloatArray, yaw: float,
                       cmd: FloatArray, nominal_hip: FloatArray, shift: FloatArray, stance_time: FloatArray,
-                      ground_z: float, cfg: FootPlacementConfig) -> tuple[FloatArray, FloatArray]:
+                      ground_z: float, cfg: FootPlacementConfig, height: float = 0.5
+                      ) -> tuple[FloatArray, FloatArray]:
     """Touch-down targets (2, 3) m and yaws (2,) rad of the current or next swing of each foot (eq. (29)).
 
     For a foot with a swing (swing_dur (2,) s > 0, starting at swing_start (2,) s), with lead = the time
@@ -146,7 +150,8 @@ def touchdown_targets(t: float, swing_start: FloatArray, swing_dur: FloatArray, 
     `velocity` (3,) m/s over the lead, plus the trunk-fixed hip offset `nominal_hip` (2, 3) (moved
     `cfg.lateral_inset` m toward the centre line, plus `shift` (2,) m, the placement integral) rotated by the
     yaw at touch-down, yaw + wz lead; the target is `foot_placement` from it: eq. (29), p_hip + v T_stance/2,
-    plus k_v (v - v_cmd), at `ground_z` (blind). stance_time (2,) s; cmd (3,) [vx, vy, wz]. A foot without
+    plus k_v (v - v_cmd) and the centrifugal term of the yaw-rate command (CoM `height` m above the feet), at
+    `ground_z` (blind). stance_time (2,) s; cmd (3,) [vx, vy, wz]. A foot without
     a swing keeps its position `feet` (2, 3) and yaw `foot_yaw` (2,).
     """
     vx, vy, wz = cmd
@@ -162,7 +167,7 @@ def touchdown_targets(t: float, swing_start: FloatArray, swing_dur: FloatArray, 
         v_xy = np.array([velocity[0], velocity[1], 0.0])
         hip_td = position + v_xy * lead + rot_z(yaw_td) @ (hip_rel + np.array([*shift, 0.0]))
         touchdown[i] = foot_placement(hip_td, velocity, rot_z(yaw_td) @ np.array([vx, vy, 0.0]),
-                                      float(stance_time[i]), ground_z, cfg)
+                                      float(stance_time[i]), ground_z, cfg, float(wz), height)
         td_yaw[i] = yaw_td
     return touchdown, td_yaw
 
@@ -257,7 +262,7 @@ class LocomotionPlanner:
         shift = np.zeros(2) if self.gait.pending_gait == "stand" else self.placement_int
         touchdown, td_yaw = touchdown_targets(t, swing_start, swing_dur, feet, foot_yaw_now, est.position,
                                               est.linear_velocity, yaw, cmd, self.nominal_hip, shift,
-                                              stance_time, self.ground_z, cfg.placement)
+                                              stance_time, self.ground_z, cfg.placement, cfg.height)
         r_feet, foot_yaw = horizon_feet(t, dt, est.position, x_ref, feet, foot_yaw_now, touchdown, td_yaw,
                                         swing_start, swing_dur)
         jac = np.array([legs[leg].jacobian for leg in LEGS]) if cfg.mpc.torque_constraint else None
@@ -279,7 +284,8 @@ class LocomotionPlanner:
         """(k, 13) known increments of the MPC state: the trunk's angular-velocity change over each step
         caused by the legs' planned motion (biped_mpc.leg_momentum). A swing is the current or next one of
         the leg (liftoff -> touchdown target); the following one (within the horizon) is assumed to repeat
-        it one stride ahead. `legs` is this update's kinematics (self.kin at the estimate)."""
+        it one stride ahead. `legs` is this update's kinematics (self.kin at the estimate). Flight steps
+        (`flight_inertia`) use the trunk's inertia with the feet on their paths (biped_mpc.leg_momentum)."""
         cfg, k, dt = self.cfg, self.cfg.mpc.horizon, self.cfg.mpc.dt
         swing_cfg = swing_config_for_gait(cfg.swing, self.gait.pattern.name)
         cycle = self.gait.pattern.cycle_time
@@ -304,10 +310,17 @@ class LocomotionPlanner:
                         p_foot = p1
                 feet_p[i, f], feet_v[i, f] = p_foot, v_foot
         p_c, v_c, w_c = (refs[:, None, sl] for sl in (slice(3, 6), slice(9, 12), slice(6, 9)))
-        rel = feet_v - (v_c + np.cross(w_c, feet_p - p_c))
         ag, inertia_c = self.kin.centroidal_legs()
         jacs = np.array([legs[leg].jacobian for leg in LEGS])
+        rel = feet_v - (v_c + np.cross(w_c, feet_p - p_c))
         h = leg_angular_momentum(ag, jacs, self.leg_cols, rel)
         d = np.zeros((k, 13))
         d[:, 6:9] = omega_increments(h, inertia_c)
+        if cfg.flight_inertia:
+            airborne = np.logical_not(self.gait.horizon_contacts(t, dt, k + 1).any(axis=1))
+            flight = airborne[:-1] | airborne[1:]  # a step with no stance foot at its start or its end
+            if flight.any():
+                h_world = leg_angular_momentum(ag, jacs, self.leg_cols, feet_v - v_c)
+                inertia_f = flight_inertia(ag, jacs, self.leg_cols, feet_p[0] - refs[0, 3:6], inertia_c)
+                d[flight, 6:9] = omega_increments(h_world, inertia_f)[flight]
         return d
