@@ -36,7 +36,7 @@ from biped_mpc.bench import machine_info, stats
 from biped_bringup.bench_graph import CpuSampler, _stat_fields
 from biped_bringup.launcher import NodeSpec
 from biped_bringup.loop_runner import run_scenario_loop
-from biped_bringup.runner import GraphSession, RunClient, build_specs
+from biped_bringup.runner import GraphSession, RunClient, _override, build_specs, realtime_overrides
 from biped_bringup.runner import run as run_scenario
 from biped_bringup.scenario import load_scenario
 
@@ -90,21 +90,25 @@ def _scenario_file(path: str, seconds: float | None, out: Path) -> tuple[Path, A
     return f, sc
 
 
-def realtime_run(scenario_file: Path, out: Path, client: RunClient) -> dict[str, Any]:
-    """Phase 2 (module docstring): the metrics of `biped run --sync realtime` plus the CPU figures."""
+def realtime_run(scenario_file: Path, out: Path, client: RunClient, rtf: float = 1.0) -> dict[str, Any]:
+    """Phase 2 (module docstring): the metrics of `biped run --sync realtime [--rtf R]` plus the CPU
+    figures."""
     with CpuSampler(node_groups) as cpu:
-        code = run_scenario(scenario_file, out, client, sync="realtime", plots=False, echo=lambda _s: None)
+        code = run_scenario(scenario_file, out, client, sync="realtime", plots=False, echo=lambda _s: None,
+                            overrides=realtime_overrides(rtf))
     m = json.loads((out / "metrics.json").read_text())
     rtf = float(m.get("real_time_factor") or 0.0)
     return {"exit_code": code, "metrics": m, "cpu": steady_cpu(cpu.samples, rtf)}
 
 
-def latency_run(steps: int, out: Path, client: RunClient, step_period: float = 1.0) -> dict[str, Any]:
+def latency_run(steps: int, out: Path, client: RunClient, step_period: float = 1.0, rtf: float = 1.0
+                ) -> dict[str, Any]:
     """Phase 3 (module docstring): standing in realtime, `steps` /cmd_vel steps from another process."""
     sc = load_scenario(SCENARIOS / "stand.yaml")
     start_delay = 3.0
     sc = dataclasses.replace(sc, duration=start_delay + steps * step_period + 3.0)
     rec, graph = build_specs(sc, out, "realtime", False)
+    graph = [_override(g, realtime_overrides(rtf)) for g in graph]
     result = out / "cmd_latency.json"
     lat = NodeSpec("biped_bringup", "cmd_latency_node", node_name="cmd_latency", label="cmd_latency",
                    overrides={"out_json": str(result.resolve()), "step_period": step_period,
@@ -127,6 +131,7 @@ def main(argv: Sequence[str], client: RunClient, latency_client: RunClient | Non
     p.add_argument("--scenario", default=str(SCENARIOS / "walk_0p5.yaml"), help="scenario (default walk_0p5)")
     p.add_argument("--seconds", type=float, help="simulated seconds (default: the scenario's duration)")
     p.add_argument("--latency-steps", type=int, default=8, help="/cmd_vel steps timed (0: skip phase 3)")
+    p.add_argument("--rtf", type=float, default=1.0, help="the sim's real_time_factor (biped run --rtf)")
     p.add_argument("--json", help="write the results to this JSON file")
     p.add_argument("--out", help="output directory (default: a temporary one)")
     a = p.parse_args(argv)
@@ -139,8 +144,9 @@ def main(argv: Sequence[str], client: RunClient, latency_client: RunClient | Non
           flush=True)
     ref = run_scenario_loop(sc)
     print("bench realtime: 2. the graph in realtime, recorder on", flush=True)
-    rt = realtime_run(f, out / "run", client)
-    res: dict[str, Any] = {"scenario": sc.name, "seconds": sc.duration, "reference_plain_loop": {
+    rt = realtime_run(f, out / "run", client, a.rtf)
+    res: dict[str, Any] = {"scenario": sc.name, "seconds": sc.duration, "rtf_target": a.rtf,
+                           "reference_plain_loop": {
         k: ref.get(k) for k in ("fell", "vx_error_rms_mps", "vx_error_max_mps", "pitch_max_abs_deg")},
         "realtime": rt}
     m = rt["metrics"]
@@ -151,7 +157,7 @@ def main(argv: Sequence[str], client: RunClient, latency_client: RunClient | Non
             from biped_bringup.cli import RosRunClient
 
             latency_client = RosRunClient(scripted=False)
-        res["cmd_vel"] = latency_run(a.latency_steps, out / "latency", latency_client)
+        res["cmd_vel"] = latency_run(a.latency_steps, out / "latency", latency_client, rtf=a.rtf)
     res.update(load_average_before=load0, load_average_after=os.getloadavg(), machine=machine_info(),
                wall_total_s=round(time.monotonic() - t0, 1),
                command="biped bench realtime " + " ".join(argv))

@@ -181,6 +181,9 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("scenario")
     r.add_argument("--out", required=True, help="output directory (bag/, metrics.json, plots/)")
     r.add_argument("--sync", choices=("lockstep", "realtime"), default="lockstep")
+    r.add_argument("--rtf", type=float, default=1.0, metavar="R",
+                   help="realtime: sim seconds per wall second, in [0.01, 1] (below 1: a slowed-down "
+                   "realtime for a machine too slow for real time)")
     r.add_argument("--video", action="store_true", help="also DIR/video.mp4 (headless render, 640x480)")
     r.add_argument("--video-size", type=_video_size, metavar="WxH",
                    help="size of video.mp4 in pixels, e.g. 1280x720 (implies --video)")
@@ -343,12 +346,14 @@ def main(argv: Sequence[str] | None = None) -> int:
                 (Path(a.out) / "metrics.json").write_text(json.dumps(m, indent=2) + "\n")
                 print(f"wrote {a.out}/metrics.json")
             return 0
-        from biped_bringup.runner import run
+        from biped_bringup.runner import realtime_overrides, run
 
+        if a.rtf != 1.0 and a.sync != "realtime":
+            raise ValueError("--rtf applies to --sync realtime only")
         return run(a.scenario, a.out, RosRunClient(), sync=a.sync, video=a.video or a.video_size is not None,
                    plots=not a.no_plots, video_size=a.video_size,
                    foxglove_port=a.foxglove_port if a.foxglove else None, respawn=a.respawn,
-                   discovery=a.discovery)
+                   discovery=a.discovery, overrides=realtime_overrides(a.rtf))
     except (ScenarioError, FileExistsError, ValueError) as e:
         print(f"biped {a.cmd}: {type(e).__name__}: {e}", file=sys.stderr)
         return 2

@@ -401,6 +401,18 @@ class GraphSession:
         return code
 
 
+def realtime_overrides(rtf: float) -> dict[str, dict[str, Any]]:
+    """Node overrides of a realtime run at `rtf` sim s per wall s (< 1: slowed down): the sim's
+    real_time_factor, and the low level's wall-time state watchdog stretched by 1/rtf (its 50 ms stay
+    50 ms of sim time). {} at 1."""
+    if rtf == 1.0:
+        return {}
+    if not 0.01 <= rtf <= 1.0:
+        raise ValueError(f"real-time factor {rtf}: allowed [0.01, 1]")
+    state_timeout = node_config("lowlevel_node").state_timeout
+    return {"sim_node": {"real_time_factor": rtf}, "lowlevel_node": {"state_timeout": state_timeout / rtf}}
+
+
 def scenario_session(scenario: Scenario, out: Path, client: RunClient, sync: str = "lockstep",
                      video: bool = False, echo: Callable[[str], None] = print,
                      overrides: Mapping[str, Mapping[str, Any]] | None = None,

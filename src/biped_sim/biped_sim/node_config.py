@@ -67,6 +67,9 @@ class SimNodeConfig:
                              "0 = no /tf); /tf_static and /robot_description are published once, latched")
     min_state_subscribers: int = param(1, "", "hold at tick 0 until this many subscribers match "
                                        "/joint_states (biped run: 2, the estimator and the recorder)")
+    real_time_factor: float = param(1.0, "", "realtime: sim seconds stepped per wall second (1: real time; "
+                                    "below 1 a slowed-down realtime for a machine too slow for 1; "
+                                    "command_timeout is then divided by it)")
 
     def __post_init__(self) -> None:
         if not (0.0 <= self.lockstep_timeout <= 3600.0):
@@ -74,6 +77,8 @@ class SimNodeConfig:
         if not (0.0 <= self.stale_damping <= 100.0 and 0.0 < self.command_timeout <= 10.0):
             raise ValueError(f"parameters 'stale_damping' = {self.stale_damping} (allowed [0, 100] "
                              f"N m s/rad), 'command_timeout' = {self.command_timeout} (allowed (0, 10] s)")
+        if not (0.01 <= self.real_time_factor <= 1.0):
+            raise ValueError(f"parameter 'real_time_factor' = {self.real_time_factor}: allowed [0.01, 1]")
         if not (0.0 <= self.duration <= 1e6):
             raise ValueError(f"parameter 'duration' = {self.duration}: allowed [0, 1e6] s")
         if not (PHYSICS_DT <= self.diagnostics_period <= 10.0):

@@ -14,7 +14,9 @@ Synchronisation (docs/DESIGN.md):
   the sim waits (nothing moves between two steps), and from the second consecutive timeout on it steps
   with joint damping -stale_damping dq instead of the last command ("stale_steps" in /diagnostics).
 - realtime: a 1 kHz wall timer steps with the last valid command; ticks that ran late are counted (the sim
-  catches up by up to 5 ticks per callback). As in lockstep, the sim does not step before the first valid
+  catches up by up to 5 ticks per callback). With ``real_time_factor`` r < 1 it steps r sim seconds per wall
+  second (a timer every 1/r ms), a slowed-down realtime for a machine too slow for real time. As in
+  lockstep, the sim does not step before the first valid
   command (state 0 re-published every 0.1 s wall meanwhile) and its wall clock starts then: otherwise the
   robot fell under zero torque while the controller nodes were still starting. No valid command for
   ``command_timeout`` s wall (one MPC period) -> joint damping until one comes ("stale_steps").
@@ -128,7 +130,8 @@ class SimNode(Node):
         self.diag_every: int = round(p.diagnostics_period / DT)
         self.min_state_subscribers: int = int(p.min_state_subscribers)
         self.stale_damping: float = p.stale_damping
-        self.command_timeout: float = p.command_timeout
+        self.rtf: float = p.real_time_factor  # realtime: sim s per wall s
+        self.command_timeout: float = p.command_timeout / self.rtf  # s wall
         self.held_steps = 0  # lockstep: consecutive timeout steps (no command came)
         self.stale_steps = 0  # steps with the stale-command damping
         self.last_cmd_wall = 0.0  # realtime: time.monotonic() of the last valid command
@@ -193,7 +196,7 @@ class SimNode(Node):
                 self.create_timer(WATCH_PERIOD, self._watch_timeout, clock=WALL_CLOCK)
         else:
             self.t0: float | None = None  # wall time of the first valid command (realtime)
-            self.create_timer(DT, self._on_realtime_tick, clock=WALL_CLOCK)
+            self.create_timer(DT / self.rtf, self._on_realtime_tick, clock=WALL_CLOCK)
         self.get_logger().info(
             f"sim_node: {self.sync}, terrain {p.terrain_file or 'flat'}, "
             f"{len(self.config.pushes)} push(es), duration {p.duration} s"
@@ -322,7 +325,7 @@ class SimNode(Node):
     def _on_realtime_tick(self) -> None:
         if self.t0 is None:
             return
-        target = int((time.monotonic() - self.t0) / DT)
+        target = int((time.monotonic() - self.t0) * self.rtf / DT)
         n = min(target - self.sim.tick, MAX_CATCH_UP)
         if n > 1:
             self.late_ticks += n - 1
