@@ -12,9 +12,10 @@ subject to, for each step and each stance foot, in the foot's yaw frame:
 and u = 0 for a swing foot (the equality of eq. (16) and (23), written as bounds l = u = 0). Model 1 applies
 the friction and F_z bounds at each of its toe/heel points; model 2 bounds M_x like M_y.
 
-DAQP solves it by default (MpcConfig.solver "daqp"): the scaled dense QP with DAQP (dual active-set, exact
-up to round-off; rows with lower == upper as equalities, rows free on both sides dropped), cold each call —
-on this QP several times faster than OSQP, and exact (README Benchmarks, `biped bench mpc`).
+DAQP solves it by default (MpcConfig.solver "daqp"; dual active set, exact up to round-off, cold each call):
+biped_mpc.stance_qp builds the same QP over the stance feet's inputs only (a swing foot's are 0) by
+recursions and hands it to DAQP as a least-distance problem, several times faster than OSQP, and exact
+(README Benchmarks, `biped bench mpc`).
 MpcConfig.solver "osqp" sets the problem structure up once, then updates values and warm-starts each call
 (ADMM: its answer is within eps of the optimum, its iteration count has a long tail on this ill-conditioned
 QP). MpcConfig.solver "osqp_sparse" gives OSQP the same QP before condensing (biped_mpc.sparse_qp: the
@@ -39,14 +40,11 @@ from biped_sim.robot_model import robot_constants
 from biped_mpc.dynamics import MODELS, N_STATE, ModelSpec, discrete_steps, wrench_map
 from biped_mpc.qp_build import INF, CondensedQp, FootConstraints
 from biped_mpc.sparse_qp import SparseMpcQp
+from biped_mpc.stance_qp import StanceQp
 
 __all__ = ["INF", "SOLVERS", "ConvexMpc", "MpcConfig", "MpcProblem", "MpcResult"]
 SOLVERS = ("osqp", "daqp", "osqp_sparse")
 _ROBOT = robot_constants()
-DAQP_INF = 1e30  # DAQP's own infinity
-# DAQP exit flags (daqp/include/constants.h)
-DAQP_STATUS = {2: "soft_optimal", 1: "optimal", -1: "infeasible", -2: "cycling", -3: "unbounded",
-               -4: "iteration_limit", -5: "nonconvex", -6: "overdetermined_initial"}
 
 
 @dataclass(frozen=True)
@@ -131,8 +129,9 @@ class MpcResult:
 
     Timings (wall, time.perf_counter):
     solve_time_ms  the QP solver's calls only: OSQP update() (new values, KKT refactorisation) + solve()
-                   (setup() + solve() on the first call); DAQP daqp.solve() (its set-up/factorisation
-                   included). Not included: building H, f, C and copying them into the solver's layout.
+                   (setup() + solve() on the first call); DAQP: the factorisation of H, the LDP transform
+                   and daqp.solve() (stance_qp.StanceQp.solve_ldp). Not included: building H, f, C and
+                   copying them into the solver's layout.
     update_time_ms the whole ConvexMpc.solve: QP build + solve_time_ms + unpacking (and the fallback).
     iterations is the solver's own count (OSQP ADMM iterations, DAQP active-set iterations).
     """
@@ -140,7 +139,7 @@ class MpcResult:
     success: bool
     status: str
     iterations: int
-    solve_time_ms: float  # QP solver calls only (wall): OSQP update() + solve() / daqp.solve()
+    solve_time_ms: float  # QP solver calls only (wall): OSQP update() + solve() / DAQP's LDP
     update_time_ms: float  # whole ConvexMpc.solve: build + solve (wall)
     cost: float
     inputs: FloatArray  # (k, 2 n_f) raw inputs of the whole horizon
@@ -178,6 +177,8 @@ class ConvexMpc:
         self._sparse = SparseMpcQp(cfg.horizon, cfg.dt, cfg.mass, self.inertia, self.q_diag, self.r_diag,
                                    self.scale, self.feet, self._osqp_settings()) \
             if cfg.solver == "osqp_sparse" else None
+        self._stance = StanceQp(cfg.horizon, cfg.dt, cfg.mass, self.inertia, self.q_diag, self.r_diag,
+                                self.scale, self.feet) if cfg.solver == "daqp" else None
         self._last_inputs: FloatArray | None = None
 
     def _osqp_settings(self) -> dict[str, object]:
@@ -216,7 +217,13 @@ class ConvexMpc:
         """Build and solve one MPC update. Never returns non-finite wrenches."""
         t0 = time.perf_counter()
         predicted = np.zeros((0, N_STATE))
-        if self._sparse is not None:
+        w_maps = None
+        if self._stance is not None:
+            st = self._stance.solve(prob.x0, prob.x_ref, prob.contact, prob.r_feet, prob.foot_yaw,
+                                    prob.leg_jacobians, prob.yaw_avg, prob.disturbance)
+            x, cost, status, iters, qp_s = st.z, st.cost, st.status, st.iterations, st.solve_s
+            w_maps = st.w_maps
+        elif self._sparse is not None:
             sol = self._sparse.solve(prob.x0, prob.x_ref, prob.contact, prob.r_feet, prob.foot_yaw,
                                      prob.leg_jacobians, prob.yaw_avg, prob.disturbance)
             x, cost, status, iters, qp_s = sol.z, sol.cost, sol.status, sol.iterations, sol.solve_s
@@ -224,20 +231,21 @@ class ConvexMpc:
                 predicted = sol.states
         else:
             h, f, c, lo, hi = self._build(prob)
-            if self.cfg.solver == "daqp":
-                x, cost, status, iters, qp_s = self._solve_daqp(h, f, c, lo, hi)
-            else:
-                x, cost, status, iters, qp_s = self._solve_osqp(h, f, c, lo, hi)
+            x, cost, status, iters, qp_s = self._solve_osqp(h, f, c, lo, hi)
         ok = x is not None and bool(np.all(np.isfinite(x)))
         k = self.cfg.horizon
         if ok:
             inputs = (x * self.scale).reshape(k, self.nu)
-            # eq. (16) exactly: OSQP meets the l = u = 0 bounds of a swing foot only to eps_prim (~1e-6 N)
-            inputs[~np.repeat(prob.contact.astype(bool), self.nf, axis=1)] = 0.0
+            if self._stance is None:  # (DAQP's swing inputs are not variables: exactly 0)
+                # eq. (16) exactly: OSQP meets the l = u = 0 bounds of a swing foot only to eps_prim (~1e-6 N)
+                inputs[~np.repeat(prob.contact.astype(bool), self.nf, axis=1)] = 0.0
             self._last_inputs = inputs
         else:
             inputs = self._fallback_inputs(prob)
-        wrenches = self.first_step_wrenches(inputs[0], prob.foot_yaw[0])
+        if w_maps is not None:  # the first step's wrench maps are at hand
+            wrenches = (w_maps[0] @ inputs[0].reshape(2, self.nf, 1))[..., 0]
+        else:
+            wrenches = self.first_step_wrenches(inputs[0], prob.foot_yaw[0])
         return MpcResult(ok, status, iters, qp_s * 1e3, (time.perf_counter() - t0) * 1e3,
                          cost if ok else float("nan"), inputs, wrenches,
                          predicted if ok else np.zeros((0, N_STATE)))
@@ -261,24 +269,6 @@ class ConvexMpc:
         ok = res.info.status_val == 1 and res.x is not None
         x = res.x if ok else None
         return x, float(res.info.obj_val), str(res.info.status), int(res.info.iter), qp_s
-
-    def _solve_daqp(self, h: FloatArray, f: FloatArray, c: FloatArray, lo: FloatArray, hi: FloatArray
-                    ) -> tuple[FloatArray | None, float, str, int, float]:
-        """The same scaled QP with DAQP: lo == hi rows as equalities, rows free on both sides dropped."""
-        import daqp  # noqa: PLC0415 (only needed for solver "daqp")
-
-        keep = (lo > -INF / 2) | (hi < INF / 2)
-        a = np.ascontiguousarray(c[keep])
-        bl = np.where(lo[keep] > -INF / 2, lo[keep], -DAQP_INF)
-        bu = np.where(hi[keep] < INF / 2, hi[keep], DAQP_INF)
-        sense = np.where(lo[keep] == hi[keep], 5, 0).astype(np.intc)
-        hs = np.ascontiguousarray(0.5 * (h + h.T))
-        t1 = time.perf_counter()
-        x, fval, flag, info = daqp.solve(hs, np.ascontiguousarray(f), a, bu, bl, sense)
-        qp_s = time.perf_counter() - t1
-        status = DAQP_STATUS.get(int(flag), f"exitflag {int(flag)}")
-        x = np.asarray(x) if flag == 1 else None
-        return x, float(fval), status, int(info.get("iterations", -1)), qp_s
 
     @staticmethod
     def _pattern(mask: BoolArray) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:

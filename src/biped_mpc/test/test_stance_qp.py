@@ -1,0 +1,107 @@
+"""The DAQP path (biped_mpc.stance_qp): its recursively built H and f against the condensed QP of qp_build
+(the swing inputs removed), and its LDP solve against DAQP on the whole dense QP, for every model, with and
+without the torque rows, the Jacobians and the disturbance, problem after problem on one instance."""
+
+import daqp
+import numpy as np
+import pytest
+from biped_mpc.dynamics import N_STATE
+from biped_mpc.mpc import INF, ConvexMpc, MpcConfig, MpcProblem
+from biped_mpc.stance_qp import DAQP_INF
+
+
+def random_problem(rng: np.random.Generator, k: int, jacobians: bool = True, disturbance: bool = True,
+                   yaw_zero: bool = False) -> MpcProblem:
+    """A walking-like problem (as test_qp_build's): near standing at 0.5 m, a random contact table."""
+    x0 = np.r_[rng.normal(scale=0.05, size=2), rng.uniform(-3, 3), rng.normal(scale=0.5, size=2), 0.5,
+               rng.normal(scale=0.3, size=6), 9.81]
+    x_ref = np.tile(x0, (k, 1)) + rng.normal(scale=0.02, size=(k, N_STATE))
+    x_ref[:, 12] = 9.81
+    contact = rng.random((k, 2)) < 0.7
+    r_feet = np.tile([[0.0, 0.1, -0.5], [0.0, -0.1, -0.5]], (k, 1, 1))
+    r_feet = r_feet + rng.normal(scale=0.05, size=(k, 2, 3))
+    foot_yaw = np.zeros((k, 2)) if yaw_zero else x0[2] + rng.normal(scale=0.2, size=(k, 2))
+    jac = rng.normal(scale=0.2, size=(2, 6, 5)) if jacobians else None
+    d = None
+    if disturbance:
+        d = np.zeros((k, N_STATE))
+        d[:, 6:9] = rng.normal(scale=0.05, size=(k, 3))
+    yaw_avg = 0.0 if yaw_zero else float(x0[2] + rng.normal(scale=0.1))
+    return MpcProblem(x0, x_ref, contact, r_feet, foot_yaw, jac, yaw_avg, d)
+
+
+def dense_daqp(h, f, c, lo, hi):
+    """DAQP on the full scaled QP, as ConvexMpc called it before stance_qp: lo == hi rows as equalities."""
+    keep = (lo > -INF / 2) | (hi < INF / 2)
+    bl = np.where(lo[keep] > -INF / 2, lo[keep], -DAQP_INF)
+    bu = np.where(hi[keep] < INF / 2, hi[keep], DAQP_INF)
+    sense = np.where(lo[keep] == hi[keep], 5, 0).astype(np.intc)
+    hs = np.ascontiguousarray(0.5 * (h + h.T))
+    x, fval, flag, _ = daqp.solve(hs, f, np.ascontiguousarray(c[keep]), bu, bl, sense)
+    assert flag == 1
+    return np.asarray(x), fval
+
+
+VARIANTS = [dict(), dict(jacobians=False), dict(disturbance=False), dict(yaw_zero=True)]
+
+
+@pytest.mark.parametrize("model", [1, 2, 3])
+@pytest.mark.parametrize("torque", [True, False])
+def test_hessian_and_gradient_are_the_condensed_qps_on_the_stance_inputs(model, torque):
+    cfg = MpcConfig(model=model, torque_constraint=torque)
+    mpc = ConvexMpc(cfg)
+    sq = mpc._stance
+    rng = np.random.default_rng(model * 2 + torque)
+    for _ in range(2):
+        for v in VARIANTS:
+            prob = random_problem(rng, cfg.horizon, **v)
+            h, f, _, _, _ = mpc.qp_matrices(prob)
+            sq.dynamics(prob.yaw_avg, prob.r_feet, prob.foot_yaw)
+            sq.prediction(prob.x0, prob.disturbance)
+            f_s = sq.gradient(prob.x_ref)
+            sq.hessian()
+            h_s = np.tril(sq.h) + np.tril(sq.h, -1).T
+            np.testing.assert_allclose(h_s, h, rtol=1e-10, atol=1e-10 * np.abs(h).max())
+            np.testing.assert_allclose(f_s, f, rtol=1e-10, atol=1e-10 * np.abs(f).max())
+            # the prediction's free response is the condensed A_qp x0 + D
+            a_qp, _ = mpc.condense(prob)
+            free = a_qp @ prob.x0
+            if prob.disturbance is not None:
+                acc = np.zeros(13)
+                for i, d in enumerate(prob.disturbance):
+                    acc = a_qp[:13] @ acc + d
+                    free[i * 13:(i + 1) * 13] += acc
+            np.testing.assert_allclose(sq.rows[:, 0], free, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("model", [1, 2, 3])
+@pytest.mark.parametrize("torque", [True, False])
+def test_ldp_solve_equals_daqp_on_the_whole_qp(model, torque):
+    """The stance-only LDP gives DAQP's optimum of the full QP within 1e-6 N (N m) on every input, the same
+    cost, exact zeros for the swing feet, and the same answer from a fresh instance (no state between
+    ticks)."""
+    cfg = MpcConfig(model=model, torque_constraint=torque)
+    mpc = ConvexMpc(cfg)
+    rng = np.random.default_rng(10 + model * 2 + torque)
+    for _ in range(2):
+        for v in VARIANTS:
+            prob = random_problem(rng, cfg.horizon, **v)
+            h, f, c, lo, hi = mpc.qp_matrices(prob)
+            z_ref, f_ref = dense_daqp(h, f, c, lo, hi)
+            res = mpc.solve(prob)
+            assert res.success, res.status
+            np.testing.assert_allclose(res.inputs.reshape(-1), z_ref * mpc.scale, atol=1e-6)
+            assert res.cost == pytest.approx(f_ref, rel=1e-8, abs=1e-8)
+            assert np.all(res.inputs[~np.repeat(prob.contact, mpc.nf, axis=1)] == 0.0)
+            np.testing.assert_allclose(res.wrenches, mpc.first_step_wrenches(res.inputs[0], prob.foot_yaw[0]),
+                                       rtol=1e-14, atol=1e-12)
+    fresh = ConvexMpc(cfg).solve(prob)
+    np.testing.assert_array_equal(fresh.inputs, res.inputs)
+
+
+def test_no_stance_foot_gives_zero_inputs():
+    cfg = MpcConfig()
+    prob = random_problem(np.random.default_rng(3), cfg.horizon)
+    prob.contact[:] = False
+    res = ConvexMpc(cfg).solve(prob)
+    assert res.success and np.all(res.inputs == 0.0) and np.all(res.wrenches == 0.0)
