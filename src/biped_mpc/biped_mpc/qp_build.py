@@ -93,9 +93,11 @@ class FootConstraints:
         self._bounds = {(True, True): (lo_st, hi_st), (True, False): (lo_sw, hi_sw),
                         (False, True): (no_jac_lo, no_jac_hi), (False, False): (lo_sw, hi_sw)}
 
-    def fill(self, out: FloatArray, foot_yaw: FloatArray, jac: FloatArray | None) -> None:
+    def fill(self, out: FloatArray, foot_yaw: FloatArray, jac: FloatArray | None,
+             w_maps: FloatArray | None = None) -> None:
         """Write the problem-dependent rows into out (K, r, n_f) (its constant rows as self.template) for
-        K feet with yaws foot_yaw (K,) rad and Jacobians jac (K, 6, 5) (None: no torque bound)."""
+        K feet with yaws foot_yaw (K,) rad and Jacobians jac (K, 6, 5) (None: no torque bound); w_maps
+        (K, 6, n_f), if given, are wrench_maps(spec, foot_yaw) (the same values, computed by the caller)."""
         mu, nf = self.mu, self.nf
         rz_t = rot_z_stack(foot_yaw).transpose(0, 2, 1)  # force in the foot yaw frame
         for p in range(self.points):
@@ -112,7 +114,8 @@ class FootConstraints:
             if jac is None:
                 out[:, self.t0:self.t0 + 5] = 0.0
             else:  # tau = -J^T W u (eq. (26))
-                out[:, self.t0:self.t0 + 5] = -(jac.transpose(0, 2, 1) @ wrench_maps(self.spec, foot_yaw))
+                w = wrench_maps(self.spec, foot_yaw) if w_maps is None else w_maps
+                out[:, self.t0:self.t0 + 5] = -(jac.transpose(0, 2, 1) @ w)
 
     def bounds(self, stance: BoolArray, has_jac: bool) -> tuple[FloatArray, FloatArray]:
         """(lo, hi), each (K r,), of K feet with the stance flags stance (K,)."""

@@ -1,4 +1,4 @@
-"""numpy.linalg.solve without its per-call overhead, for the controller's small per-tick systems.
+"""numpy.linalg.solve and cholesky without their per-call overhead, for the controller's small systems.
 
 np.linalg.solve on a 3x3 or 12x12 system spends most of its ~10 us in argument checks and an errstate
 context; the computation itself is one call of numpy's LAPACK gufunc (dgesv). `solve` calls that gufunc
@@ -30,3 +30,15 @@ def solve(a: FloatArray, b: FloatArray) -> FloatArray:
     if not np.isfinite(x).all():
         return cast(FloatArray, np.linalg.solve(a, b))
     return cast(FloatArray, x)
+
+
+def cholesky(a: FloatArray) -> FloatArray:
+    """Lower L with L L^T = a for float64 a (n, n) (its lower triangle is read): np.linalg.cholesky(a), bit
+    for bit; a matrix that is not positive definite (the gufunc returns NaN) goes to np.linalg.cholesky,
+    which raises LinAlgError."""
+    if _gufuncs is None or a.dtype != np.float64:
+        return cast(FloatArray, np.linalg.cholesky(a))
+    low = _gufuncs.cholesky_lo(a, signature="d->d")  # (no errstate, as in solve)
+    if not np.isfinite(low).all():
+        return cast(FloatArray, np.linalg.cholesky(a))
+    return cast(FloatArray, low)

@@ -56,14 +56,13 @@ def test_hessian_and_gradient_are_the_condensed_qps_on_the_stance_inputs(model, 
         for v in VARIANTS:
             prob = random_problem(rng, cfg.horizon, **v)
             h, f, _, _, _ = mpc.qp_matrices(prob)
-            sq.dynamics(prob.yaw_avg, prob.r_feet, prob.foot_yaw)
-            sq.prediction(prob.x0, prob.disturbance)
-            f_s = sq.gradient(prob.x_ref)
-            sq.hessian()
-            h_s = np.tril(sq.h) + np.tril(sq.h, -1).T
+            _, rz = sq.dynamics(prob.yaw_avg, prob.r_feet, prob.foot_yaw)
+            free_s = sq.free_response(prob.x0, prob.disturbance)
+            f_s = sq.gradient(free_s, prob.x_ref, rz)
+            h_s = sq.hessian(rz, sq.pattern(np.ones((cfg.horizon, 2), bool), True))
             np.testing.assert_allclose(h_s, h, rtol=1e-10, atol=1e-10 * np.abs(h).max())
             np.testing.assert_allclose(f_s, f, rtol=1e-10, atol=1e-10 * np.abs(f).max())
-            # the prediction's free response is the condensed A_qp x0 + D
+            # the free response is the condensed A_qp x0 + D
             a_qp, _ = mpc.condense(prob)
             free = a_qp @ prob.x0
             if prob.disturbance is not None:
@@ -71,7 +70,7 @@ def test_hessian_and_gradient_are_the_condensed_qps_on_the_stance_inputs(model, 
                 for i, d in enumerate(prob.disturbance):
                     acc = a_qp[:13] @ acc + d
                     free[i * 13:(i + 1) * 13] += acc
-            np.testing.assert_allclose(sq.rows[:, 0], free, rtol=1e-12, atol=1e-12)
+            np.testing.assert_allclose(free_s.reshape(-1), free, rtol=1e-12, atol=1e-12)
 
 
 @pytest.mark.parametrize("model", [1, 2, 3])
