@@ -21,7 +21,7 @@ import osqp
 import scipy.sparse as sp
 from biped_core.arrays import BoolArray, FloatArray, IntArray
 
-from biped_mpc.dynamics import N_STATE, discrete_steps
+from biped_mpc.dynamics import N_STATE, continuous_a, discrete_steps, skew_stack, wrench_maps
 from biped_mpc.qp_build import INF, FootConstraints
 
 
@@ -63,17 +63,34 @@ class SparseMpcQp:
                            **settings)
         self._x_prev: FloatArray | None = None
         self._y_prev: FloatArray | None = None
+        # the candidate values of A, in the order _src refers to: [1, -A_d (169), -B_d S (k 13 n_u), the
+        # scaled foot rows (2k r n_f)]; the constant ones are set here, the rest per tick through the views
+        off_b = 1 + n * n
+        off_c = off_b + k * n * nu
+        self._vals = np.zeros(off_c + 2 * k * feet.rows * self.nf)
+        self._vals[0] = 1.0
+        self._vals_a = self._vals[1:off_b]
+        self._vals_b = self._vals[off_b:off_c].reshape(k, n, 2, self.nf)
+        self._vals_c = self._vals[off_c:].reshape(2 * k, feet.rows, self.nf)
+        a_c = continuous_a(0.0)
+        self._a_d = np.eye(n) + a_c * dt + (a_c @ a_c) * (dt * dt / 2.0)  # R_z^T dt filled per tick
+        self._vals_a[:] = -self._a_d.reshape(-1)
+        self._inv_inertia_b = np.diag(1.0 / np.diag(inertia))
+        self._w_f = wrench_maps(self.spec, np.zeros(1))[0, :3]  # (3, n_f) the force part of W_f
+        b_v = (-self._w_f / mass * self.scale[:self.nf])[:, None, :]  # -B_v S (3, 1, n_f): v rows of B_c
+        self._vals_b[:, 3:6] = b_v * (dt * dt / 2.0)
+        self._vals_b[:, 9:12] = b_v * dt
+        self._ax = np.empty(self._src.size)
+        self._lo, self._hi = np.zeros(m), np.zeros(m)
+        self._bounds_key: tuple[bytes, bool] | None = None
+        self._q = np.zeros(self.n_x + self.n_z)
+        self._q_x = -2.0 * q_diag
+        self._foot_of = np.tile([0, 1], k)
 
     # --- structure: the sparsity pattern of A and where each of its values comes from ----------------------
-    def _values(self, a_d: FloatArray, b_d: FloatArray, rows: FloatArray) -> FloatArray:
-        """All candidate values of A, in the order the index map _src refers to: [1, -A_d (169), -B_i S
-        (k 13 n_u), the scaled foot rows (2k r n_f)]."""
-        return np.concatenate(([1.0], -a_d.reshape(-1), -(b_d * self.scale_u).reshape(-1),
-                               (rows * self.scale[:self.nf]).reshape(-1)))
-
     def _structure(self) -> tuple[IntArray, sp.csc_matrix]:
-        """(src, A): src (nnz,) the index into _values of each of A's CSC values; A (n_eq + m, n) the CSC
-        matrix with that pattern (values from random data, every structural entry nonzero)."""
+        """(src, A): src (nnz,) the index into the values buffer of each of A's CSC values; A (n_eq + m, n)
+        the matrix with that pattern (values from random data, every structural entry nonzero)."""
         k, n, nu, nf, r = self.k, N_STATE, self.nu, self.nf, self.feet.rows
         rng = np.random.default_rng(1)
         masks_a, masks_b, masks_c = [], [], []
@@ -122,18 +139,28 @@ class SparseMpcQp:
               disturbance: FloatArray | None) -> SparseSolution:
         """Update the QP with one MPC problem (MpcProblem's fields) and solve it warm-started."""
         k, n = self.k, N_STATE
-        a_d, b_d = discrete_steps(self.spec, self.mass, self.inertia, yaw_avg, r_feet, foot_yaw, self.dt)
-        jac = None if leg_jacobians is None else np.tile(leg_jacobians, (k, 1, 1))
-        self.feet.fill(self.rows, foot_yaw.reshape(-1), jac)
-        ax = self._values(a_d, b_d, self.rows)[self._src]
-        lo_c, hi_c = self.feet.bounds(np.asarray(contact, bool).reshape(-1), leg_jacobians is not None)
-        rhs = np.zeros((k, n)) if disturbance is None else np.array(disturbance, float)
-        rhs[0] += a_d @ x0
-        q = np.concatenate([-2.0 * self.q_diag * x_ref.reshape(-1), np.zeros(self.n_z)])
-        lo = np.concatenate([rhs.reshape(-1), np.where(lo_c > -INF / 2, lo_c, -np.inf)])
-        hi = np.concatenate([rhs.reshape(-1), np.where(hi_c < INF / 2, hi_c, np.inf)])
+        w_maps = self._dynamics(yaw_avg, r_feet, foot_yaw)  # A_d, B_d S into the values buffer
+        jac = None if leg_jacobians is None else leg_jacobians[self._foot_of]
+        self.feet.fill(self.rows, foot_yaw.reshape(-1), jac, w_maps.reshape(-1, 6, self.nf))
+        np.multiply(self.rows, self.scale[:self.nf], out=self._vals_c)
+        np.take(self._vals, self._src, out=self._ax)
+        lo, hi = self._lo, self._hi
+        key = (np.asarray(contact, bool).tobytes(), leg_jacobians is not None)
+        if key != self._bounds_key:  # the foot rows' bounds change with the contact table only
+            lo_c, hi_c = self.feet.bounds(np.asarray(contact, bool).reshape(-1), leg_jacobians is not None)
+            lo[self.n_eq:] = np.where(lo_c > -INF / 2, lo_c, -np.inf)
+            hi[self.n_eq:] = np.where(hi_c < INF / 2, hi_c, np.inf)
+            self._bounds_key = key
+        rhs = lo[:self.n_eq].reshape(k, n)
+        if disturbance is None:
+            rhs[:] = 0.0
+        else:
+            rhs[:] = disturbance
+        rhs[0] += self._a_d @ x0
+        hi[:self.n_eq] = lo[:self.n_eq]
+        np.multiply(self._q_x, x_ref.reshape(-1), out=self._q[:self.n_x])
         t1 = time.perf_counter()
-        self._solver.update(q=q, l=lo, u=hi, Ax=ax)
+        self._solver.update(q=self._q, l=lo, u=hi, Ax=self._ax)
         if self._x_prev is not None and self._y_prev is not None:
             self._solver.warm_start(x=self._x_prev, y=self._y_prev)
         res = self._solver.solve(raise_error=False)
@@ -146,6 +173,25 @@ class SparseMpcQp:
         states = res.x[:self.n_x].reshape(k, n)
         return SparseSolution(res.x[self.n_x:].copy(), states.copy(), float(res.info.obj_val),
                               str(res.info.status), int(res.info.iter), solve_s)
+
+    def _dynamics(self, yaw_avg: float, r_feet: FloatArray, foot_yaw: FloatArray) -> FloatArray:
+        """Write -A_d (yaw_avg rad) and -B_d S of every step (r_feet (k, 2, 3) m, foot_yaw (k, 2) rad) into
+        the values buffer, by the model's structure (as stance_qp: A_c^2 B_c = 0, so B_d = B_c dt + A_c B_c
+        dt^2/2, and only the omega rows I_G^-1 ([r]x W_F + W_M) change); returns the wrench maps (k, 2, 6,
+        n_f). The same A_d, B_d as dynamics.discrete_steps up to round-off (test_stance_qp)."""
+        c, s = np.cos(yaw_avg), np.sin(yaw_avg)
+        rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        inv_i = rz @ self._inv_inertia_b @ rz.T
+        dt = self.dt
+        self._a_d[0:3, 6:9] = rz.T * dt
+        self._vals_a.reshape(N_STATE, N_STATE)[0:3, 6:9] = -self._a_d[0:3, 6:9]
+        w = wrench_maps(self.spec, foot_yaw)
+        b_w = inv_i @ (skew_stack(r_feet) @ self._w_f + w[..., 3:, :])  # (k, 2, 3, n_f)
+        b_w *= -self.scale[:self.nf]  # -B S
+        b = self._vals_b  # (k, 13, 2, n_f) view
+        b[:, 6:9] = (b_w * dt).transpose(0, 2, 1, 3)
+        b[:, 0:3] = ((rz.T * (dt * dt / 2.0)) @ b_w).transpose(0, 2, 1, 3)
+        return w
 
     def _shifted(self, x: FloatArray, y: FloatArray) -> tuple[FloatArray, FloatArray]:
         """The solution advanced by one step (the next tick's horizon starts one MPC period later), the last

@@ -5,7 +5,7 @@ without the torque rows, the Jacobians and the disturbance, problem after proble
 import daqp
 import numpy as np
 import pytest
-from biped_mpc.dynamics import N_STATE
+from biped_mpc.dynamics import N_STATE, discrete_steps
 from biped_mpc.mpc import INF, ConvexMpc, MpcConfig, MpcProblem
 from biped_mpc.stance_qp import DAQP_INF
 
@@ -104,3 +104,19 @@ def test_no_stance_foot_gives_zero_inputs():
     prob.contact[:] = False
     res = ConvexMpc(cfg).solve(prob)
     assert res.success and np.all(res.inputs == 0.0) and np.all(res.wrenches == 0.0)
+
+
+@pytest.mark.parametrize("model", [1, 2, 3])
+def test_sparse_qps_dynamics_by_structure_equal_discrete_steps(model):
+    """osqp_sparse's A_d and B_d S (written into its values buffer from the model's structure) against
+    dynamics.discrete_steps."""
+    cfg = MpcConfig(model=model, solver="osqp_sparse")
+    mpc = ConvexMpc(cfg)
+    sq = mpc._sparse
+    prob = random_problem(np.random.default_rng(model), cfg.horizon)
+    sq._dynamics(prob.yaw_avg, prob.r_feet, prob.foot_yaw)
+    a_d, b_d = discrete_steps(mpc.spec, cfg.mass, mpc.inertia, prob.yaw_avg, prob.r_feet, prob.foot_yaw,
+                              cfg.dt)
+    np.testing.assert_allclose(-sq._vals_a.reshape(13, 13), a_d, rtol=1e-14, atol=1e-16)
+    np.testing.assert_allclose(-sq._vals_b.reshape(b_d.shape), b_d * mpc.scale[:mpc.nu], rtol=1e-12,
+                               atol=1e-15)
