@@ -108,7 +108,13 @@ def polish_on_active_set(h: FloatArray, f: FloatArray, g: FloatArray, hv: FloatA
         kkt[n:n + na, :n] = ga
         kkt[:n, n + na:] = a.T
         kkt[n + na:, :n] = a
-        sol = np.linalg.lstsq(kkt, np.concatenate([-f, hv[act], b]), rcond=None)[0]
+        rhs = np.concatenate([-f, hv[act], b])
+        try:  # LU first (the KKT matrix is square); least squares when the active rows are dependent
+            sol = np.linalg.solve(kkt, rhs)
+        except np.linalg.LinAlgError:
+            sol = np.linalg.lstsq(kkt, rhs, rcond=None)[0]
+        if not np.all(np.isfinite(sol)):
+            sol = np.linalg.lstsq(kkt, rhs, rcond=None)[0]
         zp: FloatArray = sol[:n]
         lam = sol[n:n + na]
         if np.all(g @ zp <= hv + 1e-9) and np.allclose(a @ zp, b, atol=1e-9) and np.all(lam >= -1e-6):
@@ -116,13 +122,16 @@ def polish_on_active_set(h: FloatArray, f: FloatArray, g: FloatArray, hv: FloatA
     return None
 
 
-def reference_solutions(mpc: ConvexMpc, problems: Sequence[MpcProblem]) -> np.ndarray:
+def reference_solutions(mpc: ConvexMpc, problems: Sequence[MpcProblem], every: int = 1) -> np.ndarray:
     """The reference optimum of each problem's default scaled QP: Clarabel at 1e-10, then polished on its
-    active set (polish_on_active_set) when that checks; NaN rows where Clarabel failed."""
+    active set (polish_on_active_set) when that checks; NaN rows where Clarabel failed and, with every > 1,
+    for all but every `every`-th problem (the deviations are then taken over that subset)."""
     import qpsolvers
     import scipy.sparse as sp
     out = np.full((len(problems), mpc.n_var), np.nan)
     for i, p in enumerate(problems):
+        if i % every:
+            continue
         pr = qpsolvers_problem(*mpc.qp_matrices(p))
         sparse = qpsolvers.Problem(sp.csc_matrix(pr.P), pr.q, sp.csc_matrix(pr.G), pr.h,
                                    sp.csc_matrix(pr.A), pr.b)
@@ -235,9 +244,10 @@ def bench_qpsolvers(cfg: MpcConfig, name: str, problems: Sequence[MpcProblem],
 
 def run_mpc_bench(rec: Recording, cfg: MpcConfig | None = None,
                   solvers: Sequence[str] = OTHER_SOLVERS,
-                  mpc_configs: Sequence[MpcConfig] | None = None) -> dict[str, Any]:
+                  mpc_configs: Sequence[MpcConfig] | None = None, reference_every: int = 1) -> dict[str, Any]:
     """ConvexMpc runs (mpc_configs, default [cfg]) then the qpsolvers solvers on cfg's QP. "mpc_update" is the
-    first ConvexMpc run's whole-update figures, "mpc_updates" those of every run."""
+    first ConvexMpc run's whole-update figures, "mpc_updates" those of every run. The deviations are taken
+    on every `reference_every`-th problem (the reference's cost grows fast with the horizon)."""
     import qpsolvers
     cfg = cfg or MpcConfig()
     mpc_configs = list(mpc_configs) if mpc_configs else [cfg]
@@ -246,7 +256,7 @@ def run_mpc_bench(rec: Recording, cfg: MpcConfig | None = None,
 
     def refs_for(c: MpcConfig) -> np.ndarray:  # the QP depends on the weights, not on the solver
         if c.r_weight not in ref_cache:
-            ref_cache[c.r_weight] = reference_solutions(ConvexMpc(c), probs)
+            ref_cache[c.r_weight] = reference_solutions(ConvexMpc(c), probs, reference_every)
         return ref_cache[c.r_weight]
 
     refs = refs_for(cfg)
@@ -263,7 +273,7 @@ def run_mpc_bench(rec: Recording, cfg: MpcConfig | None = None,
     live_ok = rec.live_update_ms.size > 0
     result["recording"] = {
         "qps": len(probs), "sim_seconds": round(rec.sim_seconds, 2), "falls": rec.falls,
-        "reference": f"{REFERENCE_SOLVER} {REFERENCE_OPTIONS}",
+        "reference": f"{REFERENCE_SOLVER} {REFERENCE_OPTIONS}", "reference_every": reference_every,
         "live_update_ms": stats(rec.live_update_ms) if live_ok else None,
         "live_solve_only_ms": stats(rec.live_solve_ms) if live_ok else None,
         "live_failures": int((~rec.live_success).sum()),
@@ -295,7 +305,9 @@ def print_table(res: dict[str, Any]) -> None:
             print(f"{name}: first-step wrench vs the default QP's optimum: "
                   f"max {s['max_dev_u0_vs_default_qp']:.3f}"
                   f" / p50 {s['p50_dev_u0_vs_default_qp']:.3f} (N, N m)")
-    print("max dev / dev u0: largest |U - U_ref| in N and N m over the whole horizon / over the first step")
+    every = res.get("recording", {}).get("reference_every", 1)
+    print("max dev / dev u0: largest |U - U_ref| in N and N m over the whole horizon / over the first step"
+          + (f" (every {every}th problem)" if every > 1 else ""))
 
 
 def mpc_main(argv: Sequence[str], record: Callable[..., Recording] | None = None) -> int:
@@ -320,9 +332,14 @@ def mpc_main(argv: Sequence[str], record: Callable[..., Recording] | None = None
                    help="MpcConfig.r_weight of the ConvexMpc runs (default %(default)g)")
     p.add_argument("--polishing", action="store_true",
                    help="MpcConfig.polishing (OSQP) in the ConvexMpc runs")
+    p.add_argument("--reference-every", type=int, default=1,
+                   help="compute the reference (and the deviations) on every K-th problem only (default 1: "
+                        "all; at horizon 40 the reference costs ~1 s per problem)")
     a = p.parse_args(argv)
     if a.n < 1:
         p.error("--n must be >= 1")
+    if a.reference_every < 1:
+        p.error("--reference-every must be >= 1")
     if record is None and not a.load:
         p.error("recording a walk needs the simulator's plain loop: run `biped bench mpc` "
                 "(biped_bringup.qp_recording), or replay one with --load")
@@ -359,7 +376,7 @@ def mpc_main(argv: Sequence[str], record: Callable[..., Recording] | None = None
         mpc_configs = [MpcConfig(solver=s, r_weight=a.r_weight, polishing=a.polishing, horizon=k)
                        for s in solvers]
         res = run_mpc_bench(rec, cfg=MpcConfig(horizon=k), solvers=[s for s in a.solvers.split(",") if s],
-                            mpc_configs=mpc_configs or None)
+                            mpc_configs=mpc_configs or None, reference_every=a.reference_every)
         res["horizon"] = k
         print_table(res)
         runs[k] = res

@@ -37,3 +37,24 @@ def test_reference_polish_recovers_the_exact_optimum_from_an_interior_iterate():
     np.testing.assert_allclose(z, [0.5, 0.5], atol=1e-12)
     # only z_0 >= 0 near-active (slack 1e-7) and the true active row far (slack 0.9): no guess satisfies KKT
     assert bench.polish_on_active_set(h, f, g, hv, a, b, np.array([1e-7, 0.1])) is None
+
+
+def test_reference_every_k_solves_only_those_problems():
+    """reference_solutions(..., every=2): rows 0 and 2 are the full run's, row 1 is NaN (not computed)."""
+    import numpy as np
+    from biped_mpc.mpc import ConvexMpc, MpcConfig, MpcProblem
+
+    k = 4
+    mpc = ConvexMpc(MpcConfig(horizon=k))
+    rng = np.random.default_rng(0)
+    probs = []
+    for _ in range(3):
+        x0 = np.r_[0.0, 0.0, 0.0, 0.0, 0.0, 0.5, rng.normal(scale=0.1, size=6), 9.81]
+        x_ref = np.tile(x0, (k, 1))
+        r_feet = np.tile([[0.0, 0.1, -0.5], [0.0, -0.1, -0.5]], (k, 1, 1))
+        probs.append(MpcProblem(x0, x_ref, np.ones((k, 2), bool), r_feet, np.zeros((k, 2)), None, 0.0))
+    full = bench.reference_solutions(mpc, probs)
+    part = bench.reference_solutions(mpc, probs, every=2)
+    assert np.all(np.isfinite(full))
+    np.testing.assert_array_equal(part[[0, 2]], full[[0, 2]])
+    assert np.all(np.isnan(part[1]))
