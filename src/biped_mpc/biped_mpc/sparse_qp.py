@@ -75,7 +75,7 @@ class SparseMpcQp:
         a_c = continuous_a(0.0)
         self._a_d = np.eye(n) + a_c * dt + (a_c @ a_c) * (dt * dt / 2.0)  # R_z^T dt filled per tick
         self._vals_a[:] = -self._a_d.reshape(-1)
-        self._inv_inertia_b = np.diag(1.0 / np.diag(inertia))
+        self._inv_inertia_b = np.linalg.inv(inertia)
         self._w_f = wrench_maps(self.spec, np.zeros(1))[0, :3]  # (3, n_f) the force part of W_f
         b_v = (-self._w_f / mass * self.scale[:self.nf])[:, None, :]  # -B_v S (3, 1, n_f): v rows of B_c
         self._vals_b[:, 3:6] = b_v * (dt * dt / 2.0)

@@ -85,7 +85,7 @@ class StanceQp:
     def __init__(self, horizon: int, dt: float, mass: float, inertia: FloatArray, q_diag: FloatArray,
                  r_diag: FloatArray, scale: FloatArray, feet: FootConstraints) -> None:
         self.k, self.dt, self.mass = horizon, dt, mass
-        self.inv_inertia_b = np.diag(1.0 / np.diag(inertia))  # body frame, diagonal
+        self.inv_inertia_b = np.linalg.inv(inertia)  # body frame
         self.spec, self.feet, self.nf = feet.spec, feet, feet.nf
         k, n, nf = horizon, N_STATE, feet.nf
         self.nu = nu = 2 * nf
