@@ -41,6 +41,7 @@ class CmdLatencyConfig:
 
     out_json: str = param("", "", "JSON file of the measured latencies, written on shutdown (required)")
     speed: float = param(0.2, "m/s", "the forward command of every other step (0 in between)")
+    steps: int = param(8, "", "command steps, then the command stays")
     step_period: float = param(1.0, "s wall", "time between two command steps")
     start_delay: float = param(3.0, "s wall", "wait after the first /mpc/diagnostics before the first step")
     rate: float = param(20.0, "Hz", "/cmd_vel publishing rate (a teleop's)")
@@ -49,6 +50,7 @@ class CmdLatencyConfig:
     def __post_init__(self) -> None:
         if not self.out_json:
             raise ValueError("cmd_latency_node: parameter out_json is required")
-        if not (self.step_period > 0 and self.rate > 0 and self.wall_limit > 0 and self.start_delay >= 0):
-            raise ValueError("cmd_latency_node: step_period, rate, wall_limit > 0 and start_delay >= 0 "
-                             "needed")
+        if not (self.step_period > 0 and self.rate > 0 and self.wall_limit > 0 and self.start_delay >= 0
+                and self.steps >= 1):
+            raise ValueError("cmd_latency_node: step_period, rate, wall_limit > 0, start_delay >= 0 and "
+                             "steps >= 1 needed")

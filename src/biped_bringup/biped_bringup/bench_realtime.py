@@ -106,13 +106,14 @@ def latency_run(steps: int, out: Path, client: RunClient, step_period: float = 1
     """Phase 3 (module docstring): standing in realtime, `steps` /cmd_vel steps from another process."""
     sc = load_scenario(SCENARIOS / "stand.yaml")
     start_delay = 3.0
-    sc = dataclasses.replace(sc, duration=start_delay + steps * step_period + 3.0)
+    # sim seconds for the steps' wall seconds (the sim runs rtf sim s per wall s)
+    sc = dataclasses.replace(sc, duration=rtf * (start_delay + steps * step_period) + 2.0)
     rec, graph = build_specs(sc, out, "realtime", False)
     graph = [_override(g, realtime_overrides(rtf)) for g in graph]
     result = out / "cmd_latency.json"
     lat = NodeSpec("biped_bringup", "cmd_latency_node", node_name="cmd_latency", label="cmd_latency",
                    overrides={"out_json": str(result.resolve()), "step_period": step_period,
-                              "start_delay": start_delay})
+                              "start_delay": start_delay, "steps": steps})
     with GraphSession(client, [*rec, lat], graph[1:], graph[:1], logs=out / "logs", progress=False,
                       echo=lambda _s: None, launcher_echo=lambda _s: None) as session:
         code = session.run(sc, timeout_s=120.0 + 20.0 * sc.duration)

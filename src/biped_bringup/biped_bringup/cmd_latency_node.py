@@ -1,12 +1,12 @@
 """cmd_latency_node: how long a user's /cmd_vel takes to reach the MPC's plan (`biped bench realtime`).
 
-A separate process, as a teleop in another terminal would be: it publishes geometry_msgs/Twist on /cmd_vel
-at `rate` Hz, switching the forward command between 0 and `speed` every `step_period` s of wall time (from
-`start_delay` s after the first /mpc/diagnostics), and subscribes /mpc/diagnostics, whose `command` field is
-the filtered velocity command each plan tracks. Latency of a step = wall time (time.monotonic) from the
-first /cmd_vel with the new value to the first /mpc/diagnostics whose forward command moved towards it
-(the filter ramps it; the first plan that moved counts): the command's way through DDS, the MPC's next
-period and its solve, and the diagnostics' way back. On shutdown it writes
+A separate process, as a teleop in another terminal would be: it publishes geometry_msgs/Twist on /cmd_vel at
+`rate` Hz, switching the forward command between 0 and `speed` every `step_period` s of wall time, `steps`
+times (from `start_delay` s after the first /mpc/diagnostics), and subscribes /mpc/diagnostics, whose
+`command` field is the filtered velocity command each plan tracks. Latency of a step = wall time
+(time.monotonic) from the first /cmd_vel with the new value to the first /mpc/diagnostics whose forward
+command moved towards it (the filter ramps it; the first plan that moved counts): the command's way through
+DDS, the MPC's next period and its solve, and the diagnostics' way back. On shutdown it writes
 ``{"latencies_ms": [...], "steps": n, "unanswered": m}`` to ``out_json``.
 
 Parameters: biped_bringup.bench_configs.CmdLatencyConfig.
@@ -65,7 +65,7 @@ class CmdLatencyNode(Node):
 
     def on_timer(self) -> None:
         now = time.monotonic()
-        if self.next_step is not None and now >= self.next_step:
+        if self.next_step is not None and now >= self.next_step and self.steps < self.p.steps:
             if self.pending is not None:
                 self.unanswered += 1  # the previous step never showed within a step period
             self.target = self.p.speed if self.target == 0.0 else 0.0
