@@ -6,6 +6,7 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
+import pytest
 from biped_bringup.launch_spec import launch_nodes
 from biped_bringup.runner import build_specs
 from biped_bringup.scenario import load_scenario
@@ -42,3 +43,17 @@ def test_launch_file_maps_every_field() -> None:
     kw = {k.arg for c in ast.walk(tree) if isinstance(c, ast.Call) and getattr(c.func, "id", "") == "Node"
           for k in c.keywords}
     assert {"package", "executable", "name", "parameters", "on_exit"} <= kw
+
+
+def test_realtime_overrides_slow_the_sim_and_stretch_the_watchdog() -> None:
+    from biped_bringup.config_files import node_config
+    from biped_bringup.runner import realtime_overrides
+
+    assert realtime_overrides(1.0) == {}
+    o = realtime_overrides(0.25)
+    assert o["sim_node"] == {"real_time_factor": 0.25}
+    watchdog = node_config("lowlevel_node").state_timeout
+    assert o["lowlevel_node"]["state_timeout"] == pytest.approx(watchdog * 4)
+    for bad in (0.0, 1.5):
+        with pytest.raises(ValueError, match="real-time factor"):
+            realtime_overrides(bad)

@@ -14,7 +14,7 @@ CHANGED = {"sync": "realtime", "lockstep_timeout": 2.0, "terrain_file": "x.yaml"
            "pushes": "[]", "fall_height": 0.3, "fall_tilt_deg": 45.0, "hold_last_valid": False,
            "render_video": "v.mp4", "render_fps": 25.0, "duration": 4.0, "diagnostics_period": 0.2,
            "tf_period": 0.01, "min_state_subscribers": 2, "render_width": 320, "render_height": 240,
-           "stale_damping": 2.0, "command_timeout": 0.05}
+           "stale_damping": 2.0, "command_timeout": 0.05, "real_time_factor": 0.5}
 
 
 def test_the_simulator_uses_exactly_the_plain_loop_params_and_the_seed() -> None:
@@ -38,6 +38,8 @@ def test_the_simulator_uses_exactly_the_plain_loop_params_and_the_seed() -> None
     ("render_width", 641, "render size 641x480"),
     ("render_height", 4000, "render size 640x4000"),
     ("stale_damping", -1.0, "stale_damping"),
+    ("real_time_factor", 0.0, "real_time_factor"),
+    ("real_time_factor", 2.0, "real_time_factor"),
     ("command_timeout", 0.0, "command_timeout"),
 ])
 def test_bad_values_are_refused_by_name(name, value, match) -> None:
