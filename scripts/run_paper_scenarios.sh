@@ -13,7 +13,8 @@ names=("$@")
 if [ ${#names[@]} -eq 0 ]; then
     names=(stand pitch10_model3 roll10_model3 pitch10_model1 roll10_model1 pitch10_model2 roll10_model2
            walk_in_place walk_0p5 ramp_fig9 sideways_0p2 diagonal turn_0p5 turn_1p0_walk_0p5 hop_in_place
-           hop_forward_0p4 run_1p5 push_recovery stairs_0p5 stairs_1p0 stairs_1p6 walk_2p0)
+           hop_forward_0p4 hop_forward_0p5 run_1p5 run_2p5 push_recovery stairs_0p5 stairs_1p0 stairs_1p6
+           walk_2p0)
 fi
 mkdir -p "$out"
 for n in "${names[@]}"; do
