@@ -232,6 +232,9 @@ def main(argv: Sequence[str], client: RunClient) -> int:
     probe = NodeSpec("biped_bringup", "bench_probe_node", node_name="bench_probe", label="bench_probe",
                      overrides={"out_json": str(probe_json.resolve()), "wall_limit": 60.0 + 20.0 * a.seconds})
     first = [probe] if a.no_recorder else [probe, *rec]
+    if a.no_recorder:  # the sim would otherwise wait for the recorder it is told to wait for
+        graph[0] = dataclasses.replace(graph[0], overrides={**graph[0].overrides,
+                                                            "wait_for_nodes": "estimator_node"})
     if not a.no_recorder:  # the sim holds at tick 0 until the estimator, the probe and the recorder match
         graph[0] = dataclasses.replace(graph[0], overrides={**graph[0].overrides, "min_state_subscribers": 3})
     print(f"bench graph: {sc.name} for {a.seconds} s of sim time in lockstep"

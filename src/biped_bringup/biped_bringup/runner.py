@@ -91,6 +91,7 @@ def build_specs(scenario: Scenario, out: Path, sync: str, video: bool,
                    overrides={"bag_path": str((out / "bag").resolve()), "custom_data": json.dumps(custom)})
     sim_over = {"sync": sync, "terrain_file": terrain_file, "seed": scenario.seed,
                 "min_state_subscribers": 2,  # the estimator and the recorder: the bag starts at tick 0
+                "wait_for_nodes": "estimator_node,recorder_node",  # those two, not the live view
                 "pushes": json.dumps([p.as_dict() for p in scenario.pushes]) if scenario.pushes else "",
                 "duration": scenario.duration}
     if video:

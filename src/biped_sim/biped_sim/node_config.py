@@ -67,6 +67,10 @@ class SimNodeConfig:
                              "0 = no /tf); /tf_static and /robot_description are published once, latched")
     min_state_subscribers: int = param(1, "", "hold at tick 0 until this many subscribers match "
                                        "/joint_states (biped run: 2, the estimator and the recorder)")
+    wait_for_nodes: str = param("", "", "comma-separated node names: hold at tick 0 until each has a "
+                                "subscription matched on /joint_states too (biped run: estimator_node,"
+                                "recorder_node, so another subscriber cannot stand in for the recorder "
+                                "and the bag starts at tick 0)")
     real_time_factor: float = param(1.0, "", "realtime: sim seconds stepped per wall second (1: real time; "
                                     "below 1 a slowed-down realtime for a machine too slow for 1; "
                                     "command_timeout is then divided by it)")

@@ -129,6 +129,7 @@ class SimNode(Node):
         self.duration_ticks: int = round(p.duration / DT)
         self.diag_every: int = round(p.diagnostics_period / DT)
         self.min_state_subscribers: int = int(p.min_state_subscribers)
+        self.wait_for_nodes = frozenset(n.strip() for n in p.wait_for_nodes.split(",") if n.strip())
         self.stale_damping: float = p.stale_damping
         self.rtf: float = p.real_time_factor  # realtime: sim s per wall s
         self.command_timeout: float = p.command_timeout / self.rtf  # s wall
@@ -212,12 +213,16 @@ class SimNode(Node):
     # ------------------------------------------------------------------ commands and stepping
     def _subscribers_ready(self) -> bool:
         """Before the first step: are `min_state_subscribers` matched on /joint_states (the estimator, and a
-        recorder if one is meant to see tick 0)? Until then the sim holds at tick 0 and re-publishes it.
+        recorder if one is meant to see tick 0), among them every node of `wait_for_nodes`? Until then the
+        sim holds at tick 0 and re-publishes it.
         The first time they are, the command at hand may answer a state 0 published before the last of
         them (often the recorder) matched, which would then miss tick 0: state 0 is published once more
         for all of them and the sim steps on an answer to that copy instead."""
         if self.pub_js.get_subscription_count() < self.min_state_subscribers:
             return False
+        if self.wait_for_nodes and not self.wait_for_nodes <= {
+                i.node_name for i in self.get_subscriptions_info_by_topic("/joint_states")}:
+            return False  # e.g. the live view matched before the recorder
         if not self._ready_republished:
             self._ready_republished = True
             self._publish_state()
