@@ -19,18 +19,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 from biped_core.arrays import BoolArray, FloatArray
+from biped_core.rotations import quat_mul
 
 from biped_mpc.state import BodyEstimate
 
 GRAVITY = np.array([0.0, 0.0, -9.81])  # m/s^2, world frame
-
-
-def quat_multiply(a: FloatArray, b: FloatArray) -> FloatArray:
-    """(4,) Hamilton product a b of quaternions (w, x, y, z)."""
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return np.array([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw])
 
 
 def predict_estimate(est: BodyEstimate, delay: float, wrenches: FloatArray | None, contact: BoolArray,
@@ -48,7 +41,7 @@ def predict_estimate(est: BodyEstimate, delay: float, wrenches: FloatArray | Non
     if angle > 0.0:
         axis = w / np.linalg.norm(w)
         turn = np.array([np.cos(angle / 2), *(np.sin(angle / 2) * axis)])
-        quat = quat_multiply(turn, est.quat)  # world-frame rotation first: q' = exp(omega d / 2) q
+        quat = quat_mul(turn, est.quat)  # world-frame rotation first: q' = exp(omega d / 2) q
         quat = quat / np.linalg.norm(quat)
     else:
         quat = est.quat.copy()

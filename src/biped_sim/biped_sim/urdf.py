@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 from biped_core.arrays import FloatArray
+from biped_core.rotations import quat_mul
 
 from biped_sim.robot_model import ROBOT_XML, ROOT_JOINT, SPEED_LIMIT_NUMERIC, ModelError
 
@@ -40,17 +41,6 @@ def quat_to_rpy(q: FloatArray) -> tuple[float, float, float]:
     pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
     yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
     return roll, pitch, yaw
-
-
-def quat_mul(a: FloatArray, b: FloatArray) -> FloatArray:
-    """Hamilton product a * b of quaternions (w, x, y, z), shape (4,) or (..., 4)."""
-    aw, ax, ay, az = np.moveaxis(np.asarray(a, dtype=float), -1, 0)
-    bw, bx, by, bz = np.moveaxis(np.asarray(b, dtype=float), -1, 0)
-    out: FloatArray = np.stack([aw * bw - ax * bx - ay * by - az * bz,
-                                aw * bx + ax * bw + ay * bz - az * by,
-                                aw * by - ax * bz + ay * bw + az * bx,
-                                aw * bz + ax * by - ay * bx + az * bw], axis=-1)
-    return out
 
 
 @dataclass(frozen=True)
