@@ -51,10 +51,10 @@ class BenchProbeNode(Node):
         Path(self.out_json).write_text(json.dumps({"state": self.state, "command": self.command}))
 
 
-def main() -> None:
-    rclpy.init()
-    node = BenchProbeNode()
-    t_end = time.monotonic() + node.wall_limit
+def spin_then_write(node, wall_limit: float) -> None:
+    """The benchmark nodes' main loop: spin `node` until the launcher stops it (the sim finished) or
+    `wall_limit` s passed, then `node.write()` its results, destroy it and shut rclpy down."""
+    t_end = time.monotonic() + wall_limit
     try:
         while rclpy.ok() and time.monotonic() < t_end:  # until the launcher stops it (the sim finished)
             rclpy.spin_once(node, timeout_sec=0.1)
@@ -64,6 +64,12 @@ def main() -> None:
         node.write()
         node.destroy_node()
         rclpy.try_shutdown()
+
+
+def main() -> None:
+    rclpy.init()
+    node = BenchProbeNode()
+    spin_then_write(node, node.wall_limit)
 
 
 if __name__ == "__main__":

@@ -21,11 +21,11 @@ from pathlib import Path
 import rclpy
 from biped_ros.params import declare_config
 from geometry_msgs.msg import Twist
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from biped_bringup.bench_configs import CmdLatencyConfig
+from biped_bringup.bench_probe_node import spin_then_write
 from biped_msgs.msg import MpcDiagnostics
 
 NODE_NAME = "cmd_latency"
@@ -83,16 +83,7 @@ class CmdLatencyNode(Node):
 def main() -> None:
     rclpy.init()
     node = CmdLatencyNode()
-    t_end = time.monotonic() + node.p.wall_limit
-    try:
-        while rclpy.ok() and time.monotonic() < t_end:  # until the launcher stops it (the sim finished)
-            rclpy.spin_once(node, timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.write()
-        node.destroy_node()
-        rclpy.try_shutdown()
+    spin_then_write(node, node.p.wall_limit)
 
 
 if __name__ == "__main__":
