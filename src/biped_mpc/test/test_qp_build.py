@@ -122,30 +122,10 @@ def reference_qp(mpc: ConvexMpc, prob: MpcProblem):
     return a_qp, b_qp, h * np.outer(s, s), f * s, c * s[None, :], lo, hi
 
 
-def random_problem(rng: np.random.Generator, k: int, jacobians: bool = True, disturbance: bool = True,
-                   yaw_zero: bool = False) -> MpcProblem:
-    """A walking-like problem: state near standing at 0.5 m, a random contact table, feet within 0.3 m."""
-    x0 = np.r_[rng.normal(scale=0.05, size=2), rng.uniform(-3, 3), rng.normal(scale=0.5, size=2), 0.5,
-               rng.normal(scale=0.3, size=6), 9.81]
-    x_ref = np.tile(x0, (k, 1)) + rng.normal(scale=0.02, size=(k, N_STATE))
-    x_ref[:, 12] = 9.81
-    contact = rng.random((k, 2)) < 0.7
-    r_feet = np.tile([[0.0, 0.1, -0.5], [0.0, -0.1, -0.5]], (k, 1, 1))
-    r_feet = r_feet + rng.normal(scale=0.05, size=(k, 2, 3))
-    foot_yaw = np.zeros((k, 2)) if yaw_zero else x0[2] + rng.normal(scale=0.2, size=(k, 2))
-    jac = rng.normal(scale=0.2, size=(2, 6, 5)) if jacobians else None
-    d = None
-    if disturbance:
-        d = np.zeros((k, N_STATE))
-        d[:, 6:9] = rng.normal(scale=0.05, size=(k, 3))
-    yaw_avg = 0.0 if yaw_zero else float(x0[2] + rng.normal(scale=0.1))
-    return MpcProblem(x0, x_ref, contact, r_feet, foot_yaw, jac, yaw_avg, d)
-
-
 @pytest.mark.parametrize("model", [1, 2, 3])
 @pytest.mark.parametrize("torque", [True, False])
 @pytest.mark.parametrize("horizon", [10, 4])
-def test_incremental_build_equals_the_from_scratch_build_bit_for_bit(model, torque, horizon):
+def test_incremental_build_equals_the_from_scratch_build_bit_for_bit(model, torque, horizon, random_problem):
     cfg = MpcConfig(model=model, torque_constraint=torque, horizon=horizon)
     mpc = ConvexMpc(cfg)
     rng = np.random.default_rng(model * 10 + horizon + torque)
@@ -163,7 +143,7 @@ def test_incremental_build_equals_the_from_scratch_build_bit_for_bit(model, torq
         np.testing.assert_array_equal(r, g)
 
 
-def test_qp_matrices_returns_copies_the_next_build_does_not_overwrite():
+def test_qp_matrices_returns_copies_the_next_build_does_not_overwrite(random_problem):
     cfg = MpcConfig()
     mpc = ConvexMpc(cfg)
     rng = np.random.default_rng(5)
@@ -182,7 +162,7 @@ SPARSE_TIGHT = dict(eps_abs=1e-9, eps_rel=1e-9, max_iter=100000)
 
 
 @pytest.mark.parametrize("model", [1, 3])
-def test_sparse_osqp_warm_started_sequence_matches_the_condensed_qp(model):
+def test_sparse_osqp_warm_started_sequence_matches_the_condensed_qp(model, random_problem):
     """Set up once, then a sequence of changing problems (random contact tables, yaws, Jacobians and known
     disturbances, as the planner gives them): each warm-started solve agrees with the exact condensed
     optimum; at the shipped eps (1e-5) its cost is within 1e-4 relative of the optimum's."""

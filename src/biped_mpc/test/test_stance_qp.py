@@ -5,29 +5,9 @@ without the torque rows, the Jacobians and the disturbance, problem after proble
 import daqp
 import numpy as np
 import pytest
-from biped_mpc.dynamics import N_STATE, discrete_steps
-from biped_mpc.mpc import INF, ConvexMpc, MpcConfig, MpcProblem
+from biped_mpc.dynamics import discrete_steps
+from biped_mpc.mpc import INF, ConvexMpc, MpcConfig
 from biped_mpc.stance_qp import DAQP_INF
-
-
-def random_problem(rng: np.random.Generator, k: int, jacobians: bool = True, disturbance: bool = True,
-                   yaw_zero: bool = False) -> MpcProblem:
-    """A walking-like problem (as test_qp_build's): near standing at 0.5 m, a random contact table."""
-    x0 = np.r_[rng.normal(scale=0.05, size=2), rng.uniform(-3, 3), rng.normal(scale=0.5, size=2), 0.5,
-               rng.normal(scale=0.3, size=6), 9.81]
-    x_ref = np.tile(x0, (k, 1)) + rng.normal(scale=0.02, size=(k, N_STATE))
-    x_ref[:, 12] = 9.81
-    contact = rng.random((k, 2)) < 0.7
-    r_feet = np.tile([[0.0, 0.1, -0.5], [0.0, -0.1, -0.5]], (k, 1, 1))
-    r_feet = r_feet + rng.normal(scale=0.05, size=(k, 2, 3))
-    foot_yaw = np.zeros((k, 2)) if yaw_zero else x0[2] + rng.normal(scale=0.2, size=(k, 2))
-    jac = rng.normal(scale=0.2, size=(2, 6, 5)) if jacobians else None
-    d = None
-    if disturbance:
-        d = np.zeros((k, N_STATE))
-        d[:, 6:9] = rng.normal(scale=0.05, size=(k, 3))
-    yaw_avg = 0.0 if yaw_zero else float(x0[2] + rng.normal(scale=0.1))
-    return MpcProblem(x0, x_ref, contact, r_feet, foot_yaw, jac, yaw_avg, d)
 
 
 def dense_daqp(h, f, c, lo, hi):
@@ -47,7 +27,7 @@ VARIANTS = [dict(), dict(jacobians=False), dict(disturbance=False), dict(yaw_zer
 
 @pytest.mark.parametrize("model", [1, 2, 3])
 @pytest.mark.parametrize("torque", [True, False])
-def test_hessian_and_gradient_are_the_condensed_qps_on_the_stance_inputs(model, torque):
+def test_hessian_and_gradient_are_the_condensed_qps_on_the_stance_inputs(model, torque, random_problem):
     cfg = MpcConfig(model=model, torque_constraint=torque)
     mpc = ConvexMpc(cfg)
     sq = mpc._stance
@@ -75,7 +55,7 @@ def test_hessian_and_gradient_are_the_condensed_qps_on_the_stance_inputs(model, 
 
 @pytest.mark.parametrize("model", [1, 2, 3])
 @pytest.mark.parametrize("torque", [True, False])
-def test_ldp_solve_equals_daqp_on_the_whole_qp(model, torque):
+def test_ldp_solve_equals_daqp_on_the_whole_qp(model, torque, random_problem):
     """The stance-only LDP gives DAQP's optimum of the full QP within 1e-6 N (N m) on every input, the same
     cost, exact zeros for the swing feet, and the same answer from a fresh instance (no state between
     ticks)."""
@@ -98,7 +78,7 @@ def test_ldp_solve_equals_daqp_on_the_whole_qp(model, torque):
     np.testing.assert_array_equal(fresh.inputs, res.inputs)
 
 
-def test_no_stance_foot_gives_zero_inputs():
+def test_no_stance_foot_gives_zero_inputs(random_problem):
     cfg = MpcConfig()
     prob = random_problem(np.random.default_rng(3), cfg.horizon)
     prob.contact[:] = False
@@ -107,7 +87,7 @@ def test_no_stance_foot_gives_zero_inputs():
 
 
 @pytest.mark.parametrize("model", [1, 2, 3])
-def test_sparse_qps_dynamics_by_structure_equal_discrete_steps(model):
+def test_sparse_qps_dynamics_by_structure_equal_discrete_steps(model, random_problem):
     """osqp_sparse's A_d and B_d S (written into its values buffer from the model's structure) against
     dynamics.discrete_steps."""
     cfg = MpcConfig(model=model, solver="osqp_sparse")
