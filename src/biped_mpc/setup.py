@@ -21,6 +21,7 @@ setup(
             "estimator_node = biped_mpc.estimator_node:main",
             "mpc_node = biped_mpc.mpc_node:main",
             "lowlevel_node = biped_mpc.lowlevel_node:main",
+            "controller_container = biped_mpc.container:main",
         ],
     },
 )

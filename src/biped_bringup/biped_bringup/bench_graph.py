@@ -7,14 +7,18 @@ against the DDS floor measured in the same run. No rclpy here.
    floor RTF, the most a lockstep graph of Python nodes can reach here. Then the same chain spinning the
    graph nodes' own loop (biped_ros.spin, "lean"): the floor of this project's nodes.
 2. The graph: a :class:`runner.GraphSession` as ``biped run`` builds it (recorder, sim_node, estimator_node,
-   mpc_node, lowlevel_node, with the run client publishing the scenario's stamped commands; --no-recorder
-   leaves the recorder out) on a scenario (default walk_0p5.yaml, duration --seconds), plus the probe node
-   (bench_probe_node.py), started first with the recorder. The probe notes, per tick k, the wall time
-(time.monotonic) at which it received the state k and the command answering it. Per-hop latency =
-t(command k) - t(state k): sim publishes -> estimator -> (mpc on every 30th tick) -> lowlevel -> command, as
-seen by one observer. RTF = sim seconds / wall seconds between the first state after --warmup s of sim time
-and the last state (start-up and discovery excluded). Latencies are split into MPC ticks (k % 30 == 0) and
-the others.
+   mpc_node, lowlevel_node, with the run client publishing the scenario's stamped commands; --compose: the
+   estimator and low level in one process; --no-recorder leaves the recorder out) on a scenario (default
+   walk_0p5.yaml, duration --seconds). The timings come from the bag the recorder writes anyway: each
+   message's MCAP publish time is its DDS source timestamp, the wall time (CLOCK_REALTIME) at which its
+   publisher wrote it (:func:`bag_publish_times`), so no observer is added to the graph. Per tick k:
+   t(state k) = when the sim published /joint_states k, t(command k) = when the low level published the
+   /joint_command answering it. Per-hop latency = t(command k) - t(state k): sim -> estimator -> (mpc on
+   every 30th tick) -> lowlevel. With --no-recorder there is no bag: the probe node (bench_probe_node.py)
+   notes the wall time at which it received each state and command instead (it adds its own CPU and two
+   readers to the graph: some 0.7 ms of CPU per tick here). RTF = sim seconds / wall seconds between the
+   first state after --warmup s of sim time and the last state (start-up and discovery excluded).
+   Latencies are split into MPC ticks (k % 30 == 0) and the others.
 
 CPU per tick: every 0.2 s of wall time the benchmark reads the CPU time (user + system, all threads, all
 processes of the node's process group, /proc/<pid>/stat) of every node it started, and divides the CPU spent
@@ -39,13 +43,13 @@ from pathlib import Path
 from biped_mpc.bench import machine_info, stats
 
 from biped_bringup.launcher import Launcher, NodeSpec
-from biped_bringup.runner import GraphSession, RunClient, build_specs
+from biped_bringup.runner import GraphSession, RunClient, build_specs, composed_specs
 from biped_bringup.scenario import load_scenario
 
 CLOCK_TICKS = os.sysconf("SC_CLK_TCK")  # /proc/<pid>/stat time unit (1/s)
 
 
-def _stat_fields(path: Path) -> list[str] | None:
+def stat_fields(path: Path) -> list[str] | None:
     """The fields of a /proc stat file after the command name (state ppid pgrp ... utime(11) stime(12)), or
     None when the process or thread ended meanwhile."""
     try:
@@ -65,11 +69,11 @@ def process_group_cpu_split_s(pgid: int) -> tuple[float, float]:
     are Fast DDS's (shared-memory and UDP receive, events) and any BLAS threads."""
     total = main = 0
     for stat in Path("/proc").glob("[0-9]*/stat"):
-        fields = _stat_fields(stat)
+        fields = stat_fields(stat)
         if fields is None or int(fields[2]) != pgid:
             continue
         total += int(fields[11]) + int(fields[12])
-        thread = _stat_fields(stat.parent / "task" / stat.parent.name / "stat")  # tid == pid: the main thread
+        thread = stat_fields(stat.parent / "task" / stat.parent.name / "stat")  # tid == pid: the main thread
         if thread is not None:
             main += int(thread[11]) + int(thread[12])
     return total / CLOCK_TICKS, main / CLOCK_TICKS
@@ -117,8 +121,35 @@ def cpu_per_tick_ms(samples: Sequence[tuple[float, dict[str, float]]], t0: float
     return out
 
 
+def bag_publish_times(bag: Path, state_topic: str = "/joint_states", command_topic: str = "/joint_command",
+                      clock_offset_ns: int | None = None) -> tuple[dict[int, float], dict[int, float]]:
+    """({tick: t}, {tick: t}): the first publish time of each tick's state and command in the bag folder
+    `bag` (every closed .mcap segment; tick = header stamp in ms), as time.monotonic() s of this machine:
+    the MCAP publish time is the DDS source timestamp, CLOCK_REALTIME ns, shifted by `clock_offset_ns`
+    (realtime - monotonic, ns; default: measured now)."""
+    from mcap.reader import make_reader
+
+    from biped_bringup.bagio import cdr_stamp_ns
+
+    offset = time.time_ns() - time.monotonic_ns() if clock_offset_ns is None else clock_offset_ns
+    out: dict[str, dict[int, float]] = {state_topic: {}, command_topic: {}}
+    for seg in sorted(Path(bag).glob("*.mcap")):
+        with seg.open("rb") as f:
+            for _schema, channel, message in make_reader(f).iter_messages(topics=list(out)):
+                ns = cdr_stamp_ns(message.data)
+                if ns is None:
+                    continue
+                k = round(ns / 1e6)
+                seen = out[channel.topic]
+                t = (message.publish_time - offset) * 1e-9
+                if k not in seen or t < seen[k]:
+                    seen[k] = t
+    return out[state_topic], out[command_topic]
+
+
 def graph_stats(state: dict, command: dict, warmup_s: float, mpc_period: int = 30) -> dict:
-    """RTF and per-hop latency from the probe's {tick: wall time s} maps (see the module docstring)."""
+    """RTF and per-hop latency from {tick: wall time s} maps of the states and commands (the bag's publish
+    times or the probe's receive times; module docstring)."""
     ts = {int(k): v for k, v in state.items()}
     tc = {int(k): v for k, v in command.items()}
     ticks = sorted(k for k in ts if k >= warmup_s * 1000)
@@ -200,12 +231,15 @@ def main(argv: Sequence[str], client: RunClient) -> int:
     p.add_argument("--floor-ticks", type=int, default=3000,
                    help="round trips of the bare relay chain measured first (0: skip the floor)")
     p.add_argument("--no-recorder", action="store_true", help="leave the recorder out of the graph")
-    p.add_argument("--no-sim-time", action="store_true",
-                   help="start the controller nodes with use_sim_time false (no /clock subscription each)")
+    p.add_argument("--sim-time", action="store_true",
+                   help="start the controller nodes with use_sim_time true (a /clock subscription each; "
+                        "biped run leaves it false)")
     p.add_argument("--tf-period", type=float, metavar="S",
                    help="sim_node's tf_period (s of sim time; 0: no /tf) instead of its params file's")
     p.add_argument("--foxglove", action="store_true", help="add the live view (foxglove_node), no client")
     p.add_argument("--foxglove-port", type=int, default=8765, help="its port (default 8765)")
+    p.add_argument("--compose", action="store_true",
+                   help="the estimator and the low level in one process (biped run --compose)")
     a = p.parse_args(argv)
     if not a.scenario:
         p.error("--scenario is required (walk_0p5.yaml not found)")
@@ -225,31 +259,40 @@ def main(argv: Sequence[str], client: RunClient) -> int:
                   f"{_cpu_line(f['cpu_main_thread_ms_per_tick'])}", flush=True)
             floor, lean_floor = (f, lean_floor) if spin == "rclpy" else (floor, f)
     rec, graph = build_specs(sc, out, "lockstep", False, a.foxglove_port if a.foxglove else None,
-                              use_sim_time=not a.no_sim_time)
+                              use_sim_time=a.sim_time)
+    if a.compose:
+        graph = composed_specs(graph)
     if a.tf_period is not None:
         graph[0] = dataclasses.replace(graph[0], overrides={**graph[0].overrides, "tf_period": a.tf_period})
     probe_json = out / "probe.json"
     probe = NodeSpec("biped_bringup", "bench_probe_node", node_name="bench_probe", label="bench_probe",
                      overrides={"out_json": str(probe_json.resolve()), "wall_limit": 60.0 + 20.0 * a.seconds})
-    first = [probe] if a.no_recorder else [probe, *rec]
-    if a.no_recorder:  # the sim would otherwise wait for the recorder it is told to wait for
+    first = [probe] if a.no_recorder else rec  # the observer: the probe, or the recorder's bag
+    if a.no_recorder:  # the sim waits for the estimator and the probe instead of the recorder
         graph[0] = dataclasses.replace(graph[0], overrides={**graph[0].overrides,
-                                                            "wait_for_nodes": "estimator_node"})
-    if not a.no_recorder:  # the sim holds at tick 0 until the estimator, the probe and the recorder match
-        graph[0] = dataclasses.replace(graph[0], overrides={**graph[0].overrides, "min_state_subscribers": 3})
+                                                            "wait_for_nodes": "estimator_node,bench_probe"})
+    composed = ", estimator + low level composed" if a.compose else ""
     print(f"bench graph: {sc.name} for {a.seconds} s of sim time in lockstep"
-          f"{'' if a.no_recorder else ', recorder on'}; logs in {out}", flush=True)
+          f"{'' if a.no_recorder else ', recorder on'}{composed}; logs in {out}", flush=True)
     t0 = time.monotonic()
-    # the probe (and recorder) first (they must see tick 0 onwards), then the controller, then the sim
+    # the probe (or recorder) first (it must see tick 0 onwards), then the controller, then the sim
     with GraphSession(client, first, graph[1:], graph[:1], logs=out / "logs", progress=False) as session, \
             CpuSampler(lambda: _groups([session.first, session.controller, session.sim])) as cpu:
         code = session.run(sc, timeout_s=120.0 + 20.0 * a.seconds)
-    if not probe_json.exists():  # the probe writes its file when it is stopped
-        print(f"bench graph: the probe wrote nothing (exit {code}); logs in {out}", file=sys.stderr)
-        return 1
-    data = json.loads(probe_json.read_text())
-    res = graph_stats(data["state"], data["command"], a.warmup)
-    ts = {int(k): v for k, v in data["state"].items()}
+    if a.no_recorder:
+        if not probe_json.exists():  # the probe writes its file when it is stopped
+            print(f"bench graph: the probe wrote nothing (exit {code}); logs in {out}", file=sys.stderr)
+            return 1
+        data = json.loads(probe_json.read_text())
+        state, command = data["state"], data["command"]
+    else:
+        state, command = bag_publish_times(out / "bag")
+        if not state:
+            print(f"bench graph: no /joint_states in the bag {out / 'bag'} (exit {code})", file=sys.stderr)
+            return 1
+    res = graph_stats(state, command, a.warmup)
+    res["timings"] = "probe (receive times)" if a.no_recorder else "bag (publish times)"
+    ts = {int(k): v for k, v in state.items()}
     k0 = min(k for k in ts if k >= a.warmup * 1000)
     k1 = max(ts)
     res["cpu_ms_per_tick"] = cpu_per_tick_ms(cpu.samples, ts[k0], ts[k1], k1 - k0)
@@ -259,6 +302,7 @@ def main(argv: Sequence[str], client: RunClient) -> int:
     res["floor_lean_spin"] = lean_floor
     res["rtf_of_lean_floor"] = round(res["rtf"] / lean_floor["rtf"], 3) if lean_floor else None
     res["recorder"] = not a.no_recorder
+    res["composed"] = a.compose
     res["foxglove"] = a.foxglove
     res.update(scenario=sc.name, seconds=a.seconds, warmup_s=a.warmup, launcher_exit=code,
                wall_total_s=round(time.monotonic() - t0, 1), machine=machine_info(),

@@ -33,14 +33,22 @@ from typing import Any
 import yaml
 from biped_mpc.bench import machine_info, stats
 
-from biped_bringup.bench_graph import CpuSampler, _stat_fields
+from biped_bringup.bench_graph import CpuSampler, stat_fields
 from biped_bringup.launcher import NodeSpec
 from biped_bringup.loop_runner import run_scenario_loop
-from biped_bringup.runner import GraphSession, RunClient, _override, build_specs, realtime_overrides
+from biped_bringup.runner import (
+    GraphSession,
+    RunClient,
+    build_specs,
+    composed_specs,
+    realtime_overrides,
+    with_overrides,
+)
 from biped_bringup.runner import run as run_scenario
 from biped_bringup.scenario import load_scenario
 
-NODES = ("sim_node", "estimator_node", "mpc_node", "lowlevel_node", "recorder_node", "cmd_latency_node")
+NODES = ("sim_node", "estimator_node", "mpc_node", "lowlevel_node", "recorder_node", "cmd_latency_node",
+         "controller_container")
 SCENARIOS = Path(__file__).resolve().parent / "scenarios"  # the installed copies (setup.py data_files)
 
 
@@ -56,7 +64,7 @@ def node_groups() -> dict[str, int]:
         name = next((a.rsplit(b"/", 1)[-1].decode() for a in args[:3] if b"/lib/biped_" in a), None)
         if name in NODES:
             pid = int(cmdline.parent.name)
-            fields = _stat_fields(cmdline.parent / "stat")
+            fields = stat_fields(cmdline.parent / "stat")
             if fields is not None and int(fields[2]) == pid:
                 out[name] = pid
     return out
@@ -90,26 +98,29 @@ def _scenario_file(path: str, seconds: float | None, out: Path) -> tuple[Path, A
     return f, sc
 
 
-def realtime_run(scenario_file: Path, out: Path, client: RunClient, rtf: float = 1.0) -> dict[str, Any]:
-    """Phase 2 (module docstring): the metrics of `biped run --sync realtime [--rtf R]` plus the CPU
-    figures."""
+def realtime_run(scenario_file: Path, out: Path, client: RunClient, rtf: float = 1.0,
+                 compose: bool = False) -> dict[str, Any]:
+    """Phase 2 (module docstring): the metrics of `biped run --sync realtime [--rtf R] [--compose]` plus the
+    CPU figures."""
     with CpuSampler(node_groups) as cpu:
         code = run_scenario(scenario_file, out, client, sync="realtime", plots=False, echo=lambda _s: None,
-                            overrides=realtime_overrides(rtf))
+                            overrides=realtime_overrides(rtf), compose=compose)
     m = json.loads((out / "metrics.json").read_text())
     rtf = float(m.get("real_time_factor") or 0.0)
     return {"exit_code": code, "metrics": m, "cpu": steady_cpu(cpu.samples, rtf)}
 
 
-def latency_run(steps: int, out: Path, client: RunClient, step_period: float = 1.0, rtf: float = 1.0
-                ) -> dict[str, Any]:
-    """Phase 3 (module docstring): standing in realtime, `steps` /cmd_vel steps from another process."""
+def latency_run(steps: int, out: Path, client: RunClient, step_period: float = 1.0, rtf: float = 1.0,
+                compose: bool = False) -> dict[str, Any]:
+    """Phase 3 (module docstring): standing in realtime, `steps` /cmd_vel steps from another process
+    (compose: the estimator and the low level in one process, runner.composed_specs)."""
     sc = load_scenario(SCENARIOS / "stand.yaml")
     start_delay = 3.0
     # sim seconds for the steps' wall seconds (the sim runs rtf sim s per wall s)
     sc = dataclasses.replace(sc, duration=rtf * (start_delay + steps * step_period) + 2.0)
     rec, graph = build_specs(sc, out, "realtime", False)
-    graph = [_override(g, realtime_overrides(rtf)) for g in graph]
+    graph = composed_specs(graph) if compose else graph
+    graph = [with_overrides(g, realtime_overrides(rtf)) for g in graph]
     result = out / "cmd_latency.json"
     lat = NodeSpec("biped_bringup", "cmd_latency_node", node_name="cmd_latency", label="cmd_latency",
                    overrides={"out_json": str(result.resolve()), "step_period": step_period,
@@ -135,6 +146,8 @@ def main(argv: Sequence[str], client: RunClient, latency_client: RunClient | Non
     p.add_argument("--rtf", type=float, default=1.0, help="the sim's real_time_factor (biped run --rtf)")
     p.add_argument("--json", help="write the results to this JSON file")
     p.add_argument("--out", help="output directory (default: a temporary one)")
+    p.add_argument("--compose", action="store_true",
+                   help="the estimator and the low level in one process (biped run --compose)")
     a = p.parse_args(argv)
     out = Path(a.out or tempfile.mkdtemp(prefix="bench_realtime_"))
     out.mkdir(parents=True, exist_ok=True)
@@ -145,8 +158,9 @@ def main(argv: Sequence[str], client: RunClient, latency_client: RunClient | Non
           flush=True)
     ref = run_scenario_loop(sc)
     print("bench realtime: 2. the graph in realtime, recorder on", flush=True)
-    rt = realtime_run(f, out / "run", client, a.rtf)
+    rt = realtime_run(f, out / "run", client, a.rtf, a.compose)
     res: dict[str, Any] = {"scenario": sc.name, "seconds": sc.duration, "rtf_target": a.rtf,
+                           "composed": a.compose,
                            "reference_plain_loop": {
         k: ref.get(k) for k in ("fell", "vx_error_rms_mps", "vx_error_max_mps", "pitch_max_abs_deg")},
         "realtime": rt}
@@ -158,7 +172,8 @@ def main(argv: Sequence[str], client: RunClient, latency_client: RunClient | Non
             from biped_bringup.cli import RosRunClient
 
             latency_client = RosRunClient(scripted=False)
-        res["cmd_vel"] = latency_run(a.latency_steps, out / "latency", latency_client, rtf=a.rtf)
+        res["cmd_vel"] = latency_run(a.latency_steps, out / "latency", latency_client, rtf=a.rtf,
+                                     compose=a.compose)
     res.update(load_average_before=load0, load_average_after=os.getloadavg(), machine=machine_info(),
                wall_total_s=round(time.monotonic() - t0, 1),
                command="biped bench realtime " + " ".join(argv))

@@ -197,6 +197,9 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--discovery", choices=("localhost", "subnet", "env"), default="localhost",
                    help="DDS discovery range of the run's nodes (ROS_AUTOMATIC_DISCOVERY_RANGE): this host "
                         "only (default), the subnet, or as the environment sets it")
+    r.add_argument("--compose", action="store_true",
+                   help="run the estimator and the low level in one process (biped_mpc controller_container: "
+                        "the same nodes and topics, one process wake-up less per tick; same results)")
     rp = sub.add_parser("report", help="metrics.json and plots from a bag alone")
     rp.add_argument("bag")
     rp.add_argument("--out", required=True)
@@ -353,7 +356,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return run(a.scenario, a.out, RosRunClient(), sync=a.sync, video=a.video or a.video_size is not None,
                    plots=not a.no_plots, video_size=a.video_size,
                    foxglove_port=a.foxglove_port if a.foxglove else None, respawn=a.respawn,
-                   discovery=a.discovery, overrides=realtime_overrides(a.rtf))
+                   discovery=a.discovery, overrides=realtime_overrides(a.rtf), compose=a.compose)
     except (ScenarioError, FileExistsError, ValueError) as e:
         print(f"biped {a.cmd}: {type(e).__name__}: {e}", file=sys.stderr)
         return 2

@@ -63,7 +63,10 @@ class NodeSpec:
     parameters that win over all of them;
     on_exit: "fail" (any exit while the launch runs is a failure) or "stop" (exit 0 ends the launch with 0);
     cmd: an explicit argv instead of the install-space executable (tests, non-ROS helpers);
-    env: variables added to the launcher's environment.
+    env: variables added to the launcher's environment;
+    composed: the nodes this process runs (a container, e.g. biped_mpc's controller_container;
+    :func:`compose`): their names are its arguments, their params files its params files (each once, in
+    order) and their overrides one block per node in its overrides file.
     """
 
     package: str
@@ -76,14 +79,39 @@ class NodeSpec:
     cmd: tuple[str, ...] | None = None
     env: dict[str, str] = field(default_factory=dict)
     label: str | None = None
+    composed: tuple[NodeSpec, ...] = ()
 
     def __post_init__(self) -> None:
         if self.on_exit not in ("fail", "stop"):
             raise ValueError(f"NodeSpec.on_exit = {self.on_exit!r}: allowed values 'fail', 'stop'")
+        if self.composed and (self.overrides or self.params_file or self.params_files):
+            raise ValueError(f"NodeSpec {self.name}: a container's parameters are those of its composed "
+                             "nodes")
 
     @property
     def name(self) -> str:
         return self.label or self.node_name or self.executable
+
+
+def compose(specs: Sequence[NodeSpec], names: Sequence[str], package: str, executable: str,
+            label: str) -> list[NodeSpec]:
+    """`specs` with the nodes named `names` (node names) replaced by one container process running them
+    (NodeSpec.composed), where the first of them was; its on_exit is "stop" if any of theirs is."""
+    chosen = [s for s in specs if (s.node_name or s.executable) in names]
+    if len(chosen) != len(names):
+        raise ValueError(f"compose: {sorted(set(names) - {s.node_name or s.executable for s in chosen})} "
+                         "not among the specs")
+    if any(s.cmd is not None for s in chosen):
+        raise ValueError("compose: a node with an explicit cmd cannot be composed")
+    on_exit = "stop" if any(s.on_exit == "stop" for s in chosen) else "fail"
+    container = NodeSpec(package, executable, label=label, on_exit=on_exit, composed=tuple(chosen))
+    out: list[NodeSpec] = []
+    for s in specs:
+        if s is chosen[0]:
+            out.append(container)
+        elif s not in chosen:
+            out.append(s)
+    return out
 
 
 @dataclass
@@ -186,15 +214,21 @@ class Launcher:
         if spec.cmd is not None:
             return list(spec.cmd)
         argv = [str(find_executable(spec.package, spec.executable, self.prefixes))]
+        nodes = spec.composed or (spec,)
+        if spec.composed:
+            argv += [c.node_name or c.executable for c in nodes]
         files: list[str] = []
-        for params_file in (*spec.params_files, *([spec.params_file] if spec.params_file else [])):
-            if not Path(params_file).is_file():
-                raise LaunchError(f"{spec.name}: parameter file {params_file} does not exist")
-            files.append(str(Path(params_file).resolve()))
-        if spec.overrides:
-            node = spec.node_name or spec.executable
+        for c in nodes:
+            for params_file in (*c.params_files, *([c.params_file] if c.params_file else [])):
+                if not Path(params_file).is_file():
+                    raise LaunchError(f"{c.name}: parameter file {params_file} does not exist")
+                if str(Path(params_file).resolve()) not in files:
+                    files.append(str(Path(params_file).resolve()))
+        blocks = {f"/{c.node_name or c.executable}": {"ros__parameters": dict(c.overrides)}
+                  for c in nodes if c.overrides}
+        if blocks:
             p = self.out_dir / f"{spec.name}.overrides.yaml"
-            p.write_text(yaml.safe_dump({f"/{node}": {"ros__parameters": dict(spec.overrides)}}))
+            p.write_text(yaml.safe_dump(blocks))
             files.append(str(p.resolve()))
         if files:
             argv.append("--ros-args")
@@ -216,7 +250,7 @@ class Launcher:
     def _spawn(self, spec: NodeSpec, mode: str = "wb") -> Running:
         argv = self.argv(spec)
         log_path = self.out_dir / f"{spec.name}.log"
-        env = {**os.environ, **spec.env}
+        env = {**os.environ, **{k: v for c in spec.composed for k, v in c.env.items()}, **spec.env}
         with open(log_path, mode) as log:
             log.write(f"# {' '.join(argv)}\n".encode())
             log.flush()

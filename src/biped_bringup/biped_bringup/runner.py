@@ -49,7 +49,10 @@ CONTROLLER_DISCOVERY_S = 30.0  # s wall, longest wait for the controller's publi
 STOPPED_S = 5.0  # s wall a node's process may stay stopped (SIGSTOP) before the run is stopped as faulty
 STALL_S = 20.0  # s wall without any sim progress once it has started (above a few lockstep timeouts)
 START_S = 90.0  # s wall the sim may stay at tick 0 (discovery) once wait() began
-RESPAWNABLE = ("estimator_node", "mpc_node", "lowlevel_node")  # what --respawn restarts
+# what --respawn restarts (controller_container: the composed estimator and low level, `biped run --compose`)
+RESPAWNABLE = ("estimator_node", "mpc_node", "lowlevel_node", "controller_container")
+# `biped run --compose`: these run in one process, biped_mpc's controller_container (biped_mpc.container)
+COMPOSED_NODES = ("estimator_node", "lowlevel_node")
 MAX_RESPAWNS = 3  # per node and run
 
 
@@ -73,11 +76,13 @@ def _files(node: str) -> tuple[str, ...]:
 
 def build_specs(scenario: Scenario, out: Path, sync: str, video: bool,
                 foxglove_port: int | None = None,
-                use_sim_time: bool = True) -> tuple[list[NodeSpec], list[NodeSpec]]:
+                use_sim_time: bool = False) -> tuple[list[NodeSpec], list[NodeSpec]]:
     """(recorder specs, graph specs) for the launcher; foxglove_port: also foxglove_node (the live view,
     biped_bringup.foxglove_node) serving that port, last among the graph's nodes. use_sim_time: the
-    controller nodes' ROS clock follows /clock (their ticks come from the stamps either way; their wall
-    timers stay on the steady clock)."""
+    controller nodes' ROS clock follows /clock. Off by default: nothing of theirs reads that clock (their
+    ticks and every stamp they publish, /diagnostics included, come from the sim's header stamps; their
+    wall timers run on the steady clock; rosout stamps are wall time either way), and each subscription
+    costs the sim one more /clock delivery per tick (README "Cost")."""
     mpc_dt = node_config("mpc_node").planner.mpc.dt
     if seconds_to_tick(mpc_dt) % CMD_STEP_MS:  # every MPC tick must have its own stamped sample
         raise ValueError(f"mpc_dt {mpc_dt} s is not a multiple of the command step {CMD_STEP_MS} ms")
@@ -418,16 +423,19 @@ def scenario_session(scenario: Scenario, out: Path, client: RunClient, sync: str
                      video: bool = False, echo: Callable[[str], None] = print,
                      overrides: Mapping[str, Mapping[str, Any]] | None = None,
                      foxglove_port: int | None = None, respawn: bool = False,
-                     discovery: str = "localhost") -> GraphSession:
+                     discovery: str = "localhost", compose: bool = False) -> GraphSession:
     """The session ``biped run`` runs for ``scenario``: recorder first, then estimator, MPC and low level,
     then the sim (:func:`build_specs`), logs in ``out/logs`` (the launchers' own lines in
     ``out/logs/launcher.log``). overrides: {node name: {parameter: value}} over build_specs' (tests);
     foxglove_port: also the live view (build_specs); respawn: GraphSession's; discovery: the nodes'
-    ROS_AUTOMATIC_DISCOVERY_RANGE (DISCOVERY_RANGES)."""
+    ROS_AUTOMATIC_DISCOVERY_RANGE (DISCOVERY_RANGES); compose: the estimator and low level in one process
+    (composed_specs)."""
     rec_specs, graph_specs = build_specs(scenario, out, sync, video, foxglove_port)
+    if compose:
+        graph_specs = composed_specs(graph_specs)
     if overrides:
-        rec_specs = [_override(s, overrides) for s in rec_specs]
-        graph_specs = [_override(s, overrides) for s in graph_specs]
+        rec_specs = [with_overrides(s, overrides) for s in rec_specs]
+        graph_specs = [with_overrides(s, overrides) for s in graph_specs]
     env = discovery_env(discovery)
     rec_specs = [_with_env(s, env) for s in rec_specs]
     # the run's key (biped_core.authority): its nodes sign and check the controlled topics with it
@@ -463,17 +471,27 @@ def _with_env(spec: NodeSpec, env: Mapping[str, str]) -> NodeSpec:
     return dataclasses.replace(spec, env={**spec.env, **env}) if env else spec
 
 
-def _override(spec: NodeSpec, overrides: Mapping[str, Mapping[str, Any]]) -> NodeSpec:
+def with_overrides(spec: NodeSpec, overrides: Mapping[str, Mapping[str, Any]]) -> NodeSpec:
+    """`spec` with `overrides[its name]` over its overrides (a container: those of each composed node)."""
     import dataclasses
 
+    if spec.composed:
+        return dataclasses.replace(spec, composed=tuple(with_overrides(c, overrides) for c in spec.composed))
     return dataclasses.replace(spec, overrides={**spec.overrides, **overrides.get(spec.name, {})})
+
+
+def composed_specs(specs: Sequence[NodeSpec]) -> list[NodeSpec]:
+    """build_specs' graph with COMPOSED_NODES in one controller_container process (`biped run --compose`)."""
+    from biped_bringup.launcher import compose
+
+    return compose(specs, COMPOSED_NODES, "biped_mpc", "controller_container", "controller_container")
 
 
 def run(scenario_path: str | Path, out_dir: str | Path, client: RunClient, sync: str = "lockstep",
         video: bool = False, echo: Callable[[str], None] = print, plots: bool = True,
         timeout_s: float | None = None, video_size: tuple[int, int] | None = None,
         foxglove_port: int | None = None, respawn: bool = False, discovery: str = "localhost",
-        overrides: Mapping[str, Mapping[str, Any]] | None = None) -> int:
+        overrides: Mapping[str, Mapping[str, Any]] | None = None, compose: bool = False) -> int:
     """Run one scenario (module docstring) and report it. Returns 0 when the run completed (a fall is a
     result), 1 when a node faulted (or ``timeout_s`` s wall passed), 128+signal when interrupted
     (SIGINT/SIGTERM in any phase: every node started so far is stopped before returning). After a fault,
@@ -482,7 +500,8 @@ def run(scenario_path: str | Path, out_dir: str | Path, client: RunClient, sync:
     foxglove_port: with the live view (foxglove_node) serving that port. respawn: restart a controller node
     that dies (GraphSession); discovery: ``localhost`` (default: only processes on this host take part),
     ``subnet`` or ``env`` (ROS_AUTOMATIC_DISCOVERY_RANGE as set). overrides: {node: {parameter: value}}
-    over the params files (scenario_session's; tests)."""
+    over the params files (scenario_session's; tests). compose: the estimator and the low level in one
+    process (composed_specs; the results are the same)."""
     if sync not in ("lockstep", "realtime"):
         raise ValueError(f"sync: {sync!r} is not one of lockstep|realtime")
     scenario = load_scenario(scenario_path)
@@ -501,7 +520,8 @@ def run(scenario_path: str | Path, out_dir: str | Path, client: RunClient, sync:
     os.environ.update(env)  # the client (this process) discovers in the same range as the nodes
     try:
         with scenario_session(scenario, out, client, sync, video, echo, overrides=node_overrides or None,
-                              foxglove_port=foxglove_port, respawn=respawn, discovery=discovery) as session:
+                              foxglove_port=foxglove_port, respawn=respawn, discovery=discovery,
+                              compose=compose) as session:
             code = session.run(scenario, timeout_s)
     finally:
         for k, v in saved.items():

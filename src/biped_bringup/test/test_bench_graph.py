@@ -57,3 +57,30 @@ def test_process_group_cpu_split_counts_a_side_thread_outside_the_main_thread() 
     assert all1 - all0 >= 0.05
     assert main1 - main0 < 0.5 * (all1 - all0)
     assert main1 <= all1
+
+
+def _header_cdr(tick: int) -> bytes:
+    """A CDR message that starts with a std_msgs/Header stamped at `tick` ms (what cdr_stamp_ns reads)."""
+    import struct
+
+    sec, ns = divmod(tick * 1_000_000, 1_000_000_000)
+    return b"\x00\x01\x00\x00" + struct.pack("<iI", sec, ns) + struct.pack("<I", 5) + b"odom\x00"
+
+
+def test_bag_publish_times_first_per_tick_shifted_to_monotonic(tmp_path) -> None:
+    from biped_bringup.bagmcap import McapWriter
+
+    w = McapWriter(tmp_path / "bag_0.mcap")
+    sid = w.add_schema("std_msgs/msg/Header", "ros2msg", b"")
+    js, cmd, other = (w.add_channel(t, "cdr", sid) for t in ("/joint_states", "/joint_command", "/imu"))
+    base = 1_700_000_000_000_000_000  # ns, a CLOCK_REALTIME source timestamp
+    for k in range(5):
+        w.write(js, k, base + k * 2_000_000, _header_cdr(k))  # published every 2 ms
+        w.write(cmd, k, base + k * 2_000_000 + 300_000, _header_cdr(k))  # answered 0.3 ms later
+        w.write(other, k, base, _header_cdr(k + 100))
+    w.write(js, 9, base + 50_000_000, _header_cdr(0))  # tick 0 re-published later: the first one counts
+    w.finish()
+    state, command = bench_graph.bag_publish_times(tmp_path, clock_offset_ns=base)
+    assert sorted(state) == sorted(command) == [0, 1, 2, 3, 4]
+    assert state[0] == pytest.approx(0.0) and state[4] == pytest.approx(0.008)
+    assert command[3] - state[3] == pytest.approx(0.0003)

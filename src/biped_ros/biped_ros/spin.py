@@ -1,4 +1,4 @@
-"""The lean single-node spin loop every node of the graph runs (`spin`), and `spin_node`, the main() body of
+"""The lean spin loop every node of the graph runs (`spin`), and `spin_node`, the main() body of
 STYLE.md around it.
 
 `rclpy.spin` runs `SingleThreadedExecutor.spin_once` per callback: every call gathers the node's entities,
@@ -17,11 +17,16 @@ KeyboardInterrupt and exceptions of callbacks propagate (the nodes wrap theirs i
 biped_ros.refusals.RefusalCounter.guard). A message that cannot be taken (its CDR does not deserialize) is
 a "cdr" refusal of the node's `refusals` counter when it has one (logged otherwise), not an exception.
 
+Several nodes in one process (`spin([a, b])`, biped_mpc.container: a composed controller) share one wait set
+and this loop: a message one of them publishes to another is delivered inside the process by Fast DDS, and
+the next wait returns at once, so a hop between them costs no process wake-up.
+
 Two ways to wake less (a wake-up of this loop costs some 50-100 us of Python on this machine, more than most
 callbacks), both opt-in per call of `spin`:
 - `polled={topic: period_s}`: those subscriptions are not waited on; after a wake-up, each one whose
   period has passed (wall time) is drained: every queued message taken and its callback called. For streams a
-  node only needs now and then: the controller nodes' /clock (rclpy's TimeSource sets the node's ROS time
+  node only needs now and then (every node's subscription of that topic): the controller nodes' /clock
+  (rclpy's TimeSource sets the node's ROS time
   from it; nothing of the control reads that clock, their ticks come from the stamps) is polled every 10 ms
   instead of waking the node 1000 times per second of sim time. Its QoS-event handlers are not waited on
   either (Fast DDS reports them ready as long as samples are unread), so those events are not handled.
@@ -39,7 +44,7 @@ from collections.abc import Callable, Mapping
 from contextlib import ExitStack
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.signals import SignalHandlerGuardCondition
 from rclpy.subscription import Subscription
@@ -61,44 +66,59 @@ def _run(coro_or_value):
 
 def spin(node, timeout_sec: float = 0.1, until=None, polled: Mapping[str, float] | None = None,
          pause_s: float = 0.0, on_batch: Callable[[], None] | None = None) -> None:
-    """Spin `node` alone until its context is shut down, or until `until()` (checked after every wait) is
-    true (module docstring; `polled`, `pause_s`, `on_batch` there). With BIPED_SPIN=rclpy in the environment
-    this is plain `rclpy.spin(node)` / `spin_once` (for comparisons, or as a fallback: nothing is polled,
-    `on_batch` runs after every spin_once)."""
+    """Spin `node` (one Node, or a sequence of nodes of one context: one loop for all) until its context is
+    shut down, or until `until()` (checked after every wait) is true (module docstring; `polled`, `pause_s`,
+    `on_batch` there). With BIPED_SPIN=rclpy in the environment this is rclpy's SingleThreadedExecutor (for
+    comparisons, or as a fallback: nothing is polled, `on_batch` runs after every spin_once)."""
+    nodes = _nodes(node)
     if os.environ.get("BIPED_SPIN", "lean") == "rclpy":
-        if until is None and on_batch is None:
-            rclpy.spin(node)
-        while rclpy.ok(context=node.context) and not (until is not None and until()):
-            rclpy.spin_once(node, timeout_sec=timeout_sec)
-            if on_batch is not None:
-                on_batch()
+        executor = SingleThreadedExecutor(context=nodes[0].context)
+        for n in nodes:
+            executor.add_node(n)
+        try:
+            while rclpy.ok(context=nodes[0].context) and not (until is not None and until()):
+                executor.spin_once(timeout_sec=timeout_sec)
+                if on_batch is not None:
+                    on_batch()
+        finally:
+            executor.shutdown(timeout_sec=0)
         return
-    ctx = node.context
+    ctx = nodes[0].context
+    if any(n.context is not ctx for n in nodes):
+        raise ValueError("spin: all nodes must belong to one context")
     sigint_gc = SignalHandlerGuardCondition(ctx)
     batch = _Batching(dict(polled or {}), pause_s, on_batch)
     try:
         while ctx.ok() and not (until is not None and until()):
-            _spin_entities(node, ctx, sigint_gc, int(timeout_sec * 1e9), until, batch)
+            _spin_entities(nodes, ctx, sigint_gc, int(timeout_sec * 1e9), until, batch)
     finally:
         sigint_gc.destroy()
+
+
+def _nodes(node) -> list:
+    """`node` as a non-empty list of nodes."""
+    nodes = list(node) if isinstance(node, (list, tuple)) else [node]
+    if not nodes:
+        raise ValueError("spin: no node given")
+    return nodes
 
 
 class _Batching:
     """What `spin` does between two waits besides the ready callbacks (module docstring)."""
 
-    __slots__ = ("periods", "pause_s", "on_batch", "due")
+    __slots__ = ("periods", "pause_s", "on_batch", "due")  # due: per polled subscription (its handle)
 
     def __init__(self, periods: dict[str, float], pause_s: float,
                  on_batch: Callable[[], None] | None) -> None:
         if pause_s < 0 or any(not p >= 0 for p in periods.values()):
             raise ValueError("spin: pause_s and the polling periods must be >= 0 s")
         self.periods, self.pause_s, self.on_batch = periods, pause_s, on_batch
-        self.due: dict[str, float] = {}  # topic -> time.monotonic() of its next poll
+        self.due: dict[int, float] = {}  # id(subscription handle) -> time.monotonic() of its next poll
 
-    def poll_due(self, now: float, topic: str) -> bool:
-        if now < self.due.get(topic, 0.0):
+    def poll_due(self, now: float, key: int, topic: str) -> bool:
+        if now < self.due.get(key, 0.0):
             return False
-        self.due[topic] = now + self.periods[topic]
+        self.due[key] = now + self.periods[topic]
         return True
 
 
@@ -107,20 +127,21 @@ CLOCK_POLLED = {"/clock": 0.01}
 
 
 def spin_node(node, **spin_options) -> None:
-    """main() body per STYLE.md: spin `node` until Ctrl-C or external shutdown (`spin_options`: those of
-    `spin`), then destroy it and shut rclpy down."""
+    """main() body per STYLE.md: spin `node` (or a sequence of nodes: one loop, `spin`) until Ctrl-C or
+    external shutdown (`spin_options`: those of `spin`), then destroy it and shut rclpy down."""
     try:
         spin(node, **spin_options)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        node.destroy_node()
+        for n in _nodes(node):
+            n.destroy_node()
         rclpy.try_shutdown()
 
 
-def _take_all(node, entry) -> bool:
+def _take_all(entry) -> bool:
     """Take every queued message of one subscription entry and call its callback; True if any work."""
-    handle, msg_type, raw, callback, msg_only, topic = entry
+    handle, msg_type, raw, callback, msg_only, topic, node = entry
     worked = False
     while True:
         try:
@@ -134,27 +155,29 @@ def _take_all(node, entry) -> bool:
         _run(callback(taken[0]) if msg_only else callback(*taken))
 
 
-def _entry(s):
-    """(handle, type, raw, callback, message-only callback, topic) of a subscription."""
+def _entry(s, node):
+    """(handle, type, raw, callback, message-only callback, topic, node) of a subscription of `node`."""
     msg_only = s._callback_type is Subscription.CallbackType.MessageOnly
-    return (s.handle, s.msg_type, s.raw, s.callback, msg_only, s.topic_name)
+    return (s.handle, s.msg_type, s.raw, s.callback, msg_only, s.topic_name, node)
 
 
-def _spin_entities(node, ctx, sigint_gc, timeout_ns: int, until=None, batch: _Batching | None = None) -> None:
-    """Wait and dispatch with the node's current entities until a wait times out, a callback created or
+def _spin_entities(nodes, ctx, sigint_gc, timeout_ns: int, until=None,
+                   batch: _Batching | None = None) -> None:
+    """Wait and dispatch with the nodes' current entities until a wait times out, a callback created or
     destroyed a subscription or timer (then the caller refreshes them), or `until()` is true."""
     batch = batch or _Batching({}, 0.0, None)
-    all_subs = list(node.subscriptions)
+    owned = [(s, n) for n in nodes for s in n.subscriptions]  # in the nodes' order, then creation order
+    all_subs = [s for s, _ in owned]
     subs = [s for s in all_subs if s.topic_name not in batch.periods]
     polled_subs = [s for s in all_subs if s.topic_name in batch.periods]
-    polled = [_entry(s) for s in polled_subs]
+    polled = [_entry(s, n) for s, n in owned if s.topic_name in batch.periods]
     # a polled subscription's QoS-event handlers are left out too: with its unread samples pending, Fast DDS
     # reports them ready on every wait (the loop then never sleeps); their events are not handled
     unwaited = {id(h) for s in polled_subs for h in getattr(s, "event_handlers", ())}
-    timers = list(node.timers)
-    services = list(node.services)
-    guards = list(node.guards)
-    waitables = [w for w in node.waitables if id(w) not in unwaited]
+    timers = [t for n in nodes for t in n.timers]
+    services = [v for n in nodes for v in n.services]
+    guards = [g for n in nodes for g in n.guards]
+    waitables = [w for n in nodes for w in n.waitables if id(w) not in unwaited]
     with ExitStack() as stack:
         for e in (*all_subs, *timers, *services, *guards, sigint_gc):
             stack.enter_context(e.handle)
@@ -173,7 +196,7 @@ def _spin_entities(node, ctx, sigint_gc, timeout_ns: int, until=None, batch: _Ba
             n_services += c.num_services
             n_events += c.num_events
         ws = _rclpy.WaitSet(n_subs, n_guards, n_timers, n_clients, n_services, n_events, ctx.handle)
-        sub_by_ptr = {s.handle.pointer: _entry(s) for s in subs}
+        sub_by_ptr = {s.handle.pointer: _entry(s, n) for s, n in owned if s.topic_name not in batch.periods}
         tmr_by_ptr = {t.handle.pointer: t for t in timers}
         srv_by_ptr = {s.handle.pointer: s for s in services}
         gc_by_ptr = {g.handle.pointer: g for g in guards}
@@ -209,7 +232,7 @@ def _spin_entities(node, ctx, sigint_gc, timeout_ns: int, until=None, batch: _Ba
                         worked = ran_timer = True
             for ptr in ready("subscription"):
                 entry = sub_by_ptr.get(ptr)
-                if entry is not None and _take_all(node, entry):  # every queued message, not one per wait
+                if entry is not None and _take_all(entry):  # every queued message, not one per wait
                     worked = True
             if srv_by_ptr:
                 for ptr in ready("service"):
@@ -233,8 +256,8 @@ def _spin_entities(node, ctx, sigint_gc, timeout_ns: int, until=None, batch: _Ba
             if polled:
                 now = time.monotonic()
                 for entry in polled:
-                    if batch.poll_due(now, entry[5]):
-                        _take_all(node, entry)
+                    if batch.poll_due(now, id(entry[0]), entry[5]):
+                        _take_all(entry)
             if batch.on_batch is not None:
                 batch.on_batch()
             if not worked and not ready("subscription") and not ready("timer"):
@@ -243,6 +266,6 @@ def _spin_entities(node, ctx, sigint_gc, timeout_ns: int, until=None, batch: _Ba
                 return
             if batch.pause_s:
                 time.sleep(batch.pause_s)
-            if ran_timer and (sum(1 for _ in node.subscriptions) != len(all_subs)
-                              or sum(1 for _ in node.timers) != len(timers)):
+            if ran_timer and (sum(1 for n in nodes for _ in n.subscriptions) != len(all_subs)
+                              or sum(1 for n in nodes for _ in n.timers) != len(timers)):
                 return  # a timer callback added or removed one (the recorder's discovery): refresh

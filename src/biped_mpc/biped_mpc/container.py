@@ -1,0 +1,71 @@
+"""controller_container: several controller nodes in one process, one spin loop (a composed controller).
+
+    ros2 run biped_mpc controller_container [estimator_node] [mpc_node] [lowlevel_node] --ros-args \\
+        --params-file config/shared.yaml --params-file config/estimator_node.yaml ...
+
+The same node classes as their own executables (estimator_node.py, mpc_node.py, lowlevel_node.py), each
+with its own name, parameters (every params file is read by every node; a node takes its own `/<name>`
+block and the `/**` one), topics, MAC checks and /diagnostics; only the process is shared. They still talk
+over their DDS topics: Fast DDS delivers a sample between two participants' endpoints of one process without
+a transport, and biped_ros.spin waits on all of them at once, so the estimator -> low level hop of every
+tick costs no process wake-up (what a ROS 2 component container does for C++ nodes). Default: the estimator
+and the low level, the two 1 kHz nodes; the MPC stays its own process unless named (its solve would hold
+the 1 kHz loop for up to a millisecond every MPC period in realtime).
+
+Which process a node runs in changes no result: in lockstep a run is bit for bit that of separate processes
+(tests/test_loop_vs_graph.py). `biped run --compose` starts this instead of the two processes.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+
+import rclpy
+from biped_ros.spin import CLOCK_POLLED, spin_node
+from rclpy.utilities import remove_ros_args
+
+COMPOSABLE = ("estimator_node", "mpc_node", "lowlevel_node")  # in the order they are created and spun
+DEFAULT_NODES = ("estimator_node", "lowlevel_node")
+
+
+def node_names(argv: Sequence[str]) -> tuple[str, ...]:
+    """The nodes named in `argv` (without the ROS arguments), in COMPOSABLE order; DEFAULT_NODES if none.
+    ValueError names an unknown or repeated one."""
+    names = list(argv)
+    unknown = [n for n in names if n not in COMPOSABLE]
+    if unknown:
+        raise ValueError(f"controller_container: unknown node(s) {unknown}: allowed {list(COMPOSABLE)}")
+    if len(set(names)) != len(names):
+        raise ValueError(f"controller_container: a node named twice in {names}")
+    return tuple(n for n in COMPOSABLE if n in names) or DEFAULT_NODES
+
+
+def _node_class(name: str) -> type:
+    if name == "estimator_node":
+        from biped_mpc.estimator_node import EstimatorNode
+
+        return EstimatorNode
+    if name == "mpc_node":
+        from biped_mpc.mpc_node import MpcNode
+
+        return MpcNode
+    from biped_mpc.lowlevel_node import LowLevelNode
+
+    return LowLevelNode
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    args = list(sys.argv if argv is None else argv)
+    try:
+        names = node_names(remove_ros_args(args)[1:])
+    except ValueError as e:
+        print(e, file=sys.stderr)
+        raise SystemExit(2) from None
+    rclpy.init(args=args)
+    nodes = [_node_class(n)() for n in names]
+    spin_node(nodes, polled=CLOCK_POLLED)  # every node's /clock polled every 10 ms (biped_ros.spin)
+
+
+if __name__ == "__main__":
+    main()
