@@ -92,13 +92,13 @@ class GraphRun:
 @pytest.fixture(scope="module")
 def graph_run(ros_domain_module: str) -> Callable[..., GraphRun]:
     """``graph_run(scenario, out, sync="lockstep", video=False, plots=False, timeout_s=400.0,
-    video_size=None, compose=False)``: the node graph runs ``scenario`` (a YAML path) on this module's
-    domain, as ``biped run SCENARIO --out OUT [--compose]`` does; a run without done or fall within
+    video_size=None, compose=())``: the node graph runs ``scenario`` (a YAML path) on this module's
+    domain, as ``biped run SCENARIO --out OUT [--compose NODES]`` does; a run without done or fall within
     ``timeout_s`` s wall ends with code 1."""
 
     def run(scenario: str | Path, out: str | Path, sync: str = "lockstep", video: bool = False,
             plots: bool = False, timeout_s: float = 400.0,
-            video_size: tuple[int, int] | None = None, compose: bool = False) -> GraphRun:
+            video_size: tuple[int, int] | None = None, compose: tuple[str, ...] = ()) -> GraphRun:
         from biped_bringup.cli import RosRunClient
         from biped_bringup.runner import run as run_scenario
 

@@ -5,9 +5,9 @@
    /joint_command in the bag; walking (not standing) so the estimator's contact timing from /gait_state
    matters. Two scenarios: walk_in_place_1p5 (a constant zero command) and walk_ramp_turn_1p5 (command and
    posture change), which holds only because the runner's commands are stamped and mpc_node waits for those
-   of each MPC tick (/cmd_vel_stamped, /posture_cmd_stamped); the second also with the estimator and low
-   level composed in one process (``biped run --compose``, biped_mpc.container): which process a node runs
-   in must not change a bit.
+   of each MPC tick (/cmd_vel_stamped, /posture_cmd_stamped); the second also with the estimator, MPC and
+   low level composed in one process (``biped run --compose``, biped_mpc.container): which process a node
+   runs in must not change a bit.
 2. ``biped_bringup.loop_runner.run_scenario_loop`` (what ``biped loop`` and the sweeps run): the simulator
    and controller cores in a plain loop, configured from the same parameter files
    (src/biped_bringup/config/*.yaml), with its observer comparing each tick with the bag.
@@ -63,11 +63,14 @@ def graph_bag(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathF
 
     name, composed = request.param
     scenario = ROOT / "tests/scenarios" / f"{name}.yaml"
-    r = graph_run(scenario, tmp_path_factory.mktemp("loop_vs_graph") / "r", compose=composed)
+    from biped_bringup.runner import COMPOSED_NODES
+
+    r = graph_run(scenario, tmp_path_factory.mktemp("loop_vs_graph") / "r",
+                  compose=COMPOSED_NODES if composed else ())
     assert r.code == 0, r.output[-3000:]
     logs = {p.name for p in (r.out / "logs").glob("*.log")}  # one log per process the launcher started
     assert ("controller_container.log" in logs) is composed, logs
-    assert ("estimator_node.log" in logs and "lowlevel_node.log" in logs) is not composed, logs
+    assert ({"estimator_node.log", "mpc_node.log", "lowlevel_node.log"} <= logs) is not composed, logs
     return read_bag(r.out / "bag", topics=TOPICS), r.metrics, scenario
 
 

@@ -43,7 +43,7 @@ from pathlib import Path
 from biped_mpc.bench import machine_info, stats
 
 from biped_bringup.launcher import Launcher, NodeSpec
-from biped_bringup.runner import GraphSession, RunClient, build_specs, composed_specs
+from biped_bringup.runner import GraphSession, RunClient, build_specs, compose_option, composed_specs
 from biped_bringup.scenario import load_scenario
 
 CLOCK_TICKS = os.sysconf("SC_CLK_TCK")  # /proc/<pid>/stat time unit (1/s)
@@ -238,8 +238,8 @@ def main(argv: Sequence[str], client: RunClient) -> int:
                    help="sim_node's tf_period (s of sim time; 0: no /tf) instead of its params file's")
     p.add_argument("--foxglove", action="store_true", help="add the live view (foxglove_node), no client")
     p.add_argument("--foxglove-port", type=int, default=8765, help="its port (default 8765)")
-    p.add_argument("--compose", action="store_true",
-                   help="the estimator and the low level in one process (biped run --compose)")
+    p.add_argument("--compose", nargs="?", const="all", default="", metavar="NODES",
+                   help="these controller nodes in one process (biped run --compose)")
     a = p.parse_args(argv)
     if not a.scenario:
         p.error("--scenario is required (walk_0p5.yaml not found)")
@@ -260,8 +260,9 @@ def main(argv: Sequence[str], client: RunClient) -> int:
             floor, lean_floor = (f, lean_floor) if spin == "rclpy" else (floor, f)
     rec, graph = build_specs(sc, out, "lockstep", False, a.foxglove_port if a.foxglove else None,
                               use_sim_time=a.sim_time)
-    if a.compose:
-        graph = composed_specs(graph)
+    composed_nodes = compose_option(a.compose) if a.compose else ()
+    if composed_nodes:
+        graph = composed_specs(graph, composed_nodes)
     if a.tf_period is not None:
         graph[0] = dataclasses.replace(graph[0], overrides={**graph[0].overrides, "tf_period": a.tf_period})
     probe_json = out / "probe.json"
@@ -271,7 +272,7 @@ def main(argv: Sequence[str], client: RunClient) -> int:
     if a.no_recorder:  # the sim waits for the estimator and the probe instead of the recorder
         graph[0] = dataclasses.replace(graph[0], overrides={**graph[0].overrides,
                                                             "wait_for_nodes": "estimator_node,bench_probe"})
-    composed = ", estimator + low level composed" if a.compose else ""
+    composed = f", {' + '.join(composed_nodes)} in one process" if composed_nodes else ""
     print(f"bench graph: {sc.name} for {a.seconds} s of sim time in lockstep"
           f"{'' if a.no_recorder else ', recorder on'}{composed}; logs in {out}", flush=True)
     t0 = time.monotonic()
@@ -302,7 +303,7 @@ def main(argv: Sequence[str], client: RunClient) -> int:
     res["floor_lean_spin"] = lean_floor
     res["rtf_of_lean_floor"] = round(res["rtf"] / lean_floor["rtf"], 3) if lean_floor else None
     res["recorder"] = not a.no_recorder
-    res["composed"] = a.compose
+    res["composed"] = list(composed_nodes)
     res["foxglove"] = a.foxglove
     res.update(scenario=sc.name, seconds=a.seconds, warmup_s=a.warmup, launcher_exit=code,
                wall_total_s=round(time.monotonic() - t0, 1), machine=machine_info(),

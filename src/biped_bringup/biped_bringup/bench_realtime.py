@@ -40,6 +40,7 @@ from biped_bringup.runner import (
     GraphSession,
     RunClient,
     build_specs,
+    compose_option,
     composed_specs,
     realtime_overrides,
     with_overrides,
@@ -99,7 +100,7 @@ def _scenario_file(path: str, seconds: float | None, out: Path) -> tuple[Path, A
 
 
 def realtime_run(scenario_file: Path, out: Path, client: RunClient, rtf: float = 1.0,
-                 compose: bool = False) -> dict[str, Any]:
+                 compose: Sequence[str] = ()) -> dict[str, Any]:
     """Phase 2 (module docstring): the metrics of `biped run --sync realtime [--rtf R] [--compose]` plus the
     CPU figures."""
     with CpuSampler(node_groups) as cpu:
@@ -111,15 +112,15 @@ def realtime_run(scenario_file: Path, out: Path, client: RunClient, rtf: float =
 
 
 def latency_run(steps: int, out: Path, client: RunClient, step_period: float = 1.0, rtf: float = 1.0,
-                compose: bool = False) -> dict[str, Any]:
+                compose: Sequence[str] = ()) -> dict[str, Any]:
     """Phase 3 (module docstring): standing in realtime, `steps` /cmd_vel steps from another process
-    (compose: the estimator and the low level in one process, runner.composed_specs)."""
+    (compose: these nodes in one process, runner.composed_specs)."""
     sc = load_scenario(SCENARIOS / "stand.yaml")
     start_delay = 3.0
     # sim seconds for the steps' wall seconds (the sim runs rtf sim s per wall s)
     sc = dataclasses.replace(sc, duration=rtf * (start_delay + steps * step_period) + 2.0)
     rec, graph = build_specs(sc, out, "realtime", False)
-    graph = composed_specs(graph) if compose else graph
+    graph = composed_specs(graph, compose) if compose else graph
     graph = [with_overrides(g, realtime_overrides(rtf)) for g in graph]
     result = out / "cmd_latency.json"
     lat = NodeSpec("biped_bringup", "cmd_latency_node", node_name="cmd_latency", label="cmd_latency",
@@ -146,8 +147,8 @@ def main(argv: Sequence[str], client: RunClient, latency_client: RunClient | Non
     p.add_argument("--rtf", type=float, default=1.0, help="the sim's real_time_factor (biped run --rtf)")
     p.add_argument("--json", help="write the results to this JSON file")
     p.add_argument("--out", help="output directory (default: a temporary one)")
-    p.add_argument("--compose", action="store_true",
-                   help="the estimator and the low level in one process (biped run --compose)")
+    p.add_argument("--compose", nargs="?", const="all", default="", metavar="NODES",
+                   help="these controller nodes in one process (biped run --compose)")
     a = p.parse_args(argv)
     out = Path(a.out or tempfile.mkdtemp(prefix="bench_realtime_"))
     out.mkdir(parents=True, exist_ok=True)
@@ -158,9 +159,10 @@ def main(argv: Sequence[str], client: RunClient, latency_client: RunClient | Non
           flush=True)
     ref = run_scenario_loop(sc)
     print("bench realtime: 2. the graph in realtime, recorder on", flush=True)
-    rt = realtime_run(f, out / "run", client, a.rtf, a.compose)
+    composed = compose_option(a.compose) if a.compose else ()
+    rt = realtime_run(f, out / "run", client, a.rtf, composed)
     res: dict[str, Any] = {"scenario": sc.name, "seconds": sc.duration, "rtf_target": a.rtf,
-                           "composed": a.compose,
+                           "composed": list(composed),
                            "reference_plain_loop": {
         k: ref.get(k) for k in ("fell", "vx_error_rms_mps", "vx_error_max_mps", "pitch_max_abs_deg")},
         "realtime": rt}
@@ -173,7 +175,7 @@ def main(argv: Sequence[str], client: RunClient, latency_client: RunClient | Non
 
             latency_client = RosRunClient(scripted=False)
         res["cmd_vel"] = latency_run(a.latency_steps, out / "latency", latency_client, rtf=a.rtf,
-                                     compose=a.compose)
+                                     compose=composed)
     res.update(load_average_before=load0, load_average_after=os.getloadavg(), machine=machine_info(),
                wall_total_s=round(time.monotonic() - t0, 1),
                command="biped bench realtime " + " ".join(argv))

@@ -197,9 +197,11 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--discovery", choices=("localhost", "subnet", "env"), default="localhost",
                    help="DDS discovery range of the run's nodes (ROS_AUTOMATIC_DISCOVERY_RANGE): this host "
                         "only (default), the subnet, or as the environment sets it")
-    r.add_argument("--compose", action="store_true",
-                   help="run the estimator and the low level in one process (biped_mpc controller_container: "
-                        "the same nodes and topics, one process wake-up less per tick; same results)")
+    r.add_argument("--compose", nargs="?", const="all", default="", metavar="NODES",
+                   help="run these controller nodes in one process (biped_mpc controller_container: the same "
+                        "nodes and topics, fewer process wake-ups per tick; same results). Without NODES: "
+                        "all three (estimator_node,mpc_node,lowlevel_node); e.g. --compose "
+                        "estimator_node,lowlevel_node keeps the MPC in its own process")
     rp = sub.add_parser("report", help="metrics.json and plots from a bag alone")
     rp.add_argument("bag")
     rp.add_argument("--out", required=True)
@@ -349,14 +351,15 @@ def main(argv: Sequence[str] | None = None) -> int:
                 (Path(a.out) / "metrics.json").write_text(json.dumps(m, indent=2) + "\n")
                 print(f"wrote {a.out}/metrics.json")
             return 0
-        from biped_bringup.runner import realtime_overrides, run
+        from biped_bringup.runner import compose_option, realtime_overrides, run
 
         if a.rtf != 1.0 and a.sync != "realtime":
             raise ValueError("--rtf applies to --sync realtime only")
         return run(a.scenario, a.out, RosRunClient(), sync=a.sync, video=a.video or a.video_size is not None,
                    plots=not a.no_plots, video_size=a.video_size,
                    foxglove_port=a.foxglove_port if a.foxglove else None, respawn=a.respawn,
-                   discovery=a.discovery, overrides=realtime_overrides(a.rtf), compose=a.compose)
+                   discovery=a.discovery, overrides=realtime_overrides(a.rtf),
+                   compose=compose_option(a.compose) if a.compose else ())
     except (ScenarioError, FileExistsError, ValueError) as e:
         print(f"biped {a.cmd}: {type(e).__name__}: {e}", file=sys.stderr)
         return 2

@@ -49,10 +49,23 @@ CONTROLLER_DISCOVERY_S = 30.0  # s wall, longest wait for the controller's publi
 STOPPED_S = 5.0  # s wall a node's process may stay stopped (SIGSTOP) before the run is stopped as faulty
 STALL_S = 20.0  # s wall without any sim progress once it has started (above a few lockstep timeouts)
 START_S = 90.0  # s wall the sim may stay at tick 0 (discovery) once wait() began
-# what --respawn restarts (controller_container: the composed estimator and low level, `biped run --compose`)
+# what --respawn restarts (controller_container: the composed controller nodes, `biped run --compose`)
 RESPAWNABLE = ("estimator_node", "mpc_node", "lowlevel_node", "controller_container")
-# `biped run --compose`: these run in one process, biped_mpc's controller_container (biped_mpc.container)
-COMPOSED_NODES = ("estimator_node", "lowlevel_node")
+# `biped run --compose [NODES]`: these run in one process, biped_mpc's controller_container
+# (biped_mpc.container); without NODES all three
+COMPOSABLE_NODES = ("estimator_node", "mpc_node", "lowlevel_node")
+COMPOSED_NODES = COMPOSABLE_NODES
+
+
+def compose_option(text: str) -> tuple[str, ...]:
+    """The nodes of `--compose NODES` (comma-separated; "all": the three controller nodes), at least two,
+    each a controller node. ValueError otherwise."""
+    names = COMPOSABLE_NODES if text == "all" else tuple(n.strip() for n in text.split(",") if n.strip())
+    bad = [n for n in names if n not in COMPOSABLE_NODES]
+    if bad or len(set(names)) < 2 or len(set(names)) != len(names):
+        raise ValueError(f"--compose {text!r}: two or three different nodes of {','.join(COMPOSABLE_NODES)} "
+                         "(or 'all')")
+    return names
 MAX_RESPAWNS = 3  # per node and run
 
 
@@ -423,16 +436,16 @@ def scenario_session(scenario: Scenario, out: Path, client: RunClient, sync: str
                      video: bool = False, echo: Callable[[str], None] = print,
                      overrides: Mapping[str, Mapping[str, Any]] | None = None,
                      foxglove_port: int | None = None, respawn: bool = False,
-                     discovery: str = "localhost", compose: bool = False) -> GraphSession:
+                     discovery: str = "localhost", compose: Sequence[str] = ()) -> GraphSession:
     """The session ``biped run`` runs for ``scenario``: recorder first, then estimator, MPC and low level,
     then the sim (:func:`build_specs`), logs in ``out/logs`` (the launchers' own lines in
     ``out/logs/launcher.log``). overrides: {node name: {parameter: value}} over build_specs' (tests);
     foxglove_port: also the live view (build_specs); respawn: GraphSession's; discovery: the nodes'
-    ROS_AUTOMATIC_DISCOVERY_RANGE (DISCOVERY_RANGES); compose: the estimator and low level in one process
-    (composed_specs)."""
+    ROS_AUTOMATIC_DISCOVERY_RANGE (DISCOVERY_RANGES); compose: these nodes in one process
+    (composed_specs; () none)."""
     rec_specs, graph_specs = build_specs(scenario, out, sync, video, foxglove_port)
     if compose:
-        graph_specs = composed_specs(graph_specs)
+        graph_specs = composed_specs(graph_specs, compose)
     if overrides:
         rec_specs = [with_overrides(s, overrides) for s in rec_specs]
         graph_specs = [with_overrides(s, overrides) for s in graph_specs]
@@ -480,18 +493,18 @@ def with_overrides(spec: NodeSpec, overrides: Mapping[str, Mapping[str, Any]]) -
     return dataclasses.replace(spec, overrides={**spec.overrides, **overrides.get(spec.name, {})})
 
 
-def composed_specs(specs: Sequence[NodeSpec]) -> list[NodeSpec]:
-    """build_specs' graph with COMPOSED_NODES in one controller_container process (`biped run --compose`)."""
+def composed_specs(specs: Sequence[NodeSpec], nodes: Sequence[str] = COMPOSED_NODES) -> list[NodeSpec]:
+    """build_specs' graph with `nodes` in one controller_container process (`biped run --compose`)."""
     from biped_bringup.launcher import compose
 
-    return compose(specs, COMPOSED_NODES, "biped_mpc", "controller_container", "controller_container")
+    return compose(specs, tuple(nodes), "biped_mpc", "controller_container", "controller_container")
 
 
 def run(scenario_path: str | Path, out_dir: str | Path, client: RunClient, sync: str = "lockstep",
         video: bool = False, echo: Callable[[str], None] = print, plots: bool = True,
         timeout_s: float | None = None, video_size: tuple[int, int] | None = None,
         foxglove_port: int | None = None, respawn: bool = False, discovery: str = "localhost",
-        overrides: Mapping[str, Mapping[str, Any]] | None = None, compose: bool = False) -> int:
+        overrides: Mapping[str, Mapping[str, Any]] | None = None, compose: Sequence[str] = ()) -> int:
     """Run one scenario (module docstring) and report it. Returns 0 when the run completed (a fall is a
     result), 1 when a node faulted (or ``timeout_s`` s wall passed), 128+signal when interrupted
     (SIGINT/SIGTERM in any phase: every node started so far is stopped before returning). After a fault,
@@ -500,8 +513,8 @@ def run(scenario_path: str | Path, out_dir: str | Path, client: RunClient, sync:
     foxglove_port: with the live view (foxglove_node) serving that port. respawn: restart a controller node
     that dies (GraphSession); discovery: ``localhost`` (default: only processes on this host take part),
     ``subnet`` or ``env`` (ROS_AUTOMATIC_DISCOVERY_RANGE as set). overrides: {node: {parameter: value}}
-    over the params files (scenario_session's; tests). compose: the estimator and the low level in one
-    process (composed_specs; the results are the same)."""
+    over the params files (scenario_session's; tests). compose: these nodes in one process (e.g.
+    COMPOSED_NODES, the estimator and the low level; composed_specs; the results are the same)."""
     if sync not in ("lockstep", "realtime"):
         raise ValueError(f"sync: {sync!r} is not one of lockstep|realtime")
     scenario = load_scenario(scenario_path)

@@ -59,3 +59,13 @@ def test_container_command_line(tmp_path: Path) -> None:
     blocks = yaml.safe_load(Path(files[-1]).read_text())
     assert blocks == {"/estimator_node": {"ros__parameters": {"sync": "lockstep", "use_ground_truth": True}},
                       "/lowlevel_node": {"ros__parameters": {"sync": "lockstep"}}}
+
+
+def test_compose_option() -> None:
+    from biped_bringup.runner import COMPOSED_NODES, compose_option
+
+    assert compose_option("lowlevel_node,estimator_node") == ("lowlevel_node", "estimator_node")
+    assert compose_option("all") == COMPOSED_NODES == ("estimator_node", "mpc_node", "lowlevel_node")
+    for bad in ("estimator_node", "estimator_node,sim_node", "walk.yaml", "mpc_node,mpc_node"):
+        with pytest.raises(ValueError, match="--compose"):
+            compose_option(bad)

@@ -8,12 +8,13 @@ with its own name, parameters (every params file is read by every node; a node t
 block and the `/**` one), topics, MAC checks and /diagnostics; only the process is shared. They still talk
 over their DDS topics: Fast DDS delivers a sample between two participants' endpoints of one process without
 a transport, and biped_ros.spin waits on all of them at once, so the estimator -> low level hop of every
-tick costs no process wake-up (what a ROS 2 component container does for C++ nodes). Default: the estimator
-and the low level, the two 1 kHz nodes; the MPC stays its own process unless named (its solve would hold
-the 1 kHz loop for up to a millisecond every MPC period in realtime).
+tick costs no process wake-up (what a ROS 2 component container does for C++ nodes). With no node named:
+the estimator and the low level, the two 1 kHz nodes. With the MPC too (`biped run --compose`, all three)
+the lockstep MPC ticks need no process hop either; its update then runs in the 1 kHz loop's thread (0.2-1
+ms every MPC period).
 
 Which process a node runs in changes no result: in lockstep a run is bit for bit that of separate processes
-(tests/test_loop_vs_graph.py). `biped run --compose` starts this instead of the two processes.
+(tests/test_loop_vs_graph.py). `biped run --compose [NODES]` starts this instead of the separate processes.
 """
 
 from __future__ import annotations
