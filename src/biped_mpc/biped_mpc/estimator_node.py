@@ -13,11 +13,16 @@ max_tick_lead ahead) is dropped before it reaches the gate, counted per topic an
 logged (biped_ros.refusals): the last valid data stay; a tick whose own sensor data were refused is left to
 the sim's lockstep timeout (it then publishes the next tick), one whose gait state was refused to
 gait_wait_timeout. A non-finite estimate is never published.
+
+In a controller_container (biped_mpc.container) with the low level, each estimate is handed to it in the
+process first (`local_readers`: the serialized message, the bytes its /state_estimate subscription would
+take), then published to DDS for every other reader: intra-process delivery, as rclcpp's, off the DDS path.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import numpy as np
 import rclpy
@@ -43,6 +48,7 @@ from biped_ros.spin import CLOCK_POLLED, spin_node
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from rclpy.serialization import serialize_message
 from sensor_msgs.msg import Imu, JointState
 
 from biped_mpc.controller import estimator_contact
@@ -93,6 +99,17 @@ class EstimatorNode(Node):
             fast_subscription(self, msg_type, topic, self.refusals.guard(topic, callback), qos, raw=sensor)
         self.diag = DiagnosticsPublisher(self.diag_pub, "estimator_node", self._status)
         self.create_timer(0.05, self.on_timer, clock=WALL_CLOCK)
+        # in-process readers of /state_estimate (a composed low level): called with the serialized message
+        # before it is published to DDS (module docstring)
+        self.local_readers: list[Callable[[bytes], None]] = []
+
+    def _publish_estimate(self) -> None:
+        """self.msg (signed) to the in-process readers, then to DDS."""
+        if self.local_readers:
+            raw = serialize_message(self.msg)
+            for reader in self.local_readers:
+                reader(raw)
+        self.pub.publish(self.msg)
 
     def _stamp_tick(self, topic: str, sec: int, nanosec: int) -> int | None:
         """The checked tick of a header stamp (at most max_tick_lead past the last answered tick), or None
@@ -148,7 +165,7 @@ class EstimatorNode(Node):
         """Do what the gate released: estimate a tick, or publish the last estimate again."""
         for step in steps:
             if isinstance(step, RepeatTick):
-                self.pub.publish(self.msg)
+                self._publish_estimate()
                 if self.planning.take(step.tick):
                     self.pub_mpc.publish(self.msg)
             else:
@@ -170,7 +187,8 @@ class EstimatorNode(Node):
             self.est.initialized = False
             return
         estimate_to_msg(est, self.msg, self.names)
-        self.pub.publish(sign(self.auth, "/state_estimate", self.msg))
+        sign(self.auth, "/state_estimate", self.msg)
+        self._publish_estimate()
         if self.planning.take(k):
             self.pub_mpc.publish(self.msg)  # the same message, the same MAC (it covers the content only)
         self.gate.answered(k)

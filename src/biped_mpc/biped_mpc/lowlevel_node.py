@@ -14,6 +14,10 @@ dropped (counted per topic and cause in /diagnostics, logged throttled; biped_ro
 offered to the gate, so the last valid plan stays and, in lockstep, the tick a refused message would have
 answered is left to the gate's and the sim's timeouts (a stranger's copy of a tick never answers it). A
 callback that raises anyway is a counted "exception" refusal and puts the controller in safe mode.
+
+`local_state=True` (a controller_container with the estimator, biped_mpc.container): no /state_estimate
+subscription; the estimator hands each serialized estimate to `state_reader` in the process instead (the
+same bytes, checks and MAC as over DDS).
 """
 
 from __future__ import annotations
@@ -53,7 +57,7 @@ from biped_msgs.msg import BipedState, FootWrenches, GaitState, JointCommand
 
 
 class LowLevelNode(Node):
-    def __init__(self) -> None:
+    def __init__(self, local_state: bool = False) -> None:
         super().__init__("lowlevel_node", **NODE_OPTIONS)
         p = declare_config(self, LowLevelNodeConfig)
         self.cfg = p.lowlevel
@@ -70,14 +74,18 @@ class LowLevelNode(Node):
         self.pub = fast_publisher(self, JointCommand, "/joint_command", STREAM_PUBLISHER_QOS)
         self.diag_pub = fast_publisher(self, DiagnosticArray, "/diagnostics", 10)
         self.refusals = RefusalCounter(self.get_logger())
-        for msg_type, topic, callback in ((BipedState, "/state_estimate", self.on_state),
-                                          (FootWrenches, "/foot_wrenches", self.on_wrenches),
-                                          (GaitState, "/gait_state", self.on_gait)):
+        # the estimate as the /state_estimate subscription would take it (module docstring: local_state)
+        self.state_reader = self.refusals.guard("/state_estimate", self.on_state, self.enter_safe)
+        inputs = [(FootWrenches, "/foot_wrenches", self.on_wrenches),
+                  (GaitState, "/gait_state", self.on_gait)]
+        if not local_state:
+            inputs.insert(0, (BipedState, "/state_estimate", self.on_state))
+        for msg_type, topic, callback in inputs:
             state = topic == "/state_estimate"
             qos = stream_qos(p.sync) if state else CONTROL_QOS  # realtime: newest only
             # raw: the 1 kHz estimate is read from its bytes (biped_core.cdr), no Python message object
-            fast_subscription(self, msg_type, topic, self.refusals.guard(topic, callback, self.enter_safe),
-                              qos, raw=state)
+            callback = self.state_reader if state else self.refusals.guard(topic, callback, self.enter_safe)
+            fast_subscription(self, msg_type, topic, callback, qos, raw=state)
         self.diag = DiagnosticsPublisher(self.diag_pub, "lowlevel_node", self._status)
         self.create_timer(0.02, self.on_timer, clock=WALL_CLOCK)
 
