@@ -161,7 +161,7 @@ class RecorderNode(Node):
         for name, typ in sorted(self.wanted.items(), key=lambda kv: kv[0] != "/clock"):
             if name in self.subs:
                 continue
-            typ = typ or (graph.get(name) or [None])[0]
+            typ = typ or next(iter(graph.get(name) or []), None)
             if typ is None:
                 continue
             try:
@@ -233,12 +233,12 @@ def main(args: list[str] | None = None) -> None:
     try:
         node = RecorderNode()
         # the lean loop: every queued message of every topic per wait, not one callback per executor spin
-        batching = {"pause_s": node.take_period, "on_batch": node.write_batch}
-        spin(node, 0.1, until=lambda: bool(stop), **batching)
+        spin(node, 0.1, until=lambda: bool(stop), pause_s=node.take_period, on_batch=node.write_batch)
         t0 = time.monotonic()  # drain: take what is still queued before closing
         node.last_msg_wall = max(node.last_msg_wall, t0)
         spin(node, 0.05, until=lambda: (time.monotonic() - node.last_msg_wall >= DRAIN_QUIET_S
-                                        or time.monotonic() - t0 >= DRAIN_MAX_S), **batching)
+                                        or time.monotonic() - t0 >= DRAIN_MAX_S),
+             pause_s=node.take_period, on_batch=node.write_batch)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

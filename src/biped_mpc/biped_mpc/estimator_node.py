@@ -62,6 +62,7 @@ from biped_mpc.ros_io import (
     ground_truth_arrays,
     ground_truth_estimate,
 )
+from biped_mpc.state import Plan
 from biped_msgs.msg import BipedState, GaitState
 
 
@@ -78,7 +79,7 @@ class EstimatorNode(Node):
         self.known_names = known_names(self.names)
         self.est = StateEstimator(self.cfg, self.kin)
         self.gait: GaitHalf | None = None  # the newest valid /gait_state
-        self.plan = None
+        self.plan: Plan | None = None
         self.msg = BipedState()
         self.auth = Authority.from_env()  # the run MAC: /state_estimate signed, /gait_state checked
         self.pub = fast_publisher(self, BipedState, "/state_estimate", STREAM_PUBLISHER_QOS)
@@ -115,36 +116,36 @@ class EstimatorNode(Node):
         """The checked tick of a header stamp (at most max_tick_lead past the last answered tick), or None
         (refused and counted)."""
         k = stamp_tick(sec, nanosec, "header.stamp", self.gate.last_tick, BOUNDS.max_tick_lead)
-        return None if self.refusals.refused(topic, k) else k
+        return None if self.refusals.refused(k, topic) else k
 
     def on_joints(self, raw: bytes) -> None:
         f = read_joint_state(raw, self.known_names)
-        if self.refusals.refused("/joint_states", f):
+        if self.refusals.refused(f, "/joint_states"):
             return
         data = check_joint_states(f.names, f.position, f.velocity, self.names)
         k = self._stamp_tick("/joint_states", f.sec, f.nanosec)
-        if k is not None and not self.refusals.refused("/joint_states", data):
+        if k is not None and not self.refusals.refused(data, "/joint_states"):
             self.run(self.gate.offer_joints(k, data, time.monotonic()))
 
     def on_imu(self, raw: bytes) -> None:
         f = read_imu(raw)
-        if self.refusals.refused("/imu", f):
+        if self.refusals.refused(f, "/imu"):
             return
         data = check_imu(f.quat, f.gyro, f.accel)
         k = self._stamp_tick("/imu", f.sec, f.nanosec)
-        if k is not None and not self.refusals.refused("/imu", data):
+        if k is not None and not self.refusals.refused(data, "/imu"):
             self.run(self.gate.offer_imu(k, data, time.monotonic()))
 
     def on_gt(self, msg: Odometry) -> None:
         data = ground_truth_arrays(msg)
         k = self._stamp_tick("/ground_truth/odom", msg.header.stamp.sec, msg.header.stamp.nanosec)
-        if k is not None and not self.refusals.refused("/ground_truth/odom", data):
+        if k is not None and not self.refusals.refused(data, "/ground_truth/odom"):
             self.run(self.gate.offer_ground_truth(k, data, time.monotonic()))
 
     def on_gait(self, msg: GaitState) -> None:
         half = gait_half(msg, latest=max(self.gate.last_tick, self.gate.gait_tick))
-        if self.refusals.refused("/gait_state", half) or \
-                self.refusals.refused("/gait_state", verify(self.auth, "/gait_state", msg)):
+        if self.refusals.refused(half, "/gait_state") or \
+                self.refusals.refused(verify(self.auth, "/gait_state", msg), "/gait_state"):
             return
         self.gait = half
         self.run(self.gate.offer_gait(half.tick, time.monotonic()))

@@ -23,6 +23,8 @@ same bytes, checks and MAC as over DDS).
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import rclpy
@@ -52,7 +54,7 @@ from biped_mpc.kinematics import BipedKinematics
 from biped_mpc.lowlevel import LowLevelController
 from biped_mpc.params import LowLevelNodeConfig
 from biped_mpc.ros_io import command_msg, estimate_of_cdr, gait_half, wrenches_half
-from biped_mpc.state import BodyEstimate
+from biped_mpc.state import BodyEstimate, Plan
 from biped_msgs.msg import BipedState, FootWrenches, GaitState, JointCommand
 
 
@@ -67,7 +69,7 @@ class LowLevelNode(Node):
         self.names = self.kin.joint_names
         self.known_names = known_names(self.names)
         self.ctl = LowLevelController(self.cfg, self.kin)
-        self.plan = None
+        self.plan: Plan | None = None
         self.safe_entries = 0
         self.cmd = JointCommand()
         self.auth = Authority.from_env()  # the run MAC: /joint_command signed, plan and estimate checked
@@ -76,8 +78,8 @@ class LowLevelNode(Node):
         self.refusals = RefusalCounter(self.get_logger())
         # the estimate as the /state_estimate subscription would take it (module docstring: local_state)
         self.state_reader = self.refusals.guard("/state_estimate", self.on_state, self.enter_safe)
-        inputs = [(FootWrenches, "/foot_wrenches", self.on_wrenches),
-                  (GaitState, "/gait_state", self.on_gait)]
+        inputs: list[tuple[Any, str, Callable[[Any], None]]] = [
+            (FootWrenches, "/foot_wrenches", self.on_wrenches), (GaitState, "/gait_state", self.on_gait)]
         if not local_state:
             inputs.insert(0, (BipedState, "/state_estimate", self.on_state))
         for msg_type, topic, callback in inputs:
@@ -95,14 +97,14 @@ class LowLevelNode(Node):
 
     def on_wrenches(self, msg: FootWrenches) -> None:
         half = wrenches_half(msg, latest=self._latest())
-        if not self.refusals.refused("/foot_wrenches", half) and \
-                not self.refusals.refused("/foot_wrenches", verify(self.auth, "/foot_wrenches", msg)):
+        if not self.refusals.refused(half, "/foot_wrenches") and \
+                not self.refusals.refused(verify(self.auth, "/foot_wrenches", msg), "/foot_wrenches"):
             self._take_plan(self.gate.offer_wrenches(half.tick, half))
 
     def on_gait(self, msg: GaitState) -> None:
         half = gait_half(msg, latest=self._latest())
-        if not self.refusals.refused("/gait_state", half) and \
-                not self.refusals.refused("/gait_state", verify(self.auth, "/gait_state", msg)):
+        if not self.refusals.refused(half, "/gait_state") and \
+                not self.refusals.refused(verify(self.auth, "/gait_state", msg), "/gait_state"):
             self._take_plan(self.gate.offer_gait(half.tick, half))
 
     def _take_plan(self, release: PlanRelease) -> None:
@@ -113,10 +115,10 @@ class LowLevelNode(Node):
 
     def on_state(self, raw: bytes) -> None:
         read = estimate_of_cdr(raw, self.known_names, latest=self._latest())
-        if self.refusals.refused("/state_estimate", read):
+        if self.refusals.refused(read, "/state_estimate"):
             return
         est, fields = read
-        if self.refusals.refused("/state_estimate", verify_fields(self.auth, fields)):
+        if self.refusals.refused(verify_fields(self.auth, fields), "/state_estimate"):
             return
         verdict = self.gate.offer_state(est.tick, est, time.monotonic())
         if verdict is Verdict.REPEAT:  # re-published tick: answer again

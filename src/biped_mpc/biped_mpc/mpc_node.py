@@ -140,7 +140,7 @@ class MpcNode(Node):
 
     def _add_stamped(self, buffer: StampedCommands, topic: str, stamp, values: tuple[float, ...]) -> None:
         k = stamp_tick(stamp.sec, stamp.nanosec, "header.stamp")
-        if self.refusals.refused(topic, k):
+        if self.refusals.refused(k, topic):
             return
         # the stamp's tick * 1e-3: the same float as the MPC's t
         if not buffer.add(tick_to_seconds(k), values, self.t_now):
@@ -194,25 +194,25 @@ class MpcNode(Node):
 
     def on_gait(self, msg: String) -> None:
         gait = text(msg.data, BOUNDS.max_text, "data", GAITS)
-        if not self.refusals.refused("/gait_cmd", gait):
+        if not self.refusals.refused(gait, "/gait_cmd"):
             self.planner.request_gait(gait, self.t_now)
 
     def on_raw_state(self, data: bytes) -> None:
         stamp = cdr_stamp(data, "header")
-        if self.refusals.refused(STATE_TOPIC, stamp):
+        if self.refusals.refused(stamp, STATE_TOPIC):
             return
         tick = stamp_tick(*stamp, "header.stamp", self.gate.last_tick, BOUNDS.max_tick_lead)
-        if self.refusals.refused(STATE_TOPIC, tick):
+        if self.refusals.refused(tick, STATE_TOPIC):
             return
         self.t_now = tick_to_seconds(tick)
         self.diag_ros.on_tick(tick)
         if not self.gate.is_planning_tick(tick):
             return
         read = estimate_of_cdr(data, self.known_names, latest=self.gate.last_tick)
-        if self.refusals.refused(STATE_TOPIC, read):
+        if self.refusals.refused(read, STATE_TOPIC):
             return
         est, fields = read
-        if not self.refusals.refused(STATE_TOPIC, verify_fields(self.auth, fields)):
+        if not self.refusals.refused(verify_fields(self.auth, fields), STATE_TOPIC):
             self.on_state(est)
 
     def on_state(self, est: BodyEstimate, waited: bool = False) -> None:
@@ -235,6 +235,7 @@ class MpcNode(Node):
             est = predict_estimate(est, self.delay_s, wrenches, contact, self.cfg.mpc.mass)
         plan = self.planner.update(self.t_now + self.delay_s, est, cmd, self.posture)
         res = self.planner.last_result
+        assert res is not None  # set by every planner.update
         if not plan_is_finite(plan):  # never on the graph: the low level's plan wait times out instead
             self.refusals.refuse("/foot_wrenches", Refusal("non_finite",
                                                            f"plan of tick {tick} not published"))
@@ -249,7 +250,8 @@ class MpcNode(Node):
             self.applied = (plan.wrenches, plan.mpc_contact)
         self.diag_pub.publish(solve_diagnostics_msg(tick, self.cfg.mpc.model, res, self.diag, cmd,
                                                     self.delay_s))
-        if res.success and self.path_pub.get_subscription_count() > 0:
+        if res.success and self.planner.last_problem is not None and \
+                self.path_pub.get_subscription_count() > 0:
             predicted = self.planner.mpc.predicted_states(self.planner.last_problem, res.inputs)
             self.path_pub.publish(predicted_path_msg(tick, predicted))
         self.updates += 1

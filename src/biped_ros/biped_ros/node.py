@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+from typing import TypedDict
+
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -40,7 +42,13 @@ WALL_CLOCK = Clock(clock_type=ClockType.STEADY_TIME)
 
 # The 1 kHz nodes run without the six parameter services: they would add six entities to every executor spin.
 # Parameters are still set at start-up (--ros-args -p / --params-file); they cannot be changed at run time.
-NODE_OPTIONS = {"start_parameter_services": False}
+class NodeOptions(TypedDict):
+    """The keyword arguments of rclpy's Node that NODE_OPTIONS sets."""
+
+    start_parameter_services: bool
+
+
+NODE_OPTIONS: NodeOptions = {"start_parameter_services": False}
 
 
 def fast_subscription(node, msg_type, topic: str, callback, qos, raw: bool = False):

@@ -5,7 +5,7 @@ in /diagnostics; and the last-resort guard around every subscription callback.
     fast_subscription(self, Imu, "/imu", self.refusals.guard("/imu", self.on_imu), CONTROL_QOS, raw=True)
     ...
     checked = read_imu(raw)                      # biped_core.cdr; then biped_mpc.inputs.check_imu
-    if self.refusals.refused("/imu", checked):   # a biped_core.validate.Refusal: counted, logged
+    if self.refusals.refused(checked, "/imu"):   # a biped_core.validate.Refusal: counted, logged
         return                                   # nothing changes: the last valid value stays
     ...
     values.update(self.refusals.values())        # into the node's /diagnostics status
@@ -20,10 +20,13 @@ from __future__ import annotations
 import time
 import traceback
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from biped_core.validate import Refusal
+
+if TYPE_CHECKING:  # typing_extensions only for the type checker (Python 3.13's typing.TypeIs)
+    from typing_extensions import TypeIs
 
 LOG_PERIOD_S = 5.0  # s wall between two log lines of the same topic and cause
 
@@ -59,8 +62,9 @@ class RefusalCounter:
         self.logger.warning(f"refused a {topic} message [{refusal.cause}]: {refusal.detail}{since}; "
                             f"refused on {topic} so far: {self.counts[key]} ({refusal.cause})")
 
-    def refused(self, topic: str, result: object) -> bool:
-        """True (and counted) if `result` is a Refusal: the caller then drops the message."""
+    def refused(self, result: object, topic: str) -> TypeIs[Refusal]:
+        """True (and counted on `topic`) if `result` is a Refusal: the caller then drops the message. A
+        type guard: after `if refused(x, topic): return`, x is no longer a Refusal for the type checker."""
         if isinstance(result, Refusal):
             self.refuse(topic, result)
             return True

@@ -36,7 +36,7 @@ def test_counts_per_topic_and_cause_logged_once_per_period() -> None:
     assert len(log.lines) == 4 and "+2 more" in log.lines[-1]
     assert c.values() == {"refused_total": 6, "refused /gait_state length": 1, "refused /imu length": 1,
                           "refused /imu non_finite": 4}
-    assert c.refused("/imu", Refusal("cdr", "short")) and not c.refused("/imu", (1.0, 2.0))
+    assert c.refused(Refusal("cdr", "short"), "/imu") and not c.refused((1.0, 2.0), "/imu")
 
 
 def test_guard_turns_an_exception_into_a_counted_refusal() -> None:

@@ -233,8 +233,8 @@ class SimNode(Node):
         if not self.gate.listening(self._subscribers_ready):
             return
         status, tau = self.sim.check_command(msg.effort, msg.name)
-        if tau is not None and self.refusals.refused("/joint_command",
-                                                     verify(self.auth, "/joint_command", msg)):
+        if tau is not None and self.refusals.refused(verify(self.auth, "/joint_command", msg),
+                                                     "/joint_command"):
             return  # not from this run's low level: as if it never came
         if self.sync == "lockstep":
             if tau is None:  # refused: the valid command of this tick (or the lockstep timeout) steps
