@@ -8,10 +8,10 @@ with its own name, parameters (every params file is read by every node; a node t
 block and the `/**` one), topics, MAC checks and /diagnostics; only the process is shared. They still talk
 over their DDS topics: Fast DDS delivers a sample between two endpoints of one process without a transport,
 and biped_ros.spin waits on all of them at once, so no hop between them costs a process wake-up. The one
-1 kHz hop, the estimate to the low level, is an intra-process delivery as in rclcpp: the estimator hands the
-serialized estimate to the low level's reader directly (the same bytes, checks and MAC check as over DDS;
-the low level then has no /state_estimate subscription), before publishing it to DDS for every other
-reader (recorder, views), so the low level's command goes out first. With no node named:
+1 kHz hop, the estimate to the low level, is an intra-process delivery as in rclcpp: the estimator hands its
+BodyEstimate to the low level directly (what the plain loop does; no CDR, no MAC check inside the process;
+the low level then has no /state_estimate subscription), before converting and publishing it to DDS for
+every other reader (recorder, views), so the low level's command goes out first. With no node named:
 the estimator and the low level, the two 1 kHz nodes. With the MPC too (`biped run --compose`, all three)
 the lockstep MPC ticks need no process hop either; its update then runs in the 1 kHz loop's thread (0.2-1
 ms every MPC period).
@@ -71,7 +71,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     nodes = {n: (_node_class(n)(local_state=True) if local and n == "lowlevel_node" else _node_class(n)())
              for n in names}
     if local:
-        nodes["estimator_node"].local_readers.append(nodes["lowlevel_node"].state_reader)
+        nodes["estimator_node"].local_readers.append(nodes["lowlevel_node"].on_local_state)
     spin_node(list(nodes.values()), polled=CLOCK_POLLED)  # every node's /clock polled every 10 ms
 
 

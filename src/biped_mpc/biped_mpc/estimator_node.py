@@ -15,8 +15,9 @@ the sim's lockstep timeout (it then publishes the next tick), one whose gait sta
 gait_wait_timeout. A non-finite estimate is never published.
 
 In a controller_container (biped_mpc.container) with the low level, each estimate is handed to it in the
-process first (`local_readers`: the serialized message, the bytes its /state_estimate subscription would
-take), then published to DDS for every other reader: intra-process delivery, as rclcpp's, off the DDS path.
+process first (`local_readers`: the BodyEstimate itself, what the plain loop hands over), and only then
+converted, signed and published to DDS for every other reader: intra-process delivery, as rclcpp's, so the
+low level's command goes out before the estimate's own publishing.
 """
 
 from __future__ import annotations
@@ -48,7 +49,6 @@ from biped_ros.spin import CLOCK_POLLED, spin_node
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.serialization import serialize_message
 from sensor_msgs.msg import Imu, JointState
 
 from biped_mpc.controller import estimator_contact
@@ -62,7 +62,7 @@ from biped_mpc.ros_io import (
     ground_truth_arrays,
     ground_truth_estimate,
 )
-from biped_mpc.state import Plan
+from biped_mpc.state import BodyEstimate, Plan
 from biped_msgs.msg import BipedState, GaitState
 
 
@@ -100,17 +100,10 @@ class EstimatorNode(Node):
             fast_subscription(self, msg_type, topic, self.refusals.guard(topic, callback), qos, raw=sensor)
         self.diag = DiagnosticsPublisher(self.diag_pub, "estimator_node", self._status)
         self.create_timer(0.05, self.on_timer, clock=WALL_CLOCK)
-        # in-process readers of /state_estimate (a composed low level): called with the serialized message
-        # before it is published to DDS (module docstring)
-        self.local_readers: list[Callable[[bytes], None]] = []
-
-    def _publish_estimate(self) -> None:
-        """self.msg (signed) to the in-process readers, then to DDS."""
-        if self.local_readers:
-            raw = serialize_message(self.msg)
-            for reader in self.local_readers:
-                reader(raw)
-        self.pub.publish(self.msg)
+        # in-process readers of /state_estimate (a composed low level): called with each estimate before it is
+        # published to DDS (module docstring); `last` is the estimate published last (re-published ticks)
+        self.local_readers: list[Callable[[BodyEstimate], None]] = []
+        self.last: BodyEstimate | None = None
 
     def _stamp_tick(self, topic: str, sec: int, nanosec: int) -> int | None:
         """The checked tick of a header stamp (at most max_tick_lead past the last answered tick), or None
@@ -166,7 +159,10 @@ class EstimatorNode(Node):
         """Do what the gate released: estimate a tick, or publish the last estimate again."""
         for step in steps:
             if isinstance(step, RepeatTick):
-                self._publish_estimate()
+                if self.last is not None:
+                    for reader in self.local_readers:
+                        reader(self.last)
+                self.pub.publish(self.msg)
                 if self.planning.take(step.tick):
                     self.pub_mpc.publish(self.msg)
             else:
@@ -187,9 +183,11 @@ class EstimatorNode(Node):
             self.get_logger().error(f"non-finite estimate at tick {k}: resetting the filter")
             self.est.initialized = False
             return
+        self.last = est
+        for reader in self.local_readers:  # a composed low level answers before the DDS publish
+            reader(est)
         estimate_to_msg(est, self.msg, self.names)
-        sign(self.auth, "/state_estimate", self.msg)
-        self._publish_estimate()
+        self.pub.publish(sign(self.auth, "/state_estimate", self.msg))
         if self.planning.take(k):
             self.pub_mpc.publish(self.msg)  # the same message, the same MAC (it covers the content only)
         self.gate.answered(k)

@@ -16,8 +16,8 @@ answered is left to the gate's and the sim's timeouts (a stranger's copy of a ti
 callback that raises anyway is a counted "exception" refusal and puts the controller in safe mode.
 
 `local_state=True` (a controller_container with the estimator, biped_mpc.container): no /state_estimate
-subscription; the estimator hands each serialized estimate to `state_reader` in the process instead (the
-same bytes, checks and MAC as over DDS).
+subscription; the estimator of the same process hands each estimate to `on_local_state` instead (the
+BodyEstimate itself, as in the plain loop: no CDR, no input or MAC check, the process being its publisher).
 """
 
 from __future__ import annotations
@@ -76,8 +76,8 @@ class LowLevelNode(Node):
         self.pub = fast_publisher(self, JointCommand, "/joint_command", STREAM_PUBLISHER_QOS)
         self.diag_pub = fast_publisher(self, DiagnosticArray, "/diagnostics", 10)
         self.refusals = RefusalCounter(self.get_logger())
-        # the estimate as the /state_estimate subscription would take it (module docstring: local_state)
-        self.state_reader = self.refusals.guard("/state_estimate", self.on_state, self.enter_safe)
+        # what a composed estimator calls (module docstring: local_state)
+        self.on_local_state = self.refusals.guard("/state_estimate", self.offer_state, self.enter_safe)
         inputs: list[tuple[Any, str, Callable[[Any], None]]] = [
             (FootWrenches, "/foot_wrenches", self.on_wrenches), (GaitState, "/gait_state", self.on_gait)]
         if not local_state:
@@ -86,8 +86,8 @@ class LowLevelNode(Node):
             state = topic == "/state_estimate"
             qos = stream_qos(p.sync) if state else CONTROL_QOS  # realtime: newest only
             # raw: the 1 kHz estimate is read from its bytes (biped_core.cdr), no Python message object
-            callback = self.state_reader if state else self.refusals.guard(topic, callback, self.enter_safe)
-            fast_subscription(self, msg_type, topic, callback, qos, raw=state)
+            fast_subscription(self, msg_type, topic, self.refusals.guard(topic, callback, self.enter_safe),
+                              qos, raw=state)
         self.diag = DiagnosticsPublisher(self.diag_pub, "lowlevel_node", self._status)
         self.create_timer(0.02, self.on_timer, clock=WALL_CLOCK)
 
@@ -120,6 +120,10 @@ class LowLevelNode(Node):
         est, fields = read
         if self.refusals.refused(verify_fields(self.auth, fields), "/state_estimate"):
             return
+        self.offer_state(est)
+
+    def offer_state(self, est: BodyEstimate) -> None:
+        """A checked estimate to the plan gate: answered now, held for its plan, or answered again."""
         verdict = self.gate.offer_state(est.tick, est, time.monotonic())
         if verdict is Verdict.REPEAT:  # re-published tick: answer again
             self.pub.publish(self.cmd)
