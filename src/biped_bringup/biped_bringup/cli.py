@@ -15,8 +15,10 @@
 This file is a shell: the only ROS code is :class:`RosRunClient`, the client that publishes a scenario's
 command profile on /cmd_vel_stamped (geometry_msgs/TwistStamped) and its posture on /posture_cmd_stamped
 (geometry_msgs/Vector3Stamped: x = roll rad, y = pitch rad), each sample stamped with the sim time from which
-it applies, every 10 ms of sim time and 1 s ahead of /clock (runner.CMD_STEP_MS, CMD_LEAD_MS), and watches
-/sim/events. Users' own commands go to /cmd_vel and /posture_cmd, which apply when they arrive.
+it applies, every 10 ms of sim time and 1 s ahead of the sim time (runner.CMD_STEP_MS, CMD_LEAD_MS), and
+watches /sim/events. It learns the sim time from the sim's own /diagnostics status (10 Hz of sim time,
+stamped with its tick), not from /clock: a 1 kHz /clock reader costs the sim one more delivery every tick.
+Users' own commands go to /cmd_vel and /posture_cmd, which apply when they arrive.
 """
 
 from __future__ import annotations
@@ -53,11 +55,12 @@ class RosRunClient:
         import rclpy
         from biped_core.ticks import seconds_to_tick, tick_to_seconds
         from biped_ros.stamps import tick_to_stamp
+        from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import TwistStamped, Vector3Stamped
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-        from rosgraph_msgs.msg import Clock
         from std_msgs.msg import String
 
+        from biped_bringup.report import SIM_STATUS
         from biped_bringup.runner import CMD_LEAD_MS, CMD_START_MS, CMD_STEP_MS
 
         rclpy.init(args=None, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
@@ -87,13 +90,15 @@ class RosRunClient:
                 post.vector.x, post.vector.y = scenario.posture_at(ts)
                 pub_post.publish(post)
 
-        def on_clock(msg: Clock) -> None:
-            t = msg.clock.sec + 1e-9 * msg.clock.nanosec
+        def on_diagnostics(msg: DiagnosticArray) -> None:
+            if not any(st.name == SIM_STATUS for st in msg.status):
+                return  # another node's status
+            t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
             with self._lock:
-                self._t = t
+                self._t = max(self._t, t)
             publish_until(seconds_to_tick(t) + CMD_LEAD_MS)
 
-        publish_until(CMD_START_MS)  # before any /clock: kept (transient local) for the MPC node
+        publish_until(CMD_START_MS)  # before the sim runs: kept (transient local) for the MPC node
 
         def on_event(msg: String) -> None:
             try:
@@ -105,11 +110,10 @@ class RosRunClient:
             elif ev in ("done", "divergence"):
                 self._done = True
 
-        # /clock is only polled (biped_ros.spin: at each wake-up at most every 10 ms, at least every 0.1 s,
-        # the wait's timeout): the profile runs CMD_LEAD_MS ahead, and waking this process at 1 kHz took a
-        # CPU share the graph needs; best effort, the newest only
-        node.create_subscription(Clock, "/clock", on_clock,
-                                 QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        # the sim time from the sim's /diagnostics (module docstring): the profile runs CMD_LEAD_MS ahead, so
+        # 0.1 s of resolution is plenty
+        node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics,
+                                 QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
         node.create_subscription(String, "/sim/events", on_event, QoSProfile(depth=100,
                                  reliability=ReliabilityPolicy.RELIABLE))
         self._node = node
@@ -122,7 +126,7 @@ class RosRunClient:
         from rclpy.executors import ExternalShutdownException
 
         try:
-            spin(self._node, until=self._stop.is_set, polled={"/clock": 0.01})
+            spin(self._node, until=self._stop.is_set)
         except (ExternalShutdownException, RuntimeError):
             pass
 

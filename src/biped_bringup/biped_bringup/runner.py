@@ -9,10 +9,10 @@ src/biped_bringup/config/<node>.yaml`` (the installed share copy when present) p
 (recorder, controller, sim, wait, stop; see there for the order and why), then :func:`report.report` computes
 ``DIR/metrics.json`` and ``DIR/plots/*.png`` from the bag, the same code ``biped report`` runs. The client
 publishes the command profile and the posture as samples stamped with the sim time from which each applies,
-every CMD_STEP_MS of sim time and CMD_LEAD_MS ahead of /clock, on /cmd_vel_stamped and /posture_cmd_stamped
-(in lockstep the MPC node waits for the samples of each MPC tick, so a run does not depend on when a message
-arrives); the run ends when the sim reports ``done`` (its ``duration`` parameter) or a fall. The recorder
-stores the scenario in the bag's metadata (custom_data ``biped.scenario``, ``biped.sync``,
+every CMD_STEP_MS of sim time and CMD_LEAD_MS ahead of the sim time, on /cmd_vel_stamped and
+/posture_cmd_stamped (in lockstep the MPC node waits for the samples of each MPC tick, so a run does not
+depend on when a message arrives); the run ends when the sim reports ``done`` (its ``duration``
+parameter) or a fall. The recorder stores the scenario in the bag's metadata (custom_data ``biped.scenario``, ``biped.sync``,
 ``biped.scenario_name``), which is how ``report`` knows the commanded profile.
 """
 
@@ -38,9 +38,9 @@ from biped_bringup.report import report, summary_table
 from biped_bringup.scenario import Scenario, load_scenario
 
 CMD_STEP_MS = 10  # ms of sim time between the client's stamped samples (a divisor of the 30 ms MPC period)
-CMD_LEAD_MS = 1000  # ms: the client publishes the profile this far ahead of /clock ...
-# ms: ... and this much of it at its start, before it has matched /clock (the sim may step before the client's
-# /clock subscription is discovered: a 300 ms start window once ran out at tick 330)
+CMD_LEAD_MS = 1000  # ms: the client publishes the profile this far ahead of the sim time it knows ...
+# ms: ... and this much of it at its start, before it knows any (the sim may step before the client's
+# subscription is discovered: a 300 ms start window once ran out at tick 330)
 CMD_START_MS = 2000
 # what the controller nodes publish: the sim starts once the client sees a publisher of each
 CONTROLLER_TOPICS = ("/state_estimate", "/foot_wrenches", "/gait_state", "/mpc/diagnostics", "/joint_command")
@@ -70,7 +70,8 @@ MAX_RESPAWNS = 3  # per node and run
 
 
 class RunClient(Protocol):
-    """The ROS side of a run (implemented in cli.py): publishes the scenario's commands following /clock."""
+    """The ROS side of a run (implemented in cli.py): publishes the scenario's commands following the sim
+    time."""
 
     def start(self, scenario: Scenario) -> None: ...
     def poll(self) -> None: ...
@@ -214,7 +215,7 @@ class GraphSession:
     ``start(scenario)``:
     1. the ``first`` processes (the recorder; the graph benchmark's probe): they must see tick 0, so they
        start first, and the client waits (at most FIRST_DISCOVERY_S) until it has discovered their nodes;
-    2. the client (publishes the scenario's commands, follows /clock and /sim/events);
+    2. the client (publishes the scenario's commands, follows the sim's /diagnostics and /sim/events);
     3. the ``controller`` nodes (idle: no state yet); the client waits (at most CONTROLLER_DISCOVERY_S)
        until it sees a publisher of every CONTROLLER_TOPICS topic, and so, very likely, the recorder too;
     4. the ``sim``: in lockstep it holds at tick 0 until both the estimator and the recorder (or probe) match
