@@ -12,8 +12,9 @@ publishes the command profile and the posture as samples stamped with the sim ti
 every CMD_STEP_MS of sim time and CMD_LEAD_MS ahead of the sim time, on /cmd_vel_stamped and
 /posture_cmd_stamped (in lockstep the MPC node waits for the samples of each MPC tick, so a run does not
 depend on when a message arrives); the run ends when the sim reports ``done`` (its ``duration``
-parameter) or a fall. The recorder stores the scenario in the bag's metadata (custom_data ``biped.scenario``, ``biped.sync``,
-``biped.scenario_name``), which is how ``report`` knows the commanded profile.
+parameter) or a fall. The recorder stores the scenario in the bag's metadata (custom_data
+``biped.scenario``, ``biped.sync``, ``biped.scenario_name``), which is how ``report`` knows the commanded
+profile.
 """
 
 from __future__ import annotations
