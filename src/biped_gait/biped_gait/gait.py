@@ -129,6 +129,27 @@ class GaitScheduler:
         """(steps, 2) bool contact table of the MPC horizon, sampled at t + i dt (i = 0 .. steps-1)."""
         return np.array([self.contact(t + i * dt) for i in range(steps)])
 
+    def stance_fractions(self, t: float, dt: float, steps: int) -> FloatArray:
+        """(steps, 2) share in [0, 1] of each MPC step [t + i dt, t + (i + 1) dt) (s) that each leg spends in
+        its scheduled stance, for legs in stance at the step's start (0 for the others: a touch-down within a
+        step is planned from the next step on, as in `horizon_contacts`). A lift-off within a step gives its
+        stance share, (lift-off - t_i) / dt; a leg always in stance 1. Does not change state."""
+        out = np.zeros((steps, LEG_COUNT))
+        for i in range(steps):
+            ti = t + i * dt
+            pattern, start = self._pattern_at(ti)
+            ph = ((ti - start) / pattern.cycle_time + 1e-9) % 1.0
+            for leg in range(LEG_COUNT):
+                if not pattern.in_stance(ph, leg):
+                    continue
+                if pattern.stance_fraction[leg] >= 1.0:
+                    out[i, leg] = 1.0
+                    continue
+                rel = (ph - pattern.stance_offset[leg]) % 1.0
+                left = (pattern.stance_fraction[leg] - rel) * pattern.cycle_time + 1e-9  # s of stance left
+                out[i, leg] = min(max(left / dt, 0.0), 1.0)
+        return out
+
     def swing_info(self, t: float, leg: int) -> SwingInfo:
         """Timing of the swing of `leg` containing t, or of the next swing if the leg is in stance."""
         self._advance(t)

@@ -57,6 +57,32 @@ def test_horizon_contacts_consistent_with_contact(name):
         np.testing.assert_array_equal(h, [g.contact(t + i * 0.03) for i in range(10)])
 
 
+@pytest.mark.parametrize("name", GAITS)
+def test_stance_fractions_match_a_fine_sampling(name):
+    """Each step's stance share equals the share of 1 ms samples in stance, for legs in stance at the step's
+    start; steps starting in swing are 0 (their touch-down is planned from the next step)."""
+    g = GaitScheduler(make_pattern(name, T), 0.0)
+    for t in (0.0, 0.21, 0.09, 0.6):
+        frac = g.stance_fractions(t, 0.03, 10)
+        contact = g.horizon_contacts(t, 0.03, 10)
+        assert frac.shape == (10, 2)
+        np.testing.assert_array_equal(frac > 0, contact)
+        for i in range(10):
+            fine = np.array([g.contact(t + i * 0.03 + j * 0.001) for j in range(30)])
+            for leg in range(2):
+                if contact[i, leg]:
+                    # the stance samples up to the first swing sample: a lift-off within the step
+                    share = np.argmin(fine[:, leg]) / 30 if not fine[:, leg].all() else 1.0
+                    assert frac[i, leg] == pytest.approx(share, abs=1e-6), (t, i, leg)
+
+
+def test_hop_liftoff_step_is_half_stance():
+    """Hop: stance [0, 0.225) s of each 0.30 s cycle, so the MPC step from 0.21 s is half stance."""
+    g = GaitScheduler(make_pattern("hop", T), 0.0)
+    frac = g.stance_fractions(0.21, 0.03, 4)
+    np.testing.assert_allclose(frac, [[0.5, 0.5], [0, 0], [0, 0], [1, 1]], atol=1e-6)
+
+
 @pytest.mark.parametrize("name", ["walk", "hop", "run"])
 def test_swing_info_consistent_and_monotone(name):
     g = GaitScheduler(make_pattern(name, T), 0.0)

@@ -58,6 +58,31 @@ def omega_increments(h_legs: FloatArray, inertia_world: FloatArray) -> FloatArra
     return cast(FloatArray, -np.linalg.solve(inertia_world, np.diff(h_legs, axis=0).T).T)
 
 
+def attitude_increments(h_legs: FloatArray, inv_inertia: FloatArray, substeps: int, dt: float,
+                        rz: FloatArray) -> FloatArray:
+    """(k, 3) rad: the trunk's roll/pitch/yaw change within each MPC step from the legs' momentum changing
+    inside it, -R_z^T I_w^-1 int_(t_i)^(t_(i+1)) (h(tau) - h(t_i)) dtau (Theta_dot = R_z^T omega, eq. (5)),
+    by composite Simpson over `substeps` (even, >= 2) intervals of each dt (s) step.
+
+    h_legs (k substeps + 1, 3) N m s at t + j dt / substeps; inv_inertia (k, 3, 3) the inverse inertia of
+    each step (1/(kg m^2), world axes); rz (3, 3) R_z(yaw). The omega increments (`omega_increments` on the
+    step boundaries, every substeps-th sample) move omega at the step's end, which the model's A_d turns into
+    attitude from the next step on; this is the share of the step itself: a hop's feet start their swing
+    halfway through the lift-off step and pitch the trunk in its second half."""
+    if substeps < 2 or substeps % 2:
+        raise ValueError(f"substeps must be even and >= 2, got {substeps}")
+    k = (h_legs.shape[0] - 1) // substeps
+    w = np.ones(substeps + 1)
+    w[1:-1:2], w[2:-1:2] = 4.0, 2.0
+    w *= dt / substeps / 3.0  # Simpson weights of one step, sum dt
+    out = np.zeros((k, 3))
+    for i in range(k):
+        seg = h_legs[i * substeps:(i + 1) * substeps + 1]
+        integral = w @ (seg - seg[0])  # (3,) N m s^2
+        out[i] = -rz.T @ (inv_inertia[i] @ integral)
+    return out
+
+
 def flight_inertia(ag_legs: FloatArray, jacobians: FloatArray, cols: Sequence[IntArray], r_feet: FloatArray,
                    inertia_c: FloatArray) -> FloatArray:
     """(3, 3) kg m^2, I_f = I_c + sum_f G_f [r_f]x (module docstring): the trunk's inertia in flight with the

@@ -11,8 +11,9 @@ be limp), tau = J_v^T F + J_w^T M, plus the inverse-dynamics feedforward of the 
 the foot's linear rows and its pitch and yaw rows, J5^+ a damped pseudo-inverse), so that the foot keeps up
 with a short swing at high speed instead of lagging behind the PD's set point (docs/NOTES.md, lowlevel).
 Torques are clamped to +-tau_max and are always finite.
-A swing joint faster than `soft_speed_limit` is braked by `speed_brake` times the excess, which keeps the
-swing legs under the actuators' 21 rad/s at higher walking speeds; a stance joint by `stance_speed_brake`
+A swing joint faster than `soft_speed_limit` (`flight_soft_speed_limit` while both legs swing) is braked by
+`speed_brake` times the excess, which keeps the swing legs under the actuators' 21 rad/s at higher walking
+speeds; a stance joint by `stance_speed_brake`
 (a foot pivoting on a stair edge, which the MPC's moment would otherwise spin up).
 Safe mode (watchdog: stale plan or stale state, or any non-finite input): joint damping tau = -d dq.
 """
@@ -49,6 +50,9 @@ class LowLevelConfig:
     soft_speed_limit: float = param(15.0, "rad/s", "a joint faster than this is braked (the actuators' "
                                     "limit is 21 rad/s)")
     speed_brake: float = param(5.0, "N m s/rad", "swing joints: damping on the speed above soft_speed_limit")
+    # in a flight (hop, run) the legs' swing is what turns the trunk, and the MPC plans on the swing curves
+    # (biped_mpc/leg_momentum.py): braked, the feet lag them and land still moving forward
+    flight_soft_speed_limit: float = param(15.0, "rad/s", "soft_speed_limit while both legs swing (a flight)")
     # a foot landing on a stair edge pivots freely, and the ankle torque of the MPC's moment, which the edge
     # cannot resist, spins it up; stance joints under the limit keep exactly -J^T W
     stance_speed_brake: float = param(10.0, "N m s/rad", "stance joints: the same brake")
@@ -106,6 +110,7 @@ class LowLevelController:
                                est.dq)
         swinging = plan.in_swing(t)
         phases = plan.swing_phase(t, swinging)
+        soft_limit = cfg.flight_soft_speed_limit if swinging.all() else cfg.soft_speed_limit
         tau = np.zeros(10)
         for i, leg in enumerate(LEGS):
             ls = legs[leg]
@@ -125,7 +130,7 @@ class LowLevelController:
                 tau_leg = ls.jacobian[:3].T @ force + ls.jacobian[3:].T @ moment
                 if cfg.swing_feedforward > 0:
                     tau_leg = tau_leg + self._swing_feedforward(leg, ls, a_d, lateral)
-                tau_leg = tau_leg - self._speed_brake(est.dq[self.cols[i]], cfg.speed_brake)
+                tau_leg = tau_leg - self._speed_brake(est.dq[self.cols[i]], cfg.speed_brake, soft_limit)
             elif plan.mpc_contact[i]:
                 tau_leg = -ls.jacobian.T @ plan.wrenches[i]
                 self.desired_foot[i] = ls.foot_pos
@@ -139,10 +144,11 @@ class LowLevelController:
             return self.safe_torques(est.dq)
         return np.minimum(np.maximum(tau, -cfg.torque_limit), cfg.torque_limit)  # np.clip's operations
 
-    def _speed_brake(self, dq_leg: FloatArray, gain: float) -> FloatArray:
-        """(5,) N m, the speed governor: gain (N m s/rad) times each joint's speed beyond soft_speed_limit,
-        along its motion (zero for joints under the limit), which keeps them under the actuators' 21 rad/s."""
-        excess = np.maximum(np.abs(dq_leg) - self.cfg.soft_speed_limit, 0.0)
+    def _speed_brake(self, dq_leg: FloatArray, gain: float, limit: float | None = None) -> FloatArray:
+        """(5,) N m, the speed governor: gain (N m s/rad) times each joint's speed beyond `limit` (rad/s;
+        None: soft_speed_limit), along its motion (zero for joints under the limit), which keeps them under
+        the actuators' 21 rad/s."""
+        excess = np.maximum(np.abs(dq_leg) - (self.cfg.soft_speed_limit if limit is None else limit), 0.0)
         return gain * np.sign(dq_leg) * excess
 
     def _swing_feedforward(self, leg: str, ls: LegState, acc: FloatArray,

@@ -121,6 +121,10 @@ class MpcProblem:
     leg_jacobians: FloatArray | None
     yaw_avg: float
     disturbance: FloatArray | None = None  # (k, 13) known increments d_i: x_{i+1} = A x_i + B_i u_i + d_i
+    # (k, 2) share in (0, 1] of each step a stance foot is on the ground (a lift-off within a step), or None
+    # (all of it): the inputs are then step averages, the bounds scale with the share, and the first step's
+    # wrenches are the average divided by it (applied until the lift-off)
+    contact_fraction: FloatArray | None = None
 
 
 @dataclass
@@ -202,7 +206,7 @@ class ConvexMpc:
 
     def _build(self, prob: MpcProblem) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
         return self._qp.build(prob.x0, prob.x_ref, prob.contact, prob.r_feet, prob.foot_yaw,
-                              prob.leg_jacobians, prob.yaw_avg, prob.disturbance)
+                              prob.leg_jacobians, prob.yaw_avg, prob.disturbance, prob.contact_fraction)
 
     def _constraint_mask(self) -> BoolArray:
         """The structural nonzeros of C (m, n): its pattern at a generic yaw and random Jacobians."""
@@ -220,12 +224,13 @@ class ConvexMpc:
         w_maps = None
         if self._stance is not None:
             st = self._stance.solve(prob.x0, prob.x_ref, prob.contact, prob.r_feet, prob.foot_yaw,
-                                    prob.leg_jacobians, prob.yaw_avg, prob.disturbance)
+                                    prob.leg_jacobians, prob.yaw_avg, prob.disturbance, prob.contact_fraction)
             x, cost, status, iters, qp_s = st.z, st.cost, st.status, st.iterations, st.solve_s
             w_maps = st.w_maps
         elif self._sparse is not None:
             sol = self._sparse.solve(prob.x0, prob.x_ref, prob.contact, prob.r_feet, prob.foot_yaw,
-                                     prob.leg_jacobians, prob.yaw_avg, prob.disturbance)
+                                     prob.leg_jacobians, prob.yaw_avg, prob.disturbance,
+                                     prob.contact_fraction)
             x, cost, status, iters, qp_s = sol.z, sol.cost, sol.status, sol.iterations, sol.solve_s
             if sol.states is not None:
                 predicted = sol.states
@@ -246,6 +251,9 @@ class ConvexMpc:
             wrenches = (w_maps[0] @ inputs[0].reshape(2, self.nf, 1))[..., 0]
         else:
             wrenches = self.first_step_wrenches(inputs[0], prob.foot_yaw[0])
+        if prob.contact_fraction is not None:  # the step average, applied over the stance share only
+            share = prob.contact_fraction[0]
+            wrenches = wrenches / np.where(share > 0, share, 1.0)[:, None]
         return MpcResult(ok, status, iters, qp_s * 1e3, (time.perf_counter() - t0) * 1e3,
                          cost if ok else float("nan"), inputs, wrenches,
                          predicted if ok else np.zeros((0, N_STATE)))

@@ -33,9 +33,16 @@ from biped_gait.swing import (
 
 from biped_mpc.dynamics import rot_z
 from biped_mpc.kinematics import LEGS, BipedKinematics, LegState
-from biped_mpc.leg_momentum import flight_inertia, leg_angular_momentum, omega_increments
+from biped_mpc.leg_momentum import (
+    attitude_increments,
+    flight_inertia,
+    leg_angular_momentum,
+    omega_increments,
+)
 from biped_mpc.mpc import ConvexMpc, MpcConfig, MpcProblem, MpcResult
 from biped_mpc.state import BodyEstimate, Plan, rot_to_rpy, yaw_of
+
+FRACTIONAL_CONTACT = ("off", "double", "all")
 
 
 @dataclass(frozen=True)
@@ -66,11 +73,41 @@ class PlannerConfig:
     flight_inertia: bool = param(True, "", "in flight steps that rotation uses the trunk's inertia with the "
                                  "feet on their world paths, I_c + sum G [r]x (biped_mpc/leg_momentum.py), "
                                  "not the composite I_c")
+    # in every step: walk_2p0's roll max 4.6 -> 7.2 deg; in flight the momentum is conserved exactly
+    leg_momentum_substeps: int = param(0, "", "samples of the legs' planned momentum within each flight "
+                                       "step (even; 0: the step boundaries only): the attitude change the "
+                                       "legs cause inside it enters the MPC too "
+                                       "(leg_momentum.attitude_increments)")
+    # a single foot lifting off (run) would have to push its whole share of the robot's impulse in half a
+    # step: it meets fz_max and the knee's torque limit (run_2p5 ramped to 2.6 m/s: 52 samples of the knee
+    # on the clamp against 19, pitch 44 deg), two feet share it
+    fractional_contact: str = param("off", "", "a step with a lift-off inside it (the hop's, at 0.225 s of "
+                                    "its 0.30 s cycle, in the MPC's 30 ms steps) is planned as stance for "
+                                    "its share of the step only (MpcProblem.contact_fraction): off, double "
+                                    "(only steps both feet begin in stance: the hop's lift-off) or all",
+                                    choices=FRACTIONAL_CONTACT)
 
     def __post_init__(self) -> None:
         make_pattern(self.gait, self.cycle_time)
+        if self.fractional_contact not in FRACTIONAL_CONTACT:
+            raise ValueError(f"fractional_contact: {self.fractional_contact!r} is not one of "
+                             f"{'|'.join(FRACTIONAL_CONTACT)}")
+        if self.leg_momentum_substeps < 0 or self.leg_momentum_substeps % 2:
+            raise ValueError(f"leg_momentum_substeps must be 0 or even > 0, got {self.leg_momentum_substeps}")
         if not 0.3 <= self.height <= 0.6:
             raise ValueError(f"height must be in [0.3, 0.6] m, got {self.height}")
+
+
+def contact_fractions(shares: FloatArray, double_only: bool) -> FloatArray:
+    """(k, 2) MpcProblem.contact_fraction from the schedule's stance shares (k, 2) in [0, 1] of each step
+    (GaitScheduler.stance_fractions): as they are, or with `double_only` the shares of steps that both feet
+    begin in stance, and 1 for a stance foot in any other step (planned as stance for the whole step, as
+    without fractions)."""
+    out = shares.copy()
+    if double_only:
+        single = ~((shares[:, 0] > 0) & (shares[:, 1] > 0))
+        out[single] = np.where(shares[single] > 0, 1.0, 0.0)
+    return out
 
 
 def clamped_integral(integral: FloatArray, gain: float, error: FloatArray, dt: float,
@@ -267,9 +304,12 @@ class LocomotionPlanner:
                                         swing_start, swing_dur)
         jac = np.array([legs[leg].jacobian for leg in LEGS]) if cfg.mpc.torque_constraint else None
         self.liftoff[stance_now] = feet[stance_now]
-        disturbance = self._leg_momentum_disturbance(t, legs, x_ref, touchdown, swing_start, swing_dur) \
-            if cfg.leg_momentum else None
-        prob = MpcProblem(x0, x_ref, contact, r_feet, foot_yaw, jac, float(np.mean(yaws)), disturbance)
+        disturbance = self._leg_momentum_disturbance(t, legs, x_ref, touchdown, swing_start, swing_dur,
+                                                     float(np.mean(yaws))) if cfg.leg_momentum else None
+        fraction = None if cfg.fractional_contact == "off" else \
+            contact_fractions(self.gait.stance_fractions(t, dt, k), cfg.fractional_contact == "double")
+        prob = MpcProblem(x0, x_ref, contact, r_feet, foot_yaw, jac, float(np.mean(yaws)), disturbance,
+                          fraction)
         result = self.mpc.solve(prob)
         self.last_problem, self.last_result = prob, result
         return Plan(tick=int(round(t * 1000)), wrenches=result.wrenches, mpc_contact=contact[0].copy(),
@@ -279,23 +319,59 @@ class LocomotionPlanner:
                     foot_yaw=foot_yaw_now)
 
     def _leg_momentum_disturbance(self, t: float, legs: dict[str, LegState], x_ref: FloatArray,
-                                  touchdown: FloatArray, swing_start: FloatArray, swing_dur: FloatArray
-                                  ) -> FloatArray:
+                                  touchdown: FloatArray, swing_start: FloatArray, swing_dur: FloatArray,
+                                  yaw_avg: float = 0.0) -> FloatArray:
         """(k, 13) known increments of the MPC state: the trunk's angular-velocity change over each step
         caused by the legs' planned motion (biped_mpc.leg_momentum). A swing is the current or next one of
         the leg (liftoff -> touchdown target); the following one (within the horizon) is assumed to repeat
         it one stride ahead. `legs` is this update's kinematics (self.kin at the estimate). Flight steps
-        (`flight_inertia`) use the trunk's inertia with the feet on their paths (biped_mpc.leg_momentum)."""
+        (`flight_inertia`) use the trunk's inertia with the feet on their paths (biped_mpc.leg_momentum).
+        With `leg_momentum_substeps` n > 0 the legs' momentum is also sampled n times within each step and
+        the attitude change it causes inside a flight step is added (leg_momentum.attitude_increments;
+        yaw_avg rad the MPC's average yaw)."""
         cfg, k, dt = self.cfg, self.cfg.mpc.horizon, self.cfg.mpc.dt
-        swing_cfg = swing_config_for_gait(cfg.swing, self.gait.pattern.name)
+        n_sub = cfg.leg_momentum_substeps
+        per = max(n_sub, 1)  # samples per step
+        # the feet's planned positions and velocities at the step boundaries (and within the steps), then
+        # all relative velocities in one elementwise pass (the same operations per sample as one np.cross
+        # each)
+        times = [t + i * dt for i in range(k + 1)] if n_sub == 0 else \
+            [t + j * dt / per for j in range(k * per + 1)]
+        feet_p, feet_v = self._planned_feet(times, legs, touchdown, swing_start, swing_dur)
+        ref_index = np.maximum(np.arange(len(times)) // per - 1, 0)
+        refs = x_ref[ref_index]  # (samples, 13): the reference of the step before
+        p_c, v_c, w_c = (refs[:, None, sl] for sl in (slice(3, 6), slice(9, 12), slice(6, 9)))
+        ag, inertia_c = self.kin.centroidal_legs()
+        jacs = np.array([legs[leg].jacobian for leg in LEGS])
+        rel = feet_v - (v_c + np.cross(w_c, feet_p - p_c))
+        h_all = leg_angular_momentum(ag, jacs, self.leg_cols, rel)
+        d = np.zeros((k, 13))
+        d[:, 6:9] = omega_increments(h_all[::per], inertia_c)
+        flight = np.zeros(k, bool)
+        if cfg.flight_inertia:
+            airborne = np.logical_not(self.gait.horizon_contacts(t, dt, k + 1).any(axis=1))
+            flight = airborne[:-1] | airborne[1:]  # a step with no stance foot at its start or its end
+        inertia_f = inertia_c
+        h_world = h_all
+        if flight.any():
+            h_world = leg_angular_momentum(ag, jacs, self.leg_cols, feet_v - v_c)
+            inertia_f = flight_inertia(ag, jacs, self.leg_cols, feet_p[0] - refs[0, 3:6], inertia_c)
+            d[flight, 6:9] = omega_increments(h_world[::per], inertia_f)[flight]
+        if n_sub > 0 and flight.any():
+            inv = np.broadcast_to(np.linalg.inv(inertia_f), (k, 3, 3))
+            d[flight, 0:3] = attitude_increments(h_world, inv, n_sub, dt, rot_z(yaw_avg))[flight]
+        return d
+
+    def _planned_feet(self, times: list[float], legs: dict[str, LegState], touchdown: FloatArray,
+                      swing_start: FloatArray, swing_dur: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """The feet's planned positions and velocities (len(times), 2, 3) (m, m/s world) at the sim times
+        `times` (s): a stance foot where it is, a swing foot on its swing curve (the next swing one stride
+        further on)."""
+        swing_cfg = swing_config_for_gait(self.cfg.swing, self.gait.pattern.name)
         cycle = self.gait.pattern.cycle_time
-        # the feet's planned positions and velocities at the step boundaries, then all relative velocities
-        # in one elementwise pass (the same operations per sample as one np.cross each)
-        feet_p = np.zeros((k + 1, 2, 3))
-        feet_v = np.zeros((k + 1, 2, 3))
-        refs = x_ref[np.maximum(np.arange(k + 1) - 1, 0)]  # (k + 1, 13): the reference of the step before
-        for i in range(k + 1):
-            ti = t + i * dt
+        feet_p = np.zeros((len(times), 2, 3))
+        feet_v = np.zeros((len(times), 2, 3))
+        for i, ti in enumerate(times):
             for f, leg in enumerate(LEGS):
                 p_foot, v_foot = legs[leg].foot_pos, np.zeros(3)
                 if swing_dur[f] > 0:
@@ -309,18 +385,4 @@ class LocomotionPlanner:
                     elif ti >= s0 + swing_dur[f]:
                         p_foot = p1
                 feet_p[i, f], feet_v[i, f] = p_foot, v_foot
-        p_c, v_c, w_c = (refs[:, None, sl] for sl in (slice(3, 6), slice(9, 12), slice(6, 9)))
-        ag, inertia_c = self.kin.centroidal_legs()
-        jacs = np.array([legs[leg].jacobian for leg in LEGS])
-        rel = feet_v - (v_c + np.cross(w_c, feet_p - p_c))
-        h = leg_angular_momentum(ag, jacs, self.leg_cols, rel)
-        d = np.zeros((k, 13))
-        d[:, 6:9] = omega_increments(h, inertia_c)
-        if cfg.flight_inertia:
-            airborne = np.logical_not(self.gait.horizon_contacts(t, dt, k + 1).any(axis=1))
-            flight = airborne[:-1] | airborne[1:]  # a step with no stance foot at its start or its end
-            if flight.any():
-                h_world = leg_angular_momentum(ag, jacs, self.leg_cols, feet_v - v_c)
-                inertia_f = flight_inertia(ag, jacs, self.leg_cols, feet_p[0] - refs[0, 3:6], inertia_c)
-                d[flight, 6:9] = omega_increments(h_world, inertia_f)[flight]
-        return d
+        return feet_p, feet_v

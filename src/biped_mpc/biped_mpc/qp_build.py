@@ -117,12 +117,28 @@ class FootConstraints:
                 w = wrench_maps(self.spec, foot_yaw) if w_maps is None else w_maps
                 out[:, self.t0:self.t0 + 5] = -(jac.transpose(0, 2, 1) @ w)
 
-    def bounds(self, stance: BoolArray, has_jac: bool) -> tuple[FloatArray, FloatArray]:
-        """(lo, hi), each (K r,), of K feet with the stance flags stance (K,)."""
+    def bounds(self, stance: BoolArray, has_jac: bool, fraction: FloatArray | None = None
+               ) -> tuple[FloatArray, FloatArray]:
+        """(lo, hi), each (K r,), of K feet with the stance flags stance (K,); `fraction` (K,) in (0, 1] the
+        share of its step a stance foot is on the ground (None: all of it), which scales that foot's finite
+        bounds (scale_stance_bounds)."""
         lo_st, hi_st = self._bounds[(has_jac, True)]
         lo_sw, hi_sw = self._bounds[(has_jac, False)]
         st = stance[:, None]
-        return np.where(st, lo_st, lo_sw).reshape(-1), np.where(st, hi_st, hi_sw).reshape(-1)
+        lo, hi = np.where(st, lo_st, lo_sw), np.where(st, hi_st, hi_sw)
+        if fraction is not None:
+            lo, hi = scale_stance_bounds(lo, hi, np.where(stance, fraction, 1.0), INF)
+        return lo.reshape(-1), hi.reshape(-1)
+
+
+def scale_stance_bounds(lo: FloatArray, hi: FloatArray, fraction: FloatArray, inf: float
+                        ) -> tuple[FloatArray, FloatArray]:
+    """The bounds lo, hi (K, r) of K foot-steps for inputs that are step averages: a foot on the ground
+    for the share s (K,) of its step applies u_true = u / s there, so u_true's bounds (friction, CoP and
+    torsion rows are homogeneous; F_z and torque bounds are not) become s times as large for u. Bounds
+    at or beyond +-inf/2 (free sides) stay as they are. Returns new (K, r) arrays."""
+    s = fraction[:, None]
+    return (np.where(np.abs(lo) < inf / 2, lo * s, lo), np.where(np.abs(hi) < inf / 2, hi * s, hi))
 
 
 def block_diagonal_view(a: FloatArray, n_blocks: int, rows: int, cols: int, first_row: int = 0,
@@ -180,7 +196,7 @@ class CondensedQp:
 
     def build(self, x0: FloatArray, x_ref: FloatArray, contact: BoolArray, r_feet: FloatArray,
               foot_yaw: FloatArray, leg_jacobians: FloatArray | None, yaw_avg: float,
-              disturbance: FloatArray | None
+              disturbance: FloatArray | None, fraction: FloatArray | None = None
               ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
         """Scaled H (n, n), f (n,), C (m, n), lower (m,), upper (m,) of eq. (21)-(25) (MpcProblem's fields;
         see ConvexMpc.qp_matrices)."""
@@ -196,14 +212,16 @@ class CondensedQp:
                 d_acc = a_d @ d_acc + d
                 free[step * N_STATE:(step + 1) * N_STATE] += d_acc
         f = 2.0 * bq.T @ (free - y)  # eq. (25)
-        lo, hi = self.constraints(foot_yaw, leg_jacobians, contact)
+        lo, hi = self.constraints(foot_yaw, leg_jacobians, contact, fraction)
         return h * self.scale_outer, f * self.scale, self.c, lo, hi
 
-    def constraints(self, foot_yaw: FloatArray, leg_jacobians: FloatArray | None, contact: BoolArray
-                    ) -> tuple[FloatArray, FloatArray]:
-        """Fill self.c (m, n), the scaled block-diagonal constraint matrix; return its (lo, hi)."""
+    def constraints(self, foot_yaw: FloatArray, leg_jacobians: FloatArray | None, contact: BoolArray,
+                    fraction: FloatArray | None = None) -> tuple[FloatArray, FloatArray]:
+        """Fill self.c (m, n), the scaled block-diagonal constraint matrix; return its (lo, hi); fraction
+        (k, 2) the stance share of each foot-step (FootConstraints.bounds) or None."""
         k = self.k
         jac = None if leg_jacobians is None else np.tile(leg_jacobians, (k, 1, 1))
         self.feet.fill(self.rows, foot_yaw.reshape(-1), jac)
         self._c_blocks[...] = self.rows * self.scale_f
-        return self.feet.bounds(np.asarray(contact, bool).reshape(-1), leg_jacobians is not None)
+        return self.feet.bounds(np.asarray(contact, bool).reshape(-1), leg_jacobians is not None,
+                                None if fraction is None else np.asarray(fraction, float).reshape(-1))

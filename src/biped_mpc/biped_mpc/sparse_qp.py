@@ -136,8 +136,9 @@ class SparseMpcQp:
     # --- per tick ----------------------------------------------------------------------------------------
     def solve(self, x0: FloatArray, x_ref: FloatArray, contact: BoolArray, r_feet: FloatArray,
               foot_yaw: FloatArray, leg_jacobians: FloatArray | None, yaw_avg: float,
-              disturbance: FloatArray | None) -> SparseSolution:
-        """Update the QP with one MPC problem (MpcProblem's fields) and solve it warm-started."""
+              disturbance: FloatArray | None, fraction: FloatArray | None = None) -> SparseSolution:
+        """Update the QP with one MPC problem (MpcProblem's fields; fraction its contact_fraction) and solve
+        it warm-started."""
         k, n = self.k, N_STATE
         w_maps = self._dynamics(yaw_avg, r_feet, foot_yaw)  # A_d, B_d S into the values buffer
         jac = None if leg_jacobians is None else leg_jacobians[self._foot_of]
@@ -145,9 +146,12 @@ class SparseMpcQp:
         np.multiply(self.rows, self.scale[:self.nf], out=self._vals_c)
         np.take(self._vals, self._src, out=self._ax)
         lo, hi = self._lo, self._hi
-        key = (np.asarray(contact, bool).tobytes(), leg_jacobians is not None)
+        share = None if fraction is None else np.asarray(fraction, float).reshape(-1)
+        key = (np.asarray(contact, bool).tobytes() + (b"" if share is None else share.tobytes()),
+               leg_jacobians is not None)
         if key != self._bounds_key:  # the foot rows' bounds change with the contact table only
-            lo_c, hi_c = self.feet.bounds(np.asarray(contact, bool).reshape(-1), leg_jacobians is not None)
+            lo_c, hi_c = self.feet.bounds(np.asarray(contact, bool).reshape(-1), leg_jacobians is not None,
+                                          share)
             lo[self.n_eq:] = np.where(lo_c > -INF / 2, lo_c, -np.inf)
             hi[self.n_eq:] = np.where(hi_c < INF / 2, hi_c, np.inf)
             self._bounds_key = key

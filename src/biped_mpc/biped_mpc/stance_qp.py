@@ -36,7 +36,7 @@ from biped_core.arrays import BoolArray, FloatArray, IntArray
 from scipy.linalg.lapack import dtrtri
 
 from biped_mpc.dynamics import N_STATE, continuous_a, skew_stack, wrench_maps
-from biped_mpc.qp_build import INF, FootConstraints
+from biped_mpc.qp_build import INF, FootConstraints, scale_stance_bounds
 from biped_mpc.small_linalg import cholesky
 
 DAQP_INF = 1e30  # DAQP's own infinity
@@ -151,8 +151,8 @@ class StanceQp:
 
     def solve(self, x0: FloatArray, x_ref: FloatArray, contact: BoolArray, r_feet: FloatArray,
               foot_yaw: FloatArray, leg_jacobians: FloatArray | None, yaw_avg: float,
-              disturbance: FloatArray | None) -> StanceSolution:
-        """Build and solve one MPC problem (MpcProblem's fields) with DAQP."""
+              disturbance: FloatArray | None, fraction: FloatArray | None = None) -> StanceSolution:
+        """Build and solve one MPC problem (MpcProblem's fields; fraction its contact_fraction) with DAQP."""
         w_maps, rz = self.dynamics(yaw_avg, r_feet, foot_yaw)
         free = self.free_response(x0, disturbance)
         f = self.gradient(free, x_ref, rz)
@@ -161,7 +161,13 @@ class StanceQp:
             return StanceSolution(np.zeros(self.k * self.nu), 0.0, "optimal", 0, 0.0, w_maps)
         h_s = self.hessian(rz, pat)
         c_s = self.stance_rows(pat, foot_yaw, leg_jacobians, w_maps)
-        z, cost, status, iters, solve_s = self.solve_ldp(pat, h_s, f, c_s)
+        lo, hi = pat.lo, pat.hi
+        if fraction is not None:  # step-average inputs of feet on the ground for part of a step
+            share = np.asarray(fraction, float).reshape(-1)[pat.stance]
+            lo_s, hi_s = scale_stance_bounds(lo.reshape(share.size, -1), hi.reshape(share.size, -1), share,
+                                             DAQP_INF)
+            lo, hi = lo_s.reshape(-1), hi_s.reshape(-1)
+        z, cost, status, iters, solve_s = self.solve_ldp(pat, h_s, f, c_s, lo, hi)
         return StanceSolution(z, cost, status, iters, solve_s, w_maps)
 
     def dynamics(self, yaw_avg: float, r_feet: FloatArray, foot_yaw: FloatArray
@@ -225,10 +231,12 @@ class StanceQp:
         c_s: FloatArray = pat.rows[:, :pat.n_rows] * self.scale_f
         return c_s
 
-    def solve_ldp(self, pat: ContactPattern, h_s: FloatArray, f: FloatArray, c_s: FloatArray
+    def solve_ldp(self, pat: ContactPattern, h_s: FloatArray, f: FloatArray, c_s: FloatArray,
+                  lo: FloatArray | None = None, hi: FloatArray | None = None
                   ) -> tuple[FloatArray | None, float, str, int, float]:
-        """The QP over the stance variables (H h_s (n_s, n_s), f (k n_u,), rows c_s) as an LDP with DAQP:
-        (z (k n_u,) or None, cost, status, iterations, s wall from the factorisation to z)."""
+        """The QP over the stance variables (H h_s (n_s, n_s), f (k n_u,), rows c_s with bounds lo, hi, by
+        default pat's) as an LDP with DAQP: (z (k n_u,) or None, cost, status, iterations, s wall from the
+        factorisation to z)."""
         import daqp  # noqa: PLC0415 (only needed for solver "daqp")
 
         t1 = time.perf_counter()
@@ -242,7 +250,9 @@ class StanceQp:
         v = l_inv @ f[var]
         m = (c_s @ l_inv_t.reshape(pat.stance.size, self.nf, -1)).reshape(-1, var.size)
         mv = m @ v
-        u, _, flag, info = daqp.solve(None, None, m, pat.hi + mv, pat.lo + mv, np.zeros(m.shape[0], np.intc))
+        lo = pat.lo if lo is None else lo
+        hi = pat.hi if hi is None else hi
+        u, _, flag, info = daqp.solve(None, None, m, hi + mv, lo + mv, np.zeros(m.shape[0], np.intc))
         status = DAQP_STATUS.get(int(flag), f"exitflag {int(flag)}")
         iters = int(info.get("iterations", -1))
         if int(flag) != 1:

@@ -106,3 +106,24 @@ def test_flight_inertia_in_pitch_is_far_below_the_composite_at_home():
     inertia_f = flight_inertia(ag, jacs, [kin.leg_columns(leg) for leg in LEGS], r_feet, inertia_c)
     assert inertia_c[1, 1] == pytest.approx(0.195, abs=0.01)
     assert 0.05 < inertia_f[1, 1] < 0.09
+
+
+def test_attitude_increments_integrate_the_momentum_within_each_step():
+    """-R_z^T I^-1 int (h - h_i): a ramp of h over a step gives half its change times dt; a ramp over the
+    second half only (a hop's lift-off in the middle of the step) a quarter, exactly with 4 substeps
+    (Simpson is exact on each linear piece); yawed, the pitch axis turns with R_z^T."""
+    from biped_mpc.dynamics import rot_z
+    from biped_mpc.leg_momentum import attitude_increments
+
+    dt, inv = 0.03, np.diag([1 / 0.2, 1 / 0.07, 1 / 0.03])
+    tau = np.linspace(0, 1, 9)  # two steps, 4 substeps each
+    h = np.zeros((9, 3))
+    h[:5, 1] = tau[:5] * 2 * 0.5  # step 0: ramp 0 -> 0.5 N m s
+    h[5:, 1] = 0.5 + np.array([0.0, 0.0, 0.5, 1.0]) * 0.4  # step 1: flat, then +0.4 over its second half
+    out = attitude_increments(h, np.stack([inv, inv]), 4, dt, np.eye(3))
+    np.testing.assert_allclose(out[:, 1], [-0.5 * dt / 2 / 0.07, -0.4 * dt / 4 / 0.07], rtol=1e-12)
+    np.testing.assert_allclose(out[:, [0, 2]], 0.0, atol=1e-15)
+    yawed = attitude_increments(h, np.stack([inv, inv]), 4, dt, rot_z(np.pi / 2))
+    np.testing.assert_allclose(yawed[:, 0], out[:, 1], rtol=1e-12)  # world pitch = body roll at 90 deg
+    with pytest.raises(ValueError, match="even"):
+        attitude_increments(h, np.stack([inv, inv]), 3, dt, np.eye(3))

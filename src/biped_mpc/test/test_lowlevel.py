@@ -269,3 +269,36 @@ def test_stance_speed_brake_acts_only_above_the_soft_limit(home):
     expected[4], expected[9] = -5.0 * 10.0, 5.0 * 3.0
     np.testing.assert_allclose(braked, np.clip(plain + expected, -LIMIT, LIMIT), atol=1e-9)
     assert braked[4] < plain[4] and braked[9] > plain[9]
+
+
+def test_flight_soft_speed_limit_applies_only_while_both_legs_swing(home):
+    """A hip at 17 rad/s is braked above soft_speed_limit (15 rad/s) while the other foot stands, and above
+    flight_soft_speed_limit (18: not at all) while both legs swing (a hop's flight)."""
+    model, data, r, kin = home
+    mujoco.mj_resetDataKeyframe(model, data, r.home_key_id)
+    mujoco.mj_forward(model, data)
+    est = estimate(r, data, tick=610)
+    dq = np.zeros(10)
+    dq[7] = 17.0  # right hip pitch
+    est = BodyEstimate(est.tick, est.position, est.quat, est.linear_velocity, est.angular_velocity, est.q, dq)
+    legs = kin.update(est.position, est.quat, est.q)
+
+    def right_leg_torque(flight: bool, cfg: LowLevelConfig) -> np.ndarray:
+        plan = stance_plan(np.zeros((2, 6)), tick=600)
+        plan.gait = "hop"
+        plan.mpc_contact = np.array([not flight, False])
+        plan.swing_start = np.array([0.6 if flight else np.inf, 0.6])
+        plan.swing_duration = np.array([0.075 if flight else 0.0, 0.075])
+        plan.touchdown = np.array([legs["left"].foot_pos, legs["right"].foot_pos])
+        ll = LowLevelController(cfg, kin)
+        ll.step(BodyEstimate(600, est.position, est.quat, est.linear_velocity, est.angular_velocity, est.q,
+                             np.zeros(10)), plan)  # lift-off at tick 600: the curves start where the feet are
+        return ll.step(est, plan)[5:]
+
+    for flight in (False, True):
+        quiet = dict(kd_swing=(0.0, 0.0, 0.0), swing_feedforward=0.0)  # no PD damping, no feedforward
+        free = right_leg_torque(flight, LowLevelConfig(speed_brake=0.0, **quiet))
+        braked = right_leg_torque(flight, LowLevelConfig(flight_soft_speed_limit=18.0, **quiet))
+        assert np.all(np.abs(free) < LIMIT - 10.0)
+        expected = 0.0 if flight else -5.0 * 2.0  # speed_brake 5 N m s/rad times the excess over 15
+        assert braked[2] - free[2] == pytest.approx(expected, abs=1e-9), flight

@@ -387,3 +387,39 @@ def test_predicted_states_are_the_condensed_prediction(home_legs, name):
         acc = a_qp[:N_STATE] @ acc + d[step]
         shift[step] = acc
     np.testing.assert_allclose(mpc.predicted_states(prob, res.inputs), cond + shift, rtol=1e-10, atol=1e-10)
+
+
+# --- a lift-off inside a step (MpcProblem.contact_fraction, PlannerConfig.fractional_contact) ------------
+
+def test_contact_fraction_of_one_changes_nothing(home_legs):
+    """Shares of 1 for every stance foot-step give the same QP bounds and the same solution as None."""
+    cfg = MpcConfig(solver="daqp")
+    prob = build(home_legs, cfg, "walk")
+    ref = ConvexMpc(cfg).solve(prob)
+    prob.contact_fraction = prob.contact.astype(float)
+    res = ConvexMpc(cfg).solve(prob)
+    np.testing.assert_array_equal(res.inputs, ref.inputs)
+    np.testing.assert_array_equal(res.wrenches, ref.wrenches)
+
+
+@pytest.mark.parametrize("solver", ["daqp", "osqp", "osqp_sparse"])
+def test_half_stance_step_scales_bounds_and_first_wrench(home_legs, solver):
+    """Step 0 half in stance (a lift-off at its middle): its inputs are step averages bounded by half the
+    F_z limit (and torques), the first-step wrenches handed to the low level are twice the average (applied
+    until the lift-off), and the three solvers agree. A standing problem with a tight fz_max makes the bound
+    bind."""
+    cfg = MpcConfig(solver=solver, fz_max=80.0, eps_abs=1e-8, eps_rel=1e-8, max_iter=100000)
+    mpc = ConvexMpc(cfg)
+    prob = build(home_legs, cfg, "stand")
+    prob.x0[11] = -0.5  # falling: the feet push as hard as allowed
+    frac = np.ones((cfg.horizon, 2))
+    frac[0] = 0.5
+    prob.contact_fraction = frac
+    res = mpc.solve(prob)
+    assert res.success
+    fz_avg = res.inputs[0, [2, mpc.nf + 2]]
+    assert np.all(fz_avg <= 0.5 * cfg.fz_max + 1e-3) and fz_avg.max() > 0.5 * cfg.fz_max - 0.5
+    np.testing.assert_allclose(res.wrenches[:, 2], 2 * fz_avg, rtol=1e-9)
+    assert np.all(res.inputs[1:, [2, mpc.nf + 2]] <= cfg.fz_max + 1e-3)
+    ref = ConvexMpc(MpcConfig(solver="daqp", fz_max=80.0)).solve(prob)
+    np.testing.assert_allclose(res.inputs, ref.inputs, atol=0.05)

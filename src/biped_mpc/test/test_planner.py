@@ -182,3 +182,14 @@ def test_update_exposes_the_problem_it_solved(home_estimate):
     assert prob.x_ref.shape == (10, 13) and prob.r_feet.shape == (10, 2, 3)
     np.testing.assert_array_equal(prob.contact[0], plan.mpc_contact)
     np.testing.assert_array_equal(planner.mpc.solve(prob).wrenches, plan.wrenches)
+
+
+def test_contact_fractions_double_support_only():
+    """fractional_contact 'double': a step both feet begin in stance keeps its shares, a stance foot of any
+    other step is planned for the whole step (1), a swing foot stays 0."""
+    from biped_mpc.planner import contact_fractions
+
+    shares = np.array([[0.5, 0.5], [0.0, 0.0], [1.0, 0.0], [0.5, 0.0], [1.0, 1.0]])
+    np.testing.assert_array_equal(contact_fractions(shares, False), shares)
+    np.testing.assert_array_equal(contact_fractions(shares, True),
+                                  [[0.5, 0.5], [0.0, 0.0], [1.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
