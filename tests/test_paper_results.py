@@ -60,7 +60,7 @@ def test_hop_in_place_has_flight_phases():
 
 def test_run_1p5_has_flight_phases_and_tracks():
     """Running at 1.5 m/s: loop: flight fraction 0.23 (schedule 0.30), largest deviation 0.039 m/s, trunk
-    pitch at most 7.7 deg (8.7 before the MPC's flight inertia, planner flight_inertia), no limit violated;
+    pitch at most 7.8 deg (8.7 before the MPC's flight inertia, planner flight_inertia), no limit violated;
     bounds: flight > 0.15, deviation < 0.08, pitch < 9 deg (with the attitude integral clamped at 0.10 rad
     instead of 0.2 it was 11.8)."""
     m = run("run_1p5")
@@ -74,9 +74,10 @@ def test_run_1p5_has_flight_phases_and_tracks():
 
 def test_run_2p5_has_flight_phases():
     """Running at 2.5 m/s on flat ground (beyond the paper; /cmd_vel's clamp max_vx is 2.5): loop: no fall,
-    flight fraction 0.31 (schedule 0.30), largest deviation 0.146 m/s, rms 0.080, trunk pitch at most 17.2
-    deg, max 17.3 rad/s, no limit violated; bounds: flight > 0.25, deviation < 0.2, rms < 0.1, pitch < 19 deg,
-    no torque or joint-speed violation."""
+    flight fraction 0.31 (schedule 0.30), largest deviation 0.146 m/s, rms 0.080, trunk pitch at most 17.5
+    deg (17.2 before the flight steps' attitude increments and the flight speed limit), max 19.1 rad/s, no
+    limit violated; bounds: flight > 0.25, deviation < 0.2, rms < 0.1, pitch < 19 deg, no torque or
+    joint-speed violation."""
     m = run("run_2p5")
     assert not m["fell"]
     assert m["flight_time_fraction"] > 0.25
@@ -88,13 +89,28 @@ def test_run_2p5_has_flight_phases():
 
 
 def test_hop_forward_0p4_pitch():
-    """Forward hopping at 0.4 m/s: loop: trunk pitch at most 16.8 deg, mean 2.4 (27.5 and 9.5 before the MPC's
-    flight inertia: the trunk's inertia in flight with the feet on their world paths, 0.07 kg m^2 in pitch,
-    not the composite 0.19); bounds: pitch max < 18.5, mean < 4 deg, flight > 0.15, no limit violated."""
+    """Forward hopping at 0.4 m/s: loop: trunk pitch at most 6.7 deg, mean -0.1 (16.8 and 2.4 before the
+    lift-off step's stance share, the flight steps' attitude increments and the flight speed limit; 27.5 and
+    9.5 before the MPC's flight inertia); bounds: pitch max < 8.5, mean < 2 deg, flight > 0.15, no limit
+    violated."""
     m = run("hop_forward_0p4")
     assert not m["fell"]
-    assert m["pitch_max_abs_deg"] < 18.5
-    assert abs(m["pitch_mean_deg"]) < 4.0
+    assert m["pitch_max_abs_deg"] < 8.5
+    assert abs(m["pitch_mean_deg"]) < 2.0
+    assert m["flight_time_fraction"] > 0.15
+    assert m["torque_limit_violations"] == 0
+    assert m["joint_speed_limit_violations"] == 0
+
+
+def test_hop_forward_0p5_pitch():
+    """Forward hopping at 0.5 m/s, the paper's test: loop: no fall, trunk pitch at most 9.56 deg (at the end
+    of the ramp, 1.5-1.8 s; +-8 deg after), max 19.0 rad/s, 32.1 N m (it fell at 2.70 s pitching 59 deg
+    before mpc_node fractional_contact, leg_momentum_substeps and lowlevel_node flight_soft_speed_limit;
+    with two of the three 12.7 to 23.8 deg); bound: the issue's aim, pitch max <= 10 deg (a margin of only
+    0.44 deg), flight > 0.15, no limit violated."""
+    m = run("hop_forward_0p5")
+    assert not m["fell"]
+    assert m["pitch_max_abs_deg"] <= 10.0
     assert m["flight_time_fraction"] > 0.15
     assert m["torque_limit_violations"] == 0
     assert m["joint_speed_limit_violations"] == 0

@@ -52,7 +52,7 @@ class LowLevelConfig:
     speed_brake: float = param(5.0, "N m s/rad", "swing joints: damping on the speed above soft_speed_limit")
     # in a flight (hop, run) the legs' swing is what turns the trunk, and the MPC plans on the swing curves
     # (biped_mpc/leg_momentum.py): braked, the feet lag them and land still moving forward
-    flight_soft_speed_limit: float = param(15.0, "rad/s", "soft_speed_limit while both legs swing (a flight)")
+    flight_soft_speed_limit: float = param(18.0, "rad/s", "soft_speed_limit while both legs swing (a flight)")
     # a foot landing on a stair edge pivots freely, and the ankle torque of the MPC's moment, which the edge
     # cannot resist, spins it up; stance joints under the limit keep exactly -J^T W
     stance_speed_brake: float = param(10.0, "N m s/rad", "stance joints: the same brake")

@@ -74,15 +74,15 @@ class PlannerConfig:
                                  "feet on their world paths, I_c + sum G [r]x (biped_mpc/leg_momentum.py), "
                                  "not the composite I_c")
     # in every step: walk_2p0's roll max 4.6 -> 7.2 deg; in flight the momentum is conserved exactly
-    leg_momentum_substeps: int = param(0, "", "samples of the legs' planned momentum within each flight "
+    leg_momentum_substeps: int = param(4, "", "samples of the legs' planned momentum within each flight "
                                        "step (even; 0: the step boundaries only): the attitude change the "
                                        "legs cause inside it enters the MPC too "
                                        "(leg_momentum.attitude_increments)")
     # a single foot lifting off (run) would have to push its whole share of the robot's impulse in half a
     # step: it meets fz_max and the knee's torque limit (run_2p5 ramped to 2.6 m/s: 52 samples of the knee
     # on the clamp against 19, pitch 44 deg), two feet share it
-    fractional_contact: str = param("off", "", "a step with a lift-off inside it (the hop's, at 0.225 s of "
-                                    "its 0.30 s cycle, in the MPC's 30 ms steps) is planned as stance for "
+    fractional_contact: str = param("double", "", "a step with a lift-off inside it (the hop's, at 0.225 s "
+                                    "of its 0.30 s cycle, in the MPC's 30 ms steps) is planned as stance for "
                                     "its share of the step only (MpcProblem.contact_fraction): off, double "
                                     "(only steps both feet begin in stance: the hop's lift-off) or all",
                                     choices=FRACTIONAL_CONTACT)
