@@ -103,8 +103,8 @@ def test_hop_forward_0p4_pitch():
 
 
 def test_hop_forward_0p5_pitch():
-    """Forward hopping at 0.5 m/s, the paper's test: loop: no fall, trunk pitch at most 9.56 deg (at the end
-    of the ramp, 1.5-1.8 s; +-8 deg after), max 19.0 rad/s, 32.1 N m (it fell at 2.70 s pitching 59 deg
+    """Forward hopping at 0.5 m/s, the paper's test: loop: no fall, trunk pitch at most 9.56 deg (during the
+    ramp, 1.2-1.8 s; -6.3 to +6.5 deg after it), max 19.0 rad/s, 32.1 N m (it fell at 2.70 s pitching 59 deg
     before mpc_node fractional_contact, leg_momentum_substeps and lowlevel_node flight_soft_speed_limit;
     with two of the three 12.7 to 23.8 deg); bound: the issue's aim, pitch max <= 10 deg (a margin of only
     0.44 deg), flight > 0.15, no limit violated."""
