@@ -3,7 +3,8 @@
 - SIGINT closes the bag: it reads back with rosbags (plain ``rosbags.rosbag2.Reader`` and ``bagio.read_bag``),
   in several MCAP segments, every topic at its expected rate in simulated time, with no message lost, logged
   at the newest /clock at reception (header stamps unchanged inside the messages).
-- SIGKILL leaves the closed segments listed and readable; only the open one is lost.
+- SIGKILL leaves the closed segments listed and readable; `biped bag-recover` (bagrecover.recover) then
+  closes the open one with what of it reached the disk.
 - A real lockstep run's bag read with ``mcap`` + ``mcap-ros2-support`` (:func:`check_bag`, not rosbags, not
   this project's code) replays in order and carries what a Jazzy recorder writes (QoS, hashes, metadata).
   ``python tests/test_recorder_system.py check BAG`` prints check_bag's figures for any bag.
@@ -271,6 +272,16 @@ def test_sigkill_leaves_closed_segments_readable(tmp_path: Path) -> None:
     t = np.array([x[0] for x in d["/clock"]])
     assert len(t) >= 3 * 100  # at least 3 closed segments of 0.5 s at 200 Hz
     assert np.allclose(np.diff(t), 0.005, atol=1e-6)  # contiguous up to the lost open segment
+    # biped bag-recover closes what the kill left open (its complete chunks: here, under 0.5 s of 200 Hz
+    # fits in the one chunk the recorder still held, so it brings back what reached the disk, maybe nothing)
+    from biped_bringup.bagrecover import recover
+
+    recovered = recover(bag)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no unclosed segment any more
+        t2 = np.array([x[0] for x in read_bag(bag)["/clock"]])
+    assert len(t2) == len(t) + sum(r.messages for r in recovered)
+    assert np.allclose(np.diff(t2), 0.005, atol=1e-6)
 
 
 INFINITE = {"sec": 9223372036, "nsec": 854775807}  # RMW_DURATION_INFINITE: the publishers' default

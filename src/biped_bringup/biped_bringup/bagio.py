@@ -402,29 +402,37 @@ class SegmentedBagWriter:
         os.replace(tmp, self.path / "metadata.yaml")
 
     def _metadata(self) -> dict[str, Any]:
-        """rosbag2 BagMetadata of the closed segments (convert<BagMetadata>::encode's keys and order)."""
-        with_msgs = [f for f in self._files if f["message_count"]]
-        start = min((f["starting_time"]["nanoseconds_since_epoch"] for f in with_msgs), default=0)
-        end = max((f["starting_time"]["nanoseconds_since_epoch"] + f["duration"]["nanoseconds"]
-                   for f in with_msgs), default=0)
+        """rosbag2 BagMetadata of the closed segments (bag_metadata)."""
         topics = [{"topic_metadata": {"name": tp.name, "type": tp.msgtype, "serialization_format": "cdr",
                                       "offered_qos_profiles": [q.as_yaml() for q in tp.offered_qos],
                                       "type_description_hash": tp.type_hash},
                    "message_count": tp.count} for tp in self.topics.values()]
-        return {
-            "version": ROSBAG2_VERSION,
-            "storage_identifier": "mcap",
-            "duration": {"nanoseconds": end - start},
-            "starting_time": {"nanoseconds_since_epoch": start},
-            "message_count": sum(f["message_count"] for f in self._files),
-            "topics_with_message_count": topics,
-            "compression_format": "",
-            "compression_mode": "",
-            "relative_file_paths": [f["path"] for f in self._files],
-            "files": list(self._files),
-            "custom_data": dict(self.custom_data) or None,
-            "ros_distro": ROS_DISTRO,
-        }
+        return bag_metadata(self._files, topics, dict(self.custom_data) or None)
+
+
+def bag_metadata(files: Sequence[dict[str, Any]], topics: Sequence[dict[str, Any]],
+                 custom_data: dict[str, str] | None) -> dict[str, Any]:
+    """rosbag2 BagMetadata (convert<BagMetadata>::encode's keys and order) of the segment entries `files`
+    (path, starting_time, duration, message_count) and the topic entries `topics` (topic_metadata,
+    message_count)."""
+    with_msgs = [f for f in files if f["message_count"]]
+    start = min((f["starting_time"]["nanoseconds_since_epoch"] for f in with_msgs), default=0)
+    end = max((f["starting_time"]["nanoseconds_since_epoch"] + f["duration"]["nanoseconds"]
+               for f in with_msgs), default=0)
+    return {
+        "version": ROSBAG2_VERSION,
+        "storage_identifier": "mcap",
+        "duration": {"nanoseconds": end - start},
+        "starting_time": {"nanoseconds_since_epoch": start},
+        "message_count": sum(f["message_count"] for f in files),
+        "topics_with_message_count": list(topics),
+        "compression_format": "",
+        "compression_mode": "",
+        "relative_file_paths": [f["path"] for f in files],
+        "files": list(files),
+        "custom_data": custom_data,
+        "ros_distro": ROS_DISTRO,
+    }
 
 
 # -- reading ----------------------------------------------------------------------------------------------
@@ -479,7 +487,7 @@ def read_bag(path: str | Path, topics: Sequence[str] | None = None, typestore: T
     path = Path(path)
     if uc := _unclosed(path):
         warnings.warn(f"{path}: skipping unclosed segment(s) {list(uc)} (recorder killed?); "
-                      "their messages are lost", stacklevel=2)
+                      f"`biped bag-recover {path}` closes them", stacklevel=2)
     if not (path / "metadata.yaml").exists():
         if uc:
             warnings.warn(f"{path}: no closed segment yet, nothing to read", stacklevel=2)

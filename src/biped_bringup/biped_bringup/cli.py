@@ -3,6 +3,7 @@
   biped run SCENARIO.yaml --out DIR [--sync lockstep|realtime] [--video] [--video-size WxH] [--no-plots]
             [--foxglove [--foxglove-port 8765]] [--respawn] [--discovery localhost|subnet|env]
   biped report BAG --out DIR [--no-plots]
+  biped bag-recover BAG -> biped_bringup.bagrecover:main(argv) (closes a killed recorder's open segment)
   biped validate SCENARIO.yaml... | --schema
   biped sweep SCENARIO.yaml --out DIR ... -> biped_bringup.sweep:sweep_main(argv) (plain-loop runs on Ray)
   biped teleop          -> biped_bringup.teleop_node:main(argv) (keyboard -> /cmd_vel, /gait_cmd)
@@ -233,6 +234,8 @@ def _parser() -> argparse.ArgumentParser:
     sub.add_parser("launch", help="start nodes with the launcher", add_help=False)
     sub.add_parser("teleop", help="drive /cmd_vel and /gait_cmd from the keyboard (needs a terminal)",
                    add_help=False)
+    sub.add_parser("bag-recover", help="close the segment a killed recorder left open: biped bag-recover BAG",
+                   add_help=False)
     sub.add_parser("sweep", help="many plain-loop runs (seeds, --set/--grid variants) on Ray: biped sweep -h",
                    add_help=False)
     return p
@@ -307,6 +310,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         from biped_bringup.sweep import sweep_main
 
         return sweep_main(argv[1:])
+    if argv[:1] == ["bag-recover"]:
+        from biped_bringup.bagrecover import main as bag_recover
+
+        return bag_recover(argv[1:])
     if argv[:2] == ["bench", "soak"]:
         from biped_bringup.soak import main as bench_soak
 
