@@ -87,7 +87,7 @@ def test_sigkill_names_node_and_keeps_bag(tmp_path: Path, ros_domain: str, node:
     else:
         assert info.unclosed == () and m["run"]["bag_complete"], (info.unclosed, m["run"])
         # the bag goes up to the fault: at least to the sim time the signal was sent at
-        # (t_kill is the progress line's sim time, printed to 0.01 s)
+        # (t_kill is the progress line's sim time: the client's, from the sim's 10 Hz /diagnostics)
         assert m["run"]["recorded_sim_time_s"] == round(m["sim_time_s"], 3), m["run"]
         assert m["sim_time_s"] >= t_kill - 0.0051, (m["sim_time_s"], t_kill)
     bag = read_bag(out / "bag", topics=["/joint_states"])

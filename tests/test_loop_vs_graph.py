@@ -6,8 +6,8 @@
    matters. Two scenarios: walk_in_place_1p5 (a constant zero command) and walk_ramp_turn_1p5 (command and
    posture change), which holds only because the runner's commands are stamped and mpc_node waits for those
    of each MPC tick (/cmd_vel_stamped, /posture_cmd_stamped); the second also with the estimator, MPC and
-   low level composed in one process (``biped run --compose``, biped_mpc.container): which process a node
-   runs in must not change a bit.
+   low level composed in one process (``biped run --compose``, biped_mpc.container) and with the estimator
+   and low level only: which process a node runs in must not change a bit.
 2. ``biped_bringup.loop_runner.run_scenario_loop`` (what ``biped loop`` and the sweeps run): the simulator
    and controller cores in a plain loop, configured from the same parameter files
    (src/biped_bringup/config/*.yaml), with its observer comparing each tick with the bag.
@@ -31,8 +31,10 @@ import numpy as np
 import pytest
 from installed import ROOT, requires_install
 
-# (scenario, composed estimator + low level)
-RUNS = [("walk_in_place_1p5", False), ("walk_ramp_turn_1p5", False), ("walk_ramp_turn_1p5", True)]
+# (scenario, the nodes composed in one process: () separate processes)
+RUNS = [("walk_in_place_1p5", ()), ("walk_ramp_turn_1p5", ()),
+        ("walk_ramp_turn_1p5", ("estimator_node", "mpc_node", "lowlevel_node")),
+        ("walk_ramp_turn_1p5", ("estimator_node", "lowlevel_node"))]
 pytestmark = requires_install()
 
 ATOL = 1e-9
@@ -56,21 +58,19 @@ def first_by_tick(msgs, key, value) -> dict[int, np.ndarray]:
     return out
 
 
-@pytest.fixture(scope="module", params=RUNS, ids=[f"{n}{'-composed' if c else ''}" for n, c in RUNS])
+@pytest.fixture(scope="module", params=RUNS, ids=[f"{n}{'-' + '+'.join(c) if c else ''}" for n, c in RUNS])
 def graph_bag(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory,
               graph_run) -> tuple[dict, dict, Path]:
     from biped_bringup.bagio import read_bag
 
     name, composed = request.param
     scenario = ROOT / "tests/scenarios" / f"{name}.yaml"
-    from biped_bringup.runner import COMPOSED_NODES
-
-    r = graph_run(scenario, tmp_path_factory.mktemp("loop_vs_graph") / "r",
-                  compose=COMPOSED_NODES if composed else ())
+    r = graph_run(scenario, tmp_path_factory.mktemp("loop_vs_graph") / "r", compose=composed)
     assert r.code == 0, r.output[-3000:]
     logs = {p.name for p in (r.out / "logs").glob("*.log")}  # one log per process the launcher started
-    assert ("controller_container.log" in logs) is composed, logs
-    assert ({"estimator_node.log", "mpc_node.log", "lowlevel_node.log"} <= logs) is not composed, logs
+    assert ("controller_container.log" in logs) is bool(composed), logs
+    separate = {"estimator_node", "mpc_node", "lowlevel_node"} - set(composed)
+    assert {f"{n}.log" for n in separate} <= logs and not {f"{n}.log" for n in composed} & logs, logs
     return read_bag(r.out / "bag", topics=TOPICS), r.metrics, scenario
 
 

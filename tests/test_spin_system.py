@@ -1,5 +1,6 @@
 """biped_ros.spin's two ways to wake less, on real DDS between two processes: a polled /clock (the controller
-nodes' use_sim_time) and batched takes (the recorder's `pause_s` + `on_batch`).
+nodes' use_sim_time; also with two nodes in one loop, as in a controller_container) and batched takes (the
+recorder's `pause_s` + `on_batch`).
 
 A publisher process sends /clock (1 kHz) and a /joint_states-like stream (1 kHz) for 2 s; the spinning
 process is the node under test. Each case prints one JSON line of counts; the asserts are on those.
@@ -63,11 +64,16 @@ SPINNER = textwrap.dedent(
     def until():
         wakeups[0] += 1
         return (got and got[-1] == 2000) or time.monotonic() - t0 > 30
-    options = {"polled": CLOCK_POLLED} if mode == "polled" else {"pause_s": 0.01}
-    spin(node, until=until, on_batch=on_batch, **options)
+    options = {"polled": CLOCK_POLLED} if mode.startswith("polled") else {"pause_s": 0.01}
+    nodes = [node]
+    if mode == "polled_two_nodes":  # a second node in the same loop, its own /clock subscription polled too
+        nodes.append(rclpy.create_node("spin_test_2",
+                                       parameter_overrides=[Parameter("use_sim_time", value=True)]))
+    spin(nodes if len(nodes) > 1 else node, until=until, on_batch=on_batch, **options)
     print(json.dumps({"got": len(got), "in_order": got == sorted(got), "last": got[-1] if got else None,
                       "batches": len(batches), "wakeups": wakeups[0],
-                      "ros_time_s": node.get_clock().now().nanoseconds * 1e-9}))
+                      "ros_time_s": node.get_clock().now().nanoseconds * 1e-9,
+                      "ros_time_s_last_node": nodes[-1].get_clock().now().nanoseconds * 1e-9}))
     """
 )
 
@@ -93,6 +99,15 @@ def test_polled_clock_keeps_ros_time_without_waking_for_it() -> None:
     assert r["wakeups"] < 3000, r
     # the ROS time follows /clock, at most one 10 ms poll (plus the last samples' 1 ms spacing) behind
     assert 1.95 <= r["ros_time_s"] <= 2.0, r
+
+
+@pytest.mark.usefixtures("ros_domain")
+def test_two_nodes_in_one_loop_each_poll_their_clock() -> None:
+    r = _run("polled_two_nodes")
+    assert r["got"] == 2000 and r["in_order"], r
+    assert r["wakeups"] < 3000, r  # neither node's polled /clock wakes the loop
+    # each node's own /clock subscription is drained on its own poll (one per subscription, not per topic)
+    assert 1.95 <= r["ros_time_s"] <= 2.0 and 1.95 <= r["ros_time_s_last_node"] <= 2.0, r
 
 
 @pytest.mark.usefixtures("ros_domain")

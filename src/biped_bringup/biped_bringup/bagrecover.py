@@ -8,7 +8,8 @@ Its complete chunks are on disk (bagmcap writes each chunk when it is full, ~768
 closed segment BAG/<name>.mcap (same schemas, channels, log and publish times, bytes) with its "rosbag2"
 metadata record, and rewrites metadata.yaml with that file added: file list, message counts, time range,
 topics (a topic first seen in the open segment gets the type and offered QoS of its channel). What was in
-the last, incomplete chunk (and in the recorder's memory) is lost, and reported.
+the last, incomplete chunk (and in the recorder's memory) is lost, and reported. The run's metrics.json
+was written from the closed segments: `biped report BAG --out DIR` recomputes it from the recovered bag.
 """
 
 from __future__ import annotations
@@ -50,15 +51,18 @@ def _complete_length(data: bytes) -> int:
 
 def _read_open_segment(path: Path) -> tuple[list[Any], list[Any], list[Any], bool]:
     """(schemas, channels, messages, truncated) of an unclosed MCAP: every record of its complete top-level
-    records (the chunks) in file order; truncated: the file ends inside a record (that record is lost)."""
+    records (the chunks) in file order; truncated: the file ends inside a record, or a record does not
+    parse (what follows it is lost)."""
     import io
 
+    from mcap.exceptions import EndOfFile
     from mcap.records import Channel, Message, Schema
     from mcap.stream_reader import StreamReader
 
     data = path.read_bytes()
     end = _complete_length(data)
     schemas, channels, messages = [], [], []
+    broken = False
     try:
         for rec in StreamReader(io.BytesIO(data[:end])).records:
             if isinstance(rec, Schema):
@@ -67,9 +71,11 @@ def _read_open_segment(path: Path) -> tuple[list[Any], list[Any], list[Any], boo
                 channels.append(rec)
             elif isinstance(rec, Message):
                 messages.append(rec)
-    except Exception:  # noqa: BLE001 (mcap raises at the end of a file without footer: expected here)
+    except EndOfFile:  # a file without footer ends so: expected here
         pass
-    return schemas, channels, messages, end < len(data)
+    except Exception:  # noqa: BLE001 (a damaged record, e.g. zeros a power loss left: keep what came before)
+        broken = True
+    return schemas, channels, messages, broken or end < len(data)
 
 
 def _topic_entry(channel: Any, schemas: dict[int, Any], count: int) -> dict[str, Any]:
@@ -88,7 +94,7 @@ def recover(bag: str | Path) -> list[Recovered]:
     if not bag.is_dir():
         raise BagError(f"{bag}: not a bag folder")
     open_dir = bag / OPEN_DIR
-    if not open_dir.is_dir():
+    if not open_dir.is_dir() or not any(open_dir.glob("*.mcap")):
         return []
     meta_path = bag / "metadata.yaml"
     info: dict[str, Any] = (yaml.safe_load(meta_path.read_text())["rosbag2_bagfile_information"]
@@ -96,7 +102,7 @@ def recover(bag: str | Path) -> list[Recovered]:
     files: list[dict[str, Any]] = list(info.get("files") or [])
     topics = {t["topic_metadata"]["name"]: t for t in info.get("topics_with_message_count") or []}
     done = []
-    for seg in sorted(open_dir.glob("*.mcap")):
+    for seg in sorted(open_dir.glob("*.mcap"), key=lambda f: (len(f.name), f.name)):  # bag_2 before bag_10
         schemas, channels, messages, truncated = _read_open_segment(seg)
         target = bag / seg.name
         if target.exists():
@@ -135,6 +141,7 @@ def recover(bag: str | Path) -> list[Recovered]:
 def main(argv: list[str]) -> int:
     """`biped bag-recover BAG [BAG ...]`: 0, or 2 when a folder is not a bag."""
     import argparse
+    import sys
 
     p = argparse.ArgumentParser(prog="biped bag-recover", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -145,7 +152,7 @@ def main(argv: list[str]) -> int:
         try:
             segs = recover(b)
         except BagError as e:
-            print(f"biped bag-recover: {e}")
+            print(f"biped bag-recover: {e}", file=sys.stderr)
             code = 2
             continue
         if not segs:

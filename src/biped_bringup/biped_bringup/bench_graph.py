@@ -7,11 +7,12 @@ against the DDS floor measured in the same run. No rclpy here.
    floor RTF, the most a lockstep graph of Python nodes can reach here. Then the same chain spinning the
    graph nodes' own loop (biped_ros.spin, "lean"): the floor of this project's nodes.
 2. The graph: a :class:`runner.GraphSession` as ``biped run`` builds it (recorder, sim_node, estimator_node,
-   mpc_node, lowlevel_node, with the run client publishing the scenario's stamped commands; --compose: the
-   estimator and low level in one process; --no-recorder leaves the recorder out) on a scenario (default
-   walk_0p5.yaml, duration --seconds). The timings come from the bag the recorder writes anyway: each
-   message's MCAP publish time is its DDS source timestamp, the wall time (CLOCK_REALTIME) at which its
-   publisher wrote it (:func:`bag_publish_times`), so no observer is added to the graph. Per tick k:
+   mpc_node, lowlevel_node, with the run client publishing the scenario's stamped commands; --compose
+   [NODES]: the controller nodes, or those named, in one process; --no-recorder leaves the recorder out) on
+   a scenario (default walk_0p5.yaml, duration --seconds). The timings come from the bag the recorder
+   writes anyway: each message's MCAP publish time is its DDS source timestamp, the wall time
+   (CLOCK_REALTIME) at which its publisher wrote it (:func:`bag_publish_times`), so no observer is added to
+   the graph. Per tick k:
    t(state k) = when the sim published /joint_states k, t(command k) = when the low level published the
    /joint_command answering it. Per-hop latency = t(command k) - t(state k): sim -> estimator -> (mpc on
    every 30th tick) -> lowlevel. With --no-recorder there is no bag: the probe node (bench_probe_node.py)
@@ -43,7 +44,7 @@ from pathlib import Path
 from biped_mpc.bench import machine_info, stats
 
 from biped_bringup.launcher import Launcher, NodeSpec
-from biped_bringup.runner import GraphSession, RunClient, build_specs, compose_option, composed_specs
+from biped_bringup.runner import GraphSession, RunClient, add_compose_argument, build_specs, composed_specs
 from biped_bringup.scenario import load_scenario
 
 CLOCK_TICKS = os.sysconf("SC_CLK_TCK")  # /proc/<pid>/stat time unit (1/s)
@@ -238,8 +239,7 @@ def main(argv: Sequence[str], client: RunClient) -> int:
                    help="sim_node's tf_period (s of sim time; 0: no /tf) instead of its params file's")
     p.add_argument("--foxglove", action="store_true", help="add the live view (foxglove_node), no client")
     p.add_argument("--foxglove-port", type=int, default=8765, help="its port (default 8765)")
-    p.add_argument("--compose", nargs="?", const="all", default="", metavar="NODES",
-                   help="these controller nodes in one process (biped run --compose)")
+    add_compose_argument(p)
     a = p.parse_args(argv)
     if not a.scenario:
         p.error("--scenario is required (walk_0p5.yaml not found)")
@@ -260,7 +260,7 @@ def main(argv: Sequence[str], client: RunClient) -> int:
             floor, lean_floor = (f, lean_floor) if spin == "rclpy" else (floor, f)
     rec, graph = build_specs(sc, out, "lockstep", False, a.foxglove_port if a.foxglove else None,
                               use_sim_time=a.sim_time)
-    composed_nodes = compose_option(a.compose) if a.compose else ()
+    composed_nodes = a.compose
     if composed_nodes:
         graph = composed_specs(graph, composed_nodes)
     if a.tf_period is not None:

@@ -39,8 +39,8 @@ from biped_bringup.loop_runner import run_scenario_loop
 from biped_bringup.runner import (
     GraphSession,
     RunClient,
+    add_compose_argument,
     build_specs,
-    compose_option,
     composed_specs,
     realtime_overrides,
     with_overrides,
@@ -147,8 +147,7 @@ def main(argv: Sequence[str], client: RunClient, latency_client: RunClient | Non
     p.add_argument("--rtf", type=float, default=1.0, help="the sim's real_time_factor (biped run --rtf)")
     p.add_argument("--json", help="write the results to this JSON file")
     p.add_argument("--out", help="output directory (default: a temporary one)")
-    p.add_argument("--compose", nargs="?", const="all", default="", metavar="NODES",
-                   help="these controller nodes in one process (biped run --compose)")
+    add_compose_argument(p)
     a = p.parse_args(argv)
     out = Path(a.out or tempfile.mkdtemp(prefix="bench_realtime_"))
     out.mkdir(parents=True, exist_ok=True)
@@ -159,7 +158,7 @@ def main(argv: Sequence[str], client: RunClient, latency_client: RunClient | Non
           flush=True)
     ref = run_scenario_loop(sc)
     print("bench realtime: 2. the graph in realtime, recorder on", flush=True)
-    composed = compose_option(a.compose) if a.compose else ()
+    composed = a.compose
     rt = realtime_run(f, out / "run", client, a.rtf, composed)
     res: dict[str, Any] = {"scenario": sc.name, "seconds": sc.duration, "rtf_target": a.rtf,
                            "composed": list(composed),

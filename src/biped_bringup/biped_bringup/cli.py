@@ -66,6 +66,7 @@ class RosRunClient:
 
         rclpy.init(args=None, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
         self._rclpy_started = True
+        self._t, self._next_cmd_ms, self._fell, self._done = 0.0, 0, False, False  # a new run
         node = rclpy.create_node("biped_run_client")
         # transient local: samples published before the MPC node has matched still reach it
         scripted_qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
@@ -180,6 +181,8 @@ def _video_size(text: str) -> tuple[int, int]:
 
 
 def _parser() -> argparse.ArgumentParser:
+    from biped_bringup.runner import add_compose_argument
+
     p = argparse.ArgumentParser(prog="biped", description="biped MPC: run scenarios, report bags, benchmarks")
     sub = p.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("run", help="run a scenario on the node graph, record, measure, plot")
@@ -202,11 +205,7 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--discovery", choices=("localhost", "subnet", "env"), default="localhost",
                    help="DDS discovery range of the run's nodes (ROS_AUTOMATIC_DISCOVERY_RANGE): this host "
                         "only (default), the subnet, or as the environment sets it")
-    r.add_argument("--compose", nargs="?", const="all", default="", metavar="NODES",
-                   help="run these controller nodes in one process (biped_mpc controller_container: the same "
-                        "nodes and topics, fewer process wake-ups per tick; same results). Without NODES: "
-                        "all three (estimator_node,mpc_node,lowlevel_node); e.g. --compose "
-                        "estimator_node,lowlevel_node keeps the MPC in its own process")
+    add_compose_argument(r)
     rp = sub.add_parser("report", help="metrics.json and plots from a bag alone")
     rp.add_argument("bag")
     rp.add_argument("--out", required=True)
@@ -362,7 +361,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 (Path(a.out) / "metrics.json").write_text(json.dumps(m, indent=2) + "\n")
                 print(f"wrote {a.out}/metrics.json")
             return 0
-        from biped_bringup.runner import compose_option, realtime_overrides, run
+        from biped_bringup.runner import realtime_overrides, run
 
         if a.rtf != 1.0 and a.sync != "realtime":
             raise ValueError("--rtf applies to --sync realtime only")
@@ -370,7 +369,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                    plots=not a.no_plots, video_size=a.video_size,
                    foxglove_port=a.foxglove_port if a.foxglove else None, respawn=a.respawn,
                    discovery=a.discovery, overrides=realtime_overrides(a.rtf),
-                   compose=compose_option(a.compose) if a.compose else ())
+                   compose=a.compose)
     except (ScenarioError, FileExistsError, ValueError) as e:
         print(f"biped {a.cmd}: {type(e).__name__}: {e}", file=sys.stderr)
         return 2

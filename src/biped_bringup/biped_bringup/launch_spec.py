@@ -33,6 +33,8 @@ class LaunchNode:
 
 
 def _node(spec: NodeSpec) -> LaunchNode:
+    if spec.composed:
+        raise ValueError(f"{spec.name}: a composed process has no launch_ros.actions.Node equivalent here")
     files: tuple[str, ...] = (*spec.params_files, *((spec.params_file,) if spec.params_file else ()))
     return LaunchNode(spec.package, spec.executable, spec.name, (*files, dict(spec.overrides)),
                       spec.on_exit == "stop")

@@ -98,9 +98,11 @@ def compose(specs: Sequence[NodeSpec], names: Sequence[str], package: str, execu
     """`specs` with the nodes named `names` (node names) replaced by one container process running them
     (NodeSpec.composed), where the first of them was; its on_exit is "stop" if any of theirs is."""
     chosen = [s for s in specs if (s.node_name or s.executable) in names]
-    if len(chosen) != len(names):
-        raise ValueError(f"compose: {sorted(set(names) - {s.node_name or s.executable for s in chosen})} "
-                         "not among the specs")
+    if len(set(names)) != len(names) or len(chosen) != len(names):
+        raise ValueError(f"compose: {list(names)} must name different nodes, each once among the specs "
+                         f"{[s.node_name or s.executable for s in specs]}")
+    if any(s.node_name not in (None, s.executable) for s in chosen):
+        raise ValueError("compose: a renamed node cannot be composed (the container names its nodes)")
     if any(s.cmd is not None for s in chosen):
         raise ValueError("compose: a node with an explicit cmd cannot be composed")
     on_exit = "stop" if any(s.on_exit == "stop" for s in chosen) else "fail"
@@ -216,7 +218,7 @@ class Launcher:
         argv = [str(find_executable(spec.package, spec.executable, self.prefixes))]
         nodes = spec.composed or (spec,)
         if spec.composed:
-            argv += [c.node_name or c.executable for c in nodes]
+            argv += [c.executable for c in nodes]  # the container creates the node class of that name
         files: list[str] = []
         for c in nodes:
             for params_file in (*c.params_files, *([c.params_file] if c.params_file else [])):

@@ -32,6 +32,7 @@ from typing import Any, Protocol
 import yaml
 from biped_core.authority import KEY_ENV, new_key
 from biped_core.ticks import seconds_to_tick
+from biped_mpc.params import CONTROLLER_NODES
 
 from biped_bringup.config_files import node_config, params_files
 from biped_bringup.launcher import Launcher, NodeSpec, Running, describe_exit
@@ -52,22 +53,10 @@ STALL_S = 20.0  # s wall without any sim progress once it has started (above a f
 START_S = 90.0  # s wall the sim may stay at tick 0 (discovery) once wait() began
 # what --respawn restarts (controller_container: the composed controller nodes, `biped run --compose`)
 RESPAWNABLE = ("estimator_node", "mpc_node", "lowlevel_node", "controller_container")
+MAX_RESPAWNS = 3  # per node and run
 # `biped run --compose [NODES]`: these run in one process, biped_mpc's controller_container
 # (biped_mpc.container); without NODES all three
-COMPOSABLE_NODES = ("estimator_node", "mpc_node", "lowlevel_node")
-COMPOSED_NODES = COMPOSABLE_NODES
-
-
-def compose_option(text: str) -> tuple[str, ...]:
-    """The nodes of `--compose NODES` (comma-separated; "all": the three controller nodes), at least two,
-    each a controller node. ValueError otherwise."""
-    names = COMPOSABLE_NODES if text == "all" else tuple(n.strip() for n in text.split(",") if n.strip())
-    bad = [n for n in names if n not in COMPOSABLE_NODES]
-    if bad or len(set(names)) < 2 or len(set(names)) != len(names):
-        raise ValueError(f"--compose {text!r}: two or three different nodes of {','.join(COMPOSABLE_NODES)} "
-                         "(or 'all')")
-    return names
-MAX_RESPAWNS = 3  # per node and run
+COMPOSED_NODES = CONTROLLER_NODES
 
 
 class RunClient(Protocol):
@@ -445,6 +434,12 @@ def scenario_session(scenario: Scenario, out: Path, client: RunClient, sync: str
     foxglove_port: also the live view (build_specs); respawn: GraphSession's; discovery: the nodes'
     ROS_AUTOMATIC_DISCOVERY_RANGE (DISCOVERY_RANGES); compose: these nodes in one process
     (composed_specs; () none)."""
+    # the client knows the sim time from the sim's /diagnostics (cli.RosRunClient) and publishes the command
+    # profile CMD_LEAD_MS ahead of it: the sim must report at least twice per lead
+    diagnostics_period = node_config("sim_node", (overrides or {}).get("sim_node")).diagnostics_period
+    if diagnostics_period > CMD_LEAD_MS / 2000.0:
+        raise ValueError(f"sim_node.diagnostics_period {diagnostics_period} s: biped run needs at most "
+                         f"{CMD_LEAD_MS / 2000.0} s (its client follows the sim time on /diagnostics)")
     rec_specs, graph_specs = build_specs(scenario, out, sync, video, foxglove_port)
     if compose:
         graph_specs = composed_specs(graph_specs, compose)
@@ -495,6 +490,35 @@ def with_overrides(spec: NodeSpec, overrides: Mapping[str, Mapping[str, Any]]) -
     return dataclasses.replace(spec, overrides={**spec.overrides, **overrides.get(spec.name, {})})
 
 
+def compose_option(text: str) -> tuple[str, ...]:
+    """The nodes of `--compose NODES` (comma-separated; "all": the three controller nodes), at least two,
+    each a controller node. ValueError otherwise."""
+    names = CONTROLLER_NODES if text == "all" else tuple(n.strip() for n in text.split(",") if n.strip())
+    bad = [n for n in names if n not in CONTROLLER_NODES]
+    if bad or len(set(names)) < 2 or len(set(names)) != len(names):
+        raise ValueError(f"--compose {text!r}: two or three different nodes of {','.join(CONTROLLER_NODES)} "
+                         "(or 'all')")
+    return names
+
+
+def add_compose_argument(parser: Any) -> None:
+    """`--compose [NODES]` on an argparse parser (biped run, bench graph, bench realtime): the parsed value is
+    the tuple of nodes (() without the option), checked when the command line is parsed."""
+    import argparse
+
+    def nodes(text: str) -> tuple[str, ...]:
+        try:
+            return compose_option(text)
+        except ValueError as e:
+            raise argparse.ArgumentTypeError(str(e)) from None
+
+    parser.add_argument("--compose", nargs="?", type=nodes, const=COMPOSED_NODES, default=(), metavar="NODES",
+                        help="run these controller nodes in one process (biped_mpc controller_container: the "
+                             "same nodes and topics, fewer process wake-ups per tick; same results). Without "
+                             "NODES all three; e.g. --compose estimator_node,lowlevel_node keeps the MPC in "
+                             "its own process. Put it after the scenario (or write --compose=NODES)")
+
+
 def composed_specs(specs: Sequence[NodeSpec], nodes: Sequence[str] = COMPOSED_NODES) -> list[NodeSpec]:
     """build_specs' graph with `nodes` in one controller_container process (`biped run --compose`)."""
     from biped_bringup.launcher import compose
@@ -516,7 +540,8 @@ def run(scenario_path: str | Path, out_dir: str | Path, client: RunClient, sync:
     that dies (GraphSession); discovery: ``localhost`` (default: only processes on this host take part),
     ``subnet`` or ``env`` (ROS_AUTOMATIC_DISCOVERY_RANGE as set). overrides: {node: {parameter: value}}
     over the params files (scenario_session's; tests). compose: these nodes in one process (e.g.
-    COMPOSED_NODES, the estimator and the low level; composed_specs; the results are the same)."""
+    COMPOSED_NODES, all three, or ("estimator_node", "lowlevel_node"); composed_specs; the results are the
+    same)."""
     if sync not in ("lockstep", "realtime"):
         raise ValueError(f"sync: {sync!r} is not one of lockstep|realtime")
     scenario = load_scenario(scenario_path)

@@ -31,7 +31,7 @@ def test_compose_replaces_the_nodes_where_the_first_was(tmp_path: Path) -> None:
 
 
 def test_compose_names_a_missing_node(tmp_path: Path) -> None:
-    with pytest.raises(ValueError, match="teleop_node"):
+    with pytest.raises(ValueError, match="each once among the specs"):
         compose(_specs(tmp_path), ("estimator_node", "teleop_node"), "biped_mpc", "controller_container", "c")
 
 

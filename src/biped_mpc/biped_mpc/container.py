@@ -11,13 +11,14 @@ and biped_ros.spin waits on all of them at once, so no hop between them costs a 
 1 kHz hop, the estimate to the low level, is an intra-process delivery as in rclcpp: the estimator hands its
 BodyEstimate to the low level directly (what the plain loop does; no CDR, no MAC check inside the process;
 the low level then has no /state_estimate subscription), before converting and publishing it to DDS for
-every other reader (recorder, views), so the low level's command goes out first. With no node named:
-the estimator and the low level, the two 1 kHz nodes. With the MPC too (`biped run --compose`, all three)
-the lockstep MPC ticks need no process hop either; its update then runs in the 1 kHz loop's thread (0.2-1
-ms every MPC period).
+every other reader (recorder, views), so the low level's command goes out first. With no node named: all
+three. With the MPC inside, the lockstep MPC ticks need no process hop either, but its update runs in the
+1 kHz loop's thread (0.2-2 ms every MPC period), which in realtime delays the low level's answers then.
 
 Which process a node runs in changes no result: in lockstep a run is bit for bit that of separate processes
-(tests/test_loop_vs_graph.py). `biped run --compose [NODES]` starts this instead of the separate processes.
+(tests/test_loop_vs_graph.py) as long as every estimate is within the input bounds (biped_mpc.inputs: a
+separate low level refuses one that is not; the in-process hand-over does not check it). `biped run --compose
+[NODES]` starts this instead of the separate processes.
 """
 
 from __future__ import annotations
@@ -29,8 +30,10 @@ import rclpy
 from biped_ros.spin import CLOCK_POLLED, spin_node
 from rclpy.utilities import remove_ros_args
 
-COMPOSABLE = ("estimator_node", "mpc_node", "lowlevel_node")  # in the order they are created and spun
-DEFAULT_NODES = ("estimator_node", "lowlevel_node")
+from biped_mpc.params import CONTROLLER_NODES
+
+COMPOSABLE = CONTROLLER_NODES  # biped_mpc.params: in the order they are created and spun
+DEFAULT_NODES = CONTROLLER_NODES
 
 
 def node_names(argv: Sequence[str]) -> tuple[str, ...]:

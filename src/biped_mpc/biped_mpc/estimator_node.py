@@ -196,7 +196,7 @@ class EstimatorNode(Node):
 
 def main() -> None:
     rclpy.init()
-    spin_node(EstimatorNode(), polled=CLOCK_POLLED)  # its ROS time from /clock, every 10 ms (biped_ros.spin)
+    spin_node(EstimatorNode(), polled=CLOCK_POLLED)  # use_sim_time: /clock polled (biped_ros.spin)
 
 
 if __name__ == "__main__":

@@ -184,7 +184,7 @@ class LowLevelNode(Node):
 
 def main() -> None:
     rclpy.init()
-    spin_node(LowLevelNode(), polled=CLOCK_POLLED)  # its ROS time from /clock, every 10 ms (biped_ros.spin)
+    spin_node(LowLevelNode(), polled=CLOCK_POLLED)  # use_sim_time: /clock polled (biped_ros.spin)
 
 
 if __name__ == "__main__":

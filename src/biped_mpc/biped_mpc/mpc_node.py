@@ -278,7 +278,7 @@ class MpcNode(Node):
 
 def main() -> None:
     rclpy.init()
-    spin_node(MpcNode(), polled=CLOCK_POLLED)  # its ROS time from /clock, every 10 ms (biped_ros.spin)
+    spin_node(MpcNode(), polled=CLOCK_POLLED)  # use_sim_time: /clock polled (biped_ros.spin)
 
 
 if __name__ == "__main__":

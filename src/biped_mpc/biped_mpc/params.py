@@ -77,5 +77,8 @@ class MpcNodeConfig:
                              f"{self.max_delay_compensation}")
 
 
+# the controller nodes, in the order a controller_container (biped_mpc.container) creates and spins them
+CONTROLLER_NODES = ("estimator_node", "mpc_node", "lowlevel_node")
+
 NODE_CONFIGS: dict[str, type] = {"estimator_node": EstimatorNodeConfig, "lowlevel_node": LowLevelNodeConfig,
                                  "mpc_node": MpcNodeConfig}

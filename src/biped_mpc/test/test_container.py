@@ -4,8 +4,9 @@ import pytest
 from biped_mpc.container import COMPOSABLE, DEFAULT_NODES, node_names
 
 
-def test_default_is_estimator_and_low_level() -> None:
-    assert node_names([]) == DEFAULT_NODES == ("estimator_node", "lowlevel_node")
+def test_default_is_the_whole_controller() -> None:
+    assert node_names([]) == DEFAULT_NODES == ("estimator_node", "mpc_node", "lowlevel_node")
+    assert node_names(["lowlevel_node", "estimator_node"]) == ("estimator_node", "lowlevel_node")
 
 
 def test_named_nodes_are_created_in_a_fixed_order() -> None:

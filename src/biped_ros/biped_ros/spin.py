@@ -4,8 +4,9 @@ STYLE.md around it.
 `rclpy.spin` runs `SingleThreadedExecutor.spin_once` per callback: every call gathers the node's entities,
 builds a new wait set in Python, waits, wraps the one callback it runs in a Task and throws the rest of the
 generator away. At 1 kHz in lockstep that executor overhead (not the nodes' work) was most of a node's CPU
-time. `spin` below keeps one wait set for the node, and after each wait runs every ready timer, then takes
-*every* queued message of every ready subscription (in the node's creation order) and calls its callback,
+time. `spin` below keeps one wait set for the node (or the nodes of one process), and after each wait runs
+every ready timer, then takes *every* queued message of every ready subscription (in the node's creation
+order) and calls its callback,
 then services, guard conditions and waitables (QoS event handlers). Same callbacks, same arguments, same
 single thread; callbacks may not be coroutines (none of ours is). The entity lists are refreshed whenever
 a wait times out (`timeout_sec` of silence), so entities created later are picked up then.
