@@ -32,11 +32,8 @@ def fall_time(scenario_path: Path, age: int, seconds: float | None = None) -> fl
     for k in range(round((seconds or sc.duration) * 1000)):
         t = tick_to_seconds(k)
         pending.append(loop.control(sc.command_at(t), sc.posture_at(t)).copy())
-        tau = pending.popleft() if len(pending) > age else np.zeros(10)
-        loop.sim.step(tau)
-        loop.tick += 1
-        if loop.sim.fallen:
-            return tick_to_seconds(k)
+        if loop.advance(pending.popleft() if len(pending) > age else np.zeros(loop.sim.n)):
+            return loop.t  # as biped loop reports a fall: the sim time after the step
     return None
 
 

@@ -158,10 +158,11 @@ class PlainLoop:
         truth = (gt.pos, gt.quat, gt.linvel, quat_to_rot(gt.quat) @ gt.angvel)  # angular velocity to world
         return self.controller.step(k, st.q, st.dq, st.quat, st.gyro, st.accel, self.command, posture, truth)
 
-    def advance(self) -> bool:
-        """Step the simulator with the torques of the last `control`, on to the next tick; True once the
-        robot has fallen (the simulator's fall thresholds)."""
-        self.sim.step(self.controller.torque)
+    def advance(self, torque: np.ndarray | None = None) -> bool:
+        """Step the simulator with the torques of the last `control` (or `torque` (10,) N m: e.g. an older
+        answer, scripts/command_delay.py), on to the next tick; True once the robot has fallen (the
+        simulator's fall thresholds)."""
+        self.sim.step(self.controller.torque if torque is None else torque)
         self.tick += 1
         return self.sim.fallen
 
