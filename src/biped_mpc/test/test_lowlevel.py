@@ -269,3 +269,26 @@ def test_stance_speed_brake_acts_only_above_the_soft_limit(home):
     expected[4], expected[9] = -5.0 * 10.0, 5.0 * 3.0
     np.testing.assert_allclose(braked, np.clip(plain + expected, -LIMIT, LIMIT), atol=1e-9)
     assert braked[4] < plain[4] and braked[9] > plain[9]
+
+
+def test_limit_horizontal_scales_x_y_only():
+    from biped_mpc.lowlevel import limit_horizontal
+
+    f = np.array([30.0, 40.0, -7.0])
+    np.testing.assert_array_equal(limit_horizontal(f, 60.0), f)  # under the limit: as it is
+    out = limit_horizontal(f, 10.0)
+    np.testing.assert_allclose(out, [6.0, 8.0, -7.0])
+    np.testing.assert_array_equal(f, [30.0, 40.0, -7.0])  # the input is not changed
+
+
+def test_edge_and_slip_wrenches():
+    from biped_mpc.lowlevel import edge_wrench, slip_wrench
+
+    w = np.array([1.0, 2.0, 100.0, 3.0, 4.0, 5.0])
+    np.testing.assert_array_equal(edge_wrench(w, np.eye(3), 0.1), w)  # a level sole takes it all
+    c, s = np.cos(0.3), np.sin(0.3)
+    pitched = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])  # pitched 0.3 rad about y
+    np.testing.assert_allclose(edge_wrench(w, pitched, 0.1), [1.0, 2.0, 100.0, 3.0, 0.0, 5.0], atol=1e-12)
+    np.testing.assert_array_equal(slip_wrench(w, 0.5, 1.0), w)  # turning slowly: holds
+    np.testing.assert_array_equal(slip_wrench(w, 4.0, 1.0), w)  # turning along M_z: not driven by it
+    np.testing.assert_allclose(slip_wrench(w, -4.0, 1.0), [1.0, 2.0, 100.0, 3.0, 4.0, 1.25])
