@@ -116,7 +116,8 @@ def test_random_stairs_at_1p6_pass_rate():
     """Blind at the paper's 1.6 m/s over random stairs within the paper's bounds, seeds 0-9 (the figure of
     `biped sweep src/biped_bringup/scenarios/sweeps/random_stairs_1p6.yaml --seeds 0-9`):
     loop: 8/10 cross, the crossing runs with no sample above 21 rad/s; bounds: at least 6 cross, together
-    fewer than 10 samples above 21 rad/s. Over 60 seeds 49 cross (README Results)."""
+    fewer than 10 samples above 21 rad/s. Over 60 seeds 56 cross (49 before the swing force cap and the
+    stumble reflex; README Results)."""
     passed, fast = 0, 0
     for seed in range(10):
         m = run_scenario_loop(random_stairs_walk(seed, 1.6))
@@ -130,7 +131,8 @@ def test_random_stairs_at_1p6_pass_rate():
 
 def test_paper_stairs_crossed_blind_at_1p6():
     """The paper's headline: its 2.4 m of stairs (config/terrain_paper_stairs.yaml), blind, at 1.6 m/s: loop:
-    crosses, max joint speed 18.4 rad/s, largest forward-velocity deviation 0.150 m/s; bounds: no fall, past
+    crosses, max joint speed 18.4 rad/s, largest forward-velocity deviation 0.172 m/s, trunk pitch at most
+    19.4 deg (32.1 before the swing force cap and the stumble reflex); bounds: no fall, past
     the last stair (x > 3.4 m), no torque or joint-speed violation. One terrain is decided by a few landings
     (it fell before the stance speed brake), hence also the pass rate above."""
     m = run("stairs_1p6")

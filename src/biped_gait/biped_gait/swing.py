@@ -105,17 +105,12 @@ class SwingConfig:
     land_early: float = param(0.05, "", "fraction of a walking swing left at the end with the foot already "
                               "on its target, so a lagging foot is down when stance begins",
                               name="swing_land_early")
-    lift_lead: float = param(0.0, "", "fraction of a walking swing's curve in which the foot only lifts, "
-                             "before its x, y blend starts (a toe just behind a riser clears it before "
-                             "moving forward)", name="swing_lift_lead")
 
     def __post_init__(self) -> None:
         if self.apex_height < 0 or not 0.1 <= self.apex_phase <= 0.9 or not 0.0 <= self.land_early <= 0.5:
             raise ValueError("apex_height must be >= 0 m, apex_phase in [0.1, 0.9], land_early in [0, 0.5]")
         if not 0.0 <= self.apex_hold <= 0.9 - self.apex_phase:
             raise ValueError(f"apex_hold must be in [0, 0.9 - apex_phase], got {self.apex_hold}")
-        if not 0.0 <= self.lift_lead <= 0.5:
-            raise ValueError(f"lift_lead must be in [0, 0.5], got {self.lift_lead}")
         if self.horizontal_blend not in ("cubic", "quintic"):
             raise ValueError(f"horizontal_blend: {self.horizontal_blend!r} is not one of cubic|quintic")
 
@@ -126,10 +121,9 @@ FLIGHT_GAITS = ("hop", "run")
 @functools.lru_cache(maxsize=8)
 def swing_config_for_gait(cfg: SwingConfig, gait: str) -> SwingConfig:
     """The swing configuration a gait uses: gaits with flight phases (hop, run) land on time (land_early 0),
-    since landing early would eat the flight, and move forward from lift-off (lift_lead 0: their short
-    swings have no time to lift first); the others use `cfg` as it is."""
-    if gait in FLIGHT_GAITS and (cfg.land_early > 0 or cfg.lift_lead > 0):
-        return dataclasses.replace(cfg, land_early=0.0, lift_lead=0.0)
+    since landing early would eat the flight; the others use `cfg` as it is."""
+    if gait in FLIGHT_GAITS and cfg.land_early > 0:
+        return dataclasses.replace(cfg, land_early=0.0)
     return cfg
 
 
@@ -163,13 +157,10 @@ def _swing(p0: FloatArray, p1: FloatArray, phase: float, duration: float,
     span = 1.0 - cfg.land_early
     phase = min(phase / span, 1.0)
     duration = duration * span
-    lead = cfg.lift_lead  # the x, y blend runs over [lead, 1] of the curve
-    s_xy = (phase - lead) / (1.0 - lead) if lead > 0 else phase
-    b, db, ddb = _cubic(s_xy) if cfg.horizontal_blend == "cubic" else _quintic(s_xy)
-    d_xy = duration * (1.0 - lead)
+    b, db, ddb = _cubic(phase) if cfg.horizontal_blend == "cubic" else _quintic(phase)
     pos = p0 + (p1 - p0) * b
-    vel = (p1 - p0) * db / d_xy
-    acc = (p1 - p0) * ddb / d_xy**2
+    vel = (p1 - p0) * db / duration
+    acc = (p1 - p0) * ddb / duration**2
     top = max(p0[2], p1[2]) + apex
     a, hold = cfg.apex_phase, cfg.apex_hold
     if a <= phase < a + hold:

@@ -9,10 +9,6 @@ beyond the tracking lag of a free swing. The reflex raises the curve by
 latched at its largest value over the rise of the swing (phases before the descent begins), so the foot keeps
 climbing once blocked, and faded out over the descent, w(s) = 1 - b((s - s_d) / (1 - s_d)) with b the cubic
 smoothstep and s_d the phase where the descent begins, so the touch-down target is unchanged.
-Early touch-down (`touched_down`): a foot that meets a stair higher than its blind target while descending
-stops above its curve. Once its height above the curve exceeds `touch_threshold` while it no longer descends
-(vertical speed above -`touch_speed`), the low level holds it where it touched, pressed down by
-`touch_preload` m of the swing PD's stiffness, instead of dragging it on toward a target inside the stair.
 Not in the paper (whose swing is open loop); the lift is the stumble reflex of blind legged robots (a swing
 leg that hits an obstacle is lifted over it).
 """
@@ -30,26 +26,17 @@ from biped_core.config import param
 class SwingReflexConfig:
     """The stumble reflex (lowlevel_node)."""
 
-    gain: float = param(0.0, "m/m", "extra swing height per m of the swing foot's lag beyond "
+    gain: float = param(1.0, "m/m", "extra swing height per m of the swing foot's lag beyond "
                         "reflex_lag_threshold along its direction of travel (0: no reflex)",
                         name="reflex_lift_gain")
-    lag_threshold: float = param(0.06, "m", "lag behind the swing curve, along its direction of travel, "
+    lag_threshold: float = param(0.04, "m", "lag behind the swing curve, along its direction of travel, "
                                  "that a free swing does not reach (a blocked foot)",
                                  name="reflex_lag_threshold")
     lift_max: float = param(0.06, "m", "largest extra swing height of the reflex", name="reflex_lift_max")
-    touch_threshold: float = param(0.0, "m", "a descending swing foot this far above its curve that no "
-                                   "longer descends has touched down early: hold it there (0: never)",
-                                   name="touchdown_hold_threshold")
-    touch_speed: float = param(0.1, "m/s", "the foot no longer descends: vertical speed above minus this",
-                               name="touchdown_hold_speed")
-    touch_preload: float = param(0.01, "m", "a held foot's set point below where it touched (times the "
-                                 "swing PD's stiffness: the force pressing it down)",
-                                 name="touchdown_hold_preload")
 
     def __post_init__(self) -> None:
-        if min(self.gain, self.lag_threshold, self.lift_max, self.touch_threshold, self.touch_speed,
-               self.touch_preload) < 0:
-            raise ValueError("reflex_* and touchdown_hold_* parameters must be >= 0")
+        if min(self.gain, self.lag_threshold, self.lift_max) < 0:
+            raise ValueError("reflex_lift_gain, reflex_lag_threshold and reflex_lift_max must be >= 0")
 
 
 def travel_lag(p0: FloatArray, p1: FloatArray, desired: FloatArray, actual: FloatArray) -> float:
@@ -75,11 +62,3 @@ def reflex_lift(latched: float, lag: float, phase: float, descent_phase: float,
     s = min((phase - descent_phase) / max(1.0 - descent_phase, 1e-9), 1.0)
     return latched, latched * (1.0 - (3 * s**2 - 2 * s**3))
 
-
-def touched_down(phase: float, descent_phase: float, height_above: float, vertical_speed: float,
-                 cfg: SwingReflexConfig) -> bool:
-    """Whether a swing foot at `phase` (descending from `descent_phase` on) has touched down early: it is
-    `height_above` m above its curve (foot z minus desired z) by more than touch_threshold and its vertical
-    speed (m/s) is above -touch_speed. Always False with touch_threshold 0."""
-    return bool(cfg.touch_threshold > 0 and phase >= descent_phase and height_above > cfg.touch_threshold
-                and vertical_speed > -cfg.touch_speed)

@@ -147,34 +147,3 @@ def test_apex_hold_keeps_the_foot_at_the_apex_then_descends_to_the_target():
         np.testing.assert_allclose(v, fd / (2 * h * DUR), atol=1e-6)
     with pytest.raises(ValueError):
         SwingConfig(apex_phase=0.5, apex_hold=0.5)
-
-
-def test_lift_lead_lifts_before_moving_forward():
-    """With lift_lead the foot rises in place for that share of the curve, then blends x, y to the target;
-    velocity and acceleration stay the derivatives of the position; flight gaits do without it."""
-    from biped_gait.swing import swing_acceleration, swing_config_for_gait
-
-    cfg = SwingConfig(lift_lead=0.2)
-    span = 1 - cfg.land_early
-    for s in (0.05, 0.1, 0.199):
-        p, v = swing_trajectory(P0, P1, s * span, DUR, cfg)
-        np.testing.assert_allclose(p[:2], P0[:2], atol=1e-15)
-        np.testing.assert_allclose(v[:2], 0.0, atol=1e-15)
-        assert p[2] > P0[2]  # but it lifts
-    base = swing_trajectory(P0, P1, 0.1 * span, DUR, SwingConfig())[0]
-    assert swing_trajectory(P0, P1, 0.1 * span, DUR, cfg)[0][2] == pytest.approx(base[2], abs=1e-15)
-    p, v = swing_trajectory(P0, P1, 1.0, DUR, cfg)
-    np.testing.assert_allclose(p, P1, atol=1e-15)
-    np.testing.assert_allclose(v, 0.0, atol=1e-15)
-    h = 1e-6
-    for s in np.linspace(0.25, 0.85, 7):
-        p_lo, v_lo = swing_trajectory(P0, P1, s - h, DUR, cfg)
-        p_hi, v_hi = swing_trajectory(P0, P1, s + h, DUR, cfg)
-        _, v = swing_trajectory(P0, P1, s, DUR, cfg)
-        np.testing.assert_allclose(v[:2], (p_hi - p_lo)[:2] / (2 * h * DUR), rtol=1e-6, atol=1e-6)
-        a = swing_acceleration(P0, P1, s, DUR, cfg)
-        np.testing.assert_allclose(a[:2], (v_hi - v_lo)[:2] / (2 * h * DUR), rtol=1e-5, atol=1e-3)
-    assert swing_config_for_gait(cfg, "walk").lift_lead == 0.2
-    assert swing_config_for_gait(cfg, "run").lift_lead == 0.0
-    with pytest.raises(ValueError):
-        SwingConfig(lift_lead=0.6)

@@ -14,8 +14,8 @@ def test_travel_lag_is_along_the_direction_of_travel():
     assert travel_lag(P0, P0, np.array([0.2, 0.1, 0.1]), P0) == 0.0  # no horizontal motion: no lag
 
 
-def test_off_by_default():
-    assert reflex_lift(0.0, 1.0, 0.2, 0.38, SwingReflexConfig()) == (0.0, 0.0)
+def test_off_with_zero_gain():
+    assert reflex_lift(0.0, 1.0, 0.2, 0.38, SwingReflexConfig(gain=0.0)) == (0.0, 0.0)
 
 
 def test_lift_grows_with_lag_latches_and_fades_over_the_descent():
@@ -33,13 +33,3 @@ def test_lift_grows_with_lag_latches_and_fades_over_the_descent():
     with pytest.raises(ValueError):
         SwingReflexConfig(gain=-1.0)
 
-
-def test_touched_down_only_descending_stopped_and_above_the_curve():
-    from biped_gait.swing_reflex import touched_down
-
-    cfg = SwingReflexConfig(touch_threshold=0.015, touch_speed=0.1)
-    assert touched_down(0.7, 0.38, 0.03, 0.0, cfg)  # stopped 3 cm above its curve in the descent
-    assert not touched_down(0.3, 0.38, 0.03, 0.0, cfg)  # still rising
-    assert not touched_down(0.7, 0.38, 0.01, 0.0, cfg)  # a free swing's lag
-    assert not touched_down(0.7, 0.38, 0.03, -0.5, cfg)  # still coming down: lagging, not touching
-    assert not touched_down(0.7, 0.38, 0.03, 0.0, SwingReflexConfig())  # off by default

@@ -14,6 +14,9 @@ Torques are clamped to +-tau_max and are always finite.
 A swing joint faster than `soft_speed_limit` is braked by `speed_brake` times the excess, which keeps the
 swing legs under the actuators' 21 rad/s at higher walking speeds; a stance joint by `stance_speed_brake`
 (a foot pivoting on a stair edge, which the MPC's moment would otherwise spin up).
+On stairs (blind): the swing PD's horizontal force is capped at `swing_force_limit` (a foot held back by
+a riser otherwise pulls the trunk into a trip), and the stumble reflex (biped_gait.swing_reflex) lifts a
+swing foot that trails its curve.
 Safe mode (watchdog: stale plan or stale state, or any non-finite input): joint damping tau = -d dq.
 """
 
@@ -26,7 +29,7 @@ from biped_core.arrays import FloatArray
 from biped_core.config import nested, param
 from biped_core.ticks import tick_to_seconds
 from biped_gait.swing import SwingConfig, swing_config_for_gait, swing_state
-from biped_gait.swing_reflex import SwingReflexConfig, reflex_lift, touched_down, travel_lag
+from biped_gait.swing_reflex import SwingReflexConfig, reflex_lift, travel_lag
 from biped_sim.robot_model import robot_constants
 
 from biped_mpc.kinematics import LEGS, BipedKinematics, LegState
@@ -45,7 +48,7 @@ class LowLevelConfig:
     kd_swing: tuple[float, float, float] = param((25.0, 25.0, 25.0), "N s/m", "swing foot PD damping, x y z")
     # a swing foot blocked by a riser trails its curve by up to 0.2 m: the PD's pull on it (kp x lag), pushed
     # against the riser, comes back through the hip as a trip that pitches the trunk forward
-    swing_force_limit: float = param(0.0, "N", "largest horizontal force of the swing foot PD, x y (0: no "
+    swing_force_limit: float = param(60.0, "N", "largest horizontal force of the swing foot PD, x y (0: no "
                                      "limit)")
     kp_foot_rot: float = param(15.0, "N m/rad", "swing foot pitch and yaw stiffness")
     kd_foot_rot: float = param(0.5, "N m s/rad", "swing foot pitch and yaw damping")
@@ -57,15 +60,6 @@ class LowLevelConfig:
     # a foot landing on a stair edge pivots freely, and the ankle torque of the MPC's moment, which the edge
     # cannot resist, spins it up; stance joints under the limit keep exactly -J^T W
     stance_speed_brake: float = param(10.0, "N m s/rad", "stance joints: the same brake")
-    # a stance foot pitched away from level (blind: treads are level) rests on a stair edge, which cannot
-    # take the MPC's pitch moment: the ankle torque of that moment only rolls the foot about the edge
-    edge_tilt: float = param(0.0, "rad", "a stance foot pitched more than this rests on an edge: its "
-                             "wrench's pitch moment is dropped (0: never)")
-    # a stance foot turning about the vertical against its wrench's torsion is slipping (on an edge, or with
-    # its centre of pressure at the toe or the heel, it holds less torsion than the MPC's line foot)
-    torsion_slip_rate: float = param(0.0, "rad/s", "a stance foot turning faster than this against its "
-                                     "torsion M_z is slipping: M_z is scaled by this rate over the foot's "
-                                     "(0: never)")
     max_plan_age: int = param(90, "ticks", "plan age that trips the safe mode (3 MPC periods)")
     swing_feedforward: float = param(1.0, "", "gain k_ff of the swing leg's inverse-dynamics feedforward "
                                      "(0: PD only)")
@@ -92,31 +86,6 @@ def limit_horizontal(force: FloatArray, limit: float) -> FloatArray:
     return out
 
 
-def edge_wrench(wrench: FloatArray, foot_rot: FloatArray, tilt: float) -> FloatArray:
-    """The stance wrench (6,) [F N; M N m] (world) a foot with rotation foot_rot (3, 3) can take: as it is
-    while the sole is within `tilt` rad of level, else without its moment about the foot's level pitch axis
-    [-sin yaw, cos yaw, 0] (an edge under the sole is a line it pivots on)."""
-    x_axis = foot_rot[:, 0]
-    if abs(np.arcsin(min(max(x_axis[2], -1.0), 1.0))) <= tilt:
-        return wrench
-    yaw = np.arctan2(x_axis[1], x_axis[0])
-    lateral = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
-    out = wrench.copy()
-    out[3:] -= (out[3:] @ lateral) * lateral
-    return out
-
-
-def slip_wrench(wrench: FloatArray, yaw_rate: float, slip_rate: float) -> FloatArray:
-    """The stance wrench (6,) [F N; M N m] (world, ground on robot) with its torsion M_z scaled by
-    slip_rate / |yaw_rate| when the foot turns about the vertical at yaw_rate (rad/s) faster than slip_rate
-    (rad/s) in the direction the leg's torque -M_z drives it (it slips: less torsion holds it)."""
-    if abs(yaw_rate) <= slip_rate or yaw_rate * wrench[5] >= 0:
-        return wrench
-    out = wrench.copy()
-    out[5] *= slip_rate / abs(yaw_rate)
-    return out
-
-
 class LowLevelController:
     """Turns the latest Plan and state estimate into the joint torque command of one tick."""
 
@@ -132,7 +101,6 @@ class LowLevelController:
         self.safe_ticks = 0
         self.desired_foot = np.zeros((2, 3))
         self.reflex_latched = np.zeros(2)  # m, each swing's stumble-reflex lift so far (swing_reflex.py)
-        self.held = np.full((2, 3), np.nan)  # m, where an early-touching swing foot is held (NaN: not held)
         self._kp = np.array(cfg.kp_swing)
         self._kd = np.array(cfg.kd_swing)
         self._ff_reg = cfg.feedforward_damping ** 2 * np.eye(5)  # lam^2 I of the damped pseudo-inverse
@@ -165,22 +133,15 @@ class LowLevelController:
                 if not self.was_swing[i]:
                     self.liftoff[i] = ls.foot_pos
                     self.reflex_latched[i] = 0.0
-                    self.held[i] = np.nan
                 swing_cfg = swing_config_for_gait(cfg.swing, plan.gait)
                 p_d, v_d, a_d = swing_state(self.liftoff[i], plan.touchdown[i], float(phases[i]),
                                             float(plan.swing_duration[i]), swing_cfg)
-                descent = (swing_cfg.apex_phase + swing_cfg.apex_hold) * (1.0 - swing_cfg.land_early)
                 if cfg.reflex.gain > 0:
+                    descent = (swing_cfg.apex_phase + swing_cfg.apex_hold) * (1.0 - swing_cfg.land_early)
                     lag = travel_lag(self.liftoff[i], plan.touchdown[i], p_d, ls.foot_pos)
                     self.reflex_latched[i], lift = reflex_lift(float(self.reflex_latched[i]), lag,
                                                                float(phases[i]), descent, cfg.reflex)
                     p_d[2] += lift
-                if np.isnan(self.held[i, 0]) and touched_down(float(phases[i]), descent,
-                                                               float(ls.foot_pos[2] - p_d[2]),
-                                                               float(ls.foot_vel[2]), cfg.reflex):
-                    self.held[i] = ls.foot_pos - np.array([0.0, 0.0, cfg.reflex.touch_preload])
-                if not np.isnan(self.held[i, 0]):
-                    p_d, v_d, a_d = self.held[i].copy(), np.zeros(3), np.zeros(3)
                 self.desired_foot[i] = p_d
                 force = self._kp * (p_d - ls.foot_pos) + self._kd * (v_d - ls.foot_vel)
                 if cfg.swing_force_limit > 0:
@@ -195,12 +156,7 @@ class LowLevelController:
                     tau_leg = tau_leg + self._swing_feedforward(leg, ls, a_d, lateral)
                 tau_leg = tau_leg - self._speed_brake(est.dq[self.cols[i]], cfg.speed_brake)
             elif plan.mpc_contact[i]:
-                wrench = plan.wrenches[i]
-                if cfg.edge_tilt > 0:
-                    wrench = edge_wrench(wrench, ls.foot_rot, cfg.edge_tilt)
-                if cfg.torsion_slip_rate > 0:
-                    wrench = slip_wrench(wrench, float(ls.foot_omega[2]), cfg.torsion_slip_rate)
-                tau_leg = -ls.jacobian.T @ wrench
+                tau_leg = -ls.jacobian.T @ plan.wrenches[i]
                 self.desired_foot[i] = ls.foot_pos
                 tau_leg = tau_leg - self._speed_brake(est.dq[self.cols[i]], cfg.stance_speed_brake)
             else:  # scheduled stance the MPC planned as swing (touch-down between MPC ticks): hold the leg

@@ -66,8 +66,6 @@ class MpcConfig:
     torque_constraint: bool = param(True, "", "apply the joint torque bound |J^T u| <= tau_max in the QP")
     l_toe: float = _ROBOT.l_toe  # m, toe ahead of the foot point (MJCF)
     l_heel: float = _ROBOT.l_heel  # m, heel behind the foot point (MJCF)
-    torsion_scale: float = param(1.0, "", "models 2/3: |M_z| <= torsion_scale mu (l_toe + l_heel) / 2 F_z, "
-                                 "the line foot's torsional friction (a foot on a stair edge has less)")
     q_weights: tuple[float, ...] = param(
         (100.0, 100.0, 20.0, 50.0, 50.0, 100.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0), "",
         "state weights: roll pitch yaw, x y z, wx wy wz, vx vy vz (paper Section IV)")
@@ -94,8 +92,6 @@ class MpcConfig:
             raise ValueError(f"mu must be in (0, 2], got {self.mu}")
         if not 0 <= self.fz_min < self.fz_max:
             raise ValueError(f"need 0 <= fz_min < fz_max, got {self.fz_min}, {self.fz_max}")
-        if not 0 < self.torsion_scale <= 2:
-            raise ValueError(f"torsion_scale must be in (0, 2], got {self.torsion_scale}")
         if len(self.q_weights) != 12 or min(self.q_weights) < 0:
             raise ValueError("q_weights needs 12 non-negative values")
 
@@ -170,7 +166,7 @@ class ConvexMpc:
             scale_f[3:] = 10.0
         self.scale = np.tile(scale_f, 2 * cfg.horizon)  # U = scale * z
         self.feet = FootConstraints(cfg.mu, cfg.fz_min, cfg.fz_max, cfg.l_toe, cfg.l_heel, cfg.torque_limit,
-                                    cfg.torque_constraint, self.spec, cfg.torsion_scale)
+                                    cfg.torque_constraint, self.spec)
         self._rows_per_foot = self.feet.rows
         self.n_con = cfg.horizon * 2 * self._rows_per_foot
         self._qp = CondensedQp(cfg.horizon, cfg.dt, cfg.mass, self.inertia, self.q_diag, self.r_diag,

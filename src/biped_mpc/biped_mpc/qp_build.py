@@ -35,8 +35,7 @@ class FootConstraints:
     A stance foot has the bounds of each row and a free u = 0 row; a swing foot only the u = 0 rows."""
 
     def __init__(self, mu: float, fz_min: float, fz_max: float, l_toe: float, l_heel: float,
-                 torque_limit: float, torque_constraint: bool, spec: ModelSpec,
-                 torsion_scale: float = 1.0) -> None:
+                 torque_limit: float, torque_constraint: bool, spec: ModelSpec) -> None:
         self.spec, self.mu, self.torque_limit = spec, mu, torque_limit
         self.torque_constraint = torque_constraint
         self.nf = nf = spec.inputs_per_foot
@@ -67,8 +66,6 @@ class FootConstraints:
                 m_local[:, 3:] = np.eye(3)
             my, mz = m_local[1], m_local[2]
             mu_t = mu * (l_toe + l_heel) / 2.0
-            if torsion_scale != 1.0:
-                mu_t *= torsion_scale
             const += [my + l_toe * fz, my - l_heel * fz, mz - mu_t * fz, mz + mu_t * fz]
             c_lo += [0.0, -INF, -INF, 0.0]
             c_hi += [INF, 0.0, 0.0, INF]

@@ -179,8 +179,9 @@ def test_stale_plan_safe_mode_and_recovery(home):
 
 
 def test_swing_leg_pd(home):
-    """A swing leg at rest at its liftoff point gets (almost) nothing; mid-swing, tau = J_v^T Kp (p_d - p)
-    (the PD alone: feedforward off)."""
+    """A swing leg at rest at its liftoff point gets (almost) nothing; mid-swing, tau = J_v^T F with F =
+    Kp (p_d - p) + Kd (v_d - v), its x, y part capped at swing_force_limit (the PD alone: feedforward off;
+    the foot trails its curve by less than the reflex's threshold, so no lift)."""
     model, data, r, kin = home
     mujoco.mj_resetDataKeyframe(model, data, r.home_key_id)
     mujoco.mj_forward(model, data)
@@ -206,6 +207,8 @@ def test_swing_leg_pd(home):
     p_d, v_d = swing_trajectory(foot, plan.touchdown[1], apex, 0.15, cfg.swing)
     assert p_d[2] == pytest.approx(foot[2] + cfg.swing.apex_height, abs=1e-12)
     force = np.array(cfg.kp_swing) * (p_d - foot) + np.array(cfg.kd_swing) * v_d
+    assert np.hypot(*force[:2]) > cfg.swing_force_limit > 0  # the cap bites here
+    force[:2] *= cfg.swing_force_limit / np.hypot(*force[:2])
     expected = legs["right"].jacobian[:3].T @ force
     np.testing.assert_allclose(tau[5:], np.clip(expected, -LIMIT, LIMIT), atol=1e-6)
     np.testing.assert_allclose(ll.desired_foot[1], p_d, atol=1e-12)
@@ -280,15 +283,3 @@ def test_limit_horizontal_scales_x_y_only():
     np.testing.assert_allclose(out, [6.0, 8.0, -7.0])
     np.testing.assert_array_equal(f, [30.0, 40.0, -7.0])  # the input is not changed
 
-
-def test_edge_and_slip_wrenches():
-    from biped_mpc.lowlevel import edge_wrench, slip_wrench
-
-    w = np.array([1.0, 2.0, 100.0, 3.0, 4.0, 5.0])
-    np.testing.assert_array_equal(edge_wrench(w, np.eye(3), 0.1), w)  # a level sole takes it all
-    c, s = np.cos(0.3), np.sin(0.3)
-    pitched = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])  # pitched 0.3 rad about y
-    np.testing.assert_allclose(edge_wrench(w, pitched, 0.1), [1.0, 2.0, 100.0, 3.0, 0.0, 5.0], atol=1e-12)
-    np.testing.assert_array_equal(slip_wrench(w, 0.5, 1.0), w)  # turning slowly: holds
-    np.testing.assert_array_equal(slip_wrench(w, 4.0, 1.0), w)  # turning along M_z: not driven by it
-    np.testing.assert_allclose(slip_wrench(w, -4.0, 1.0), [1.0, 2.0, 100.0, 3.0, 4.0, 1.25])
