@@ -15,6 +15,9 @@ A swing joint faster than `soft_speed_limit` (`flight_soft_speed_limit` while bo
 `speed_brake` times the excess, which keeps the swing legs under the actuators' 21 rad/s at higher walking
 speeds; a stance joint by `stance_speed_brake`
 (a foot pivoting on a stair edge, which the MPC's moment would otherwise spin up).
+On stairs (blind): the swing PD's horizontal force is capped at `swing_force_limit` (a foot held back by
+a riser otherwise pulls the trunk into a trip), and the stumble reflex (biped_gait.swing_reflex) lifts a
+swing foot that trails its curve.
 Safe mode (watchdog: stale plan or stale state, or any non-finite input): joint damping tau = -d dq.
 """
 
@@ -27,6 +30,7 @@ from biped_core.arrays import FloatArray
 from biped_core.config import nested, param
 from biped_core.ticks import tick_to_seconds
 from biped_gait.swing import SwingConfig, swing_config_for_gait, swing_state
+from biped_gait.swing_reflex import SwingReflexConfig, reflex_lift, travel_lag
 from biped_sim.robot_model import robot_constants
 
 from biped_mpc.kinematics import LEGS, BipedKinematics, LegState
@@ -43,6 +47,10 @@ class LowLevelConfig:
     kp_swing: tuple[float, float, float] = param((1000.0, 1000.0, 1000.0), "N/m",
                                                  "swing foot PD stiffness, world x y z (eq. (30))")
     kd_swing: tuple[float, float, float] = param((25.0, 25.0, 25.0), "N s/m", "swing foot PD damping, x y z")
+    # a swing foot blocked by a riser trails its curve by up to 0.2 m: the PD's pull on it (kp x lag), pushed
+    # against the riser, comes back through the hip as a trip that pitches the trunk forward
+    swing_force_limit: float = param(60.0, "N", "largest horizontal force of the swing foot PD, x y (0: no "
+                                     "limit)")
     kp_foot_rot: float = param(15.0, "N m/rad", "swing foot pitch and yaw stiffness")
     kd_foot_rot: float = param(0.5, "N m s/rad", "swing foot pitch and yaw damping")
     torque_limit: float = robot_constants().torque_limit  # N m, output clamp: the actuators' limit (MJCF)
@@ -62,6 +70,7 @@ class LowLevelConfig:
     feedforward_damping: float = param(0.05, "", "damping of the feedforward's pseudo-inverse J5^+ (near a "
                                        "straight knee)")
     swing: SwingConfig = nested(SwingConfig)
+    reflex: SwingReflexConfig = nested(SwingReflexConfig)
 
     def __post_init__(self) -> None:
         if self.torque_limit <= 0 or self.max_plan_age < 1:
@@ -69,6 +78,16 @@ class LowLevelConfig:
         if min(self.speed_brake, self.stance_speed_brake) < 0 or self.soft_speed_limit <= 0:
             raise ValueError("speed_brake and stance_speed_brake must be >= 0 N m s/rad, "
                              "soft_speed_limit > 0 rad/s")
+
+
+def limit_horizontal(force: FloatArray, limit: float) -> FloatArray:
+    """force (3,) N with its x, y part scaled down to at most `limit` N in norm (z unchanged)."""
+    norm = float(np.hypot(force[0], force[1]))
+    if norm <= limit:
+        return force
+    out = force.copy()
+    out[:2] *= limit / norm
+    return out
 
 
 class LowLevelController:
@@ -85,6 +104,7 @@ class LowLevelController:
         self.mode = self.MODE_NORMAL
         self.safe_ticks = 0
         self.desired_foot = np.zeros((2, 3))
+        self.reflex_latched = np.zeros(2)  # m, each swing's stumble-reflex lift so far (swing_reflex.py)
         self._kp = np.array(cfg.kp_swing)
         self._kd = np.array(cfg.kd_swing)
         self._ff_reg = cfg.feedforward_damping ** 2 * np.eye(5)  # lam^2 I of the damped pseudo-inverse
@@ -117,11 +137,20 @@ class LowLevelController:
             if swinging[i]:
                 if not self.was_swing[i]:
                     self.liftoff[i] = ls.foot_pos
+                    self.reflex_latched[i] = 0.0
+                swing_cfg = swing_config_for_gait(cfg.swing, plan.gait)
                 p_d, v_d, a_d = swing_state(self.liftoff[i], plan.touchdown[i], float(phases[i]),
-                                            float(plan.swing_duration[i]),
-                                            swing_config_for_gait(cfg.swing, plan.gait))
+                                            float(plan.swing_duration[i]), swing_cfg)
+                if cfg.reflex.gain > 0:
+                    descent = (swing_cfg.apex_phase + swing_cfg.apex_hold) * (1.0 - swing_cfg.land_early)
+                    lag = travel_lag(self.liftoff[i], plan.touchdown[i], p_d, ls.foot_pos)
+                    self.reflex_latched[i], lift = reflex_lift(float(self.reflex_latched[i]), lag,
+                                                               float(phases[i]), descent, cfg.reflex)
+                    p_d[2] += lift
                 self.desired_foot[i] = p_d
                 force = self._kp * (p_d - ls.foot_pos) + self._kd * (v_d - ls.foot_vel)
+                if cfg.swing_force_limit > 0:
+                    force = limit_horizontal(force, cfg.swing_force_limit)
                 x_axis = ls.foot_rot[:, 0]
                 yaw = np.arctan2(x_axis[1], x_axis[0])
                 lateral = np.array([-np.sin(yaw), np.cos(yaw), 0.0])  # the foot's pitch axis, level

@@ -179,8 +179,9 @@ def test_stale_plan_safe_mode_and_recovery(home):
 
 
 def test_swing_leg_pd(home):
-    """A swing leg at rest at its liftoff point gets (almost) nothing; mid-swing, tau = J_v^T Kp (p_d - p)
-    (the PD alone: feedforward off)."""
+    """A swing leg at rest at its liftoff point gets (almost) nothing; mid-swing, tau = J_v^T F with F =
+    Kp (p_d - p) + Kd (v_d - v), its x, y part capped at swing_force_limit (the PD alone: feedforward off;
+    the foot trails its curve by less than the reflex's threshold, so no lift)."""
     model, data, r, kin = home
     mujoco.mj_resetDataKeyframe(model, data, r.home_key_id)
     mujoco.mj_forward(model, data)
@@ -206,6 +207,8 @@ def test_swing_leg_pd(home):
     p_d, v_d = swing_trajectory(foot, plan.touchdown[1], apex, 0.15, cfg.swing)
     assert p_d[2] == pytest.approx(foot[2] + cfg.swing.apex_height, abs=1e-12)
     force = np.array(cfg.kp_swing) * (p_d - foot) + np.array(cfg.kd_swing) * v_d
+    assert np.hypot(*force[:2]) > cfg.swing_force_limit > 0  # the cap bites here
+    force[:2] *= cfg.swing_force_limit / np.hypot(*force[:2])
     expected = legs["right"].jacobian[:3].T @ force
     np.testing.assert_allclose(tau[5:], np.clip(expected, -LIMIT, LIMIT), atol=1e-6)
     np.testing.assert_allclose(ll.desired_foot[1], p_d, atol=1e-12)
@@ -302,3 +305,14 @@ def test_flight_soft_speed_limit_applies_only_while_both_legs_swing(home):
         assert np.all(np.abs(free) < LIMIT - 10.0)
         expected = 0.0 if flight else -5.0 * 2.0  # speed_brake 5 N m s/rad times the excess over 15
         assert braked[2] - free[2] == pytest.approx(expected, abs=1e-9), flight
+
+
+def test_limit_horizontal_scales_x_y_only():
+    from biped_mpc.lowlevel import limit_horizontal
+
+    f = np.array([30.0, 40.0, -7.0])
+    np.testing.assert_array_equal(limit_horizontal(f, 60.0), f)  # under the limit: as it is
+    out = limit_horizontal(f, 10.0)
+    np.testing.assert_allclose(out, [6.0, 8.0, -7.0])
+    np.testing.assert_array_equal(f, [30.0, 40.0, -7.0])  # the input is not changed
+
