@@ -161,11 +161,12 @@ def _env() -> dict[str, str]:
     return dict(os.environ, PYTHONUNBUFFERED="1")  # ROS_DOMAIN_ID: the test's own (conftest ros_domain)
 
 
-def _start_recorder(bag: Path, env: dict[str, str], segment_seconds: float) -> subprocess.Popen:
+def _start_recorder(bag: Path, env: dict[str, str], segment_seconds: float,
+                    chunk_bytes: int = 768 * 1024) -> subprocess.Popen:
     topics = "[" + ",".join(TOPICS) + "]"
     return subprocess.Popen(
         [str(RECORDER), "--ros-args", "-p", f"bag_path:={bag}", "-p", f"topics:={topics}",
-         "-p", f"segment_seconds:={segment_seconds}",
+         "-p", f"segment_seconds:={segment_seconds}", "-p", f"chunk_bytes:={chunk_bytes}",
          "-p", "custom_data:='{\"scenario\": \"recorder_test\"}'"],  # a YAML string, not a mapping
         env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
@@ -244,7 +245,8 @@ def test_sigkill_leaves_closed_segments_readable(tmp_path: Path) -> None:
     from biped_bringup.bagio import OPEN_DIR, read_bag
 
     bag, env = tmp_path / "bag", _env()
-    rec = _start_recorder(bag, env, segment_seconds=0.5)
+    # 4 KB chunks: several reach the disk in each 0.5 s segment, so the open one has some to recover
+    rec = _start_recorder(bag, env, segment_seconds=0.5, chunk_bytes=4096)
     try:
         pub = subprocess.Popen([sys.executable, "-c", PUBLISHER, "20.0"], env=env, stdout=subprocess.DEVNULL,
                                stderr=subprocess.DEVNULL)
@@ -272,16 +274,19 @@ def test_sigkill_leaves_closed_segments_readable(tmp_path: Path) -> None:
     t = np.array([x[0] for x in d["/clock"]])
     assert len(t) >= 3 * 100  # at least 3 closed segments of 0.5 s at 200 Hz
     assert np.allclose(np.diff(t), 0.005, atol=1e-6)  # contiguous up to the lost open segment
-    # biped bag-recover closes what the kill left open (its complete chunks: here, under 0.5 s of 200 Hz
-    # fits in the one chunk the recorder still held, so it brings back what reached the disk, maybe nothing)
+    # biped bag-recover closes what the kill left open with its complete chunks
     from biped_bringup.bagrecover import recover
 
     recovered = recover(bag)
+    if any(r.name for r in recovered):  # killed with a segment open (the usual case, waited for above)
+        assert sum(r.messages for r in recovered) > 0, recovered
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # no unclosed segment any more
-        t2 = np.array([x[0] for x in read_bag(bag)["/clock"]])
-    assert len(t2) == len(t) + sum(r.messages for r in recovered)
-    assert np.allclose(np.diff(t2), 0.005, atol=1e-6)
+        d2 = read_bag(bag)
+    t2 = np.array([x[0] for x in d2["/clock"]])
+    # every topic's recovered messages are in the bag now, the /clock still contiguous
+    assert sum(map(len, d2.values())) == sum(map(len, d.values())) + sum(r.messages for r in recovered)
+    assert len(t2) >= len(t) and np.allclose(np.diff(t2), 0.005, atol=1e-6)
 
 
 INFINITE = {"sec": 9223372036, "nsec": 854775807}  # RMW_DURATION_INFINITE: the publishers' default

@@ -55,7 +55,7 @@ from biped_core.validate import Refusal, cdr_stamp
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
-from biped_bringup.bagmcap import McapWriter
+from biped_bringup.bagmcap import CHUNK_SIZE, McapWriter
 
 ROSBAG2_VERSION: Final = 9  # the metadata version of Jazzy's rosbag2
 ROS_DISTRO: Final = "jazzy"  # what a Jazzy recorder writes (its $ROS_DISTRO); the wheels are Jazzy's
@@ -102,19 +102,21 @@ class RecorderConfig:
     bag_path: str = param("", "", "output bag folder ('' = ./bag_<wall time>)")
     topics: tuple[str, ...] = param(tuple(GRAPH_TOPICS), "", "topics to record: 'name' or "
                                     "'name:pkg/msg/Type' (default: every topic of the graph)")
-    segment_seconds: float = param(2.0, "s", "sim time (log time) per MCAP segment; a SIGKILL loses at "
-                                   "most the open one")
+    segment_seconds: float = param(2.0, "s", "sim time (log time) per MCAP segment; a SIGKILL leaves the "
+                                   "open one to biped bag-recover")
     custom_data: str = param("", "", "JSON object stored as the bag metadata's custom_data")
     reliable: bool = param(True, "", "reliable (true) or best-effort subscriptions")
     depth: int = param(20000, "messages", "subscription queue depth: 20 s of a 1 kHz topic, so a recorder "
                        "that falls behind for a while loses nothing")
+    chunk_bytes: int = param(CHUNK_SIZE, "bytes", "records per MCAP chunk; each full chunk goes to disk, "
+                             "so a SIGKILL loses the chunk in memory (biped bag-recover closes the rest)")
     take_period: float = param(0.01, "s", "wall time the recorder sleeps between two takes of its queues: "
                                "it takes them in batches instead of waking for every message (0: wake for "
                                "each); must stay far below depth messages of a 1 kHz topic")
 
     def __post_init__(self) -> None:
-        if not self.segment_seconds > 0 or self.depth < 1:
-            raise ValueError("recorder_node: segment_seconds > 0 and depth >= 1 needed")
+        if not self.segment_seconds > 0 or self.depth < 1 or self.chunk_bytes < 1:
+            raise ValueError("recorder_node: segment_seconds > 0, depth >= 1 and chunk_bytes >= 1 needed")
         if not 0.0 <= self.take_period <= 0.5 * self.depth * 1e-3:
             raise ValueError(f"recorder_node: take_period {self.take_period} s must be in [0, depth/2 ms = "
                              f"{0.5 * self.depth * 1e-3} s] (half the queue of a 1 kHz topic)")
@@ -241,9 +243,12 @@ class SegmentedBagWriter:
 
     def __init__(self, path: str | Path, segment_seconds: float = 2.0, typestore: Typestore | None = None,
                  custom_data: dict[str, str] | None = None,
-                 on_segment_close: Callable[[], None] | None = None) -> None:
+                 on_segment_close: Callable[[], None] | None = None, chunk_size: int = CHUNK_SIZE) -> None:
         if not segment_seconds > 0.0:
             raise BagError(f"segment_seconds = {segment_seconds!r} must be > 0")
+        if chunk_size < 1:
+            raise BagError(f"chunk_size = {chunk_size!r} must be >= 1 byte")
+        self.chunk_size = int(chunk_size)  # bytes of records per MCAP chunk (bagmcap.CHUNK_SIZE)
         self.path = Path(path)
         if self.path.exists() and any(self.path.iterdir()):
             raise BagError(f"{self.path} exists and is not empty; not overwriting")
@@ -365,7 +370,7 @@ class SegmentedBagWriter:
 
     def _start_segment(self) -> _Segment:
         mcap = McapWriter(self.path / OPEN_DIR / self._file_name(self._seg_index), profile="ros2",
-                          library=LIBRARY)
+                          library=LIBRARY, chunk_size=self.chunk_size)
         self._seg = _Segment(self._seg_index, mcap)
         return self._seg
 

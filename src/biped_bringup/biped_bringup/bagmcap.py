@@ -221,3 +221,4 @@ class McapWriter:
                                            + struct.pack("<QQ", len(records), len(records))))
         self._chunk = bytearray()
         self._chunk_index = {}
+        self._f.flush()  # a whole chunk reaches the OS: a killed writer leaves it on disk (biped bag-recover)

@@ -88,7 +88,8 @@ class RecorderNode(Node):
         path = p.bag_path or time.strftime("bag_%Y%m%d_%H%M%S")
         self.writer = SegmentedBagWriter(path, segment_seconds=p.segment_seconds,
                                          custom_data={str(k): str(v) for k, v in custom.items()},
-                                         on_segment_close=self._stamp_custom_data).open()
+                                         on_segment_close=self._stamp_custom_data,
+                                         chunk_size=p.chunk_bytes).open()
         self.rec = StampedRecorder(self.writer)
         self.refusals = RefusalCounter(self.get_logger())  # callbacks that raised: counted, never fatal
         self.qos = QoSProfile(depth=p.depth, reliability=ReliabilityPolicy.RELIABLE if p.reliable

@@ -10,21 +10,16 @@ import pytest
 from biped_bringup.bagio import OPEN_DIR, BagError, SegmentedBagWriter, bag_info, read_bag
 from biped_bringup.bagrecover import recover
 
-from biped_bringup import bagmcap
-
 
 def _clock(ns: int) -> bytes:
     """CDR of a rosgraph_msgs/Clock at `ns`."""
     return b"\x00\x01\x00\x00" + struct.pack("<iI", ns // 1_000_000_000, ns % 1_000_000_000)
 
 
-def _killed_bag(path: Path, monkeypatch: pytest.MonkeyPatch, ticks: int) -> None:
+def _killed_bag(path: Path, ticks: int) -> None:
     """A bag of /clock at 1 kHz with 1 s segments, the writer then dropped as a SIGKILL leaves it: the
     segment open, its last (unwritten) chunk lost; small chunks so the open segment holds several."""
-    monkeypatch.setattr(bagmcap, "CHUNK_SIZE", 2048)
-    monkeypatch.setattr(bagmcap.McapWriter.__init__, "__defaults__",
-                        ("ros2", "biped_bringup.bagmcap", 2048))
-    w = SegmentedBagWriter(path, segment_seconds=1.0).open()
+    w = SegmentedBagWriter(path, segment_seconds=1.0, chunk_size=2048).open()
     w.add_topic("/clock", "rosgraph_msgs/msg/Clock")
     for k in range(ticks):
         ns = k * 1_000_000
@@ -34,10 +29,9 @@ def _killed_bag(path: Path, monkeypatch: pytest.MonkeyPatch, ticks: int) -> None
     seg.mcap._f.close()  # no summary, no footer; the chunk in memory is lost
 
 
-def test_recover_closes_the_open_segment_with_its_complete_chunks(tmp_path: Path,
-                                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+def test_recover_closes_the_open_segment_with_its_complete_chunks(tmp_path: Path) -> None:
     bag = tmp_path / "bag"
-    _killed_bag(bag, monkeypatch, 2500)  # segments 0 and 1 closed (0-1 s, 1-2 s), 2 open (2.0-2.5 s)
+    _killed_bag(bag, 2500)  # segments 0 and 1 closed (0-1 s, 1-2 s), 2 open (2.0-2.5 s)
     before = bag_info(bag)
     assert before.counts["/clock"] == 2000 and before.unclosed == ("bag_2.mcap",)
     done = recover(bag)
@@ -52,10 +46,9 @@ def test_recover_closes_the_open_segment_with_its_complete_chunks(tmp_path: Path
     assert recover(bag) == []  # nothing open any more
 
 
-def test_a_file_cut_inside_a_chunk_keeps_the_chunks_before(tmp_path: Path,
-                                                            monkeypatch: pytest.MonkeyPatch) -> None:
+def test_a_file_cut_inside_a_chunk_keeps_the_chunks_before(tmp_path: Path) -> None:
     bag = tmp_path / "bag"
-    _killed_bag(bag, monkeypatch, 2500)
+    _killed_bag(bag, 2500)
     f = bag / OPEN_DIR / "bag_2.mcap"
     f.write_bytes(f.read_bytes()[:-700])  # the disk lost the end of the last chunk written
     done = recover(bag)
