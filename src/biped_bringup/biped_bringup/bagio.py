@@ -393,9 +393,7 @@ class SegmentedBagWriter:
         for topic, cid in seg.channels.items():
             self.topics[topic].count += m.channel_message_counts[cid]
         name = self._file_name(seg.index)
-        self._files.append({"path": name, "starting_time": {"nanoseconds_since_epoch": m.message_start_time},
-                            "duration": {"nanoseconds": m.message_end_time - m.message_start_time},
-                            "message_count": m.message_count})
+        self._files.append(segment_entry(name, m))
         info = self._metadata()
         m.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(info, sort_keys=False)})
         m.finish()
@@ -413,6 +411,13 @@ class SegmentedBagWriter:
                                       "type_description_hash": tp.type_hash},
                    "message_count": tp.count} for tp in self.topics.values()]
         return bag_metadata(self._files, topics, dict(self.custom_data) or None)
+
+
+def segment_entry(name: str, mcap: McapWriter) -> dict[str, Any]:
+    """rosbag2 FileInformation of the segment file `name` written by `mcap`: its time range and count."""
+    return {"path": name, "starting_time": {"nanoseconds_since_epoch": mcap.message_start_time},
+            "duration": {"nanoseconds": mcap.message_end_time - mcap.message_start_time},
+            "message_count": mcap.message_count}
 
 
 def bag_metadata(files: Sequence[dict[str, Any]], topics: Sequence[dict[str, Any]],

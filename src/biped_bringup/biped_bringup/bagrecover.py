@@ -22,14 +22,14 @@ from typing import Any
 
 import yaml
 
-from biped_bringup.bagio import LIBRARY, OPEN_DIR, BagError, bag_metadata
+from biped_bringup.bagio import LIBRARY, OPEN_DIR, BagError, bag_metadata, segment_entry
 from biped_bringup.bagmcap import MAGIC, McapWriter
 
 
 @dataclass(frozen=True)
 class Recovered:
-    """One recovered segment: its file name, the messages read back, and whether the file ended inside a
-    record (the lost tail)."""
+    """One recovered segment: its file name, the messages read back, and whether what followed them was lost
+    (the file ended inside a record, or a record did not parse)."""
 
     name: str
     messages: int
@@ -112,19 +112,15 @@ def recover(bag: str | Path) -> list[Recovered]:
         by_id = {s.id: s for s in schemas}
         cid = {c.id: w.add_channel(c.topic, c.message_encoding, sid.get(c.schema_id, 0), c.metadata)
                for c in channels}
-        counts: dict[int, int] = {}
         for m in messages:
             w.write(cid[m.channel_id], m.log_time, m.publish_time, m.data)
-            counts[m.channel_id] = counts.get(m.channel_id, 0) + 1
         for c in channels:
-            n = counts.get(c.id, 0)
+            n = w.channel_message_counts[cid[c.id]]
             if c.topic in topics:
                 topics[c.topic]["message_count"] += n
             elif c.schema_id in by_id:
                 topics[c.topic] = _topic_entry(c, by_id, n)
-        files.append({"path": seg.name, "starting_time": {"nanoseconds_since_epoch": w.message_start_time},
-                      "duration": {"nanoseconds": w.message_end_time - w.message_start_time},
-                      "message_count": w.message_count})
+        files.append(segment_entry(seg.name, w))
         info = bag_metadata(files, list(topics.values()), info.get("custom_data"))
         w.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(info, sort_keys=False)})
         w.finish()

@@ -260,9 +260,8 @@ def main(argv: Sequence[str], client: RunClient) -> int:
             floor, lean_floor = (f, lean_floor) if spin == "rclpy" else (floor, f)
     rec, graph = build_specs(sc, out, "lockstep", False, a.foxglove_port if a.foxglove else None,
                               use_sim_time=a.sim_time)
-    composed_nodes = a.compose
-    if composed_nodes:
-        graph = composed_specs(graph, composed_nodes)
+    if a.compose:
+        graph = composed_specs(graph, a.compose)
     if a.tf_period is not None:
         graph[0] = dataclasses.replace(graph[0], overrides={**graph[0].overrides, "tf_period": a.tf_period})
     probe_json = out / "probe.json"
@@ -272,7 +271,7 @@ def main(argv: Sequence[str], client: RunClient) -> int:
     if a.no_recorder:  # the sim waits for the estimator and the probe instead of the recorder
         graph[0] = dataclasses.replace(graph[0], overrides={**graph[0].overrides,
                                                             "wait_for_nodes": "estimator_node,bench_probe"})
-    composed = f", {' + '.join(composed_nodes)} in one process" if composed_nodes else ""
+    composed = f", {' + '.join(a.compose)} in one process" if a.compose else ""
     print(f"bench graph: {sc.name} for {a.seconds} s of sim time in lockstep"
           f"{'' if a.no_recorder else ', recorder on'}{composed}; logs in {out}", flush=True)
     t0 = time.monotonic()
@@ -303,7 +302,7 @@ def main(argv: Sequence[str], client: RunClient) -> int:
     res["floor_lean_spin"] = lean_floor
     res["rtf_of_lean_floor"] = round(res["rtf"] / lean_floor["rtf"], 3) if lean_floor else None
     res["recorder"] = not a.no_recorder
-    res["composed"] = list(composed_nodes)
+    res["composed"] = list(a.compose)
     res["foxglove"] = a.foxglove
     res.update(scenario=sc.name, seconds=a.seconds, warmup_s=a.warmup, launcher_exit=code,
                wall_total_s=round(time.monotonic() - t0, 1), machine=machine_info(),

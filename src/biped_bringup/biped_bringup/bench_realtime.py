@@ -158,10 +158,9 @@ def main(argv: Sequence[str], client: RunClient, latency_client: RunClient | Non
           flush=True)
     ref = run_scenario_loop(sc)
     print("bench realtime: 2. the graph in realtime, recorder on", flush=True)
-    composed = a.compose
-    rt = realtime_run(f, out / "run", client, a.rtf, composed)
+    rt = realtime_run(f, out / "run", client, a.rtf, a.compose)
     res: dict[str, Any] = {"scenario": sc.name, "seconds": sc.duration, "rtf_target": a.rtf,
-                           "composed": list(composed),
+                           "composed": list(a.compose),
                            "reference_plain_loop": {
         k: ref.get(k) for k in ("fell", "vx_error_rms_mps", "vx_error_max_mps", "pitch_max_abs_deg")},
         "realtime": rt}
@@ -174,7 +173,7 @@ def main(argv: Sequence[str], client: RunClient, latency_client: RunClient | Non
 
             latency_client = RosRunClient(scripted=False)
         res["cmd_vel"] = latency_run(a.latency_steps, out / "latency", latency_client, rtf=a.rtf,
-                                     compose=composed)
+                                     compose=a.compose)
     res.update(load_average_before=load0, load_average_after=os.getloadavg(), machine=machine_info(),
                wall_total_s=round(time.monotonic() - t0, 1),
                command="biped bench realtime " + " ".join(argv))

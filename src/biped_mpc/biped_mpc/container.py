@@ -32,20 +32,17 @@ from rclpy.utilities import remove_ros_args
 
 from biped_mpc.params import CONTROLLER_NODES
 
-COMPOSABLE = CONTROLLER_NODES  # biped_mpc.params: in the order they are created and spun
-DEFAULT_NODES = CONTROLLER_NODES
-
 
 def node_names(argv: Sequence[str]) -> tuple[str, ...]:
-    """The nodes named in `argv` (without the ROS arguments), in COMPOSABLE order; DEFAULT_NODES if none.
-    ValueError names an unknown or repeated one."""
+    """The nodes named in `argv` (without the ROS arguments) in CONTROLLER_NODES order (biped_mpc.params: the
+    order they are created and spun); all of them if none. ValueError names an unknown or repeated one."""
     names = list(argv)
-    unknown = [n for n in names if n not in COMPOSABLE]
+    unknown = [n for n in names if n not in CONTROLLER_NODES]
     if unknown:
-        raise ValueError(f"controller_container: unknown node(s) {unknown}: allowed {list(COMPOSABLE)}")
+        raise ValueError(f"controller_container: unknown node(s) {unknown}: allowed {list(CONTROLLER_NODES)}")
     if len(set(names)) != len(names):
         raise ValueError(f"controller_container: a node named twice in {names}")
-    return tuple(n for n in COMPOSABLE if n in names) or DEFAULT_NODES
+    return tuple(n for n in CONTROLLER_NODES if n in names) or CONTROLLER_NODES
 
 
 def _node_class(name: str) -> type:

@@ -6,10 +6,10 @@ builds a new wait set in Python, waits, wraps the one callback it runs in a Task
 generator away. At 1 kHz in lockstep that executor overhead (not the nodes' work) was most of a node's CPU
 time. `spin` below keeps one wait set for the node (or the nodes of one process), and after each wait runs
 every ready timer, then takes *every* queued message of every ready subscription (in the node's creation
-order) and calls its callback,
-then services, guard conditions and waitables (QoS event handlers). Same callbacks, same arguments, same
-single thread; callbacks may not be coroutines (none of ours is). The entity lists are refreshed whenever
-a wait times out (`timeout_sec` of silence), so entities created later are picked up then.
+order) and calls its callback, then services, guard conditions and waitables (QoS event handlers). Same
+callbacks, same arguments, same single thread; callbacks may not be coroutines (none of ours is). The
+entity lists are refreshed whenever a wait times out (`timeout_sec` of silence), so entities created later
+are picked up then.
 
 Shutdown is what `rclpy.spin` does: the loop ends when the context is shut down (rclpy's SIGINT/SIGTERM
 handler does that, and a signal guard condition wakes the wait), raising ExternalShutdownException as the
@@ -27,8 +27,8 @@ callbacks), both opt-in per call of `spin`:
 - `polled={topic: period_s}`: those subscriptions are not waited on; after a wake-up, each one whose
   period has passed (wall time) is drained: every queued message taken and its callback called. For streams a
   node only needs now and then (every node's subscription of that topic): the controller nodes' /clock
-  (rclpy's TimeSource sets the node's ROS time
-  from it; nothing of the control reads that clock, their ticks come from the stamps) is polled every 10 ms
+  (rclpy's TimeSource sets the node's ROS time from it; nothing of the control reads that clock, their ticks
+  come from the stamps) is polled every 10 ms
   instead of waking the node 1000 times per second of sim time. Its QoS-event handlers are not waited on
   either (Fast DDS reports them ready as long as samples are unread), so those events are not handled.
 - `pause_s`, `on_batch`: after each round of callbacks `on_batch()` is called, then the loop sleeps `pause_s`
@@ -169,8 +169,9 @@ def _spin_entities(nodes, ctx, sigint_gc, timeout_ns: int, until=None,
     batch = batch or _Batching({}, 0.0, None)
     owned = [(s, n) for n in nodes for s in n.subscriptions]  # in the nodes' order, then creation order
     all_subs = [s for s, _ in owned]
-    subs = [s for s in all_subs if s.topic_name not in batch.periods]
-    polled_subs = [s for s in all_subs if s.topic_name in batch.periods]
+    waited = [(s, n) for s, n in owned if s.topic_name not in batch.periods]
+    subs = [s for s, _ in waited]
+    polled_subs = [s for s, _ in owned if s.topic_name in batch.periods]
     polled = [_entry(s, n) for s, n in owned if s.topic_name in batch.periods]
     # a polled subscription's QoS-event handlers are left out too: with its unread samples pending, Fast DDS
     # reports them ready on every wait (the loop then never sleeps); their events are not handled
@@ -197,7 +198,7 @@ def _spin_entities(nodes, ctx, sigint_gc, timeout_ns: int, until=None,
             n_services += c.num_services
             n_events += c.num_events
         ws = _rclpy.WaitSet(n_subs, n_guards, n_timers, n_clients, n_services, n_events, ctx.handle)
-        sub_by_ptr = {s.handle.pointer: _entry(s, n) for s, n in owned if s.topic_name not in batch.periods}
+        sub_by_ptr = {s.handle.pointer: _entry(s, n) for s, n in waited}
         tmr_by_ptr = {t.handle.pointer: t for t in timers}
         srv_by_ptr = {s.handle.pointer: s for s in services}
         gc_by_ptr = {g.handle.pointer: g for g in guards}
