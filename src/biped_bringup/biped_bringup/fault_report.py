@@ -6,7 +6,8 @@ no progress; every other node is then stopped in order, the recorder last with S
 and closes its bag: the bag is complete up to the fault. When the recorder itself was SIGKILLed only its
 closed segments are readable (bagio.SegmentedBagWriter: metadata.yaml lists them); its open segment (at
 most ``segment_seconds`` of sim time or ``segment_wall_seconds`` of wall time) and everything after the kill
-are lost, and the report says how much sim time the bag still covers.
+are lost, and the report says how much sim time the bag still covers (`bag_complete` false: also when the
+kill came while it closed a segment and so left none open; `biped bag-recover` closes an open one).
 
 metrics.json then holds the usual metrics of what was recorded (report.report) and a ``run`` object:
 ``{"exit_code", "fault": {"node", "cause", "sim_time_s"} | None, "respawns": {node: n},
@@ -41,7 +42,9 @@ def run_summary(out: Path, code: int, fault: Mapping[str, Any] | None, respawns:
         _write(out, m)
         echo(f"run: {run['note']}; wrote {out / 'metrics.json'}")
         return m
-    complete = not info.unclosed
+    # a dead recorder recorded nothing after it died, whether or not it had a segment open at that moment
+    # (killed while closing one, between its close and the next open, it leaves none)
+    complete = not info.unclosed and not recorder_lost
     m = report(bag, out, plots=plots)
     recorded = float(m.get("sim_time_s") or 0.0)  # of the sim's state in the bag (not the commands' stamps,
     run.update(bag_complete=complete, recorded_sim_time_s=round(recorded, 3))  # published ahead of /clock)
