@@ -155,7 +155,9 @@ class PlainLoop:
         if self.mpc_tick:
             self.command_filter.receive(t, *command)
             self.command = self.command_filter.update(t)
-        truth = (gt.pos, gt.quat, gt.linvel, quat_to_rot(gt.quat) @ gt.angvel)  # angular velocity to world
+        truth = None
+        if self.controller.cfg.use_ground_truth:  # angular velocity to world
+            truth = (gt.pos, gt.quat, gt.linvel, quat_to_rot(gt.quat) @ gt.angvel)
         return self.controller.step(k, st.q, st.dq, st.quat, st.gyro, st.accel, self.command, posture, truth)
 
     def advance(self, torque: np.ndarray | None = None) -> bool:

@@ -150,6 +150,45 @@ def swing_state(p0: FloatArray, p1: FloatArray, phase: float, duration: float,
     return _swing(p0, p1, phase, duration, cfg)
 
 
+def _cubic_many(s: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """`_cubic`'s blend and db/ds over an array of s (n,), elementwise."""
+    inside = (s > 0.0) & (s < 1.0)
+    b = np.where(inside, 3 * s**2 - 2 * s**3, np.where(s <= 0.0, 0.0, 1.0))
+    db = np.where(inside, 6 * s - 6 * s**2, 0.0)
+    return b, db
+
+
+def swing_samples(p0: FloatArray, p1: FloatArray, phases: FloatArray, duration: float,
+                  cfg: SwingConfig) -> tuple[FloatArray, FloatArray]:
+    """`swing_trajectory` at many points of swings of one `duration` (s): p0, p1 (n, 3) m world (each
+    sample's lift-off and touch-down), phases (n,) in [0, 1]; returns positions (n, 3) m and velocities
+    (n, 3) m/s, the same operations elementwise (the planner samples its horizon's swings with it)."""
+    apex = cfg.apex_height * min(1.0, duration / cfg.apex_reference_duration)
+    span = 1.0 - cfg.land_early
+    phase = np.minimum(np.asarray(phases, float) / span, 1.0)
+    duration = duration * span
+    if cfg.horizontal_blend == "cubic":
+        b, db = _cubic_many(phase)
+    else:
+        blends = [_quintic(float(x)) for x in phase]
+        b, db = np.array([x[0] for x in blends]), np.array([x[1] for x in blends])
+    d = p1 - p0
+    pos = p0 + d * b[:, None]
+    vel = d * db[:, None] / duration
+    top = np.maximum(p0[:, 2], p1[:, 2]) + apex
+    a, hold = cfg.apex_phase, cfg.apex_hold
+    held = (a <= phase) & (phase < a + hold)
+    rising = phase < a
+    bz_r, dbz_r = _cubic_many(phase / a)
+    desc = 1 - a - hold  # the descent's share of the curve
+    bz_f, dbz_f = _cubic_many((phase - a - hold) / desc)
+    z0, z1 = p0[:, 2], p1[:, 2]
+    pos[:, 2] = np.where(held, top, np.where(rising, z0 + (top - z0) * bz_r, top + (z1 - top) * bz_f))
+    vel[:, 2] = np.where(held, 0.0, np.where(rising, (top - z0) * dbz_r / (a * duration),
+                                             (z1 - top) * dbz_f / (desc * duration)))
+    return pos, vel
+
+
 def _swing(p0: FloatArray, p1: FloatArray, phase: float, duration: float,
            cfg: SwingConfig) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Position (3,) m, velocity (3,) m/s and acceleration (3,) m/s^2 of the swing curve."""
@@ -158,22 +197,28 @@ def _swing(p0: FloatArray, p1: FloatArray, phase: float, duration: float,
     phase = min(phase / span, 1.0)
     duration = duration * span
     b, db, ddb = _cubic(phase) if cfg.horizontal_blend == "cubic" else _quintic(phase)
-    pos = p0 + (p1 - p0) * b
-    vel = (p1 - p0) * db / duration
-    acc = (p1 - p0) * ddb / duration**2
-    top = max(p0[2], p1[2]) + apex
+    # Python floats, component by component: the same operations as numpy's on the (3,) vectors, without
+    # their per-call overhead
+    x0, y0, z0 = np.asarray(p0, float).tolist()
+    x1, y1, z1 = np.asarray(p1, float).tolist()
+    dx, dy, dz = x1 - x0, y1 - y0, z1 - z0
+    pos = [x0 + dx * b, y0 + dy * b, z0 + dz * b]
+    vel = [dx * db / duration, dy * db / duration, dz * db / duration]
+    acc = [dx * ddb / duration**2, dy * ddb / duration**2, dz * ddb / duration**2]
+    top = max(z0, z1) + apex
     a, hold = cfg.apex_phase, cfg.apex_hold
     if a <= phase < a + hold:
         pos[2], vel[2], acc[2] = top, 0.0, 0.0
     elif phase < a:
         bz, dbz, ddbz = _cubic(phase / a)
-        pos[2] = p0[2] + (top - p0[2]) * bz
-        vel[2] = (top - p0[2]) * dbz / (a * duration)
-        acc[2] = (top - p0[2]) * ddbz / (a * duration) ** 2
+        pos[2] = z0 + (top - z0) * bz
+        vel[2] = (top - z0) * dbz / (a * duration)
+        acc[2] = (top - z0) * ddbz / (a * duration) ** 2
     else:
         d = 1 - a - hold  # the descent's share of the curve
         bz, dbz, ddbz = _cubic((phase - a - hold) / d)
-        pos[2] = top + (p1[2] - top) * bz
-        vel[2] = (p1[2] - top) * dbz / (d * duration)
-        acc[2] = (p1[2] - top) * ddbz / (d * duration) ** 2
-    return pos, vel, acc
+        pos[2] = top + (z1 - top) * bz
+        vel[2] = (z1 - top) * dbz / (d * duration)
+        acc[2] = (z1 - top) * ddbz / (d * duration) ** 2
+    return np.array(pos), np.array(vel), np.array(acc)
+

@@ -15,9 +15,9 @@ leg that hits an obstacle is lifted over it).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
-import numpy as np
 from biped_core.arrays import FloatArray
 from biped_core.config import param
 
@@ -42,11 +42,11 @@ class SwingReflexConfig:
 def travel_lag(p0: FloatArray, p1: FloatArray, desired: FloatArray, actual: FloatArray) -> float:
     """m, how far the foot `actual` (3,) trails the curve's point `desired` (3,) along the swing's horizontal
     direction p0 -> p1 ((3,) m, world; 0 when the swing does not move horizontally)."""
-    d = p1[:2] - p0[:2]
-    n = float(np.hypot(d[0], d[1]))
+    dx, dy = float(p1[0]) - float(p0[0]), float(p1[1]) - float(p0[1])  # Python floats: numpy's operations
+    n = math.hypot(dx, dy)
     if n < 1e-6:
         return 0.0
-    return float((desired[0] - actual[0]) * d[0] / n + (desired[1] - actual[1]) * d[1] / n)
+    return (float(desired[0]) - float(actual[0])) * dx / n + (float(desired[1]) - float(actual[1])) * dy / n
 
 
 def reflex_lift(latched: float, lag: float, phase: float, descent_phase: float,

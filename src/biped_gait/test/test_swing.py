@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from biped_gait.swing import FootPlacementConfig, SwingConfig, foot_placement, swing_trajectory
+from biped_gait.swing import FootPlacementConfig, SwingConfig, foot_placement, swing_samples, swing_trajectory
 
 P0 = np.array([0.10, 0.08, 0.02])
 P1 = np.array([0.25, 0.03, 0.095])  # onto a 0.075 m step
@@ -147,3 +147,20 @@ def test_apex_hold_keeps_the_foot_at_the_apex_then_descends_to_the_target():
         np.testing.assert_allclose(v, fd / (2 * h * DUR), atol=1e-6)
     with pytest.raises(ValueError):
         SwingConfig(apex_phase=0.5, apex_hold=0.5)
+
+
+@pytest.mark.parametrize("cfg", [SwingConfig(), SwingConfig(apex_hold=0.2), SwingConfig(land_early=0.0),
+                                 SwingConfig(horizontal_blend="quintic")])
+def test_swing_samples_are_the_swing_trajectory_at_each_sample(cfg):
+    """The planner's batch evaluation is swing_trajectory elementwise (to round-off), at every phase
+    including the ends, the apex and outside [0, 1]."""
+    rng = np.random.default_rng(3)
+    n = 300
+    p0, p1 = rng.normal(size=(n, 3)), rng.normal(size=(n, 3))
+    phases = np.concatenate([rng.uniform(-0.1, 1.1, n - 4), [0.0, 1.0, cfg.apex_phase,
+                                                             cfg.apex_phase + cfg.apex_hold]])
+    pos, vel = swing_samples(p0, p1, phases, DUR, cfg)
+    for i in range(n):
+        p, v = swing_trajectory(p0[i], p1[i], float(phases[i]), DUR, cfg)
+        np.testing.assert_allclose(pos[i], p, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(vel[i], v, rtol=0, atol=1e-12)

@@ -53,21 +53,23 @@ def estimator_contact(plan: Plan | None, t: float, settle: float = 0.02) -> Floa
     """
     if plan is None:
         return np.ones(2)
-    trust = np.ones(2)
+    trust = [1.0, 1.0]
+    # Python floats (the same doubles as numpy's scalars, without their per-element overhead)
+    starts, durations, cycle = plan.swing_start.tolist(), plan.swing_duration.tolist(), plan.cycle_time
     for i in range(2):
-        dur = plan.swing_duration[i]
+        dur = durations[i]
         if dur <= 0:
             continue
-        start = plan.swing_start[i]
+        start = starts[i]
         if start - 1e-9 <= t < start + dur - 1e-9:
             trust[i] = 0.0
             continue
-        end = start + dur if t >= start + dur - 1e-9 else start - plan.cycle_time + dur
+        end = start + dur if t >= start + dur - 1e-9 else start - cycle + dur
         since = t - end
-        until = start - t if t < start else start + plan.cycle_time - t
+        until = start - t if t < start else start + cycle - t
         # min(max()) is np.clip's operations on a scalar (NaN and -0.0 included)
-        trust[i] = float(min(max(since / settle, 0.0), 1.0) * min(max(until / (settle / 2), 0.0), 1.0))
-    return trust
+        trust[i] = min(max(since / settle, 0.0), 1.0) * min(max(until / (settle / 2), 0.0), 1.0)
+    return np.array(trust)
 
 
 GroundTruthPose = tuple[FloatArray, FloatArray, FloatArray, FloatArray]

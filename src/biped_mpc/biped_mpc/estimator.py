@@ -15,6 +15,7 @@ height or terrain measurement is used: the estimator knows nothing of the ground
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -49,6 +50,31 @@ class EstimatorConfig:
             raise ValueError(f"dt must be > 0 s, got {self.dt}")
 
 
+def mahalanobis3(p: list[list[float]], noise: float, x: list[float]) -> float:
+    """x^T (P + noise I)^-1 x for a 3x3 symmetric positive definite P (nested lists, its upper triangle
+    read), noise >= 0 and x (3,), by a Cholesky factor in Python floats (numpy's per-call overhead is most
+    of a 3x3 solve); inf when P + noise I is not positive definite (a gate then rejects)."""
+    a, b, c = p[0][0] + noise, p[0][1], p[0][2]
+    d, e, f = p[1][1] + noise, p[1][2], p[2][2] + noise
+    if a <= 0.0:
+        return math.inf
+    l00 = math.sqrt(a)
+    l10, l20 = b / l00, c / l00
+    d11 = d - l10 * l10
+    if d11 <= 0.0:
+        return math.inf
+    l11 = math.sqrt(d11)
+    l21 = (e - l20 * l10) / l11
+    d22 = f - l20 * l20 - l21 * l21
+    if d22 <= 0.0:
+        return math.inf
+    l22 = math.sqrt(d22)
+    y0 = x[0] / l00
+    y1 = (x[1] - l10 * y0) / l11
+    y2 = (x[2] - l20 * y0 - l21 * y1) / l22
+    return y0 * y0 + y1 * y1 + y2 * y2
+
+
 class StateEstimator:
     """Linear KF for trunk position/velocity; orientation and rate taken from the IMU."""
 
@@ -71,8 +97,6 @@ class StateEstimator:
         self.initialized = False
         # per-tick constants
         self._zero3 = np.zeros(3)
-        self._eye3 = np.eye(3)
-        self._eye12 = np.eye(12)
         self._q_proc = np.zeros(12)
         self._q_proc[0:3] = 1e-8
         self._q_proc[3:6] = (cfg.accel_noise * cfg.dt) ** 2
@@ -103,31 +127,40 @@ class StateEstimator:
         acc_world = rot @ accel + GRAVITY
         # predict
         self.s = self.a @ self.s + self.b @ acc_world
-        q_proc = self._q_proc.copy()
-        trust = np.minimum(np.maximum(np.asarray(contact, float), 0.0), 1.0)  # np.clip's operations
+        trust = np.minimum(np.maximum(np.asarray(contact, float), 0.0), 1.0).tolist()  # np.clip's operations
+        p_vv = self.p[3:6, 3:6].tolist()
+        v_est = self.s[3:6]
         for i in range(2):  # Mahalanobis gate of the "foot at rest" measurement -v = v_rel,i
             if trust[i] > 0.0:
-                innov_v = -vrel[i] - self.s[3:6]
-                s_v = self.p[3:6, 3:6] + self._eye3 * (cfg.kin_vel_noise / max(trust[i], 1e-3)) ** 2
-                if innov_v @ solve(s_v, innov_v) > cfg.slip_gate:
+                innov_v = (-vrel[i] - v_est).tolist()
+                noise = (cfg.kin_vel_noise / max(trust[i], 1e-3)) ** 2
+                if mahalanobis3(p_vv, noise, innov_v) > cfg.slip_gate:
                     trust[i] = 0.0
+        # P+ = A P A^T + Q, with A = I + dt [rows p, columns v]: the two products as row and column updates
+        dt = cfg.dt
+        p = self.p.copy()
+        p[0:3] += dt * self.p[3:6]
+        p[:, 0:3] += dt * p[:, 3:6]
+        q_proc = self._q_proc.copy()
         for i in range(2):
             q_proc[6 + 3 * i:9 + 3 * i] = self._foot_q[0] if trust[i] >= 1.0 else self._foot_q[1]
-        self.p = self.a @ self.p @ self.a.T + np.diag(q_proc)
+        p.flat[::13] += q_proc  # the diagonal
         # correct
-        z = np.concatenate([rel[0], -vrel[0], rel[1], -vrel[1]])
-        r_diag = np.zeros(12)
-        for i in range(2):
-            k = 1.0 + (1.0 - trust[i]) * cfg.swing_noise_scale
-            r_diag[6 * i:6 * i + 3] = (cfg.kin_pos_noise * k) ** 2
-            r_diag[6 * i + 3:6 * i + 6] = (cfg.kin_vel_noise * k) ** 2
-        innov = z - self.h @ self.s
-        hp = self.h @ self.p  # (the left product of H P H^T: computed once, used twice)
-        s_mat = hp @ self.h.T + np.diag(r_diag)
+        z = np.empty((2, 2, 3))  # per foot: position, -velocity
+        z[:, 0] = rel
+        z[:, 1] = -vrel
+        k = [1.0 + (1.0 - tr) * cfg.swing_noise_scale for tr in trust]
+        r_diag = np.array([(cfg.kin_pos_noise * k[0]) ** 2] * 3 + [(cfg.kin_vel_noise * k[0]) ** 2] * 3
+                          + [(cfg.kin_pos_noise * k[1]) ** 2] * 3 + [(cfg.kin_vel_noise * k[1]) ** 2] * 3)
+        innov = z.reshape(12) - self.h @ self.s
+        hp = self.h @ p  # (the left product of H P H^T: computed once, used twice)
+        s_mat = hp @ self.h.T
+        s_mat.flat[::13] += r_diag
         gain = solve(s_mat, hp).T
         self.s = self.s + gain @ innov
-        self.p = (self._eye12 - gain @ self.h) @ self.p
-        self.p = 0.5 * (self.p + self.p.T)
+        p -= gain @ hp  # (I - K H) P
+        self.p = 0.5 * (p + p.T)
+        contact_flags = np.array(trust) > 0.5
         return BodyEstimate(tick, self.s[0:3].copy(), np.asarray(imu_quat, float).copy(), self.s[3:6].copy(),
                             omega, np.asarray(q, float).copy(), np.asarray(dq, float).copy(),
-                            trust > 0.5, "kf")
+                            contact_flags, "kf")

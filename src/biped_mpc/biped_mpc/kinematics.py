@@ -6,6 +6,7 @@ are (10,) in model order (left_hip_yaw ... right_ankle). Leg Jacobians are (6, 5
 [J_v; J_w] of the foot site in the world-aligned frame, columns the leg's own five joints (the trunk held
 fixed): the J_i of Li & Nguyen eq. (26)-(27) (stance torques), (28) (foot velocity, here J q_dot) and (31)
 (swing torques).
+`swing_bias()` and `leg_inverse_dynamics()` give the same by two RNEA passes (the low level's feedforward);
 `leg_dynamics()` gives a leg's joint-space mass matrix M_ll (5, 5), its Coriolis + gravity torques h_l (5,)
 and the foot's velocity-product acceleration dJ/dt dq (6,) [linear; angular] (the trunk's acceleration taken
 as zero), for the swing inverse-dynamics feedforward.
@@ -68,9 +69,17 @@ class BipedKinematics:
         self._q = pin.neutral(self.model)
         self._v = np.zeros(self.model.nv)
         self._dyn_valid = False  # crba / nonLinearEffects of the current configuration computed
+        self._rot = np.eye(3)  # the trunk's rotation of the last update
+        # update's relative part (_relative_legs) and the inputs it is of
+        self._rel_points = np.zeros((2, 4, 3))
+        self._rel_vel = np.zeros((2, 3))
+        self._rel_frames: tuple[tuple[FloatArray, FloatArray, FloatArray], ...] = ()
+        self._relative_key: tuple[bytes, bool, bool] | None = None
         self._centroidal_data = self.model.createData()  # computeCentroidalMap's own workspace
         self._h = np.zeros(self.model.nv)
         self._zero_v = np.zeros(self.model.nv)
+        self._acc = np.zeros(self.model.nv)  # leg_inverse_dynamics' acceleration vector
+        self._bias: dict[str, FloatArray] | None = None  # swing_bias of the current configuration
         self._lower = np.tril_indices(JOINTS_PER_LEG, -1)
         # each leg's joints are consecutive velocity columns: slices instead of fancy indexing
         self._leg_slice: dict[str, slice] = {}
@@ -105,42 +114,67 @@ class BipedKinematics:
 
         base_pos (3,) m; base_quat_wxyz (4,); q (10,) rad; base_lin_vel (3,) m/s, base_ang_vel (3,) rad/s,
         world frame; dq (10,) rad/s. Returns {leg: LegState}.
+
+        Pinocchio runs with the trunk at the origin and at rest in translation (what the Jacobians, the
+        foot orientations and the feet's velocities relative to the trunk depend on); the trunk's position
+        and linear velocity are then added (p_foot = p + p_rel, v_foot = v + v_rel). That relative part is
+        kept for the next call: the estimator, the planner and the low level ask for the same orientation,
+        joints and rates within a tick, and pay for one Pinocchio pass. Its arrays are read-only.
         """
-        w, x, y, z = np.asarray(base_quat_wxyz, float).tolist()  # Python floats: the same doubles, faster
-        self._q[:3] = base_pos
+        quat = np.asarray(base_quat_wxyz, float)
+        q = np.asarray(q, float)
+        rates = b"".join(b"" if a is None else np.asarray(a, float).tobytes() for a in (base_ang_vel, dq))
+        key = (quat.tobytes() + q.tobytes() + rates, base_ang_vel is None, dq is None)
+        if key != self._relative_key:
+            self._relative_legs(quat, q, base_ang_vel, dq)
+            self._relative_key = key
+        rot = self._rot
+        self._v[:3] = 0.0 if base_lin_vel is None else rot.T @ base_lin_vel  # for leg_dynamics
+        self._dyn_valid = False
+        self._bias = None
+        points = self._rel_points + np.asarray(base_pos, float)  # (2, 4, 3): foot, hip, toe, heel
+        vel = self._rel_vel if base_lin_vel is None else self._rel_vel + np.asarray(base_lin_vel, float)
+        return {leg: LegState(points[i, 0], vel[i], rot_i, omega_i, jac_i, points[i, 1], points[i, 2],
+                              points[i, 3])
+                for i, (leg, (rot_i, omega_i, jac_i)) in enumerate(zip(LEGS, self._rel_frames, strict=True))}
+
+    def _relative_legs(self, quat: FloatArray, q: FloatArray, base_ang_vel: FloatArray | None,
+                       dq: FloatArray | None) -> None:
+        """The legs' kinematics with the trunk at the origin, moving only by base_ang_vel (world, rad/s):
+        self._rel_points (2, 4, 3) m [foot, hip, toe, heel], self._rel_vel (2, 3) m/s and self._rel_frames
+        (foot rotation (3, 3), foot angular velocity (3,), Jacobian (6, 5)) per leg, all read-only; sets
+        self._q, self._rot and self._v's angular and joint parts."""
+        w, x, y, z = quat.tolist()  # Python floats: the same doubles, faster
+        self._q[:3] = 0.0
         self._q[3:7] = (x, y, z, w)
         self._q[7:] = q
-        rot = pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
-        self._v[:] = 0.0
-        if base_lin_vel is not None:
-            self._v[:3] = rot.T @ base_lin_vel
+        rot = self._rot = pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
+        v = self._v
+        v[:] = 0.0
         if base_ang_vel is not None:
-            self._v[3:6] = rot.T @ base_ang_vel
+            v[3:6] = rot.T @ base_ang_vel
         if dq is not None:
-            self._v[6:] = dq
+            v[6:] = dq
         model, data = self.model, self.data
-        self._dyn_valid = False
         # computeJointJacobians runs the forward kinematics of the placements itself (the same products as
         # forwardKinematics, bit for bit); the foot twists are J v below, so no velocity pass is needed
         pin.computeJointJacobians(model, data, self._q)
         pin.updateFramePlacements(model, data)
-        out = {}
+        points, vel = np.empty((2, 4, 3)), np.empty((2, 3))
+        rots, omegas, jacs = np.empty((2, 3, 3)), np.empty((2, 3)), np.empty((2, 6, JOINTS_PER_LEG))
         lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        for leg in LEGS:
+        for i, leg in enumerate(LEGS):
             jac = pin.getFrameJacobian(model, data, self._frame[f"{leg}_foot"], lwa)
-            twist = jac @ self._v
+            twist = jac @ v
             foot_t, foot_r, hip_t, toe_t, heel_t = self._views[leg]
-            out[leg] = LegState(
-                foot_pos=foot_t.copy(),
-                foot_vel=twist[:3],
-                foot_rot=foot_r.copy(),
-                foot_omega=twist[3:],
-                jacobian=jac[:, self._leg_slice[leg]].copy(),
-                hip_pos=hip_t.copy(),
-                toe_pos=toe_t.copy(),
-                heel_pos=heel_t.copy(),
-            )
-        return out
+            pts = points[i]
+            pts[0], pts[1], pts[2], pts[3] = foot_t, hip_t, toe_t, heel_t
+            vel[i], omegas[i] = twist[:3], twist[3:]
+            rots[i], jacs[i] = foot_r, jac[:, self._leg_slice[leg]]
+        for arr in (points, vel, rots, omegas, jacs):
+            arr.flags.writeable = False
+        self._rel_points, self._rel_vel = points, vel
+        self._rel_frames = tuple((rots[i], omegas[i], jacs[i]) for i in range(len(LEGS)))
 
     def centroidal_legs(self) -> tuple[FloatArray, FloatArray]:
         """At the configuration of the last `update()`, from Pinocchio's centroidal map A_G (world axes, about
@@ -156,6 +190,31 @@ class BipedKinematics:
             pin.crba(self.model, self.data, self._q)  # upper triangle of data.M
             self._h[:] = pin.nonLinearEffects(self.model, self.data, self._q, self._v)
             self._dyn_valid = True
+
+    def swing_bias(self, leg: str) -> FloatArray:
+        """The foot point's dJ/dt dq (6,) (m/s^2, rad/s^2; world axes) of the leg at the configuration of the
+        last `update()`, the trunk's acceleration taken as zero: a_foot = J ddq_l + dJ/dt dq. One
+        second-order forward kinematics pass at zero acceleration per update gives both legs'."""
+        if self._bias is None:
+            pin.forwardKinematics(self.model, self.data, self._q, self._v, self._zero_v)
+            model, data, lwa = self.model, self.data, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+            self._bias = {}
+            for name in LEGS:
+                acc = pin.getFrameClassicalAcceleration(model, data, self._frame[f"{name}_foot"], lwa)
+                self._bias[name] = acc.vector.copy()
+                self._bias[name].flags.writeable = False
+        return self._bias[leg]
+
+    def leg_inverse_dynamics(self, leg: str, ddq_leg: FloatArray) -> FloatArray:
+        """(5,) N m, M_ll ddq_leg + h_l: the leg's joint torques for joint accelerations ddq_leg (5,) rad/s^2
+        (the other joints and the trunk not accelerating) at the configuration and velocity of the last
+        `update()`, by one RNEA (what `leg_dynamics`' M_ll and h_l give, without forming M)."""
+        cols = self._leg_slice[leg]
+        acc = self._acc
+        acc[:] = 0.0
+        acc[cols] = ddq_leg
+        tau = pin.rnea(self.model, self.data, self._q, self._v, acc)
+        return np.array(tau[cols])
 
     def leg_dynamics(self, leg: str) -> tuple[FloatArray, FloatArray, FloatArray]:
         """M_ll (5, 5) kg m^2, h_l (5,) N m and the foot point's dJ/dt dq (6,) (m/s^2, rad/s^2; world axes) of

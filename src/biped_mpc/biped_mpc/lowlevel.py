@@ -23,6 +23,7 @@ Safe mode (watchdog: stale plan or stale state, or any non-finite input): joint 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,8 +37,6 @@ from biped_sim.robot_model import robot_constants
 from biped_mpc.kinematics import LEGS, BipedKinematics, LegState
 from biped_mpc.small_linalg import solve
 from biped_mpc.state import BodyEstimate, Plan
-
-_EZ = np.array([0.0, 0.0, 1.0])
 
 
 @dataclass(frozen=True)
@@ -108,6 +107,7 @@ class LowLevelController:
         self._kp = np.array(cfg.kp_swing)
         self._kd = np.array(cfg.kd_swing)
         self._ff_reg = cfg.feedforward_damping ** 2 * np.eye(5)  # lam^2 I of the damped pseudo-inverse
+        self._swing_cfg: dict[str, SwingConfig] = {}  # swing_config_for_gait per gait name
 
     def safe_torques(self, dq: FloatArray) -> FloatArray:
         """(10,) N m of the safe mode: tau = -safe_damping dq for dq (10,) rad/s, non-finite speeds as 0."""
@@ -120,7 +120,7 @@ class LowLevelController:
         feedforward and the speed brake; the safe mode's damping without a fresh, finite plan."""
         cfg = self.cfg
         if plan is None or est.tick - plan.tick > cfg.max_plan_age or not est.is_finite() \
-                or not np.all(np.isfinite(plan.wrenches)):
+                or not np.isfinite(plan.wrenches).all():
             self.mode = self.MODE_SAFE
             self.safe_ticks += 1
             return self.safe_torques(est.dq)
@@ -138,7 +138,7 @@ class LowLevelController:
                 if not self.was_swing[i]:
                     self.liftoff[i] = ls.foot_pos
                     self.reflex_latched[i] = 0.0
-                swing_cfg = swing_config_for_gait(cfg.swing, plan.gait)
+                swing_cfg = self._swing_config(plan.gait)
                 p_d, v_d, a_d = swing_state(self.liftoff[i], plan.touchdown[i], float(phases[i]),
                                             float(plan.swing_duration[i]), swing_cfg)
                 if cfg.reflex.gain > 0:
@@ -151,9 +151,9 @@ class LowLevelController:
                 force = self._kp * (p_d - ls.foot_pos) + self._kd * (v_d - ls.foot_vel)
                 if cfg.swing_force_limit > 0:
                     force = limit_horizontal(force, cfg.swing_force_limit)
-                x_axis = ls.foot_rot[:, 0]
-                yaw = np.arctan2(x_axis[1], x_axis[0])
-                lateral = np.array([-np.sin(yaw), np.cos(yaw), 0.0])  # the foot's pitch axis, level
+                rot_x = ls.foot_rot[:, 0].tolist()  # Python floats: the same doubles as numpy's scalars
+                yaw = math.atan2(rot_x[1], rot_x[0])
+                lateral = np.array([-math.sin(yaw), math.cos(yaw), 0.0])  # the foot's pitch axis, level
                 moment = self._foot_orientation_moment(ls.foot_rot, ls.foot_omega, plan.touchdown_yaw[i],
                                                        (yaw, lateral))
                 tau_leg = ls.jacobian[:3].T @ force + ls.jacobian[3:].T @ moment
@@ -168,10 +168,17 @@ class LowLevelController:
                 tau_leg = -cfg.safe_damping * est.dq[self.cols[i]]
             self.was_swing[i] = swinging[i]
             tau[self.cols[i]] = tau_leg
-        if not np.all(np.isfinite(tau)):
+        if not np.isfinite(tau).all():
             self.mode = self.MODE_SAFE
             return self.safe_torques(est.dq)
         return np.minimum(np.maximum(tau, -cfg.torque_limit), cfg.torque_limit)  # np.clip's operations
+
+    def _swing_config(self, gait: str) -> SwingConfig:
+        """swing_config_for_gait(cfg.swing, gait), looked up by name (hashing the config costs more)."""
+        found = self._swing_cfg.get(gait)
+        if found is None:
+            found = self._swing_cfg[gait] = swing_config_for_gait(self.cfg.swing, gait)
+        return found
 
     def _speed_brake(self, dq_leg: FloatArray, gain: float, limit: float | None = None) -> FloatArray:
         """(5,) N m, the speed governor: gain (N m s/rad) times each joint's speed beyond `limit` (rad/s;
@@ -184,28 +191,39 @@ class LowLevelController:
                            lateral: FloatArray | None = None) -> FloatArray:
         """(5,) N m: k_ff M_ll ddq_d + h_l for the foot acceleration acc (3,) m/s^2, foot not rotating;
         lateral (3,) the foot's level pitch axis [-sin yaw, cos yaw, 0] (computed from ls when None)."""
-        m_ll, h_l, bias = self.kin.leg_dynamics(leg)
+        bias = self.kin.swing_bias(leg)
         if lateral is None:
-            x_axis = ls.foot_rot[:, 0]
-            yaw = np.arctan2(x_axis[1], x_axis[0])
-            lateral = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
-        j5 = np.vstack([ls.jacobian[:3], lateral @ ls.jacobian[3:], ls.jacobian[5]])  # (5, 5)
-        task = np.concatenate([acc - bias[:3], [-lateral @ bias[3:], -bias[5]]])
+            rot_x = ls.foot_rot[:, 0].tolist()
+            yaw = math.atan2(rot_x[1], rot_x[0])
+            lateral = np.array([-math.sin(yaw), math.cos(yaw), 0.0])
+        jac = ls.jacobian
+        j5 = np.empty((5, 5))  # the foot's linear rows, its pitch row about `lateral` and its yaw row
+        j5[:3] = jac[:3]
+        j5[3] = lateral @ jac[3:]
+        j5[4] = jac[5]
+        task = np.empty(5)
+        task[:3] = acc - bias[:3]
+        task[3] = -(lateral @ bias[3:])
+        task[4] = -bias[5]
         ddq: FloatArray = j5.T @ solve(j5 @ j5.T + self._ff_reg, task)
-        return self.cfg.swing_feedforward * (m_ll @ ddq) + h_l
+        return self.kin.leg_inverse_dynamics(leg, self.cfg.swing_feedforward * ddq)  # k_ff M ddq + h
 
     def _foot_orientation_moment(self, rot: FloatArray, omega: FloatArray, yaw_des: float,
                                  yaw_lateral: tuple[float, FloatArray] | None = None) -> FloatArray:
         """(3,) world moment driving the swing foot flat (pitch 0) and to heading yaw_des; yaw_lateral the
         foot's yaw (rad) and level pitch axis (3,) when the caller has them (else computed from rot)."""
-        x_axis = rot[:, 0]
-        pitch = -np.arcsin(min(max(x_axis[2], -1.0), 1.0))  # np.clip's operations on a scalar
+        x_axis = rot[:, 0].tolist()  # Python floats: the same doubles as numpy's scalars
+        pitch = -math.asin(min(max(x_axis[2], -1.0), 1.0))  # np.clip's operations on a scalar
         if yaw_lateral is None:
-            yaw = np.arctan2(x_axis[1], x_axis[0])
-            lateral = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
+            yaw = math.atan2(x_axis[1], x_axis[0])
+            lx, ly = -math.sin(yaw), math.cos(yaw)
         else:
             yaw, lateral = yaw_lateral
-        yaw_err = (yaw_des - yaw + np.pi) % (2 * np.pi) - np.pi
-        m: FloatArray = self.cfg.kp_foot_rot * (-pitch * lateral + yaw_err * _EZ)
-        omega_ly: FloatArray = np.dot(omega, lateral) * lateral + omega[2] * _EZ
-        return m - self.cfg.kd_foot_rot * omega_ly
+            lx, ly = float(lateral[0]), float(lateral[1])
+        yaw_err = (float(yaw_des) - yaw + math.pi) % (2 * math.pi) - math.pi
+        wx, wy, wz = omega.tolist()
+        w_lat = wx * lx + wy * ly  # the foot's rate about its level pitch axis
+        kp, kd = self.cfg.kp_foot_rot, self.cfg.kd_foot_rot
+        # kp (-pitch lateral + yaw_err e_z) - kd ((omega . lateral) lateral + omega_z e_z)
+        return np.array([kp * (-pitch * lx) - kd * (w_lat * lx), kp * (-pitch * ly) - kd * (w_lat * ly),
+                         kp * yaw_err - kd * wz])

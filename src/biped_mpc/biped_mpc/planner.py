@@ -28,7 +28,7 @@ from biped_gait.swing import (
     SwingConfig,
     foot_placement,
     swing_config_for_gait,
-    swing_trajectory,
+    swing_samples,
 )
 
 from biped_mpc.dynamics import rot_z
@@ -369,20 +369,24 @@ class LocomotionPlanner:
         further on)."""
         swing_cfg = swing_config_for_gait(self.cfg.swing, self.gait.pattern.name)
         cycle = self.gait.pattern.cycle_time
-        feet_p = np.zeros((len(times), 2, 3))
+        t_arr = np.asarray(times, float)
+        feet_p = np.empty((len(times), 2, 3))
         feet_v = np.zeros((len(times), 2, 3))
-        for i, ti in enumerate(times):
-            for f, leg in enumerate(LEGS):
-                p_foot, v_foot = legs[leg].foot_pos, np.zeros(3)
-                if swing_dur[f] > 0:
-                    p0, p1, s0 = self.liftoff[f], touchdown[f], swing_start[f]
-                    if ti >= s0 + cycle:  # the next swing: one stride further on
-                        stride = touchdown[f] - self.liftoff[f]
-                        p0, p1, s0 = touchdown[f], touchdown[f] + stride, s0 + cycle
-                    if s0 <= ti < s0 + swing_dur[f]:
-                        p_foot, v_foot = swing_trajectory(p0, p1, (ti - s0) / swing_dur[f],
-                                                          float(swing_dur[f]), swing_cfg)
-                    elif ti >= s0 + swing_dur[f]:
-                        p_foot = p1
-                feet_p[i, f], feet_v[i, f] = p_foot, v_foot
+        for f, leg in enumerate(LEGS):  # all samples of a foot at once (swing_samples)
+            feet_p[:, f] = legs[leg].foot_pos
+            dur = float(swing_dur[f])
+            if dur <= 0:
+                continue
+            nxt = t_arr >= swing_start[f] + cycle  # the next swing: one stride further on
+            stride = touchdown[f] - self.liftoff[f]
+            p0 = np.where(nxt[:, None], touchdown[f], self.liftoff[f])
+            p1 = np.where(nxt[:, None], touchdown[f] + stride, touchdown[f])
+            s0 = np.where(nxt, swing_start[f] + cycle, swing_start[f])
+            during = (s0 <= t_arr) & (t_arr < s0 + dur)
+            after = t_arr >= s0 + dur
+            feet_p[after, f] = p1[after]
+            if during.any():
+                feet_p[during, f], feet_v[during, f] = swing_samples(p0[during], p1[during],
+                                                                     (t_arr[during] - s0[during]) / dur, dur,
+                                                                     swing_cfg)
         return feet_p, feet_v

@@ -76,12 +76,16 @@ class Plan:
 
     def in_swing(self, t: float) -> BoolArray:
         """(2,) bool: leg in swing at sim time t (s) according to this plan's timing."""
-        return (self.swing_duration > 0) & (t >= self.swing_start - 1e-9) & (
-            t < self.swing_start + self.swing_duration - 1e-9)
+        # Python floats (the same doubles as numpy's): two legs are cheaper than numpy's per-call overhead
+        starts, durations = self.swing_start.tolist(), self.swing_duration.tolist()
+        return np.array([d > 0 and s - 1e-9 <= t < s + d - 1e-9
+                         for s, d in zip(starts, durations, strict=True)])
 
     def swing_phase(self, t: float, swinging: BoolArray | None = None) -> FloatArray:
         """(2,) progress in [0, 1] of each leg's swing at time t (0 where not swinging); `swinging` is
         in_swing(t) when the caller has it already."""
-        dur = np.where(self.swing_duration > 0, self.swing_duration, 1.0)
         swinging = self.in_swing(t) if swinging is None else swinging
-        return np.where(swinging, np.clip((t - self.swing_start) / dur, 0.0, 1.0), 0.0)
+        # min(max()) is np.clip's operations on a scalar
+        return np.array([min(max((t - s) / d, 0.0), 1.0) if sw else 0.0 for s, d, sw in
+                         zip(self.swing_start.tolist(), self.swing_duration.tolist(), swinging.tolist(),
+                             strict=True)])

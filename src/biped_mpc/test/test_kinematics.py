@@ -144,3 +144,23 @@ def test_leg_dynamics_match_mujoco(setup, seed):
         np.testing.assert_allclose(bias[:3], (v1.foot_vel - v0.foot_vel) / (2 * eps), atol=1e-5)
         np.testing.assert_allclose(bias[3:], (v1.foot_omega - v0.foot_omega) / (2 * eps), atol=1e-5)
 
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_swing_bias_and_leg_inverse_dynamics_are_leg_dynamics(seed):
+    """The low level's feedforward path (swing_bias, then one RNEA) gives leg_dynamics' dJ/dt dq and
+    M_ll ddq + h_l, each computed on its own object (Pinocchio's data holds earlier passes' results)."""
+    rng = np.random.default_rng(seed)
+    fast, ref = BipedKinematics(), BipedKinematics()
+    quat = rng.normal(size=4)
+    state = (rng.normal(size=3), quat / np.linalg.norm(quat), rng.normal(size=10) * 0.3, rng.normal(size=3),
+             rng.normal(size=3), rng.normal(size=10) * 3)
+    for kin in (fast, ref):
+        kin.update(np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0]), np.zeros(10))  # another state first
+        kin.update(*state)
+    for leg in LEGS:
+        ddq = rng.normal(size=5) * 50
+        bias, tau = fast.swing_bias(leg).copy(), fast.leg_inverse_dynamics(leg, ddq)
+        m_ll, h_l, ref_bias = ref.leg_dynamics(leg)
+        np.testing.assert_allclose(bias, ref_bias, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(tau, m_ll @ ddq + h_l, rtol=0, atol=1e-10)

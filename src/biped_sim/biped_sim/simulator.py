@@ -8,7 +8,9 @@ What it does each step (k -> k + 1):
      model's joints); a refused command is counted and the last valid command applies (zero before any);
   2. saturate at +-TORQUE_LIMIT (33.5 N m), counting saturated (tick, joint) pairs;
   3. apply the scripted pushes active at t as ``xfrc_applied`` on the trunk (world-frame force at its CoM);
-  4. ``mj_step`` (then ``mj_forward``, so sensors are those of the new state) with MuJoCo's
+  4. ``mj_step`` (as ``mj_step2`` after the position and velocity stages, which the previous tick's
+     ``mj_forward`` computed, unless the state was changed since; then ``mj_forward``, so sensors are those
+     of the new state) with MuJoCo's
      auto-reset disabled; any new MuJoCo warning or a NaN/inf in qpos/qvel/qacc
      raises ``SimulationDiverged`` (MuJoCo would otherwise reset the state silently);
   5. count joint speed violations (|qdot| > SPEED_LIMIT = 21 rad/s, per (tick, joint) pair) and detect a fall
@@ -217,6 +219,7 @@ class Simulator:
     def reset(self) -> None:
         """Back to tick 0 in the ``home`` keyframe, counters and events cleared, noise generator re-seeded."""
         self.robot.reset_home(self.data)
+        self._forwarded = self.data.qpos.tobytes() + self.data.qvel.tobytes()  # the state mj_forward ran on
         self.tick: int = 0
         self.counters = SimCounters()
         self.fallen: bool = False
@@ -227,6 +230,7 @@ class Simulator:
         self._rng = np.random.default_rng(self.config.seed)
         self._push_started = [False] * len(self._pushes)
         self._warn_counts = self._warning_counts()
+        self._warn_bytes = self._warn_counts.tobytes()  # the fast path's comparison (np.array_equal: 2 us)
 
     @property
     def last_valid(self) -> FloatArray:
@@ -261,7 +265,7 @@ class Simulator:
             return CommandStatus.REFUSED_NONFINITE, None
         if tau.shape != (self.n,):
             return CommandStatus.REFUSED_LENGTH, None
-        if not np.all(np.isfinite(tau)):
+        if not np.isfinite(tau).all():
             return CommandStatus.REFUSED_NONFINITE, None
         if perm is not None:
             ordered = np.empty(self.n)
@@ -291,15 +295,24 @@ class Simulator:
         over = np.abs(tau) > TORQUE_LIMIT
         if over.any():
             self.counters.saturated += int(over.sum())
-        np.clip(tau, -TORQUE_LIMIT, TORQUE_LIMIT, out=self._cmd)
+        np.minimum(np.maximum(tau, -TORQUE_LIMIT), TORQUE_LIMIT, out=self._cmd)  # np.clip's operations
         d = self.data
         d.ctrl[self.robot.actuator_idx] = self._cmd
         self._apply_pushes()
 
-        mujoco.mj_step(self.model, d)
-        # mj_step leaves sensordata/site_xpos at the state *before* integration: recompute them (and the
+        if d.qpos.tobytes() + d.qvel.tobytes() == self._forwarded:
+            # mj_step would first recompute the position and velocity stages of this state, which the
+            # mj_forward below (or reset's) computed: its checks, then mj_step2 (actuation, acceleration,
+            # constraint force, integration) are mj_step from there, the same bits, one forward pass cheaper
+            mujoco.mj_checkPos(self.model, d)
+            mujoco.mj_checkVel(self.model, d)
+            mujoco.mj_step2(self.model, d)
+        else:  # the state was changed from outside since (a test, a tool): the whole step
+            mujoco.mj_step(self.model, d)
+        # integration leaves sensordata/site_xpos at the state *before* it: recompute them (and the
         # accelerations under the torque just applied) at the new state, so tick k's readings are of tick k.
         mujoco.mj_forward(self.model, d)
+        self._forwarded = d.qpos.tobytes() + d.qvel.tobytes()
         self.tick += 1
         self._applied[:] = self._cmd
         self._check_divergence()
@@ -346,12 +359,13 @@ class Simulator:
     def _check_divergence(self) -> None:
         d = self.data
         counts = d.warning.number
-        if np.array_equal(counts, self._warn_counts) and math.isfinite(
+        if counts.tobytes() == self._warn_bytes and math.isfinite(
             float(d.qpos.sum()) + float(d.qvel.sum()) + float(d.qacc.sum())
         ):
             return  # fast path: no new warning, all finite (a sum is non-finite iff some element is)
         new = [mujoco.mjtWarning(i).name for i in np.flatnonzero(counts > self._warn_counts)]
         self._warn_counts = counts.copy()
+        self._warn_bytes = self._warn_counts.tobytes()
         bad = [
             n for n, a in (("qpos", d.qpos), ("qvel", d.qvel), ("qacc", d.qacc)) if not np.all(np.isfinite(a))
         ]
@@ -375,8 +389,9 @@ class Simulator:
         qpos: FloatArray = self.data.qpos
         if qpos[self.robot.root_pos.start + 2] < self.config.fall_height:
             return True
-        _w, x, y, _z = qpos[self.robot.root_quat]
-        return bool(1.0 - 2.0 * (x * x + y * y) < self._cos_tilt_limit)
+        _w, x, y, _z = qpos[self.robot.root_quat].tolist()  # Python floats: the same doubles
+        tilt_cos: float = 1.0 - 2.0 * (x * x + y * y)
+        return tilt_cos < self._cos_tilt_limit
 
     # ------------------------------------------------------------------ outputs
     def pop_events(self) -> list[dict[str, Any]]:
@@ -431,14 +446,17 @@ class Simulator:
         ground_truth()). A foot touches when its normal (z) force exceeds CONTACT_FORCE_N."""
         d, m = self.data, self.model
         out = np.zeros((2, 3))
+        if d.ncon == 0:
+            return out
         f6 = np.zeros(6)
-        for i in range(d.ncon):
-            c = d.contact[i]
+        contacts = d.contact  # its fields as arrays, read once (d.contact[i] builds a struct: ~5 us each)
+        geom1, geom2, frames = contacts.geom1.tolist(), contacts.geom2.tolist(), contacts.frame
+        for i, (g1, g2) in enumerate(zip(geom1, geom2, strict=True)):
             for f, gid in enumerate(self._foot_geoms):
-                if gid in (c.geom1, c.geom2):
+                if gid == g1 or gid == g2:
                     mujoco.mj_contactForce(m, d, i, f6)
-                    world = c.frame.reshape(3, 3).T @ f6[:3]  # contact frame rows -> world
-                    out[f] += world if gid == c.geom2 else -world  # the force acts on geom2 (+) / geom1 (-)
+                    world = frames[i].reshape(3, 3).T @ f6[:3]  # contact frame rows -> world
+                    out[f] += world if gid == g2 else -world  # the force acts on geom2 (+) / geom1 (-)
         return out
 
     def site_pos(self, name: str) -> FloatArray:

@@ -208,3 +208,17 @@ def test_foot_contact_forces_carry_the_weight_and_vanish_in_the_air(sim):
 
     mujoco.mj_forward(sim.model, sim.data)
     assert np.all(sim.foot_contact_forces() == 0.0)
+
+
+def test_step_after_forward_is_mj_step_bit_for_bit():
+    """The step skips the position and velocity stages its last mj_forward computed (mj_step2): the same
+    trajectory, bit for bit, as a full mj_step every tick; a state changed from outside takes the full step."""
+    fast, full = Simulator(), Simulator()
+    fast._home_q = full._home_q = fast.state().q.copy()
+    for k in range(400):
+        full._forwarded = b""  # as if changed from outside: mj_step
+        tau = hold_pose_torques(fast) + 3.0 * np.sin(0.01 * k + np.arange(10))
+        fast.step(tau)
+        full.step(tau)
+        assert fast.data.qpos.tobytes() == full.data.qpos.tobytes()
+        assert fast.data.sensordata.tobytes() == full.data.sensordata.tobytes()
