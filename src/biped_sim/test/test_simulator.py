@@ -212,7 +212,7 @@ def test_foot_contact_forces_carry_the_weight_and_vanish_in_the_air(sim):
 
 def test_step_after_forward_is_mj_step_bit_for_bit():
     """The step skips the position and velocity stages its last mj_forward computed (mj_step2): the same
-    trajectory, bit for bit, as a full mj_step every tick; a state changed from outside takes the full step."""
+    trajectory, bit for bit, as a full mj_step every tick (which a state changed from outside takes)."""
     fast, full = Simulator(), Simulator()
     fast._home_q = full._home_q = fast.state().q.copy()
     for k in range(400):
