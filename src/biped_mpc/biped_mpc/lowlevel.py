@@ -131,6 +131,8 @@ class LowLevelController:
         swinging = plan.in_swing(t)
         phases = plan.swing_phase(t, swinging)
         soft_limit = cfg.flight_soft_speed_limit if swinging.all() else cfg.soft_speed_limit
+        # the brakes are zero unless some joint is beyond the lower of the two limits (most ticks)
+        braking = float(np.abs(est.dq).max()) > min(soft_limit, cfg.soft_speed_limit)
         tau = np.zeros(10)
         for i, leg in enumerate(LEGS):
             ls = legs[leg]
@@ -159,11 +161,13 @@ class LowLevelController:
                 tau_leg = ls.jacobian[:3].T @ force + ls.jacobian[3:].T @ moment
                 if cfg.swing_feedforward > 0:
                     tau_leg = tau_leg + self._swing_feedforward(leg, ls, a_d, lateral)
-                tau_leg = tau_leg - self._speed_brake(est.dq[self.cols[i]], cfg.speed_brake, soft_limit)
+                if braking:
+                    tau_leg = tau_leg - self._speed_brake(est.dq[self.cols[i]], cfg.speed_brake, soft_limit)
             elif plan.mpc_contact[i]:
                 tau_leg = -ls.jacobian.T @ plan.wrenches[i]
                 self.desired_foot[i] = ls.foot_pos
-                tau_leg = tau_leg - self._speed_brake(est.dq[self.cols[i]], cfg.stance_speed_brake)
+                if braking:
+                    tau_leg = tau_leg - self._speed_brake(est.dq[self.cols[i]], cfg.stance_speed_brake)
             else:  # scheduled stance the MPC planned as swing (touch-down between MPC ticks): hold the leg
                 tau_leg = -cfg.safe_damping * est.dq[self.cols[i]]
             self.was_swing[i] = swinging[i]
