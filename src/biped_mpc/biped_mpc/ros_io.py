@@ -62,12 +62,12 @@ def estimate_to_msg(est: BodyEstimate, msg: BipedState, names: list[str]) -> Bip
     msg.tick = int(est.tick)
     msg.source = est.source
     p = msg.pose.position
-    p.x, p.y, p.z = (float(v) for v in est.position)
+    p.x, p.y, p.z = est.position.tolist()  # Python floats
     o = msg.pose.orientation
-    o.w, o.x, o.y, o.z = (float(v) for v in est.quat)
+    o.w, o.x, o.y, o.z = est.quat.tolist()  # Python floats
     lv, av = msg.linear_velocity, msg.angular_velocity
-    lv.x, lv.y, lv.z = (float(v) for v in est.linear_velocity)
-    av.x, av.y, av.z = (float(v) for v in est.angular_velocity)
+    lv.x, lv.y, lv.z = est.linear_velocity.tolist()  # Python floats
+    av.x, av.y, av.z = est.angular_velocity.tolist()  # Python floats
     if msg.name is not names:  # the same list every tick: assigned once
         msg.name = names
     msg.position = _f64(est.q)
@@ -101,8 +101,8 @@ def plan_to_msgs(plan: Plan, model: int, fw: FootWrenches, gs: GaitState) -> tup
         w = plan.wrenches[i]
         foot.name = LEGS[i]
         foot.in_contact = bool(plan.mpc_contact[i])
-        foot.force.x, foot.force.y, foot.force.z = (float(v) for v in w[:3])
-        foot.moment.x, foot.moment.y, foot.moment.z = (float(v) for v in w[3:])
+        foot.force.x, foot.force.y, foot.force.z = w[:3].tolist()  # Python floats
+        foot.moment.x, foot.moment.y, foot.moment.z = w[3:].tolist()  # Python floats
         yaw = float(plan.touchdown_yaw[i]) if not plan.mpc_contact[i] else float(plan.foot_yaw[i])
         c, s = np.cos(yaw), np.sin(yaw)
         foot.moment_y = float(-s * w[3] + c * w[4])
@@ -116,7 +116,7 @@ def plan_to_msgs(plan: Plan, model: int, fw: FootWrenches, gs: GaitState) -> tup
     gs.swing_phase = [float(v) for v in plan.swing_phase(t)]
     gs.horizon_contact = plan.horizon_contact.astype(np.uint8).reshape(-1).tolist()
     for i in range(2):
-        gs.touchdown[i].x, gs.touchdown[i].y, gs.touchdown[i].z = (float(v) for v in plan.touchdown[i])
+        gs.touchdown[i].x, gs.touchdown[i].y, gs.touchdown[i].z = plan.touchdown[i].tolist()  # Python floats
     gs.touchdown_yaw = [float(v) for v in plan.touchdown_yaw]
     # a leg that never swings (duration 0, e.g. gait stand) has start +inf in the core: 0.0 on the wire,
     # where no number is non-finite (every consumer looks at the start only when the duration is > 0)

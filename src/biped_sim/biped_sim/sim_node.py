@@ -377,11 +377,11 @@ class SimNode(Node):
         imu = self.m_imu
         imu.header.stamp.sec, imu.header.stamp.nanosec = sec, nsec
         o = imu.orientation
-        o.w, o.x, o.y, o.z = (float(v) for v in st.quat)
+        o.w, o.x, o.y, o.z = st.quat.tolist()  # Python floats
         g = imu.angular_velocity
-        g.x, g.y, g.z = (float(v) for v in st.gyro)
+        g.x, g.y, g.z = st.gyro.tolist()  # Python floats
         a = imu.linear_acceleration
-        a.x, a.y, a.z = (float(v) for v in st.accel)
+        a.x, a.y, a.z = st.accel.tolist()  # Python floats
         self.pub_imu.publish(imu)
 
         c = self.m_clock.clock
@@ -391,17 +391,17 @@ class SimNode(Node):
         od = self.m_odom
         od.header.stamp.sec, od.header.stamp.nanosec = sec, nsec
         pp = od.pose.pose.position
-        pp.x, pp.y, pp.z = (float(v) for v in gt.pos)
+        pp.x, pp.y, pp.z = gt.pos.tolist()  # Python floats
         q = od.pose.pose.orientation
-        q.w, q.x, q.y, q.z = (float(v) for v in gt.quat)
+        q.w, q.x, q.y, q.z = gt.quat.tolist()  # Python floats
         # nav_msgs/Odometry: the twist in child_frame_id (base_link); MuJoCo's free joint gives the linear
         # velocity in the world (odom) frame and the angular one in the body frame already
         mujoco.mju_negQuat(self._quat_inv, gt.quat)
         mujoco.mju_rotVecQuat(self._linvel_body, gt.linvel, self._quat_inv)
         lv = od.twist.twist.linear
-        lv.x, lv.y, lv.z = (float(v) for v in self._linvel_body)
+        lv.x, lv.y, lv.z = self._linvel_body.tolist()  # Python floats
         av = od.twist.twist.angular
-        av.x, av.y, av.z = (float(v) for v in gt.angvel)
+        av.x, av.y, av.z = gt.angvel.tolist()  # Python floats
         self.pub_odom.publish(od)
         self.tf.maybe_publish(k, gt.pos, gt.quat, sim.data.qpos)
 
@@ -411,7 +411,7 @@ class SimNode(Node):
         forces = sim.foot_contact_forces()
         for f in range(2):
             v = fc.force[f]
-            v.x, v.y, v.z = (float(x) for x in forces[f])
+            v.x, v.y, v.z = forces[f].tolist()  # Python floats
         fc.in_contact = [bool(z > CONTACT_FORCE_N) for z in forces[:, 2]]
         self.pub_contact.publish(fc)
 
