@@ -5,44 +5,55 @@ recorder, then sim, estimator, MPC, low level; the same params files config/shar
 and the same per-run overrides) into plain records a launch file maps 1:1 onto ``launch_ros.actions.Node``.
 Only realtime: in lockstep the MPC waits for the stamped command profile that `biped run`'s own client
 publishes, which a launch file has not got; under ros2 launch the commands come from /cmd_vel (e.g.
-`biped teleop`).
+`biped teleop`). `compose` puts controller nodes in one process as `biped run --compose` does (biped_mpc's
+controller_container): its record has no name (the container names its nodes), the node executables as
+arguments and, as parameters, the params files and one overrides file with a block per node.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from biped_bringup.launcher import NodeSpec
-from biped_bringup.runner import build_specs
+from biped_bringup.launcher import NodeSpec, parameter_files
+from biped_bringup.runner import build_specs, composed_specs
 from biped_bringup.scenario import load_scenario
 
 
 @dataclass(frozen=True)
 class LaunchNode:
-    """One ``launch_ros.actions.Node``: package, executable, name; parameters: the params files in load
-    order, then one mapping of overrides (ROS parameter values); stops_launch: its exit ends the launch
-    (the sim, at the scenario's duration)."""
+    """One ``launch_ros.actions.Node``: package, executable, name (None: a container, whose nodes keep
+    their own names); arguments: the command-line arguments before --ros-args (a container's node
+    executables); parameters: the params files in load order, then one mapping of overrides (ROS parameter
+    values) or, for a container, an overrides file; stops_launch: its exit ends the launch (the sim, at the
+    scenario's duration)."""
 
     package: str
     executable: str
-    name: str
+    name: str | None
     parameters: tuple[str | dict[str, Any], ...]
     stops_launch: bool
+    arguments: tuple[str, ...] = ()
 
 
-def _node(spec: NodeSpec) -> LaunchNode:
+def _node(spec: NodeSpec, out: Path) -> LaunchNode:
     if spec.composed:
-        raise ValueError(f"{spec.name}: a composed process has no launch_ros.actions.Node equivalent here")
+        return LaunchNode(spec.package, spec.executable, None, tuple(parameter_files(spec, out)),
+                          spec.on_exit == "stop", tuple(c.executable for c in spec.composed))
     files: tuple[str, ...] = (*spec.params_files, *((spec.params_file,) if spec.params_file else ()))
     return LaunchNode(spec.package, spec.executable, spec.name, (*files, dict(spec.overrides)),
                       spec.on_exit == "stop")
 
 
-def launch_nodes(scenario_path: str | Path, out_dir: str | Path) -> list[LaunchNode]:
-    """The nodes of `biped run SCENARIO --out OUT --sync realtime`, recorder first (bag in OUT/bag)."""
+def launch_nodes(scenario_path: str | Path, out_dir: str | Path,
+                 compose: Sequence[str] = ()) -> list[LaunchNode]:
+    """The nodes of `biped run SCENARIO --out OUT --sync realtime [--compose=NODES]`, recorder first (bag in
+    OUT/bag); `compose`: these controller nodes in one container process (none: one process per node)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rec, graph = build_specs(load_scenario(scenario_path), out, "realtime", video=False)
-    return [_node(s) for s in (*rec, *graph)]
+    if compose:
+        graph = composed_specs(graph, tuple(compose))
+    return [_node(s, out) for s in (*rec, *graph)]

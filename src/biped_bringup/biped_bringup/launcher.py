@@ -186,6 +186,27 @@ def describe_exit(code: int | None) -> str:
     return f"exit code {code}"
 
 
+def parameter_files(spec: NodeSpec, out_dir: Path) -> list[str]:
+    """The --params-file list of one process: each of its nodes' params files in load order (each file
+    once, absolute), then, if any node has overrides, ``<out_dir>/<spec.name>.overrides.yaml`` (written
+    here: one block per node name, so a container's nodes each get theirs). LaunchError on a missing file."""
+    files: list[str] = []
+    nodes = spec.composed or (spec,)
+    for c in nodes:
+        for params_file in (*c.params_files, *([c.params_file] if c.params_file else [])):
+            if not Path(params_file).is_file():
+                raise LaunchError(f"{c.name}: parameter file {params_file} does not exist")
+            if str(Path(params_file).resolve()) not in files:
+                files.append(str(Path(params_file).resolve()))
+    blocks = {f"/{c.node_name or c.executable}": {"ros__parameters": dict(c.overrides)}
+              for c in nodes if c.overrides}
+    if blocks:
+        p = out_dir / f"{spec.name}.overrides.yaml"
+        p.write_text(yaml.safe_dump(blocks))
+        files.append(str(p.resolve()))
+    return files
+
+
 class Launcher:
     """Starts ``specs`` in order, supervises them, stops them all (see the module docstring)."""
 
@@ -216,22 +237,8 @@ class Launcher:
         if spec.cmd is not None:
             return list(spec.cmd)
         argv = [str(find_executable(spec.package, spec.executable, self.prefixes))]
-        nodes = spec.composed or (spec,)
-        if spec.composed:
-            argv += [c.executable for c in nodes]  # the container creates the node class of that name
-        files: list[str] = []
-        for c in nodes:
-            for params_file in (*c.params_files, *([c.params_file] if c.params_file else [])):
-                if not Path(params_file).is_file():
-                    raise LaunchError(f"{c.name}: parameter file {params_file} does not exist")
-                if str(Path(params_file).resolve()) not in files:
-                    files.append(str(Path(params_file).resolve()))
-        blocks = {f"/{c.node_name or c.executable}": {"ros__parameters": dict(c.overrides)}
-                  for c in nodes if c.overrides}
-        if blocks:
-            p = self.out_dir / f"{spec.name}.overrides.yaml"
-            p.write_text(yaml.safe_dump(blocks))
-            files.append(str(p.resolve()))
+        argv += [c.executable for c in spec.composed]  # the container creates the node class of that name
+        files = parameter_files(spec, self.out_dir)
         if files:
             argv.append("--ros-args")
             for f in files:

@@ -34,6 +34,37 @@ def test_nodes_are_the_runner_specs(tmp_path: Path) -> None:
     assert mpc["scripted_commands"] is False  # commands from /cmd_vel, not the runner's stamped profile
 
 
+@pytest.mark.parametrize("nodes", [("estimator_node", "mpc_node", "lowlevel_node"),
+                                   ("estimator_node", "lowlevel_node")])
+def test_composed_nodes_are_the_runner_container(tmp_path: Path, nodes: tuple[str, ...]) -> None:
+    """compose: one container record (no name: its nodes keep theirs) in the first composed node's place,
+    the node executables as arguments, the params files and an overrides file with each node's block:
+    the command line `biped run --compose` starts (Launcher.argv)."""
+    import yaml
+    from biped_bringup.launcher import Launcher
+    from biped_bringup.runner import composed_specs
+
+    launched = launch_nodes(SCENARIO, tmp_path / "a", nodes)
+    (tmp_path / "b").mkdir()
+    rec, graph = build_specs(load_scenario(SCENARIO), tmp_path / "b", "realtime", video=False)
+    specs = [*rec, *composed_specs(graph, nodes)]
+    assert [n.executable for n in launched] == [s.executable for s in specs]
+    container = next(n for n in launched if n.arguments)
+    assert (container.package, container.executable, container.name) == ("biped_mpc", "controller_container",
+                                                                         None)
+    assert container.arguments == nodes
+    argv = Launcher(specs, tmp_path / "b").argv(next(s for s in specs if s.composed))
+    assert argv[1:1 + len(nodes)] == list(nodes)
+    files = [f for f in container.parameters if isinstance(f, str)]
+    assert len(files) == len(container.parameters) and all(Path(f).is_file() for f in files)
+    expected = [a for flag, a in zip(argv, argv[1:], strict=False) if flag == "--params-file"]
+    assert [Path(f).name for f in files] == [Path(f).name for f in expected]
+    blocks = yaml.safe_load(Path(files[-1]).read_text())
+    assert set(blocks) == {f"/{n}" for n in nodes}  # each node's overrides under its own name
+    assert all(b["ros__parameters"]["sync"] == "realtime" for b in blocks.values())
+    assert len(launched) == 5 - len(nodes) + 1
+
+
 def test_launch_file_maps_every_field() -> None:
     src = (PKG / "launch" / "biped.launch.py").read_text()
     tree = ast.parse(src)
@@ -42,7 +73,9 @@ def test_launch_file_maps_every_field() -> None:
         f.name for f in tree.body if isinstance(f, ast.FunctionDef)}
     kw = {k.arg for c in ast.walk(tree) if isinstance(c, ast.Call) and getattr(c.func, "id", "") == "Node"
           for k in c.keywords}
-    assert {"package", "executable", "name", "parameters", "on_exit"} <= kw
+    assert {"package", "executable", "name", "arguments", "parameters", "on_exit"} <= kw
+    assert "compose" in {c.args[0].value for c in ast.walk(tree) if isinstance(c, ast.Call)
+                         and getattr(c.func, "id", "") == "DeclareLaunchArgument"}
 
 
 def test_realtime_overrides_slow_the_sim_and_stretch_the_watchdog() -> None:
