@@ -117,3 +117,20 @@ def test_wrong_initial_velocity_converges(recording, start):
     assert np.all(to_ref[300:] < 0.01)
     truth = rec.true_vel[start + 300:start + n]
     assert rms(vel[300:] - truth) < rms(rec.est_vel[start + 300:start + n] - truth) + 0.005
+
+
+def test_mahalanobis3_is_the_quadratic_form_of_the_inverse():
+    """The slip gate's x^T (P + n I)^-1 x in Python floats equals numpy's solve to round-off, and a matrix
+    that is not positive definite gives inf (the gate then rejects the foot)."""
+    from biped_mpc.estimator import mahalanobis3
+
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        a = rng.normal(size=(3, 3))
+        p = a @ a.T * rng.uniform(1e-6, 1.0)
+        noise = rng.uniform(0.0, 1e-2)
+        x = rng.normal(size=3)
+        ref = x @ np.linalg.solve(p + noise * np.eye(3), x)
+        assert mahalanobis3(p.tolist(), noise, x.tolist()) == pytest.approx(ref, rel=1e-9)
+    assert mahalanobis3([[1.0, 2.0, 0.0], [2.0, 1.0, 0.0], [0.0, 0.0, 1.0]], 0.0, [1.0, 0.0, 0.0]) == np.inf
+    assert mahalanobis3([[-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], 0.0, [1.0, 0.0, 0.0]) == np.inf

@@ -164,3 +164,30 @@ def test_swing_bias_and_leg_inverse_dynamics_are_leg_dynamics(seed):
         m_ll, h_l, ref_bias = ref.leg_dynamics(leg)
         np.testing.assert_allclose(bias, ref_bias, rtol=0, atol=1e-12)
         np.testing.assert_allclose(tau, m_ll @ ddq + h_l, rtol=0, atol=1e-10)
+
+
+def test_update_reuses_the_relative_pass_and_matches_a_fresh_one():
+    """A second update with the same orientation, joints and rates (the low level after the estimator)
+    reuses the Pinocchio pass and gives what a fresh object computes; the shared arrays are read-only, and
+    a changed joint angle is recomputed."""
+    rng = np.random.default_rng(4)
+    quat = rng.normal(size=4)
+    quat /= np.linalg.norm(quat)
+    q, w, dq = rng.normal(size=10) * 0.3, rng.normal(size=3), rng.normal(size=10)
+    pos, vel = rng.normal(size=3), rng.normal(size=3)
+    cached = BipedKinematics()
+    cached.update(np.zeros(3), quat, q, np.zeros(3), w, dq)  # the estimator's call: trunk at the origin
+    hit = cached.update(pos, quat, q, vel, w, dq)
+    fresh = BipedKinematics().update(pos, quat, q, vel, w, dq)
+    for leg in LEGS:
+        for field in ("foot_pos", "foot_vel", "foot_rot", "foot_omega", "jacobian", "hip_pos", "toe_pos",
+                      "heel_pos"):
+            np.testing.assert_array_equal(getattr(hit[leg], field), getattr(fresh[leg], field))
+        with pytest.raises(ValueError):
+            hit[leg].jacobian[0, 0] = 1.0
+    q2 = q.copy()
+    q2[3] += 0.1
+    moved = cached.update(pos, quat, q2, vel, w, dq)
+    np.testing.assert_array_equal(moved["left"].foot_pos, BipedKinematics().update(pos, quat, q2, vel, w,
+                                                                                   dq)["left"].foot_pos)
+    assert not np.array_equal(moved["left"].foot_pos, hit["left"].foot_pos)
