@@ -6,7 +6,8 @@ are (10,) in model order (left_hip_yaw ... right_ankle). Leg Jacobians are (6, 5
 [J_v; J_w] of the foot site in the world-aligned frame, columns the leg's own five joints (the trunk held
 fixed): the J_i of Li & Nguyen eq. (26)-(27) (stance torques), (28) (foot velocity, here J q_dot) and (31)
 (swing torques).
-`swing_bias()` and `leg_inverse_dynamics()` give the same by two RNEA passes (the low level's feedforward);
+`swing_bias()` (dJ/dt dq of both feet, one second-order forward kinematics) and `leg_inverse_dynamics()`
+(M_ll ddq + h_l, one RNEA) give the low level's feedforward the same without forming M;
 `leg_dynamics()` gives a leg's joint-space mass matrix M_ll (5, 5), its Coriolis + gravity torques h_l (5,)
 and the foot's velocity-product acceleration dJ/dt dq (6,) [linear; angular] (the trunk's acceleration taken
 as zero), for the swing inverse-dynamics feedforward.
