@@ -156,6 +156,8 @@ class PlainLoop:
             self.command_filter.receive(t, *command)
             self.command = self.command_filter.update(t)
         truth = (gt.pos, gt.quat, gt.linvel, quat_to_rot(gt.quat) @ gt.angvel)  # angular velocity to world
+        if self.controller.cfg.lowlevel.late_extend_speed > 0:  # the feet's contact switches (experiment)
+            self.controller.lowlevel.touch = self.sim.foot_contact_forces()[:, 2] > CONTACT_FORCE_N
         return self.controller.step(k, st.q, st.dq, st.quat, st.gyro, st.accel, self.command, posture, truth)
 
     def advance(self, torque: np.ndarray | None = None) -> bool:

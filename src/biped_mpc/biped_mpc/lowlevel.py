@@ -27,7 +27,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from biped_core.arrays import FloatArray
+from biped_core.arrays import BoolArray, FloatArray
 from biped_core.config import nested, param
 from biped_core.ticks import tick_to_seconds
 from biped_gait.swing import SwingConfig, swing_config_for_gait, swing_state
@@ -57,6 +57,12 @@ class LowLevelConfig:
     # after the stance wrench has begun on a foot still in the air
     swing_probe_depth: float = param(0.0, "m", "walking swings end this far below their touch-down target "
                                      "(the foot reaches down for a lower stair; 0: on the target)")
+    # blind, but with a foot contact switch (LowLevelController.touch): at a scheduled touch-down the foot
+    # may still be above a lower stair, where the stance wrench would spin it
+    late_extend_speed: float = param(0.0, "m/s", "a foot not yet touching at its scheduled touch-down "
+                                     "(foot contact switch) keeps reaching down at this speed, level, until "
+                                     "it touches (0: the stance wrench at once)")
+    late_extend_window: float = param(0.05, "s", "longest such reach after the scheduled touch-down")
     kp_foot_rot: float = param(15.0, "N m/rad", "swing foot pitch and yaw stiffness")
     kd_foot_rot: float = param(0.5, "N m s/rad", "swing foot pitch and yaw damping")
     torque_limit: float = robot_constants().torque_limit  # N m, output clamp: the actuators' limit (MJCF)
@@ -116,6 +122,9 @@ class LowLevelController:
         self.safe_ticks = 0
         self.desired_foot = np.zeros((2, 3))
         self.reflex_latched = np.zeros(2)  # m, each swing's stumble-reflex lift so far (swing_reflex.py)
+        self.touch: BoolArray | None = None  # (2,) bool, the feet's contact switches (None: not known)
+        self.reach = np.zeros((2, 4))  # per leg: t0 s, x, y, z m of a late foot's reach (t0 NaN: none)
+        self.reach[:, 0] = np.nan
         # s, end of each stance foot's moment gate (foot_hold.py): set at each touch-down and at the start
         self.hold_until = np.full(2, cfg.hold.window)
         self._kp = np.array(cfg.kp_swing)
@@ -164,6 +173,7 @@ class LowLevelController:
                                                                float(phases[i]), descent, cfg.reflex)
                     p_d[2] += lift
                 self.desired_foot[i] = p_d
+                self.reach[i, 1:] = target
                 force = self._kp * (p_d - ls.foot_pos) + self._kd * (v_d - ls.foot_vel)
                 if cfg.swing_force_limit > 0:
                     force = limit_horizontal(force, cfg.swing_force_limit)
@@ -176,6 +186,16 @@ class LowLevelController:
                 if cfg.swing_feedforward > 0:
                     tau_leg = tau_leg + self._swing_feedforward(leg, ls, a_d, lateral)
                 tau_leg = tau_leg - self._speed_brake(est.dq[self.cols[i]], cfg.speed_brake, soft_limit)
+            elif plan.mpc_contact[i] and self._reaching(i, t, ls):
+                target = self.reach[i, 1:].copy()
+                target[2] -= cfg.late_extend_speed * (t - self.reach[i, 0])
+                force = self._kp * (target - ls.foot_pos) + self._kd * (
+                    np.array([0.0, 0.0, -cfg.late_extend_speed]) - ls.foot_vel)
+                heading = float(np.arctan2(ls.foot_rot[1, 0], ls.foot_rot[0, 0]))
+                moment = self._foot_orientation_moment(ls.foot_rot, ls.foot_omega, heading)
+                tau_leg = ls.jacobian[:3].T @ force + ls.jacobian[3:].T @ moment
+                tau_leg = tau_leg - self._speed_brake(est.dq[self.cols[i]], cfg.speed_brake, soft_limit)
+                self.desired_foot[i] = target
             elif plan.mpc_contact[i]:
                 if self.was_swing[i]:
                     self.hold_until[i] = t + cfg.hold.window
@@ -207,6 +227,22 @@ class LowLevelController:
             self.mode = self.MODE_SAFE
             return self.safe_torques(est.dq)
         return np.minimum(np.maximum(tau, -cfg.torque_limit), cfg.torque_limit)  # np.clip's operations
+
+    def _reaching(self, i: int, t: float, ls: LegState) -> bool:
+        """Whether leg i, scheduled in stance at t (s), is a late foot still reaching down for the ground:
+        from its scheduled touch-down until its contact switch closes or late_extend_window has passed."""
+        cfg = self.cfg
+        if cfg.late_extend_speed <= 0 or self.touch is None:
+            return False
+        if self.was_swing[i]:
+            self.reach[i, 0] = t
+        t0 = self.reach[i, 0]
+        if t0 != t0:  # NaN: this stance has settled
+            return False
+        if self.touch[i] or t - t0 >= cfg.late_extend_window - 1e-9:
+            self.reach[i, 0] = np.nan
+            return False
+        return True
 
     def _speed_brake(self, dq_leg: FloatArray, gain: float, limit: float | None = None) -> FloatArray:
         """(5,) N m, the speed governor: gain (N m s/rad) times each joint's speed beyond `limit` (rad/s;

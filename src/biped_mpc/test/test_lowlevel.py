@@ -345,3 +345,37 @@ def test_stance_moment_gate_spares_a_flat_still_foot_and_holds_a_tilted_one(home
     np.testing.assert_allclose(tau[:5], expected, atol=1e-9)
     np.testing.assert_array_equal(tau[5:], tau_off[5:])  # the right foot still lies flat
     assert np.abs(tau[:5] - tau_off[:5]).max() > 1.0
+
+
+def test_late_foot_reaches_down_until_its_contact_switch_closes(home):
+    """lowlevel_node.late_extend_speed: the left foot's swing ends at tick 1; while its contact switch is
+    open it is not given the stance wrench but keeps reaching down (its PD target sinks at the set speed),
+    and once the switch closes (or without a switch, or with the speed 0) it gets -J^T W as before."""
+    model, data, r, kin = home
+    mujoco.mj_resetDataKeyframe(model, data, r.home_key_id)
+    mujoco.mj_forward(model, data)
+    w = np.zeros((2, 6))
+    w[:, 2] = 58.0
+    swing = stance_plan(w)
+    swing.mpc_contact = np.array([False, True])
+    swing.swing_start = np.array([-0.149, np.inf])
+    swing.swing_duration = np.array([0.15, 0.0])
+    swing.touchdown = np.array([[0.0, 0.1, 0.0], [0.0, -0.1, 0.0]])
+    stance = stance_plan(w, tick=1)
+    stance.swing_start = np.array([0.151, np.inf])
+    stance.swing_duration = np.array([0.15, 0.0])
+
+    def torques(speed: float, touch, ticks: int = 3) -> list[np.ndarray]:
+        ll = LowLevelController(LowLevelConfig(late_extend_speed=speed), kin)
+        ll.touch = None if touch is None else np.asarray(touch)
+        out = [ll.step(estimate(r, data, 0), swing)]
+        out += [ll.step(estimate(r, data, k), stance) for k in range(1, ticks)]
+        return out
+
+    plain = torques(0.0, [False, True])
+    for reached in (torques(0.0, None), torques(0.5, None), torques(0.5, [True, True])):
+        np.testing.assert_array_equal(reached[1], plain[1])
+    late = torques(0.5, [False, True])
+    np.testing.assert_array_equal(late[1][5:], plain[1][5:])  # the touching right leg: its wrench
+    assert np.abs(late[1][:5] - plain[1][:5]).max() > 1.0  # the left leg reaches instead
+    assert not np.array_equal(late[2][:5], late[1][:5])  # its target sinks tick by tick
