@@ -145,6 +145,23 @@ def test_random_stairs_at_1p6_pass_rate():
     assert fast < 10
 
 
+def test_random_stairs_at_1p6_with_a_late_foot_reaching_down():
+    """The same seeds 0-9 with a foot contact switch and `lowlevel_node.late_extend_speed=0.5` (a foot still
+    in the air at its scheduled touch-down reaches down for the lower stair instead of taking the stance
+    wrench; not a default: the node graph has no contact switch yet): loop: 10/10 cross, no sample above
+    21 rad/s or 33.5 N m (seeds 0-59: 60/60 against 56/60 without; README Results); bounds: at least 9 cross,
+    none of the crossing runs above either limit."""
+    passed = 0
+    for seed in range(10):
+        m = run_scenario_loop(random_stairs_walk(seed, 1.6), overrides={"lowlevel_node":
+                                                                        {"late_extend_speed": 0.5}})
+        crossed = (not m["fell"]) and m["distance_x_m"] > RANDOM_STAIRS_END_X
+        passed += crossed
+        if crossed:
+            assert m["joint_speed_limit_violations"] == 0 and m["torque_limit_violations"] == 0
+    assert passed >= 9
+
+
 def test_paper_stairs_crossed_blind_at_1p6():
     """The paper's headline: its 2.4 m of stairs (config/terrain_paper_stairs.yaml), blind, at 1.6 m/s: loop:
     crosses, max joint speed 18.4 rad/s, largest forward-velocity deviation 0.172 m/s, trunk pitch at most

@@ -17,8 +17,9 @@ speeds; a stance joint by `stance_speed_brake`
 (a foot pivoting on a stair edge, which the MPC's moment would otherwise spin up).
 On stairs (blind): the swing PD's horizontal force is capped at `swing_force_limit` (a foot held back by
 a riser otherwise pulls the trunk into a trip), and the stumble reflex (biped_gait.swing_reflex) lifts a
-swing foot that trails its curve; a stance foot not lying flat and still (in the air at a late touch-down,
-on its heel or an edge) gets the MPC's moment faded to a hold (biped_mpc.foot_hold, `hold_tilt`).
+swing foot that trails its curve. With a foot contact switch (`touch`), a foot still in the air at its
+scheduled touch-down (a stair lower than the blind target) keeps reaching down, level, until it touches
+(`late_extend_speed`), instead of taking a stance wrench that would spin the free foot.
 Safe mode (watchdog: stale plan or stale state, or any non-finite input): joint damping tau = -d dq.
 """
 
@@ -30,11 +31,10 @@ import numpy as np
 from biped_core.arrays import BoolArray, FloatArray
 from biped_core.config import nested, param
 from biped_core.ticks import tick_to_seconds
-from biped_gait.swing import SwingConfig, swing_config_for_gait, swing_state
+from biped_gait.swing import FLIGHT_GAITS, SwingConfig, swing_config_for_gait, swing_state
 from biped_gait.swing_reflex import SwingReflexConfig, reflex_lift, travel_lag
 from biped_sim.robot_model import robot_constants
 
-from biped_mpc.foot_hold import FootHoldConfig, hold_moment, rest_share
 from biped_mpc.kinematics import LEGS, BipedKinematics, LegState
 from biped_mpc.small_linalg import solve
 from biped_mpc.state import BodyEstimate, Plan
@@ -53,15 +53,11 @@ class LowLevelConfig:
     # against the riser, comes back through the hip as a trip that pitches the trunk forward
     swing_force_limit: float = param(60.0, "N", "largest horizontal force of the swing foot PD, x y (0: no "
                                      "limit)")
-    # blind: the touch-down target is at the height of the last stance; a stair lower than that is met late,
-    # after the stance wrench has begun on a foot still in the air
-    swing_probe_depth: float = param(0.0, "m", "walking swings end this far below their touch-down target "
-                                     "(the foot reaches down for a lower stair; 0: on the target)")
     # blind, but with a foot contact switch (LowLevelController.touch): at a scheduled touch-down the foot
     # may still be above a lower stair, where the stance wrench would spin it
-    late_extend_speed: float = param(0.0, "m/s", "a foot not yet touching at its scheduled touch-down "
-                                     "(foot contact switch) keeps reaching down at this speed, level, until "
-                                     "it touches (0: the stance wrench at once)")
+    late_extend_speed: float = param(0.0, "m/s", "walking: a foot not yet touching at its scheduled "
+                                     "touch-down (foot contact switch) keeps reaching down at this speed, "
+                                     "level, until it touches (0: the stance wrench at once)")
     late_extend_window: float = param(0.05, "s", "longest such reach after the scheduled touch-down")
     kp_foot_rot: float = param(15.0, "N m/rad", "swing foot pitch and yaw stiffness")
     kd_foot_rot: float = param(0.5, "N m s/rad", "swing foot pitch and yaw damping")
@@ -76,10 +72,6 @@ class LowLevelConfig:
     # a foot landing on a stair edge pivots freely, and the ankle torque of the MPC's moment, which the edge
     # cannot resist, spins it up; stance joints under the limit keep exactly -J^T W
     stance_speed_brake: float = param(10.0, "N m s/rad", "stance joints: the same brake")
-    # a foot resting on its heel, toe or a stair edge has no torsional friction: the MPC's yaw moment spins
-    # it about the vertical (55 deg in 50 ms on random stairs), at a hip-yaw speed far above the trunk's
-    stance_yaw_soft_limit: float = param(0.0, "rad/s", "a stance leg's hip yaw joint faster than this is "
-                                         "braked by stance_speed_brake (0: only above soft_speed_limit)")
     max_plan_age: int = param(90, "ticks", "plan age that trips the safe mode (3 MPC periods)")
     swing_feedforward: float = param(1.0, "", "gain k_ff of the swing leg's inverse-dynamics feedforward "
                                      "(0: PD only)")
@@ -87,7 +79,6 @@ class LowLevelConfig:
                                        "straight knee)")
     swing: SwingConfig = nested(SwingConfig)
     reflex: SwingReflexConfig = nested(SwingReflexConfig)
-    hold: FootHoldConfig = nested(FootHoldConfig)
 
     def __post_init__(self) -> None:
         if self.torque_limit <= 0 or self.max_plan_age < 1:
@@ -125,8 +116,6 @@ class LowLevelController:
         self.touch: BoolArray | None = None  # (2,) bool, the feet's contact switches (None: not known)
         self.reach = np.zeros((2, 4))  # per leg: t0 s, x, y, z m of a late foot's reach (t0 NaN: none)
         self.reach[:, 0] = np.nan
-        # s, end of each stance foot's moment gate (foot_hold.py): set at each touch-down and at the start
-        self.hold_until = np.full(2, cfg.hold.window)
         self._kp = np.array(cfg.kp_swing)
         self._kd = np.array(cfg.kd_swing)
         self._ff_reg = cfg.feedforward_damping ** 2 * np.eye(5)  # lam^2 I of the damped pseudo-inverse
@@ -161,10 +150,7 @@ class LowLevelController:
                     self.liftoff[i] = ls.foot_pos
                     self.reflex_latched[i] = 0.0
                 swing_cfg = swing_config_for_gait(cfg.swing, plan.gait)
-                target = plan.touchdown[i]
-                if cfg.swing_probe_depth > 0 and swing_cfg.land_early > 0:  # walking: reach below the target
-                    target = target - np.array([0.0, 0.0, cfg.swing_probe_depth])
-                p_d, v_d, a_d = swing_state(self.liftoff[i], target, float(phases[i]),
+                p_d, v_d, a_d = swing_state(self.liftoff[i], plan.touchdown[i], float(phases[i]),
                                             float(plan.swing_duration[i]), swing_cfg)
                 if cfg.reflex.gain > 0:
                     descent = (swing_cfg.apex_phase + swing_cfg.apex_hold) * (1.0 - swing_cfg.land_early)
@@ -173,7 +159,7 @@ class LowLevelController:
                                                                float(phases[i]), descent, cfg.reflex)
                     p_d[2] += lift
                 self.desired_foot[i] = p_d
-                self.reach[i, 1:] = target
+                self.reach[i, 1:] = plan.touchdown[i]  # where a late foot will reach down from
                 force = self._kp * (p_d - ls.foot_pos) + self._kd * (v_d - ls.foot_vel)
                 if cfg.swing_force_limit > 0:
                     force = limit_horizontal(force, cfg.swing_force_limit)
@@ -186,8 +172,8 @@ class LowLevelController:
                 if cfg.swing_feedforward > 0:
                     tau_leg = tau_leg + self._swing_feedforward(leg, ls, a_d, lateral)
                 tau_leg = tau_leg - self._speed_brake(est.dq[self.cols[i]], cfg.speed_brake, soft_limit)
-            elif plan.mpc_contact[i] and self._reaching(i, t, ls):
-                target = self.reach[i, 1:].copy()
+            elif plan.mpc_contact[i] and self._reaching(i, t, plan.gait):
+                target = self.reach[i, 1:].copy()  # the swing's target, sinking since the touch-down
                 target[2] -= cfg.late_extend_speed * (t - self.reach[i, 0])
                 force = self._kp * (target - ls.foot_pos) + self._kd * (
                     np.array([0.0, 0.0, -cfg.late_extend_speed]) - ls.foot_vel)
@@ -197,30 +183,11 @@ class LowLevelController:
                 tau_leg = tau_leg - self._speed_brake(est.dq[self.cols[i]], cfg.speed_brake, soft_limit)
                 self.desired_foot[i] = target
             elif plan.mpc_contact[i]:
-                if self.was_swing[i]:
-                    self.hold_until[i] = t + cfg.hold.window
-                share = rest_share(ls.foot_rot, ls.foot_vel, ls.foot_omega, cfg.hold) \
-                    if t < self.hold_until[i] - 1e-9 else 1.0
-                if share >= 1.0:
-                    self.hold_until[i] = 0.0  # settled: the MPC's moment for the rest of this stance
-                    tau_leg = -ls.jacobian.T @ plan.wrenches[i]
-                else:  # a landing foot not yet flat and still: the moment faded to a hold (foot_hold.py)
-                    w = plan.wrenches[i]
-                    moment = share * w[3:] - (1.0 - share) * hold_moment(ls.foot_rot, ls.foot_omega, cfg.hold)
-                    if cfg.hold.yaw_only:
-                        moment[:2] = w[3:5]
-                    tau_leg = -ls.jacobian[:3].T @ w[:3] - ls.jacobian[3:].T @ moment
+                tau_leg = -ls.jacobian.T @ plan.wrenches[i]
                 self.desired_foot[i] = ls.foot_pos
                 tau_leg = tau_leg - self._speed_brake(est.dq[self.cols[i]], cfg.stance_speed_brake)
-                if cfg.stance_yaw_soft_limit > 0:  # hip yaw (the leg's first joint) below soft_speed_limit
-                    yaw_rate = float(est.dq[self.cols[i][0]])
-                    excess = min(abs(yaw_rate), cfg.soft_speed_limit) - cfg.stance_yaw_soft_limit
-                    if excess > 0:
-                        tau_leg[0] -= cfg.stance_speed_brake * np.sign(yaw_rate) * excess
             else:  # scheduled stance the MPC planned as swing (touch-down between MPC ticks): hold the leg
                 tau_leg = -cfg.safe_damping * est.dq[self.cols[i]]
-                if self.was_swing[i]:
-                    self.hold_until[i] = t + cfg.hold.window
             self.was_swing[i] = swinging[i]
             tau[self.cols[i]] = tau_leg
         if not np.all(np.isfinite(tau)):
@@ -228,11 +195,12 @@ class LowLevelController:
             return self.safe_torques(est.dq)
         return np.minimum(np.maximum(tau, -cfg.torque_limit), cfg.torque_limit)  # np.clip's operations
 
-    def _reaching(self, i: int, t: float, ls: LegState) -> bool:
+    def _reaching(self, i: int, t: float, gait: str) -> bool:
         """Whether leg i, scheduled in stance at t (s), is a late foot still reaching down for the ground:
-        from its scheduled touch-down until its contact switch closes or late_extend_window has passed."""
+        from its scheduled touch-down until its contact switch closes or late_extend_window has passed. Not
+        in the flight gaits (hop, run), whose feet land from a flight on time or late by design."""
         cfg = self.cfg
-        if cfg.late_extend_speed <= 0 or self.touch is None:
+        if cfg.late_extend_speed <= 0 or self.touch is None or gait in FLIGHT_GAITS:
             return False
         if self.was_swing[i]:
             self.reach[i, 0] = t

@@ -20,9 +20,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from biped_core.arrays import BoolArray, FloatArray
+from biped_core.arrays import FloatArray
 from biped_core.config import nested, param
-from biped_gait.gait import GAITS, GaitScheduler, SwingInfo, make_pattern
+from biped_gait.gait import GAITS, GaitScheduler, make_pattern
 from biped_gait.swing import (
     FootPlacementConfig,
     SwingConfig,
@@ -30,7 +30,6 @@ from biped_gait.swing import (
     swing_config_for_gait,
     swing_trajectory,
 )
-from biped_gait.touchdown import EarlyTouchdownConfig, touched_early
 
 from biped_mpc.dynamics import rot_z
 from biped_mpc.kinematics import LEGS, BipedKinematics, LegState
@@ -53,7 +52,6 @@ class PlannerConfig:
     mpc: MpcConfig = nested(MpcConfig)
     placement: FootPlacementConfig = nested(FootPlacementConfig)
     swing: SwingConfig = nested(SwingConfig)
-    early_touchdown: EarlyTouchdownConfig = nested(EarlyTouchdownConfig)
     gait: str = param("stand", "", "gait at start; changes at run time on /gait_cmd", choices=GAITS)
     cycle_time: float = param(0.30, "s", "gait cycle")
     height: float = param(0.50, "m", "trunk CoM above the stance feet, in [0.3, 0.6]")
@@ -258,8 +256,6 @@ class LocomotionPlanner:
         self.last_result: MpcResult | None = None
         self.leg_cols = [kinematics.leg_columns(leg) for leg in LEGS]
         self.liftoff = np.zeros((2, 3))  # m, each foot's position last seen in stance (its swing's start)
-        self.last_touchdown: FloatArray | None = None  # (2, 3) m, the previous plan's targets (the curves)
-        self.early = np.full(2, np.nan)  # s, start of each leg's swing that touched down early (touchdown.py)
 
     def request_gait(self, name: str, t: float) -> None:
         self.gait.request(name, t)
@@ -274,13 +270,6 @@ class LocomotionPlanner:
         legs = self.kin.update(est.position, est.quat, est.q, est.linear_velocity, est.angular_velocity,
                                est.dq)
         feet = np.array([legs[leg].foot_pos for leg in LEGS])
-        swings = [self.gait.swing_info(t, i) for i in range(len(LEGS))]
-        landed_early = self._early_touchdowns(t, swings, legs) if cfg.early_touchdown.enabled else None
-        early_steps = np.zeros((k, len(LEGS)), bool)  # steps planned in stance after an early touch-down
-        if landed_early is not None:  # in stance from now until the schedule's own stance
-            for i in np.flatnonzero(landed_early):
-                early_steps[:, i] = t + dt * np.arange(k) < swings[i].start + swings[i].duration - 1e-9
-            contact |= early_steps
         foot_yaw_now = np.array([yaw_of(legs[leg].foot_rot) for leg in LEGS])
         stance_now = contact[0]
         if stance_now.any():
@@ -302,64 +291,32 @@ class LocomotionPlanner:
                                            self.ground_z + cfg.height, dt, k)
         x0 = np.concatenate([rpy, est.position, est.angular_velocity, est.linear_velocity, [9.81]])
         stance_time = self.gait.pattern.stance_time
+        swings = [self.gait.swing_info(t, i) for i in range(len(LEGS))]
         swing_start = np.array([s.start for s in swings])
         swing_dur = np.array([s.duration for s in swings])
-        if landed_early is not None:
-            swing_dur[landed_early] = t - swing_start[landed_early]  # the swing ended now
         # the integral shift keeps walking at speed; the last steps before a stand land under the hips, so the
         # CoM stands over the middle of the feet (with the shift it could end behind the heels)
         shift = np.zeros(2) if self.gait.pending_gait == "stand" else self.placement_int
         touchdown, td_yaw = touchdown_targets(t, swing_start, swing_dur, feet, foot_yaw_now, est.position,
                                               est.linear_velocity, yaw, cmd, self.nominal_hip, shift,
                                               stance_time, self.ground_z, cfg.placement, cfg.height)
-        if landed_early is not None:  # the foot stays where it touched
-            touchdown[landed_early] = feet[landed_early]
-            td_yaw[landed_early] = foot_yaw_now[landed_early]
         r_feet, foot_yaw = horizon_feet(t, dt, est.position, x_ref, feet, foot_yaw_now, touchdown, td_yaw,
                                         swing_start, swing_dur)
         jac = np.array([legs[leg].jacobian for leg in LEGS]) if cfg.mpc.torque_constraint else None
         self.liftoff[stance_now] = feet[stance_now]
         disturbance = self._leg_momentum_disturbance(t, legs, x_ref, touchdown, swing_start, swing_dur,
                                                      float(np.mean(yaws))) if cfg.leg_momentum else None
-        fraction = None
-        if cfg.fractional_contact != "off":
-            shares = self.gait.stance_fractions(t, dt, k)
-            shares[early_steps] = 1.0
-            fraction = contact_fractions(shares, cfg.fractional_contact == "double")
+        fraction = None if cfg.fractional_contact == "off" else \
+            contact_fractions(self.gait.stance_fractions(t, dt, k), cfg.fractional_contact == "double")
         prob = MpcProblem(x0, x_ref, contact, r_feet, foot_yaw, jac, float(np.mean(yaws)), disturbance,
                           fraction)
         result = self.mpc.solve(prob)
         self.last_problem, self.last_result = prob, result
-        self.last_touchdown = touchdown
         return Plan(tick=int(round(t * 1000)), wrenches=result.wrenches, mpc_contact=contact[0].copy(),
                     valid=result.success, gait=self.gait.pattern.name, phase=phase, swing_start=swing_start,
                     swing_duration=swing_dur, touchdown=touchdown, touchdown_yaw=td_yaw,
                     apex_height=cfg.swing.apex_height, horizon_contact=contact, cycle_time=cfg.cycle_time,
                     foot_yaw=foot_yaw_now)
-
-    def _early_touchdowns(self, t: float, swings: list[SwingInfo], legs: dict[str, LegState]) -> BoolArray:
-        """(2,) bool: the legs whose current swing has touched down early (biped_gait.touchdown), now or at an
-        earlier update of the same swing, judged against the curve the low level tracks (the previous plan's
-        target)."""
-        out = np.zeros(len(LEGS), bool)
-        swing_cfg = swing_config_for_gait(self.cfg.swing, self.gait.pattern.name)
-        for i, leg in enumerate(LEGS):
-            info = swings[i]
-            if not info.in_swing:
-                continue
-            if self.early[i] == info.start:
-                out[i] = True
-                continue
-            if self.last_touchdown is None:
-                continue
-            p_d, v_d = swing_trajectory(self.liftoff[i], self.last_touchdown[i], info.phase, info.duration,
-                                        swing_cfg)
-            ls = legs[leg]
-            if touched_early(info.phase, float(ls.foot_pos[2]), float(ls.foot_vel[2]), float(p_d[2]),
-                             float(v_d[2]), self.cfg.early_touchdown):
-                self.early[i] = info.start
-                out[i] = True
-        return out
 
     def _leg_momentum_disturbance(self, t: float, legs: dict[str, LegState], x_ref: FloatArray,
                                   touchdown: FloatArray, swing_start: FloatArray, swing_dur: FloatArray,

@@ -318,35 +318,6 @@ def test_limit_horizontal_scales_x_y_only():
 
 
 
-def test_stance_moment_gate_spares_a_flat_still_foot_and_holds_a_tilted_one(home):
-    """lowlevel_node.hold_tilt (biped_mpc.foot_hold), within its window after the start: at home both feet
-    lie flat and still, so the torques are exactly those without the gate; with the left ankle turned 0.3 rad
-    (the sole pitched beyond tilt + tilt_span) the left leg applies the MPC's force but, instead of its
-    moment, the hold toward a level sole."""
-    from biped_mpc.foot_hold import FootHoldConfig, hold_moment
-
-    model, data, r, kin = home
-    mujoco.mj_resetDataKeyframe(model, data, r.home_key_id)
-    mujoco.mj_forward(model, data)
-    w = np.zeros((2, 6))
-    w[:, 2] = 58.0
-    w[:, 4] = 3.0  # a pitch moment on each foot
-    w[:, 5] = -2.0  # and a torsion
-    gated = LowLevelConfig(hold=FootHoldConfig(tilt=0.05, tilt_span=0.1))
-    est = estimate(r, data)
-    tau_off = LowLevelController(LowLevelConfig(), kin).step(est, stance_plan(w))
-    np.testing.assert_array_equal(LowLevelController(gated, kin).step(est, stance_plan(w)), tau_off)
-    est.q[4] += 0.3  # left ankle
-    tau_off = LowLevelController(LowLevelConfig(), kin).step(est, stance_plan(w))
-    tau = LowLevelController(gated, kin).step(est, stance_plan(w))
-    ls = kin.update(est.position, est.quat, est.q, est.linear_velocity, est.angular_velocity, est.dq)["left"]
-    expected = -ls.jacobian[:3].T @ w[0, :3] + ls.jacobian[3:].T @ hold_moment(ls.foot_rot, ls.foot_omega,
-                                                                               gated.hold)
-    np.testing.assert_allclose(tau[:5], expected, atol=1e-9)
-    np.testing.assert_array_equal(tau[5:], tau_off[5:])  # the right foot still lies flat
-    assert np.abs(tau[:5] - tau_off[:5]).max() > 1.0
-
-
 def test_late_foot_reaches_down_until_its_contact_switch_closes(home):
     """lowlevel_node.late_extend_speed: the left foot's swing ends at tick 1; while its contact switch is
     open it is not given the stance wrench but keeps reaching down (its PD target sinks at the set speed),

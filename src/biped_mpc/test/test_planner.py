@@ -193,28 +193,3 @@ def test_contact_fractions_double_support_only():
     np.testing.assert_array_equal(contact_fractions(shares, False), shares)
     np.testing.assert_array_equal(contact_fractions(shares, True),
                                   [[0.5, 0.5], [0.0, 0.0], [1.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
-
-
-def test_early_touchdown_ends_the_swing_and_plans_the_foot_in_stance(home_estimate):
-    """mpc_node.early_touchdown_height (biped_gait.touchdown): the right foot swings over [0, 0.15) s of the
-    walk; with its curve aimed 0.2 m below the ground it stands (still, on the ground) above the descending
-    curve at 0.12 s, so the planner ends its swing there and plans it in stance until the schedule's own
-    stance, holding it where it stands; without the switch the same update plans it in swing."""
-    from biped_gait.touchdown import EarlyTouchdownConfig
-
-    kin = BipedKinematics()
-    plans = {}
-    for height in (0.0, 0.015):
-        cfg = PlannerConfig(gait="walk", early_touchdown=EarlyTouchdownConfig(height=height))
-        planner = LocomotionPlanner(cfg, kin)
-        planner.update(0.0, home_estimate, np.zeros(3), np.zeros(2))
-        assert planner.last_touchdown is not None
-        planner.last_touchdown[1, 2] -= 0.2
-        plans[height] = planner.update(0.12, shifted(home_estimate, 0.0, 0.0, 120), np.zeros(3), np.zeros(2))
-    off, on = plans[0.0], plans[0.015]
-    assert not off.mpc_contact[1] and off.in_swing(0.12)[1]
-    assert on.mpc_contact[1] and not on.in_swing(0.12)[1]
-    assert on.swing_duration[1] == pytest.approx(0.12 - on.swing_start[1])
-    assert on.horizon_contact[:1, 1].all() and off.horizon_contact[0, 0] and on.horizon_contact[0, 0]
-    feet = kin.update(home_estimate.position, home_estimate.quat, home_estimate.q)
-    np.testing.assert_allclose(on.touchdown[1], feet[LEGS[1]].foot_pos)
