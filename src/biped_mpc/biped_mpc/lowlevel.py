@@ -17,7 +17,9 @@ speeds; a stance joint by `stance_speed_brake`
 (a foot pivoting on a stair edge, which the MPC's moment would otherwise spin up).
 On stairs (blind): the swing PD's horizontal force is capped at `swing_force_limit` (a foot held back by
 a riser otherwise pulls the trunk into a trip), and the stumble reflex (biped_gait.swing_reflex) lifts a
-swing foot that trails its curve.
+swing foot that trails its curve. With a foot contact switch (`touch`), a foot still in the air at its
+scheduled touch-down (a stair lower than the blind target) keeps reaching down, level, until it touches
+(`late_extend_speed`), instead of taking a stance wrench that would spin the free foot.
 Safe mode (watchdog: stale plan or stale state, or any non-finite input): joint damping tau = -d dq.
 """
 
@@ -27,10 +29,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from biped_core.arrays import FloatArray
+from biped_core.arrays import BoolArray, FloatArray
 from biped_core.config import nested, param
 from biped_core.ticks import tick_to_seconds
-from biped_gait.swing import SwingConfig, swing_config_for_gait, swing_state
+from biped_gait.swing import FLIGHT_GAITS, SwingConfig, swing_config_for_gait, swing_state
 from biped_gait.swing_reflex import SwingReflexConfig, reflex_lift, travel_lag
 from biped_sim.robot_model import robot_constants
 
@@ -50,6 +52,12 @@ class LowLevelConfig:
     # against the riser, comes back through the hip as a trip that pitches the trunk forward
     swing_force_limit: float = param(60.0, "N", "largest horizontal force of the swing foot PD, x y (0: no "
                                      "limit)")
+    # blind, but with a foot contact switch (LowLevelController.touch): at a scheduled touch-down the foot
+    # may still be above a lower stair, where the stance wrench would spin it
+    late_extend_speed: float = param(0.0, "m/s", "walking: a foot not yet touching at its scheduled "
+                                     "touch-down (foot contact switch) keeps reaching down at this speed, "
+                                     "level, until it touches (0: the stance wrench at once)")
+    late_extend_window: float = param(0.05, "s", "longest such reach after the scheduled touch-down")
     kp_foot_rot: float = param(15.0, "N m/rad", "swing foot pitch and yaw stiffness")
     kd_foot_rot: float = param(0.5, "N m s/rad", "swing foot pitch and yaw damping")
     torque_limit: float = robot_constants().torque_limit  # N m, output clamp: the actuators' limit (MJCF)
@@ -104,6 +112,9 @@ class LowLevelController:
         self.safe_ticks = 0
         self.desired_foot = np.zeros((2, 3))
         self.reflex_latched = np.zeros(2)  # m, each swing's stumble-reflex lift so far (swing_reflex.py)
+        self.touch: BoolArray | None = None  # (2,) bool, the feet's contact switches (None: not known)
+        self.reach = np.zeros((2, 4))  # per leg: t0 s, x, y, z m of a late foot's reach (t0 NaN: none)
+        self.reach[:, 0] = np.nan
         self._kp = np.array(cfg.kp_swing)
         self._kd = np.array(cfg.kd_swing)
         self._ff_reg = cfg.feedforward_damping ** 2 * np.eye(5)  # lam^2 I of the damped pseudo-inverse
@@ -150,6 +161,7 @@ class LowLevelController:
                                                                float(phases[i]), descent, cfg.reflex)
                     p_d[2] += lift
                 self.desired_foot[i] = p_d
+                self.reach[i, 1:] = plan.touchdown[i]  # where a late foot will reach down from
                 force = self._kp * (p_d - ls.foot_pos) + self._kd * (v_d - ls.foot_vel)
                 if cfg.swing_force_limit > 0:
                     force = limit_horizontal(force, cfg.swing_force_limit)
@@ -163,6 +175,17 @@ class LowLevelController:
                     tau_leg = tau_leg + self._swing_feedforward(leg, ls, a_d, lateral)
                 if braking:
                     tau_leg = tau_leg - self._speed_brake(est.dq[self.cols[i]], cfg.speed_brake, soft_limit)
+            elif plan.mpc_contact[i] and self._reaching(i, t, plan.gait):
+                target = self.reach[i, 1:].copy()  # the swing's target, sinking since the touch-down
+                target[2] -= cfg.late_extend_speed * (t - self.reach[i, 0])
+                force = self._kp * (target - ls.foot_pos) + self._kd * (
+                    np.array([0.0, 0.0, -cfg.late_extend_speed]) - ls.foot_vel)
+                heading = float(np.arctan2(ls.foot_rot[1, 0], ls.foot_rot[0, 0]))
+                moment = self._foot_orientation_moment(ls.foot_rot, ls.foot_omega, heading)
+                tau_leg = ls.jacobian[:3].T @ force + ls.jacobian[3:].T @ moment
+                if braking:
+                    tau_leg = tau_leg - self._speed_brake(est.dq[self.cols[i]], cfg.speed_brake, soft_limit)
+                self.desired_foot[i] = target
             elif plan.mpc_contact[i]:
                 tau_leg = -ls.jacobian.T @ plan.wrenches[i]
                 self.desired_foot[i] = ls.foot_pos
@@ -183,6 +206,23 @@ class LowLevelController:
         if found is None:
             found = self._swing_cfg[gait] = swing_config_for_gait(self.cfg.swing, gait)
         return found
+
+    def _reaching(self, i: int, t: float, gait: str) -> bool:
+        """Whether leg i, scheduled in stance at t (s), is a late foot still reaching down for the ground:
+        from its scheduled touch-down until its contact switch closes or late_extend_window has passed. Not
+        in the flight gaits (hop, run), whose feet land from a flight on time or late by design."""
+        cfg = self.cfg
+        if cfg.late_extend_speed <= 0 or self.touch is None or gait in FLIGHT_GAITS:
+            return False
+        if self.was_swing[i]:
+            self.reach[i, 0] = t
+        t0 = self.reach[i, 0]
+        if t0 != t0:  # NaN: this stance has settled
+            return False
+        if self.touch[i] or t - t0 >= cfg.late_extend_window - 1e-9:
+            self.reach[i, 0] = np.nan
+            return False
+        return True
 
     def _speed_brake(self, dq_leg: FloatArray, gain: float, limit: float | None = None) -> FloatArray:
         """(5,) N m, the speed governor: gain (N m s/rad) times each joint's speed beyond `limit` (rad/s;
