@@ -445,9 +445,9 @@ class Simulator:
         [left, right] at the current tick, from MuJoCo's contact solver (evaluation only, like
         ground_truth()). A foot touches when its normal (z) force exceeds CONTACT_FORCE_N."""
         d, m = self.data, self.model
-        out = np.zeros((2, 3))
         if d.ncon == 0:
-            return out
+            return np.zeros((2, 3))
+        out = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
         f6 = np.zeros(6)
         contacts = d.contact  # its fields as arrays, read once (d.contact[i] builds a struct: ~5 us each)
         geom1, geom2, frames = contacts.geom1.tolist(), contacts.geom2.tolist(), contacts.frame
@@ -455,9 +455,13 @@ class Simulator:
             for f, gid in enumerate(self._foot_geoms):
                 if gid == g1 or gid == g2:
                     mujoco.mj_contactForce(m, d, i, f6)
-                    world = frames[i].reshape(3, 3).T @ f6[:3]  # contact frame rows -> world
-                    out[f] += world if gid == g2 else -world  # the force acts on geom2 (+) / geom1 (-)
-        return out
+                    fn, ft1, ft2 = f6[:3].tolist()  # normal, tangential 1, 2 (contact frame)
+                    r = frames[i].tolist()  # the frame's rows: normal, tangent 1, tangent 2 (world)
+                    sign = 1.0 if gid == g2 else -1.0  # the force acts on geom2 (+) / geom1 (-)
+                    acc = out[f]
+                    for j in range(3):  # world = frame^T f, in Python floats
+                        acc[j] += sign * (fn * r[j] + ft1 * r[3 + j] + ft2 * r[6 + j])
+        return np.array(out)
 
     def site_pos(self, name: str) -> FloatArray:
         """m, world position of a named site (e.g. 'left_foot') at the current tick."""
