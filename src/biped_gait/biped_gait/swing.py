@@ -46,10 +46,21 @@ class FootPlacementConfig:
     centrifugal_gain: float = param(1.0, "", "k_c in k_c (h / g) v x omega_cmd: feet outward while turning "
                                     "(1: the inverted pendulum's centripetal offset)",
                                     name="placement_centrifugal_gain")
+    # capture-point placement (biped_gait.capture): lateral only, for a swing foot whose other foot stands
+    capture_gain: float = param(0.0, "", "share of the lateral gap between the eq. (29) target and the "
+                                "capture-point target (biped_gait/capture.py) added to the target of a "
+                                "swinging foot (0: eq. (29) alone)", name="placement_capture_gain")
+    capture_deadband: float = param(0.0, "m", "the part of that gap left uncorrected",
+                                    name="placement_capture_deadband")
+    min_width: float = param(0.0, "m", "a swinging foot's target kept this far on its own side of the "
+                             "stance foot, laterally (0: no limit; capture.crossing_limit)",
+                             name="placement_min_width")
 
     def __post_init__(self) -> None:
         if self.velocity_gain < 0 or self.max_offset <= 0 or self.centrifugal_gain < 0:
             raise ValueError("velocity_gain must be >= 0 s, max_offset > 0 m, centrifugal_gain >= 0")
+        if self.capture_gain < 0 or self.capture_deadband < 0 or self.min_width < 0:
+            raise ValueError("capture_gain, capture_deadband (m) and min_width (m) must be >= 0")
 
 
 def foot_placement(hip_at_touchdown: FloatArray, velocity: FloatArray, velocity_cmd: FloatArray,

@@ -51,6 +51,12 @@ class LowLevelConfig:
     # against the riser, comes back through the hip as a trip that pitches the trunk forward
     swing_force_limit: float = param(60.0, "N", "largest horizontal force of the swing foot PD, x y (0: no "
                                      "limit)")
+    # a push sideways needs the swing foot across 0.3 m in 0.15 s (the capture placement moves its target
+    # late in the swing): capped at 60 N it lands 0.1 m short; the riser that the cap is for holds a foot
+    # back along its heading
+    swing_force_limit_axes: str = param("horizontal", "", "what swing_force_limit caps: horizontal (the x, y "
+                                        "force's norm) or forward (only the part along the foot's heading)",
+                                        choices=("horizontal", "forward"))
     kp_foot_rot: float = param(15.0, "N m/rad", "swing foot pitch and yaw stiffness")
     kd_foot_rot: float = param(0.5, "N m s/rad", "swing foot pitch and yaw damping")
     torque_limit: float = robot_constants().torque_limit  # N m, output clamp: the actuators' limit (MJCF)
@@ -75,6 +81,9 @@ class LowLevelConfig:
     def __post_init__(self) -> None:
         if self.torque_limit <= 0 or self.max_plan_age < 1:
             raise ValueError("torque_limit must be > 0 N m and max_plan_age >= 1 tick")
+        if self.swing_force_limit_axes not in ("horizontal", "forward"):
+            raise ValueError(f"swing_force_limit_axes: {self.swing_force_limit_axes!r} is not one of "
+                             "horizontal|forward")
         if min(self.speed_brake, self.stance_speed_brake) < 0 or self.soft_speed_limit <= 0:
             raise ValueError("speed_brake and stance_speed_brake must be >= 0 N m s/rad, "
                              "soft_speed_limit > 0 rad/s")
@@ -87,6 +96,16 @@ def limit_horizontal(force: FloatArray, limit: float) -> FloatArray:
         return force
     out = force.copy()
     out[:2] *= limit / norm
+    return out
+
+
+def limit_forward(force: FloatArray, limit: float, heading: FloatArray) -> FloatArray:
+    """force (3,) N with its part along the level unit vector `heading` (3,) clamped to [-limit, limit] N
+    (the lateral and z parts unchanged)."""
+    along = float(force @ heading)
+    if abs(along) <= limit:
+        return force
+    out: FloatArray = force - (along - float(np.copysign(limit, along))) * heading
     return out
 
 
@@ -149,10 +168,13 @@ class LowLevelController:
                     p_d[2] += lift
                 self.desired_foot[i] = p_d
                 force = self._kp * (p_d - ls.foot_pos) + self._kd * (v_d - ls.foot_vel)
-                if cfg.swing_force_limit > 0:
-                    force = limit_horizontal(force, cfg.swing_force_limit)
                 x_axis = ls.foot_rot[:, 0]
                 yaw = np.arctan2(x_axis[1], x_axis[0])
+                if cfg.swing_force_limit > 0 and cfg.swing_force_limit_axes == "horizontal":
+                    force = limit_horizontal(force, cfg.swing_force_limit)
+                elif cfg.swing_force_limit > 0:
+                    force = limit_forward(force, cfg.swing_force_limit,
+                                          np.array([np.cos(yaw), np.sin(yaw), 0.0]))
                 lateral = np.array([-np.sin(yaw), np.cos(yaw), 0.0])  # the foot's pitch axis, level
                 moment = self._foot_orientation_moment(ls.foot_rot, ls.foot_omega, plan.touchdown_yaw[i],
                                                        (yaw, lateral))

@@ -22,6 +22,12 @@ from dataclasses import dataclass
 import numpy as np
 from biped_core.arrays import FloatArray
 from biped_core.config import nested, param
+from biped_gait.capture import (
+    capture_correction,
+    capture_target,
+    correction_crossing_limit,
+    crossing_limit,
+)
 from biped_gait.gait import GAITS, GaitScheduler, make_pattern
 from biped_gait.swing import (
     FootPlacementConfig,
@@ -206,7 +212,41 @@ def touchdown_targets(t: float, swing_start: FloatArray, swing_dur: FloatArray, 
         touchdown[i] = foot_placement(hip_td, velocity, rot_z(yaw_td) @ np.array([vx, vy, 0.0]),
                                       float(stance_time[i]), ground_z, cfg, float(wz), height)
         td_yaw[i] = yaw_td
+    if cfg.capture_gain > 0 or cfg.min_width > 0:
+        touchdown = capture_adjusted(t, swing_start, swing_dur, feet, touchdown, position, velocity, yaw,
+                                     nominal_hip, stance_time, cfg, height)
     return touchdown, td_yaw
+
+
+def capture_adjusted(t: float, swing_start: FloatArray, swing_dur: FloatArray, feet: FloatArray,
+                     touchdown: FloatArray, position: FloatArray, velocity: FloatArray, yaw: float,
+                     nominal_hip: FloatArray, stance_time: FloatArray, cfg: FootPlacementConfig,
+                     height: float) -> FloatArray:
+    """The touch-down targets (2, 3) m with the lateral capture-point correction and the crossing limit
+    (biped_gait.capture) applied to each foot that swings now while the other one stands; the others as
+    given. Lateral is the yaw frame's y axis (`yaw` rad); the other arguments as in `touchdown_targets`."""
+    out = touchdown.copy()
+    swinging = (swing_dur > 0) & (swing_start <= t + 1e-9) & (t < swing_start + swing_dur - 1e-9)
+    lateral = rot_z(yaw)[:2, 1]  # world x, y of the yaw frame's y axis
+    for i in range(len(feet)):
+        j = 1 - i
+        if not swinging[i] or swinging[j]:
+            continue
+        inside = -float(np.sign(nominal_hip[i][1]))  # +1: the right foot, whose inside is +y
+        width = abs(nominal_hip[i][1] - nominal_hip[j][1]) - 2 * cfg.lateral_inset
+        stance_y = float(lateral @ feet[j, :2])
+        raibert_y = float(lateral @ touchdown[i, :2])
+        y = raibert_y
+        if cfg.capture_gain > 0:
+            lead = float(swing_start[i] + swing_dur[i] - t)
+            target = capture_target(stance_y, float(lateral @ position[:2]), float(lateral @ velocity[:2]),
+                                    lead, inside, width, float(stance_time[i]), height)
+            y += capture_correction(raibert_y, target, cfg.capture_gain, cfg.capture_deadband)
+        if cfg.min_width > 0:
+            y = crossing_limit(y, stance_y, inside, cfg.min_width) if cfg.capture_gain == 0 else \
+                correction_crossing_limit(y, raibert_y, stance_y, inside, cfg.min_width)
+        out[i, :2] += (y - raibert_y) * lateral
+    return out
 
 
 def horizon_feet(t: float, dt: float, position: FloatArray, x_ref: FloatArray, feet: FloatArray,

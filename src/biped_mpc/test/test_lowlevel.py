@@ -316,3 +316,17 @@ def test_limit_horizontal_scales_x_y_only():
     np.testing.assert_allclose(out, [6.0, 8.0, -7.0])
     np.testing.assert_array_equal(f, [30.0, 40.0, -7.0])  # the input is not changed
 
+
+
+def test_limit_forward_clamps_only_the_part_along_the_heading():
+    from biped_mpc.lowlevel import limit_forward
+
+    heading = np.array([np.cos(0.3), np.sin(0.3), 0.0])
+    lateral = np.array([-np.sin(0.3), np.cos(0.3), 0.0])
+    f = 100.0 * heading + 80.0 * lateral + np.array([0.0, 0.0, -7.0])
+    out = limit_forward(f, 60.0, heading)
+    np.testing.assert_allclose([out @ heading, out @ lateral, out[2]], [60.0, 80.0, -7.0], atol=1e-12)
+    back = -f
+    np.testing.assert_allclose(limit_forward(back, 60.0, heading) @ heading, -60.0, atol=1e-12)
+    small = 30.0 * heading + 200.0 * lateral
+    np.testing.assert_array_equal(limit_forward(small, 60.0, heading), small)  # lateral never capped

@@ -1,5 +1,7 @@
 """The planner: the reference (where the CoM is asked to be), the touch-down targets, the horizon's feet."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from biped_gait.swing import FootPlacementConfig
@@ -151,6 +153,32 @@ def test_touchdown_targets_turn_with_the_yaw_at_touchdown_and_take_the_shift():
     c, s = np.cos(yaw_td), np.sin(yaw_td)
     rel = np.array([0.02, -0.1 + 0.03])  # hip offset moved inward, plus the placement shift
     np.testing.assert_allclose(td[1, :2], [c * rel[0] - s * rel[1], s * rel[0] + c * rel[1]], atol=1e-12)
+
+
+def test_capture_placement_moves_only_a_swinging_foot_with_the_other_standing():
+    """Right foot swinging (lands in 0.1 s), left standing at y = 0.07; the CoM moves 0.76 m/s to the right
+    (a 90 N push for 0.1 s): gain 1 puts the right target on the capture target (biped_gait.capture),
+    laterally only; gain 0 is eq. (29) as it was."""
+    from biped_gait.capture import capture_target
+
+    feet = np.array([[0.0, 0.07, 0.0], [0.0, -0.07, 0.0]])
+    pos, vel = np.array([0.0, 0.0, 0.5]), np.array([0.5, -0.76, 0.0])
+    args = (1.0, np.array([np.inf, 0.95]), np.array([0.0, 0.15]), feet, np.zeros(2), pos, vel, 0.0,
+            np.array([0.5, 0.0, 0.0]), HIPS, np.zeros(2), np.array([0.15, 0.15]), 0.0)
+    plain, _ = touchdown_targets(*args, PLACEMENT)
+    capture = dataclasses.replace(PLACEMENT, capture_gain=1.0)
+    td, _ = touchdown_targets(*args, capture)
+    width = 0.2 - 2 * 0.03
+    np.testing.assert_array_equal(td[0], plain[0])  # the standing foot
+    assert td[1, 0] == plain[1, 0]
+    assert td[1, 1] == pytest.approx(capture_target(0.07, 0.0, -0.76, 0.1, 1.0, width, 0.15, 0.5))
+    assert td[1, 1] < plain[1, 1] - 0.05  # further out than eq. (29)
+    deadband = dataclasses.replace(PLACEMENT, capture_gain=1.0, capture_deadband=1.0)
+    np.testing.assert_array_equal(touchdown_targets(*args, deadband)[0], plain)
+    # the next swing of a foot standing now is not moved (no prediction over the other foot's swing)
+    later = (1.0, np.array([1.2, np.inf]), np.array([0.15, 0.0])) + args[3:]
+    np.testing.assert_array_equal(touchdown_targets(*later, capture)[0],
+                                  touchdown_targets(*later, PLACEMENT)[0])
 
 
 def test_horizon_feet_switch_to_the_target_at_touchdown():
