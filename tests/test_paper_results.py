@@ -181,6 +181,26 @@ def test_push_recovery():
     assert m["joint_speed_limit_violations"] == 0
 
 
+def test_push_90n_from_every_direction():
+    """90 N for 0.1 s (9 N s: ~0.76 m/s on 11.84 kg) at 3 s while walking 0.5 m/s, from the 8 directions
+    (the figure of `biped sweep src/biped_bringup/scenarios/push_recovery.yaml --grid push.magnitude=90
+    --grid push.direction_deg=0,45,90,135,180,225,270,315`): loop: 8/8 recovered (6/8 before the lateral
+    swing force cap was lifted after pushes, `lowlevel_node.swing_force_limit_axes`; the 4 onsets 3.0-3.225 s:
+    31/32, before 25/32); bound: at least 7 of 8, no torque-limit violation."""
+    import yaml
+    from biped_bringup.sweep_variants import Variant, variant_scenario
+
+    raw = yaml.safe_load((SCENARIOS / "push_recovery.yaml").read_text())
+    recovered = 0
+    for i, direction in enumerate(range(0, 360, 45)):
+        variant = Variant(i, None, ("push.magnitude=90", f"push.direction_deg={direction}"))
+        scenario, overrides = variant_scenario(raw, variant)
+        m = run_scenario_loop(scenario, overrides=overrides)
+        recovered += not m["fell"]
+        assert m["torque_limit_violations"] == 0
+    assert recovered >= 7
+
+
 @pytest.mark.parametrize("name", ["pitch10_model3", "roll10_model3"])
 def test_model3_posture(name):
     """Model 3 reaches a 10 deg pitch / roll target and holds it (loop: peak 11.0 deg; overshoot bound

@@ -51,12 +51,15 @@ class LowLevelConfig:
     # against the riser, comes back through the hip as a trip that pitches the trunk forward
     swing_force_limit: float = param(60.0, "N", "largest horizontal force of the swing foot PD, x y (0: no "
                                      "limit)")
-    # a push sideways needs the swing foot across 0.3 m in 0.15 s (the capture placement moves its target
-    # late in the swing): capped at 60 N it lands 0.1 m short; the riser that the cap is for holds a foot
-    # back along its heading
-    swing_force_limit_axes: str = param("horizontal", "", "what swing_force_limit caps: horizontal (the x, y "
-                                        "force's norm) or forward (only the part along the foot's heading)",
+    # after a push sideways the swing foot's target moves 0.2-0.3 m within its 0.15 s swing: capped at 60 N
+    # it lands ~0.1 m short; the riser that the cap is for holds a foot back along its heading
+    swing_force_limit_axes: str = param("forward", "", "when swing_force_limit caps: horizontal (always) "
+                                        "or forward (only while the force's part along the foot's heading "
+                                        "exceeds it: a foot held back by a riser)",
                                         choices=("horizontal", "forward"))
+    swing_uncap_lateral_speed: float = param(0.5, "m/s", "with swing_force_limit_axes forward: the cap is "
+                                             "lifted only while the trunk moves sideways (across its "
+                                             "heading) faster than this (0: always), i.e. after a push")
     kp_foot_rot: float = param(15.0, "N m/rad", "swing foot pitch and yaw stiffness")
     kd_foot_rot: float = param(0.5, "N m s/rad", "swing foot pitch and yaw damping")
     torque_limit: float = robot_constants().torque_limit  # N m, output clamp: the actuators' limit (MJCF)
@@ -99,14 +102,13 @@ def limit_horizontal(force: FloatArray, limit: float) -> FloatArray:
     return out
 
 
-def limit_forward(force: FloatArray, limit: float, heading: FloatArray) -> FloatArray:
-    """force (3,) N with its part along the level unit vector `heading` (3,) clamped to [-limit, limit] N
-    (the lateral and z parts unchanged)."""
-    along = float(force @ heading)
-    if abs(along) <= limit:
+def limit_when_held_back(force: FloatArray, limit: float, heading: FloatArray) -> FloatArray:
+    """force (3,) N capped as `limit_horizontal` (x, y norm at most `limit` N) only while its part along the
+    level unit vector `heading` (3,) exceeds the limit (a foot held back by a riser trails its curve along
+    it); otherwise unchanged, so a swing sent sideways gets the PD's full lateral force."""
+    if abs(float(force @ heading)) <= limit:
         return force
-    out: FloatArray = force - (along - float(np.copysign(limit, along))) * heading
-    return out
+    return limit_horizontal(force, limit)
 
 
 class LowLevelController:
@@ -170,11 +172,13 @@ class LowLevelController:
                 force = self._kp * (p_d - ls.foot_pos) + self._kd * (v_d - ls.foot_vel)
                 x_axis = ls.foot_rot[:, 0]
                 yaw = np.arctan2(x_axis[1], x_axis[0])
-                if cfg.swing_force_limit > 0 and cfg.swing_force_limit_axes == "horizontal":
-                    force = limit_horizontal(force, cfg.swing_force_limit)
-                elif cfg.swing_force_limit > 0:
-                    force = limit_forward(force, cfg.swing_force_limit,
-                                          np.array([np.cos(yaw), np.sin(yaw), 0.0]))
+                if cfg.swing_force_limit > 0:
+                    heading = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+                    sideways = abs(float(est.linear_velocity @ np.array([-heading[1], heading[0], 0.0])))
+                    if cfg.swing_force_limit_axes == "forward" and sideways > cfg.swing_uncap_lateral_speed:
+                        force = limit_when_held_back(force, cfg.swing_force_limit, heading)
+                    else:
+                        force = limit_horizontal(force, cfg.swing_force_limit)
                 lateral = np.array([-np.sin(yaw), np.cos(yaw), 0.0])  # the foot's pitch axis, level
                 moment = self._foot_orientation_moment(ls.foot_rot, ls.foot_omega, plan.touchdown_yaw[i],
                                                        (yaw, lateral))

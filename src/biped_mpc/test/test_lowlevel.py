@@ -318,15 +318,13 @@ def test_limit_horizontal_scales_x_y_only():
 
 
 
-def test_limit_forward_clamps_only_the_part_along_the_heading():
-    from biped_mpc.lowlevel import limit_forward
+def test_limit_when_held_back_caps_only_a_force_pulling_along_the_heading():
+    from biped_mpc.lowlevel import limit_horizontal, limit_when_held_back
 
     heading = np.array([np.cos(0.3), np.sin(0.3), 0.0])
     lateral = np.array([-np.sin(0.3), np.cos(0.3), 0.0])
-    f = 100.0 * heading + 80.0 * lateral + np.array([0.0, 0.0, -7.0])
-    out = limit_forward(f, 60.0, heading)
-    np.testing.assert_allclose([out @ heading, out @ lateral, out[2]], [60.0, 80.0, -7.0], atol=1e-12)
-    back = -f
-    np.testing.assert_allclose(limit_forward(back, 60.0, heading) @ heading, -60.0, atol=1e-12)
-    small = 30.0 * heading + 200.0 * lateral
-    np.testing.assert_array_equal(limit_forward(small, 60.0, heading), small)  # lateral never capped
+    sideways = 30.0 * heading + 200.0 * lateral + np.array([0.0, 0.0, -7.0])
+    np.testing.assert_array_equal(limit_when_held_back(sideways, 60.0, heading), sideways)
+    held = 100.0 * heading + 20.0 * lateral
+    np.testing.assert_array_equal(limit_when_held_back(held, 60.0, heading), limit_horizontal(held, 60.0))
+    np.testing.assert_array_equal(limit_when_held_back(-held, 60.0, heading), limit_horizontal(-held, 60.0))
