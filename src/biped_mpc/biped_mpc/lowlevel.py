@@ -58,6 +58,15 @@ class LowLevelConfig:
                                      "touch-down (foot contact switch) keeps reaching down at this speed, "
                                      "level, until it touches (0: the stance wrench at once)")
     late_extend_window: float = param(0.05, "s", "longest such reach after the scheduled touch-down")
+    # after a push sideways the swing foot's target moves 0.2-0.3 m within its 0.15 s swing: capped at 60 N
+    # it lands ~0.1 m short; the riser that the cap is for holds a foot back along its heading
+    swing_force_limit_axes: str = param("forward", "", "when swing_force_limit caps: horizontal (always) "
+                                        "or forward (only while the force's part along the foot's heading "
+                                        "exceeds it: a foot held back by a riser)",
+                                        choices=("horizontal", "forward"))
+    swing_uncap_lateral_speed: float = param(0.5, "m/s", "with swing_force_limit_axes forward: the cap is "
+                                             "lifted only while the trunk moves sideways (across its "
+                                             "heading) faster than this (0: always), i.e. after a push")
     kp_foot_rot: float = param(15.0, "N m/rad", "swing foot pitch and yaw stiffness")
     kd_foot_rot: float = param(0.5, "N m s/rad", "swing foot pitch and yaw damping")
     torque_limit: float = robot_constants().torque_limit  # N m, output clamp: the actuators' limit (MJCF)
@@ -82,6 +91,9 @@ class LowLevelConfig:
     def __post_init__(self) -> None:
         if self.torque_limit <= 0 or self.max_plan_age < 1:
             raise ValueError("torque_limit must be > 0 N m and max_plan_age >= 1 tick")
+        if self.swing_force_limit_axes not in ("horizontal", "forward"):
+            raise ValueError(f"swing_force_limit_axes: {self.swing_force_limit_axes!r} is not one of "
+                             "horizontal|forward")
         if min(self.speed_brake, self.stance_speed_brake) < 0 or self.soft_speed_limit <= 0:
             raise ValueError("speed_brake and stance_speed_brake must be >= 0 N m s/rad, "
                              "soft_speed_limit > 0 rad/s")
@@ -95,6 +107,15 @@ def limit_horizontal(force: FloatArray, limit: float) -> FloatArray:
     out = force.copy()
     out[:2] *= limit / norm
     return out
+
+
+def limit_when_held_back(force: FloatArray, limit: float, heading: FloatArray) -> FloatArray:
+    """force (3,) N capped as `limit_horizontal` (x, y norm at most `limit` N) only while its part along the
+    level unit vector `heading` (3,) exceeds the limit (a foot held back by a riser trails its curve along
+    it); otherwise unchanged, so a swing sent sideways gets the PD's full lateral force."""
+    if abs(float(force @ heading)) <= limit:
+        return force
+    return limit_horizontal(force, limit)
 
 
 class LowLevelController:
@@ -163,11 +184,18 @@ class LowLevelController:
                 self.desired_foot[i] = p_d
                 self.reach[i, 1:] = plan.touchdown[i]  # where a late foot will reach down from
                 force = self._kp * (p_d - ls.foot_pos) + self._kd * (v_d - ls.foot_vel)
-                if cfg.swing_force_limit > 0:
-                    force = limit_horizontal(force, cfg.swing_force_limit)
                 rot_x = ls.foot_rot[:, 0].tolist()  # Python floats: the same doubles as numpy's scalars
                 yaw = math.atan2(rot_x[1], rot_x[0])
-                lateral = np.array([-math.sin(yaw), math.cos(yaw), 0.0])  # the foot's pitch axis, level
+                cos_yaw, sin_yaw = math.cos(yaw), math.sin(yaw)
+                if cfg.swing_force_limit > 0:
+                    vx, vy = float(est.linear_velocity[0]), float(est.linear_velocity[1])
+                    sideways = abs(-sin_yaw * vx + cos_yaw * vy)  # trunk speed across the foot heading
+                    if cfg.swing_force_limit_axes == "forward" and sideways > cfg.swing_uncap_lateral_speed:
+                        force = limit_when_held_back(force, cfg.swing_force_limit,
+                                                     np.array([cos_yaw, sin_yaw, 0.0]))
+                    else:
+                        force = limit_horizontal(force, cfg.swing_force_limit)
+                lateral = np.array([-sin_yaw, cos_yaw, 0.0])  # the foot's pitch axis, level
                 moment = self._foot_orientation_moment(ls.foot_rot, ls.foot_omega, plan.touchdown_yaw[i],
                                                        (yaw, lateral))
                 tau_leg = ls.jacobian[:3].T @ force + ls.jacobian[3:].T @ moment

@@ -350,3 +350,15 @@ def test_late_foot_reaches_down_until_its_contact_switch_closes(home):
     np.testing.assert_array_equal(late[1][5:], plain[1][5:])  # the touching right leg: its wrench
     assert np.abs(late[1][:5] - plain[1][:5]).max() > 1.0  # the left leg reaches instead
     assert not np.array_equal(late[2][:5], late[1][:5])  # its target sinks tick by tick
+
+
+def test_limit_when_held_back_caps_only_a_force_pulling_along_the_heading():
+    from biped_mpc.lowlevel import limit_horizontal, limit_when_held_back
+
+    heading = np.array([np.cos(0.3), np.sin(0.3), 0.0])
+    lateral = np.array([-np.sin(0.3), np.cos(0.3), 0.0])
+    sideways = 30.0 * heading + 200.0 * lateral + np.array([0.0, 0.0, -7.0])
+    np.testing.assert_array_equal(limit_when_held_back(sideways, 60.0, heading), sideways)
+    held = 100.0 * heading + 20.0 * lateral
+    np.testing.assert_array_equal(limit_when_held_back(held, 60.0, heading), limit_horizontal(held, 60.0))
+    np.testing.assert_array_equal(limit_when_held_back(-held, 60.0, heading), limit_horizontal(-held, 60.0))
