@@ -118,6 +118,14 @@ def limit_when_held_back(force: FloatArray, limit: float, heading: FloatArray) -
     return limit_horizontal(force, limit)
 
 
+def foot_heading(rot: FloatArray) -> tuple[float, float, float]:
+    """(yaw rad, cos yaw, sin yaw) of a foot's x axis, rot (3, 3) its world orientation; [-sin, cos, 0] is its
+    level pitch axis. Python floats: the same doubles as numpy's scalars, without their per-call cost."""
+    x, y = float(rot[0, 0]), float(rot[1, 0])
+    yaw = math.atan2(y, x)
+    return yaw, math.cos(yaw), math.sin(yaw)
+
+
 class LowLevelController:
     """Turns the latest Plan and state estimate into the joint torque command of one tick."""
 
@@ -184,9 +192,7 @@ class LowLevelController:
                 self.desired_foot[i] = p_d
                 self.reach[i, 1:] = plan.touchdown[i]  # where a late foot will reach down from
                 force = self._kp * (p_d - ls.foot_pos) + self._kd * (v_d - ls.foot_vel)
-                rot_x = ls.foot_rot[:, 0].tolist()  # Python floats: the same doubles as numpy's scalars
-                yaw = math.atan2(rot_x[1], rot_x[0])
-                cos_yaw, sin_yaw = math.cos(yaw), math.sin(yaw)
+                yaw, cos_yaw, sin_yaw = foot_heading(ls.foot_rot)
                 if cfg.swing_force_limit > 0:
                     vx, vy = float(est.linear_velocity[0]), float(est.linear_velocity[1])
                     sideways = abs(-sin_yaw * vx + cos_yaw * vy)  # trunk speed across the foot heading
@@ -208,8 +214,9 @@ class LowLevelController:
                 target[2] -= cfg.late_extend_speed * (t - self.reach[i, 0])
                 force = self._kp * (target - ls.foot_pos) + self._kd * (
                     np.array([0.0, 0.0, -cfg.late_extend_speed]) - ls.foot_vel)
-                heading = float(np.arctan2(ls.foot_rot[1, 0], ls.foot_rot[0, 0]))
-                moment = self._foot_orientation_moment(ls.foot_rot, ls.foot_omega, heading)
+                yaw, cos_yaw, sin_yaw = foot_heading(ls.foot_rot)  # held at its own heading
+                moment = self._foot_orientation_moment(ls.foot_rot, ls.foot_omega, yaw,
+                                                       (yaw, np.array([-sin_yaw, cos_yaw, 0.0])))
                 tau_leg = ls.jacobian[:3].T @ force + ls.jacobian[3:].T @ moment
                 if braking:
                     tau_leg = tau_leg - self._speed_brake(est.dq[self.cols[i]], cfg.speed_brake, soft_limit)
@@ -259,15 +266,10 @@ class LowLevelController:
         excess = np.maximum(np.abs(dq_leg) - (self.cfg.soft_speed_limit if limit is None else limit), 0.0)
         return gain * np.sign(dq_leg) * excess
 
-    def _swing_feedforward(self, leg: str, ls: LegState, acc: FloatArray,
-                           lateral: FloatArray | None = None) -> FloatArray:
+    def _swing_feedforward(self, leg: str, ls: LegState, acc: FloatArray, lateral: FloatArray) -> FloatArray:
         """(5,) N m: k_ff M_ll ddq_d + h_l for the foot acceleration acc (3,) m/s^2, foot not rotating;
-        lateral (3,) the foot's level pitch axis [-sin yaw, cos yaw, 0] (computed from ls when None)."""
+        lateral (3,) the foot's level pitch axis [-sin yaw, cos yaw, 0] (foot_heading)."""
         bias = self.kin.swing_bias(leg)
-        if lateral is None:
-            rot_x = ls.foot_rot[:, 0].tolist()
-            yaw = math.atan2(rot_x[1], rot_x[0])
-            lateral = np.array([-math.sin(yaw), math.cos(yaw), 0.0])
         jac = ls.jacobian
         j5 = np.empty((5, 5))  # the foot's linear rows, its pitch row about `lateral` and its yaw row
         j5[:3] = jac[:3]
@@ -281,17 +283,12 @@ class LowLevelController:
         return self.kin.leg_inverse_dynamics(leg, self.cfg.swing_feedforward * ddq)  # k_ff M ddq + h
 
     def _foot_orientation_moment(self, rot: FloatArray, omega: FloatArray, yaw_des: float,
-                                 yaw_lateral: tuple[float, FloatArray] | None = None) -> FloatArray:
+                                 yaw_lateral: tuple[float, FloatArray]) -> FloatArray:
         """(3,) world moment driving the swing foot flat (pitch 0) and to heading yaw_des; yaw_lateral the
-        foot's yaw (rad) and level pitch axis (3,) when the caller has them (else computed from rot)."""
-        x_axis = rot[:, 0].tolist()  # Python floats: the same doubles as numpy's scalars
-        pitch = -math.asin(min(max(x_axis[2], -1.0), 1.0))  # np.clip's operations on a scalar
-        if yaw_lateral is None:
-            yaw = math.atan2(x_axis[1], x_axis[0])
-            lx, ly = -math.sin(yaw), math.cos(yaw)
-        else:
-            yaw, lateral = yaw_lateral
-            lx, ly = float(lateral[0]), float(lateral[1])
+        foot's yaw (rad) and level pitch axis (3,) (foot_heading)."""
+        pitch = -math.asin(min(max(float(rot[2, 0]), -1.0), 1.0))  # np.clip's operations on a scalar
+        yaw, lateral = yaw_lateral
+        lx, ly = float(lateral[0]), float(lateral[1])
         yaw_err = (float(yaw_des) - yaw + math.pi) % (2 * math.pi) - math.pi
         wx, wy, wz = omega.tolist()
         w_lat = wx * lx + wy * ly  # the foot's rate about its level pitch axis
