@@ -2,6 +2,8 @@
 
     python scripts/loop_metrics.py OUT.json                     # run all (about 75 s on one core)
     python scripts/loop_metrics.py OUT.json --compare BASE.json  # and list every metric that changed
+    python scripts/loop_metrics.py OUT.json --set lowlevel_node.late_extend_speed=0.5 --compare BASE.json
+                                                                 # a parameter against the whole set
 
 A refactoring that claims "behaviour unchanged" runs it before (on the parent commit) and after: every
 metrics.json key except the wall-time ones (wall_time_s, real_time_factor, mpc_solve_ms) must be equal,
@@ -20,13 +22,13 @@ WALL_TIME_KEYS = frozenset({"wall_time_s", "real_time_factor", "mpc_solve_ms"})
 SCENARIOS = Path(__file__).resolve().parents[1] / "src" / "biped_bringup" / "scenarios"
 
 
-def run_all() -> dict[str, dict]:
-    from biped_bringup.loop_runner import run_scenario_loop
+def run_all(overrides: list[str] | None = None) -> dict[str, dict]:
+    from biped_bringup.loop_runner import parse_overrides, run_scenario_loop
     from biped_bringup.scenario import load_scenario
 
     out = {}
     for f in sorted(SCENARIOS.glob("*.yaml")):
-        out[f.stem] = run_scenario_loop(load_scenario(f))
+        out[f.stem] = run_scenario_loop(load_scenario(f), overrides=parse_overrides(overrides or []))
         print(f"{f.stem}: fell {out[f.stem]['fell']}", flush=True)
     return out
 
@@ -48,8 +50,10 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("out", help="JSON file of {scenario: metrics}")
     ap.add_argument("--compare", metavar="BASE.json", help="a previous output to compare with")
+    ap.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
+                    help="a node parameter for every run (as biped loop --set); repeatable")
     a = ap.parse_args(argv)
-    results = run_all()
+    results = run_all(a.set)
     Path(a.out).write_text(json.dumps(results, indent=1, default=str) + "\n")
     if not a.compare:
         return 0

@@ -7,7 +7,10 @@
    posture change), which holds only because the runner's commands are stamped and mpc_node waits for those
    of each MPC tick (/cmd_vel_stamped, /posture_cmd_stamped); the second also with the estimator, MPC and
    low level composed in one process (``biped run --compose``, biped_mpc.container) and with the estimator
-   and low level only: which process a node runs in must not change a bit.
+   and low level only: which process a node runs in must not change a bit. A third, random_stairs_short
+   (1 s onto random stairs), runs with the feet's contact switches and the low level's late reach on
+   (`SWITCHES`): /foot_switches from the sim, joined by tick in the estimator, passed on in /state_estimate
+   to the low level, whose late reach changes the torques from tick 900 on.
 2. ``biped_bringup.loop_runner.run_scenario_loop`` (what ``biped loop`` and the sweeps run): the simulator
    and controller cores in a plain loop, configured from the same parameter files
    (src/biped_bringup/config/*.yaml), with its observer comparing each tick with the bag.
@@ -31,10 +34,14 @@ import numpy as np
 import pytest
 from installed import ROOT, requires_install
 
-# (scenario, the nodes composed in one process: () separate processes)
-RUNS = [("walk_in_place_1p5", ()), ("walk_ramp_turn_1p5", ()),
-        ("walk_ramp_turn_1p5", ("estimator_node", "mpc_node", "lowlevel_node")),
-        ("walk_ramp_turn_1p5", ("estimator_node", "lowlevel_node"))]
+# the contact switches and the late reach that reads them, as node overrides (graph and plain loop alike)
+SWITCHES = {"sim_node": {"foot_switches": True}, "estimator_node": {"foot_switches": True},
+            "lowlevel_node": {"foot_switches": True, "late_extend_speed": 0.5}}
+# (scenario, the nodes composed in one process: () separate processes, node overrides)
+RUNS = [("walk_in_place_1p5", (), {}), ("walk_ramp_turn_1p5", (), {}),
+        ("walk_ramp_turn_1p5", ("estimator_node", "mpc_node", "lowlevel_node"), {}),
+        ("walk_ramp_turn_1p5", ("estimator_node", "lowlevel_node"), {}),
+        ("random_stairs_short", (), SWITCHES)]
 pytestmark = requires_install()
 
 ATOL = 1e-9
@@ -58,24 +65,26 @@ def first_by_tick(msgs, key, value) -> dict[int, np.ndarray]:
     return out
 
 
-@pytest.fixture(scope="module", params=RUNS, ids=[f"{n}{'-' + '+'.join(c) if c else ''}" for n, c in RUNS])
+@pytest.fixture(scope="module", params=RUNS,
+                ids=[f"{n}{'-' + '+'.join(c) if c else ''}{'-switches' if o else ''}" for n, c, o in RUNS])
 def graph_bag(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory,
-              graph_run) -> tuple[dict, dict, Path]:
+              graph_run) -> tuple[dict, dict, Path, dict]:
     from biped_bringup.bagio import read_bag
 
-    name, composed = request.param
+    name, composed, overrides = request.param
     scenario = ROOT / "tests/scenarios" / f"{name}.yaml"
-    r = graph_run(scenario, tmp_path_factory.mktemp("loop_vs_graph") / "r", compose=composed)
+    r = graph_run(scenario, tmp_path_factory.mktemp("loop_vs_graph") / "r", compose=composed,
+                  overrides=overrides or None)
     assert r.code == 0, r.output[-3000:]
     logs = {p.name for p in (r.out / "logs").glob("*.log")}  # one log per process the launcher started
     assert ("controller_container.log" in logs) is bool(composed), logs
     separate = {"estimator_node", "mpc_node", "lowlevel_node"} - set(composed)
     assert {f"{n}.log" for n in separate} <= logs and not {f"{n}.log" for n in composed} & logs, logs
-    return read_bag(r.out / "bag", topics=TOPICS), r.metrics, scenario
+    return read_bag(r.out / "bag", topics=TOPICS), r.metrics, scenario, overrides
 
 
-def test_lockstep_held(graph_bag: tuple[dict, dict, Path]) -> None:
-    bag, metrics, _ = graph_bag
+def test_lockstep_held(graph_bag: tuple[dict, dict, Path, dict]) -> None:
+    bag, metrics, _, _ = graph_bag
     assert metrics["fell"] is False
     events = [json.loads(m.data) for _, m in bag["/sim/events"]]
     assert not [e for e in events if e.get("event") == "timeout"], f"sim lockstep timeouts: {events}"
@@ -90,11 +99,11 @@ def test_lockstep_held(graph_bag: tuple[dict, dict, Path]) -> None:
     assert sim["timeouts"] == "0" and sim["refused_commands"] == "0" and sim["stale_commands"] == "0", sim
 
 
-def test_plain_loop_matches_graph_tick_by_tick(graph_bag: tuple[dict, dict, Path]) -> None:
+def test_plain_loop_matches_graph_tick_by_tick(graph_bag: tuple[dict, dict, Path, dict]) -> None:
     from biped_bringup.loop_runner import run_scenario_loop
     from biped_bringup.scenario import load_scenario
 
-    bag, _, scenario = graph_bag
+    bag, _, scenario, overrides = graph_bag
     scen = load_scenario(scenario)
     n = round(scen.duration * 1000)
     js_q = first_by_tick(bag["/joint_states"], _tick, lambda m: m.position)
@@ -105,6 +114,7 @@ def test_plain_loop_matches_graph_tick_by_tick(graph_bag: tuple[dict, dict, Path
     fw = first_by_tick(bag["/foot_wrenches"], lambda m: m.tick,
                        lambda m: [x for f in m.feet for x in (*_v(f.force), *_v(f.moment))])
     jc = first_by_tick(bag["/joint_command"], lambda m: m.tick, lambda m: m.effort)
+    switch = first_by_tick(bag["/state_estimate"], lambda m: m.tick, lambda m: m.foot_switch)
     # the sim is discovered before the controller starts, so its topics are complete from tick 0; the
     # controller's topics may start a little late in the recorder (see test_report_system)
     assert set(js_q) == set(range(n + 1)), sorted(set(range(n + 1)) - set(js_q))[:10]
@@ -125,6 +135,7 @@ def test_plain_loop_matches_graph_tick_by_tick(graph_bag: tuple[dict, dict, Path
 
     exact = []
     ticks = []
+    pressed: list[bool] = []
 
     def observe(k: int, sim, ctl) -> None:  # after the controller answered tick k, before the sim steps
         st = sim.state()
@@ -134,18 +145,22 @@ def test_plain_loop_matches_graph_tick_by_tick(graph_bag: tuple[dict, dict, Path
         e = ctl.estimate
         check("/state_estimate (p, v, omega)", k, est,
               np.concatenate([e.position, e.linear_velocity, e.angular_velocity]))
+        check("/state_estimate foot_switch", k, switch,
+              np.zeros(0) if e.foot_switch is None else e.foot_switch)
+        pressed.append(k in switch and switch[k].size == 2 and bool(switch[k].any()))
         if k % ctl.n_period == 0:
             check("/foot_wrenches", k, fw, ctl.plan.wrenches.reshape(-1))
         check("/joint_command effort", k, jc, ctl.torque)
         ticks.append(k)
 
     try:
-        metrics = run_scenario_loop(scen, observer=observe)
+        metrics = run_scenario_loop(scen, overrides=overrides, observer=observe)
     except Mismatch:
         pass
     assert not mismatches, mismatches[0]
     assert ticks == list(range(n)), (ticks[:3], ticks[-3:], n)
     assert all(exact), "joint positions agree within 1e-9 but not bit for bit"
+    assert any(pressed) is bool(overrides)  # the switches came through the graph (and only when on)
     assert metrics["fell"] is False and metrics["sync"] == "plain_loop"
 
 

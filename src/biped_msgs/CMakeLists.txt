@@ -10,6 +10,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/BipedState.msg"
   "msg/FootWrench.msg"
   "msg/FootContacts.msg"
+  "msg/FootSwitches.msg"
   "msg/FootWrenches.msg"
   "msg/GaitState.msg"
   "msg/JointCommand.msg"

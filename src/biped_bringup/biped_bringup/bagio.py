@@ -74,6 +74,7 @@ GRAPH_TOPICS: dict[str, str] = {
     "/imu": "sensor_msgs/msg/Imu",
     "/ground_truth/odom": "nav_msgs/msg/Odometry",
     "/ground_truth/foot_contact": "biped_msgs/msg/FootContacts",
+    "/foot_switches": "biped_msgs/msg/FootSwitches",  # only with foot_switches (shared parameter)
     "/state_estimate": "biped_msgs/msg/BipedState",
     "/foot_wrenches": "biped_msgs/msg/FootWrenches",
     "/gait_state": "biped_msgs/msg/GaitState",

@@ -69,25 +69,36 @@ def parse_overrides(items: list[str]) -> dict[str, dict[str, Any]]:
     return out
 
 
+LOOP_NODES = ("mpc_node", "lowlevel_node", "estimator_node", "sim_node")  # whose parameters the loop takes
+
+
 def controller_config(scenario: Scenario, overrides: Mapping[str, Mapping[str, Any]] | None = None,
                       config_dir: Path | None = None) -> tuple[ControllerConfig, CommandConfig, SimConfig]:
     """The plain loop's configuration, the one place it is built: the params files as the nodes read them,
-    with `overrides` ({node: {param: value}}) on top, and the scenario's model, gait, estimator, seed,
+    with `overrides` ({node: {param: value}}; node "shared": every node that declares the parameter, as
+    config/shared.yaml) on top, and the scenario's model, gait, estimator, seed,
     terrain and pushes (as `biped run` gives them to the graph). ValueError on an unknown node or parameter,
     or on a sim_node parameter the loop does not take."""
     from biped_sim.node_config import PLAIN_LOOP_PARAMS
 
     from biped_bringup.config_files import node_config, node_config_classes
 
-    overrides = dict(overrides or {})
-    unknown = set(overrides) - {"mpc_node", "lowlevel_node", "estimator_node", "sim_node"}
+    per_node: dict[str, dict[str, Any]] = {node: dict(values) for node, values in (overrides or {}).items()}
+    unknown = set(per_node) - {"mpc_node", "lowlevel_node", "estimator_node", "sim_node", "shared"}
     if unknown:
         raise ValueError(f"overrides: no node named {sorted(unknown)} (mpc_node, lowlevel_node, "
-                         "estimator_node, sim_node)")
+                         "estimator_node, sim_node, or shared: every node that reads the parameter)")
+    for key, value in per_node.pop("shared", {}).items():  # as a key of config/shared.yaml
+        readers = [node for node, cls in node_config_classes().items()
+                   if node in LOOP_NODES and key in {s.name for s in param_specs(cls)}]
+        if not readers:
+            raise ValueError(f"overrides: shared.{key}: no node of the plain loop reads {key!r}")
+        for node in readers:
+            per_node.setdefault(node, {})[key] = value
 
     def config(node: str, **fixed: Any) -> Any:
         """The node's config from its params files, `overrides` and the scenario's values `fixed`."""
-        extra = dict(overrides.get(node, {}))
+        extra = dict(per_node.get(node, {}))
         missing = set(extra) - {s.name for s in param_specs(node_config_classes()[node])}
         if missing:
             raise ValueError(f"overrides: {node} has no parameter {sorted(missing)}")
@@ -103,10 +114,21 @@ def controller_config(scenario: Scenario, overrides: Mapping[str, Mapping[str, A
                            use_ground_truth=scenario.estimator == "ground_truth")
     cmd_cfg = mpc.command
     terrain = terrain_from_dict(dict(scenario.terrain) or None)
-    # sim_node's IMU noise and fall thresholds, the scenario's seed, terrain and pushes (as biped run)
+    # sim_node's IMU noise, fall thresholds and foot switches, the scenario's seed, terrain and pushes (as
+    # biped run)
     sim_cfg = config("sim_node", seed=scenario.seed).sim_config(
         terrain, pushes_from_list([p.as_dict() for p in scenario.pushes]))
+    check_foot_switches(cfg.lowlevel.late_extend_speed, sim_cfg.foot_switches)
     return cfg, cmd_cfg, sim_cfg
+
+
+def check_foot_switches(late_extend_speed: float, foot_switches: bool) -> None:
+    """ValueError when the low level's late reach is on but the simulated robot has no contact switches (it
+    would silently do nothing; LowLevelNodeConfig refuses it without its own foot_switches)."""
+    if late_extend_speed > 0 and not foot_switches:  # lowlevel_node's own is true, sim_node's false
+        raise ValueError("lowlevel_node.late_extend_speed > 0 needs the feet's contact switches: sim_node's "
+                         "foot_switches is false (set it in config/shared.yaml, or --set "
+                         "shared.foot_switches=true)")
 
 
 class PlainLoop:
@@ -158,9 +180,8 @@ class PlainLoop:
         truth = None
         if self.controller.cfg.use_ground_truth:  # angular velocity to world
             truth = (gt.pos, gt.quat, gt.linvel, quat_to_rot(gt.quat) @ gt.angvel)
-        if self.controller.cfg.lowlevel.late_extend_speed > 0:  # the feet's contact switches (experiment)
-            self.controller.lowlevel.touch = self.sim.foot_contact_forces()[:, 2] > CONTACT_FORCE_N
-        return self.controller.step(k, st.q, st.dq, st.quat, st.gyro, st.accel, self.command, posture, truth)
+        return self.controller.step(k, st.q, st.dq, st.quat, st.gyro, st.accel, self.command, posture, truth,
+                                    st.foot_switch)
 
     def advance(self, torque: np.ndarray | None = None) -> bool:
         """Step the simulator with the torques of the last `control` (or `torque` (10,) N m: e.g. an older
@@ -223,7 +244,9 @@ def run_scenario_loop(scenario: Scenario, config_dir: Path | None = None,
         t_arr[k], pos[k], quat[k], vel[k], omega[k] = t, gt.pos, gt.quat, gt.linvel, gt.angvel
         cmd_arr[k], tau_arr[k], qd_arr[k] = cmd, tau, st.dq
         est_vel[k] = ctl.estimate.linear_velocity
-        contact[k] = sim.foot_contact_forces()[:, 2] > CONTACT_FORCE_N  # as /ground_truth/foot_contact
+        # as /ground_truth/foot_contact; the switches of the same tick are that very test
+        contact[k] = st.foot_switch if st.foot_switch is not None else \
+            sim.foot_contact_forces()[:, 2] > CONTACT_FORCE_N
         if observer is not None:
             observer(k, sim, ctl)
         if loop.advance():

@@ -3,7 +3,8 @@ and what counts as a pass. Pure: no Ray, no rclpy, no wall clock.
 
 A variant is a seed (or None: the scenario's own) and a list of ``NODE.PARAM=VALUE`` settings: the sweep's
 ``--set`` items, then its grid point (one value of each ``--grid`` key). Settings of the nodes
-(``mpc_node``, ``lowlevel_node``, ``estimator_node``, ``sim_node``) become the plain loop's overrides, parsed
+(``mpc_node``, ``lowlevel_node``, ``estimator_node``, ``sim_node``; ``shared``: each node that reads the
+parameter) become the plain loop's overrides, parsed
 and checked by ``loop_runner.parse_overrides`` / ``controller_config`` exactly as ``biped loop --set``; the
 pseudo-nodes ``scenario`` and ``push`` change the scenario file's mapping before it is validated
 (:data:`SCENARIO_PARAMS`). A seed replaces the scenario's ``seed`` and, where it has one,

@@ -74,7 +74,7 @@ def synthetic_bag(home: tuple, z_offset: float = 0.0, joint_states: bool = True,
         est = T["biped_msgs/msg/BipedState"](
             header=_header(k), tick=k, source="kf", pose=pose, linear_velocity=_v3(0, 0, 0),
             angular_velocity=_v3(0, 0, 0), name=names, position=q.copy(), velocity=np.zeros(len(q)),
-            foot_contact=np.array([True, False]), auth="")
+            foot_contact=np.array([True, False]), foot_switch=np.array([], dtype=bool), auth="")
         bag["/state_estimate"].append((k * 1e-3, est))
         if force_contact:
             fc = T["biped_msgs/msg/FootContacts"](

@@ -48,7 +48,7 @@ def state(ns: int, tick: int) -> bytes:
         linear_velocity=T["geometry_msgs/msg/Vector3"](x=0.5, y=0.0, z=0.0),
         angular_velocity=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0),
         name=["j"] * 10, position=np.zeros(10), velocity=np.zeros(10),
-        foot_contact=np.array([True, False]), auth="")
+        foot_contact=np.array([True, False]), foot_switch=np.array([], dtype=bool), auth="")
     return TS.serialize_cdr(msg, "biped_msgs/msg/BipedState")
 
 

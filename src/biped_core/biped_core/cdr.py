@@ -87,6 +87,13 @@ class CdrReader:
     def seq_f64(self) -> np.ndarray:
         return self.f64s(self.count(8))
 
+    def seq_bool(self) -> np.ndarray:
+        """bool[] (a sequence) as a (n,) bool array."""
+        n = self.count(1)
+        start = self._take(n, 1)
+        out: np.ndarray = np.frombuffer(self.data, np.uint8, n, start) != 0
+        return out
+
     def string(self) -> str:
         n = self.count(1)
         if n == 0 or n > _MAX_TEXT + 1:
@@ -153,7 +160,8 @@ class JointStateFields(NamedTuple):
 
 class BipedStateFields(NamedTuple):
     """biped_msgs/BipedState: stamp, tick, source, position (3,), quat (4,) w x y z, linear and angular
-    velocity (3,), joint names, q (n,), dq (n,), foot_contact (2,) bool, auth (the run MAC)."""
+    velocity (3,), joint names, q (n,), dq (n,), foot_contact (2,) bool, foot_switch (0,) or (2,) bool (the
+    contact switches; empty without them), auth (the run MAC)."""
 
     sec: int
     nanosec: int
@@ -167,7 +175,17 @@ class BipedStateFields(NamedTuple):
     q: np.ndarray
     dq: np.ndarray
     foot_contact: np.ndarray
+    foot_switch: np.ndarray
     auth: str
+
+
+class FootSwitchFields(NamedTuple):
+    """biped_msgs/FootSwitches: stamp (sec, nanosec), pressed (2,) bool [left, right], threshold N."""
+
+    sec: int
+    nanosec: int
+    pressed: np.ndarray
+    threshold: float
 
 
 def _xyzw_to_wxyz(r: CdrReader) -> np.ndarray:
@@ -216,7 +234,21 @@ def read_biped_state(data: Bytes, known: KnownNames | None = None) -> BipedState
         names = r.seq_string(known)
         q, dq = r.seq_f64(), r.seq_f64()
         contact = np.array([r.boolean(), r.boolean()])
+        switch = r.seq_bool()
         auth = r.string()
     except _Truncated as e:
         return Refusal("cdr", f"biped_msgs/BipedState: {e}")
-    return BipedStateFields(sec, nanosec, tick, source, position, quat, lin, ang, names, q, dq, contact, auth)
+    return BipedStateFields(sec, nanosec, tick, source, position, quat, lin, ang, names, q, dq, contact,
+                            switch, auth)
+
+
+def read_foot_switches(data: Bytes) -> FootSwitchFields | Refusal:
+    """The fields of a serialized biped_msgs/FootSwitches, or the cdr Refusal."""
+    try:
+        r = CdrReader(data)
+        sec, nanosec, _ = r.stamp_and_frame()
+        pressed = np.array([r.boolean(), r.boolean()])
+        threshold = float(r.f64s(1)[0])
+    except _Truncated as e:
+        return Refusal("cdr", f"biped_msgs/FootSwitches: {e}")
+    return FootSwitchFields(sec, nanosec, pressed, threshold)

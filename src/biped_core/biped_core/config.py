@@ -186,6 +186,13 @@ def mpc_dt_param() -> Any:
                  name="mpc_dt")
 
 
+def foot_switches_param() -> Any:
+    """Whether the robot has a contact switch under each foot (a sensor the controller may read)."""
+    return param(False, "", "the feet's contact switches: sim_node publishes /foot_switches (normal force "
+                 "above 1 N), estimator_node passes them on in /state_estimate, lowlevel_node's late reach "
+                 "(late_extend_speed) reads them there", name="foot_switches")
+
+
 def sync_param() -> Any:
     """Lockstep (deterministic: each node waits for its inputs of a tick) or realtime (wall-clock paced)."""
     return param("lockstep", "", "lockstep: every tick waits for its inputs; realtime: paced to the wall "

@@ -7,7 +7,8 @@ message as an opaque payload, never looked into) and acts on the answer. Nothing
 is a float of monotonic wall seconds the node passes in (`time.monotonic()`), the timer callbacks call
 `poll(now)` / `expired(now)`.
 
-- `EstimatorGate` (estimator_node): joint states and IMU (and ground truth) joined by tick; tick k >= 1 also
+- `EstimatorGate` (estimator_node): joint states and IMU (and foot switches, ground truth) joined by tick;
+  tick k >= 1 also
   waits for the /gait_state of MPC tick period * floor((k - 1) / period), the plan made before k.
 - `PlanGate` (lowlevel_node): the plan of tick k is the FootWrenches + GaitState pair of tick k; in lockstep
   a state of an MPC tick waits for its own plan, in realtime only the first state waits.
@@ -51,12 +52,14 @@ class Held:
 # ---------------------------------------------------------------------------------------------- estimator
 @dataclass(frozen=True)
 class SensorSet:
-    """Released by EstimatorGate: answer tick `tick` with these payloads (ground_truth None unless used)."""
+    """Released by EstimatorGate: answer tick `tick` with these payloads (ground_truth, foot_switches None
+    unless used)."""
 
     tick: int
     joints: Any
     imu: Any
     ground_truth: Any = None
+    foot_switches: Any = None
 
 
 @dataclass(frozen=True)
@@ -70,8 +73,8 @@ EstimatorStep = SensorSet | RepeatTick
 
 
 class EstimatorGate:
-    """estimator_node's join of /joint_states, /imu (and /ground_truth/odom) by tick, and its wait for the
-    contact timing of the plan made before each tick.
+    """estimator_node's join of /joint_states, /imu (and /foot_switches, /ground_truth/odom) by tick, and its
+    wait for the contact timing of the plan made before each tick.
 
     Every offer returns, in order, what the node must do now: `SensorSet` (estimate that tick and publish,
     then call `answered`) or `RepeatTick` (publish the last estimate again). Rules, oldest complete tick
@@ -86,17 +89,19 @@ class EstimatorGate:
     """
 
     def __init__(self, period: int, lockstep: bool, wait_timeout: float,
-                 use_ground_truth: bool = False) -> None:
+                 use_ground_truth: bool = False, use_foot_switches: bool = False) -> None:
         self.period = int(period)  # ticks per MPC period
         self.lockstep = bool(lockstep)
         self.wait_timeout = float(wait_timeout)  # s wall
         self.use_ground_truth = bool(use_ground_truth)
+        self.use_foot_switches = bool(use_foot_switches)
         self.last_tick = -1  # last answered tick
         self.gait_tick = -1  # tick of the newest /gait_state offered
         self.timeouts = 0
         self._joints: dict[int, Any] = {}
         self._imu: dict[int, Any] = {}
         self._gt: dict[int, Any] = {}
+        self._switches: dict[int, Any] = {}
         self._waiting_since: float | None = None  # s wall, the current wait started
         self._gave_up_need = -1  # MPC tick whose gait state timed out: waited for once only
 
@@ -120,6 +125,10 @@ class EstimatorGate:
         self._gt[tick] = payload
         return self._release(now)
 
+    def offer_foot_switches(self, tick: int, payload: Any, now: float) -> list[EstimatorStep]:
+        self._switches[tick] = payload
+        return self._release(now)
+
     def offer_gait(self, tick: int, now: float) -> list[EstimatorStep]:
         self.gait_tick = int(tick)
         return self._release(now)
@@ -140,13 +149,15 @@ class EstimatorGate:
             ticks = sorted(set(self._joints) & set(self._imu))
             if self.use_ground_truth:
                 ticks = [k for k in ticks if k in self._gt]
+            if self.use_foot_switches:
+                ticks = [k for k in ticks if k in self._switches]
             if not ticks:
                 return steps
             k = ticks[0]
             if k <= self.last_tick:  # a re-published tick (sim waiting for discovery): answer it again
                 if k == self.last_tick:
                     steps.append(RepeatTick(k))
-                for buf in (self._joints, self._imu, self._gt):
+                for buf in (self._joints, self._imu, self._gt, self._switches):
                     buf.pop(k, None)
                 continue
             need = self.need(k)
@@ -159,8 +170,9 @@ class EstimatorGate:
                 self._gave_up_need = need
             force = False
             self._waiting_since = None
-            steps.append(SensorSet(k, self._joints.pop(k), self._imu.pop(k), self._gt.pop(k, None)))
-            for buf in (self._joints, self._imu, self._gt):
+            steps.append(SensorSet(k, self._joints.pop(k), self._imu.pop(k), self._gt.pop(k, None),
+                                   self._switches.pop(k, None)))
+            for buf in (self._joints, self._imu, self._gt, self._switches):
                 for old in [t for t in buf if t < k]:
                     del buf[old]
 

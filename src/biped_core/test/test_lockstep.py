@@ -124,6 +124,18 @@ def test_estimator_ground_truth_is_joined_too() -> None:
     assert _sensors(g2, 0) == [SensorSet(0, "j0", "i0", "g0")]
 
 
+def test_estimator_foot_switches_are_joined_when_used() -> None:
+    g = EstimatorGate(P, True, 0.5, use_foot_switches=True)
+    assert _sensors(g, 0) == []  # joints and imu of tick 0 wait for its switches
+    assert g.offer_foot_switches(1, "s1", 0.0) == []  # another tick's do not release it
+    assert g.offer_foot_switches(0, "s0", 0.0) == [SensorSet(0, "j0", "i0", None, "s0")]
+    g.answered(0)
+    g.offer_gait(0, 0.0)
+    assert _sensors(g, 1) == [SensorSet(1, "j1", "i1", None, "s1")]  # the one offered early
+    g2 = _est()  # without use_foot_switches they are passed along if there, never waited for
+    assert _sensors(g2, 0) == [SensorSet(0, "j0", "i0")]
+
+
 def test_estimator_realtime_never_waits() -> None:
     g = _est(lockstep=False)
     _answer(g, _sensors(g, 0))

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
-from biped_core.arrays import FloatArray
+from biped_core.arrays import BoolArray, FloatArray
 from biped_core.ticks import period_ticks, tick_to_seconds
 
 from biped_mpc.estimator import EstimatorConfig, StateEstimator
@@ -92,21 +92,25 @@ class BipedController:
         self.n_period = cfg.mpc_period_ticks
 
     def estimate_state(self, tick: int, q: FloatArray, dq: FloatArray, imu_quat: FloatArray, gyro: FloatArray,
-                       accel: FloatArray, ground_truth: GroundTruthPose | None = None) -> BodyEstimate:
+                       accel: FloatArray, ground_truth: GroundTruthPose | None = None,
+                       foot_switch: BoolArray | None = None) -> BodyEstimate:
+        """The estimate of tick `tick`; foot_switch (2,) bool, the feet's contact switches of that tick
+        (None: none), passed on in the estimate as estimator_node passes /foot_switches on."""
         contact = estimator_contact(self.plan, tick_to_seconds(tick))
         est = self.estimator.update(tick, q, dq, imu_quat, gyro, accel, contact)
         if self.cfg.use_ground_truth and ground_truth is not None:
             pos, quat, lin_vel, ang_vel_world = ground_truth
             est = BodyEstimate(tick, pos, quat, lin_vel, ang_vel_world, est.q, est.dq, contact,
                                "ground_truth")
+        est.foot_switch = foot_switch
         self.estimate = est
         return est
 
     def step(self, tick: int, q: FloatArray, dq: FloatArray, imu_quat: FloatArray, gyro: FloatArray,
              accel: FloatArray, cmd: npt.ArrayLike, posture: npt.ArrayLike,
-             ground_truth: GroundTruthPose | None = None) -> FloatArray:
-        """(10,) torques answering the sensor data of tick `tick`."""
-        est = self.estimate_state(tick, q, dq, imu_quat, gyro, accel, ground_truth)
+             ground_truth: GroundTruthPose | None = None, foot_switch: BoolArray | None = None) -> FloatArray:
+        """(10,) torques answering the sensor data of tick `tick` (foot_switch: as estimate_state)."""
+        est = self.estimate_state(tick, q, dq, imu_quat, gyro, accel, ground_truth, foot_switch)
         if tick % self.n_period == 0:
             self.plan = self.planner.update(tick_to_seconds(tick), est, np.asarray(cmd, float),
                                             np.asarray(posture, float))

@@ -4,7 +4,9 @@ MPC takes those, so it wakes once per MPC period instead of at every tick.
 
 Thin shell around biped_mpc.estimator.StateEstimator. In lockstep it processes tick k only when the joint
 states and IMU of tick k have both arrived and the gait state it needs (the MPC tick before k) is there, so a
-run is deterministic (biped_core.lockstep.EstimatorGate). It never reads /ground_truth/odom unless
+run is deterministic (biped_core.lockstep.EstimatorGate). With `foot_switches` (shared) it also waits for the
+/foot_switches of tick k and passes them on in the estimate's foot_switch (the low level's late reach reads
+them); the filter itself does not use them. It never reads /ground_truth/odom unless
 `use_ground_truth` is true (debug only: the published estimate then says source "ground_truth").
 
 Input checks (biped_mpc.inputs via ros_io): a /joint_states, /imu, /gait_state or /ground_truth/odom that
@@ -28,10 +30,10 @@ from collections.abc import Callable
 import numpy as np
 import rclpy
 from biped_core.authority import Authority
-from biped_core.cdr import known_names, read_imu, read_joint_state
+from biped_core.cdr import known_names, read_foot_switches, read_imu, read_joint_state
 from biped_core.lockstep import EstimatorGate, EstimatorStep, PlanningTicks, RepeatTick
 from biped_core.ticks import period_ticks, tick_to_seconds
-from biped_core.validate import Refusal, stamp_tick
+from biped_core.validate import Refusal, bools, stamp_tick
 from biped_ros.authority import sign, verify
 from biped_ros.diagnostics import REFUSALS_ERROR, DiagnosticsPublisher, Status, level_of
 from biped_ros.node import (
@@ -63,7 +65,7 @@ from biped_mpc.ros_io import (
     ground_truth_estimate,
 )
 from biped_mpc.state import BodyEstimate, Plan
-from biped_msgs.msg import BipedState, GaitState
+from biped_msgs.msg import BipedState, FootSwitches, GaitState
 
 
 class EstimatorNode(Node):
@@ -73,7 +75,7 @@ class EstimatorNode(Node):
         self.cfg = p.estimator
         self.use_gt = p.use_ground_truth
         self.gate = EstimatorGate(period_ticks(p.mpc_dt), p.sync == "lockstep", p.gait_wait_timeout,
-                                  use_ground_truth=self.use_gt)
+                                  use_ground_truth=self.use_gt, use_foot_switches=p.foot_switches)
         self.kin = BipedKinematics()
         self.names = self.kin.joint_names
         self.known_names = known_names(self.names)
@@ -93,8 +95,10 @@ class EstimatorNode(Node):
             self.get_logger().warn(
                 "use_ground_truth is ON: the estimate is the simulator's ground truth (debug)")
             subs.append((Odometry, "/ground_truth/odom", self.on_gt))
+        if p.foot_switches:
+            subs.append((FootSwitches, "/foot_switches", self.on_switches))
         for msg_type, topic, callback in subs:  # realtime: the sensor streams keep only the newest sample
-            sensor = topic in ("/joint_states", "/imu")
+            sensor = topic in ("/joint_states", "/imu", "/foot_switches")
             qos = stream_qos(p.sync) if sensor else CONTROL_QOS
             # raw: the sensor streams are read from their bytes (biped_core.cdr), no Python message object
             fast_subscription(self, msg_type, topic, self.refusals.guard(topic, callback), qos, raw=sensor)
@@ -128,6 +132,15 @@ class EstimatorNode(Node):
         k = self._stamp_tick("/imu", f.sec, f.nanosec)
         if k is not None and not self.refusals.refused(data, "/imu"):
             self.run(self.gate.offer_imu(k, data, time.monotonic()))
+
+    def on_switches(self, raw: bytes) -> None:
+        f = read_foot_switches(raw)
+        if self.refusals.refused(f, "/foot_switches"):
+            return
+        pressed = bools(f.pressed, 2, "pressed")
+        k = self._stamp_tick("/foot_switches", f.sec, f.nanosec)
+        if k is not None and not self.refusals.refused(pressed, "/foot_switches"):
+            self.run(self.gate.offer_foot_switches(k, pressed, time.monotonic()))
 
     def on_gt(self, msg: Odometry) -> None:
         data = ground_truth_arrays(msg)
@@ -166,16 +179,18 @@ class EstimatorNode(Node):
                 if self.planning.take(step.tick):
                     self.pub_mpc.publish(self.msg)
             else:
-                self.process(step.tick, step.joints, step.imu, step.ground_truth)
+                self.process(step.tick, step.joints, step.imu, step.ground_truth, step.foot_switches)
 
     def process(self, k: int, js: tuple[np.ndarray, np.ndarray], imu: tuple[np.ndarray, ...],
-                gt: tuple[np.ndarray, ...] | None) -> None:
-        """Estimate tick k from checked joint states (q, dq), IMU (quat, gyro, accel) and ground truth."""
+                gt: tuple[np.ndarray, ...] | None, switches: np.ndarray | None = None) -> None:
+        """Estimate tick k from checked joint states (q, dq), IMU (quat, gyro, accel) and ground truth; the
+        foot switches (2,) bool passed on (None: none)."""
         if self.gait is not None and (self.plan is None or self.plan.tick != self.gate.gait_tick):
             self.plan = plan_of(None, self.gait)
         contact = estimator_contact(self.plan, tick_to_seconds(k))
         quat, gyro, accel = imu
         est = self.est.update(k, js[0], js[1], quat, gyro, accel, contact)
+        est.foot_switch = switches
         if gt is not None:
             est = ground_truth_estimate(gt, est)
         if not est.is_finite():

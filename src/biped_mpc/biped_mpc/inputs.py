@@ -77,10 +77,11 @@ ESTIMATE_SOURCES = ("kf", "ground_truth")
 def check_estimate(msg_tick: Any, position: Any, quat: Any, linear_velocity: Any, angular_velocity: Any,
                    names: Sequence[Any], q: Any, dq: Any, foot_contact: Any, source: Any,
                    model_names: Sequence[str], b: InputBounds = BOUNDS,
-                   latest: int = -1) -> BodyEstimate | Refusal:
+                   latest: int = -1, foot_switch: Any = ()) -> BodyEstimate | Refusal:
     """A /state_estimate (biped_msgs/BipedState) as a BodyEstimate: tick within `max_tick_lead` of
     `latest`, position (3,) m, quaternion (4,) w x y z of norm 1, velocities (3,), joint names the model's
-    in its order, q and dq (n_joints,), foot_contact (2,), source "kf" | "ground_truth"."""
+    in its order, q and dq (n_joints,), foot_contact (2,), source "kf" | "ground_truth", foot_switch (2,)
+    or empty (no switches: None in the estimate)."""
     n = len(model_names)
     checks = (tick(msg_tick, "tick", latest, b.max_tick_lead),
               names_in_order(names, model_names, "name"),
@@ -95,7 +96,13 @@ def check_estimate(msg_tick: Any, position: Any, quat: Any, linear_velocity: Any
     if (r := first_refusal(*checks)) is not None:
         return r
     k, _, p, o, v, w, qq, dqq, fc, src = checks
-    return BodyEstimate(ok(k), ok(p), ok(o), ok(v), ok(w), ok(qq), ok(dqq), ok(fc), ok(src))
+    switch = None
+    if len(foot_switch) != 0:
+        checked = bools(foot_switch, 2, "foot_switch")
+        if isinstance(checked, Refusal):
+            return checked
+        switch = ok(checked)
+    return BodyEstimate(ok(k), ok(p), ok(o), ok(v), ok(w), ok(qq), ok(dqq), ok(fc), ok(src), switch)
 
 
 def check_joint_states(names: Sequence[Any], position: Any, velocity: Any, model_names: Sequence[str],

@@ -17,9 +17,9 @@ speeds; a stance joint by `stance_speed_brake`
 (a foot pivoting on a stair edge, which the MPC's moment would otherwise spin up).
 On stairs (blind): the swing PD's horizontal force is capped at `swing_force_limit` (a foot held back by
 a riser otherwise pulls the trunk into a trip), and the stumble reflex (biped_gait.swing_reflex) lifts a
-swing foot that trails its curve. With a foot contact switch (`touch`), a foot still in the air at its
-scheduled touch-down (a stair lower than the blind target) keeps reaching down, level, until it touches
-(`late_extend_speed`), instead of taking a stance wrench that would spin the free foot.
+swing foot that trails its curve. With the feet's contact switches (BodyEstimate.foot_switch), a foot still
+in the air at its scheduled touch-down (a stair lower than the blind target) keeps reaching down, level,
+until it touches (`late_extend_speed`), instead of taking a stance wrench that would spin the free foot.
 Safe mode (watchdog: stale plan or stale state, or any non-finite input): joint damping tau = -d dq.
 """
 
@@ -52,7 +52,7 @@ class LowLevelConfig:
     # against the riser, comes back through the hip as a trip that pitches the trunk forward
     swing_force_limit: float = param(60.0, "N", "largest horizontal force of the swing foot PD, x y (0: no "
                                      "limit)")
-    # blind, but with a foot contact switch (LowLevelController.touch): at a scheduled touch-down the foot
+    # blind, but with a foot contact switch (BodyEstimate.foot_switch): at a scheduled touch-down the foot
     # may still be above a lower stair, where the stance wrench would spin it
     late_extend_speed: float = param(0.0, "m/s", "walking: a foot not yet touching at its scheduled "
                                      "touch-down (foot contact switch) keeps reaching down at this speed, "
@@ -141,7 +141,6 @@ class LowLevelController:
         self.safe_ticks = 0
         self.desired_foot = np.zeros((2, 3))
         self.reflex_latched = np.zeros(2)  # m, each swing's stumble-reflex lift so far (swing_reflex.py)
-        self.touch: BoolArray | None = None  # (2,) bool, the feet's contact switches (None: not known)
         self.reach = np.zeros((2, 4))  # per leg: t0 s, x, y, z m of a late foot's reach (t0 NaN: none)
         self.reach[:, 0] = np.nan
         self._kp = np.array(cfg.kp_swing)
@@ -209,7 +208,7 @@ class LowLevelController:
                     tau_leg = tau_leg + self._swing_feedforward(leg, ls, a_d, lateral)
                 if braking:
                     tau_leg = tau_leg - self._speed_brake(est.dq[self.cols[i]], cfg.speed_brake, soft_limit)
-            elif plan.mpc_contact[i] and self._reaching(i, t, plan.gait):
+            elif plan.mpc_contact[i] and self._reaching(i, t, plan.gait, est.foot_switch):
                 target = self.reach[i, 1:].copy()  # the swing's target, sinking since the touch-down
                 target[2] -= cfg.late_extend_speed * (t - self.reach[i, 0])
                 force = self._kp * (target - ls.foot_pos) + self._kd * (
@@ -242,19 +241,20 @@ class LowLevelController:
             found = self._swing_cfg[gait] = swing_config_for_gait(self.cfg.swing, gait)
         return found
 
-    def _reaching(self, i: int, t: float, gait: str) -> bool:
+    def _reaching(self, i: int, t: float, gait: str, touch: BoolArray | None) -> bool:
         """Whether leg i, scheduled in stance at t (s), is a late foot still reaching down for the ground:
-        from its scheduled touch-down until its contact switch closes or late_extend_window has passed. Not
-        in the flight gaits (hop, run), whose feet land from a flight on time or late by design."""
+        from its scheduled touch-down until its contact switch (touch (2,) bool; None: no switches) closes
+        or late_extend_window has passed. Not in the flight gaits (hop, run), whose feet land from a flight
+        on time or late by design."""
         cfg = self.cfg
-        if cfg.late_extend_speed <= 0 or self.touch is None or gait in FLIGHT_GAITS:
+        if cfg.late_extend_speed <= 0 or touch is None or gait in FLIGHT_GAITS:
             return False
         if self.was_swing[i]:
             self.reach[i, 0] = t
         t0 = self.reach[i, 0]
         if t0 != t0:  # NaN: this stance has settled
             return False
-        if self.touch[i] or t - t0 >= cfg.late_extend_window - 1e-9:
+        if touch[i] or t - t0 >= cfg.late_extend_window - 1e-9:
             self.reach[i, 0] = np.nan
             return False
         return True

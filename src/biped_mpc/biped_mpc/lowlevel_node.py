@@ -63,9 +63,6 @@ class LowLevelNode(Node):
         super().__init__("lowlevel_node", **NODE_OPTIONS)
         p = declare_config(self, LowLevelNodeConfig)
         self.cfg = p.lowlevel
-        if self.cfg.late_extend_speed > 0:  # it would silently do nothing here
-            raise ValueError("late_extend_speed > 0 needs the feet's contact switches, which the node graph "
-                             "does not give the low level yet (the plain loop does: biped loop, biped sweep)")
         self.gate = PlanGate(period_ticks(p.mpc_dt), p.sync == "lockstep", p.plan_wait_timeout,
                              p.state_timeout, time.monotonic())
         self.kin = BipedKinematics()

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from biped_core.config import mpc_dt_param, nested, param, sync_param
+from biped_core.config import foot_switches_param, mpc_dt_param, nested, param, sync_param
 from biped_core.ticks import period_ticks
 
 from biped_mpc.command import CommandConfig
@@ -29,6 +29,7 @@ class EstimatorNodeConfig:
     gait_wait_timeout: float = param(0.5, "s wall", "longest lockstep wait for an MPC tick's /gait_state")
     use_ground_truth: bool = param(False, "", "DEBUG ONLY: publish the simulator's ground truth as the "
                                    "estimate (its source field then says ground_truth)")
+    foot_switches: bool = foot_switches_param()  # join /foot_switches by tick, pass them on in the estimate
 
     def __post_init__(self) -> None:
         period_ticks(self.mpc_dt)
@@ -45,11 +46,16 @@ class LowLevelNodeConfig:
     mpc_dt: float = mpc_dt_param()
     plan_wait_timeout: float = param(0.5, "s wall", "longest lockstep wait for the plan of an MPC tick")
     state_timeout: float = param(0.05, "s wall", "realtime: state silence that trips the safe mode")
+    foot_switches: bool = foot_switches_param()  # read here only to refuse a late reach without them
 
     def __post_init__(self) -> None:
         period_ticks(self.mpc_dt)
         if not (self.plan_wait_timeout > 0 and self.state_timeout > 0):
             raise ValueError("plan_wait_timeout and state_timeout must be > 0 s")
+        if self.lowlevel.late_extend_speed > 0 and not self.foot_switches:  # it would silently do nothing
+            raise ValueError("late_extend_speed > 0 needs the feet's contact switches: set foot_switches: "
+                             "true in config/shared.yaml (one plain-loop run: "
+                             "--set shared.foot_switches=true)")
 
 
 @dataclass(frozen=True)

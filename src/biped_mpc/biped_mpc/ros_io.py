@@ -53,7 +53,7 @@ def ground_truth_estimate(gt: tuple[np.ndarray, ...], est: BodyEstimate) -> Body
     pos, gq, lin, ang = gt
     rot = quat_to_rot(gq)
     return BodyEstimate(est.tick, pos, gq, rot @ lin, rot @ ang, est.q, est.dq, est.foot_contact,
-                        "ground_truth")
+                        "ground_truth", est.foot_switch)
 
 
 def estimate_to_msg(est: BodyEstimate, msg: BipedState, names: list[str]) -> BipedState:
@@ -73,6 +73,7 @@ def estimate_to_msg(est: BodyEstimate, msg: BipedState, names: list[str]) -> Bip
     msg.position = _f64(est.q)
     msg.velocity = _f64(est.dq)
     msg.foot_contact = [bool(c) for c in est.foot_contact]
+    msg.foot_switch = [] if est.foot_switch is None else [bool(c) for c in est.foot_switch]
     return msg
 
 
@@ -86,7 +87,7 @@ def estimate_of_cdr(raw: bytes, names: KnownNames, b: InputBounds = BOUNDS,
     if isinstance(f, Refusal):
         return f
     est = check_estimate(f.tick, f.position, f.quat, f.linear_velocity, f.angular_velocity, f.names, f.q,
-                         f.dq, f.foot_contact, f.source, names.names, b, latest)
+                         f.dq, f.foot_contact, f.source, names.names, b, latest, f.foot_switch)
     return est if isinstance(est, Refusal) else (est, f)
 
 

@@ -45,6 +45,9 @@ class BodyEstimate:
     # (2,) assumed stance: bool from the estimator (trust > 0.5); the ground-truth estimate carries the trust
     foot_contact: BoolArray | FloatArray = field(default_factory=lambda: np.ones(2, bool))
     source: str = "kf"
+    # (2,) bool, the feet's contact switches at this tick (a sensor, passed on by the estimator); None: the
+    # robot runs without them (the shared parameter foot_switches false)
+    foot_switch: BoolArray | None = None
 
     @property
     def rotation(self) -> FloatArray:

@@ -109,6 +109,9 @@ def test_known_crashes_are_refusals() -> None:
     assert check_estimate(**{**good, "names": NAMES[:9]}).cause == "names"
     assert check_estimate(**{**good, "position": [1e300, 0, 0]}).cause == "magnitude"
     assert check_estimate(**{**good, "quat": [-0.0] * 4}).cause == "magnitude"
+    assert check_estimate(**good).foot_switch is None  # no switches
+    assert check_estimate(**good, foot_switch=[True, False]).foot_switch.tolist() == [True, False]
+    assert check_estimate(**good, foot_switch=[True]).cause == "length"
     gait = dict(msg_tick=30, gait="walk", phase=0.1, cycle_time=0.3, swing_start=[0.0, 0.15],
                 swing_duration=[0.15, 0.15], touchdown=[[0, 0.1, 0], [0, -0.1, 0]], touchdown_yaw=[0, 0],
                 apex_height=0.05, horizon_contact=[1] * 20)

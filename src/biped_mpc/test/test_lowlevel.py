@@ -338,9 +338,15 @@ def test_late_foot_reaches_down_until_its_contact_switch_closes(home):
 
     def torques(speed: float, touch, ticks: int = 3) -> list[np.ndarray]:
         ll = LowLevelController(LowLevelConfig(late_extend_speed=speed), kin)
-        ll.touch = None if touch is None else np.asarray(touch)
-        out = [ll.step(estimate(r, data, 0), swing)]
-        out += [ll.step(estimate(r, data, k), stance) for k in range(1, ticks)]
+        switch = None if touch is None else np.asarray(touch)
+
+        def sensed(k: int):
+            est = estimate(r, data, k)
+            est.foot_switch = switch  # the estimator passes the switches on
+            return est
+
+        out = [ll.step(sensed(0), swing)]
+        out += [ll.step(sensed(k), stance) for k in range(1, ticks)]
         return out
 
     plain = torques(0.0, [False, True])

@@ -8,4 +8,6 @@ string[] name                   # joint names (model order)
 float64[] position              # rad
 float64[] velocity              # rad/s
 bool[2] foot_contact            # [left, right] contact the estimator assumed
+bool[] foot_switch              # [left, right] the feet's contact switches at this tick (/foot_switches);
+                                # empty: the robot runs without them (foot_switches false)
 string auth                     # run MAC (biped_core.authority): keyed hash of topic, tick and content; "" unsigned

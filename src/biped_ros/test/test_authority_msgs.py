@@ -59,10 +59,17 @@ def test_a_raw_estimate_verifies_as_the_message_does() -> None:
     est = _messages()[1][1]
     est.pose.orientation.w = 1.0
     est.foot_contact = [True, False]
+    est.foot_switch = [False, True]
     est.header.stamp.sec, est.header.stamp.nanosec = 0, 31_000_000
     sign(auth, "/state_estimate", est)
     fields = read_biped_state(serialize_message(est), known_names(NAMES))
     assert verify_fields(auth, fields) is None  # type: ignore[arg-type]
+    for switch in ([True, True], []):  # the contact switches are covered too
+        est.foot_switch = switch
+        changed = read_biped_state(serialize_message(est), known_names(NAMES))
+        assert verify_fields(auth, changed).cause == "forged"  # type: ignore[arg-type,union-attr]
+        assert verify(auth, "/state_estimate", est).cause == "forged"
+    est.foot_switch = [False, True]
     est.linear_velocity.x = 0.25  # altered after signing
     tampered = read_biped_state(serialize_message(est), known_names(NAMES))
     assert verify_fields(auth, tampered).cause == "forged"  # type: ignore[arg-type,union-attr]

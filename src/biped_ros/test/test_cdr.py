@@ -6,14 +6,14 @@ from __future__ import annotations
 import array
 
 import numpy as np
-from biped_core.cdr import known_names, read_biped_state, read_imu, read_joint_state
+from biped_core.cdr import known_names, read_biped_state, read_foot_switches, read_imu, read_joint_state
 from biped_core.validate import Refusal
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import Imu, JointState
 
-from biped_msgs.msg import BipedState
+from biped_msgs.msg import BipedState, FootSwitches
 
 doubles = st.floats(allow_nan=True, allow_infinity=True, width=64)
 names = st.lists(st.text(max_size=20).filter(lambda s: "\x00" not in s), max_size=12)
@@ -64,8 +64,9 @@ def test_joint_state_reads_back(stamp, frame_id, joint_names, data) -> None:
 
 @settings(max_examples=150)
 @given(stamps, st.integers(0, 2**64 - 1), st.sampled_from(["kf", "ground_truth", "x" * 70]), names,
-       st.data(), st.lists(st.booleans(), min_size=2, max_size=2))
-def test_biped_state_reads_back(stamp, tick, source, joint_names, data, contact) -> None:
+       st.data(), st.lists(st.booleans(), min_size=2, max_size=2),
+       st.sampled_from([[], [True, False], [False, True], [True, True]]))
+def test_biped_state_reads_back(stamp, tick, source, joint_names, data, contact, switch) -> None:
     n = len(joint_names)
     vec = st.lists(doubles, min_size=3, max_size=3)
     p, v, w = data.draw(vec), data.draw(vec), data.draw(vec)
@@ -81,12 +82,25 @@ def test_biped_state_reads_back(stamp, tick, source, joint_names, data, contact)
     m.angular_velocity.x, m.angular_velocity.y, m.angular_velocity.z = w
     m.position, m.velocity = array.array("d", q), array.array("d", dq)
     m.foot_contact = contact
+    m.foot_switch = switch
     f = read_biped_state(serialize_message(m))
     assert not isinstance(f, Refusal)
     assert (f.sec, f.nanosec, f.tick, f.source, f.names) == (*stamp, tick, source, joint_names)
     assert same(f.position, p) and same(f.quat, [q4[3], *q4[:3]]) and same(f.linear_velocity, v)
     assert same(f.angular_velocity, w) and same(f.q, q) and same(f.dq, dq)
-    assert f.foot_contact.tolist() == contact
+    assert f.foot_contact.tolist() == contact and f.foot_switch.tolist() == switch
+
+
+@settings(max_examples=50)
+@given(stamps, frame, st.lists(st.booleans(), min_size=2, max_size=2), doubles)
+def test_foot_switches_read_back(stamp, frame_id, pressed, threshold) -> None:
+    m = FootSwitches()
+    m.header.stamp.sec, m.header.stamp.nanosec = stamp
+    m.header.frame_id = frame_id
+    m.pressed, m.threshold = pressed, threshold
+    f = read_foot_switches(serialize_message(m))
+    assert not isinstance(f, Refusal)
+    assert (f.sec, f.nanosec) == stamp and f.pressed.tolist() == pressed and same([f.threshold], [threshold])
 
 
 def _full_messages() -> list[tuple[object, bytes]]:
@@ -96,8 +110,10 @@ def _full_messages() -> list[tuple[object, bytes]]:
     bs = BipedState()
     bs.name = js.name
     bs.position = array.array("d", range(10))
+    bs.foot_switch = [True, False]
     return [(read_imu, serialize_message(Imu())), (read_joint_state, serialize_message(js)),
-            (read_biped_state, serialize_message(bs))]
+            (read_biped_state, serialize_message(bs)),
+            (read_foot_switches, serialize_message(FootSwitches()))]
 
 
 def test_every_truncation_is_a_cdr_refusal() -> None:
@@ -129,7 +145,7 @@ def test_wrong_encapsulation_and_huge_counts_are_refused() -> None:
 @settings(max_examples=300)
 @given(st.binary(max_size=400))
 def test_random_bytes_never_raise(data: bytes) -> None:
-    for reader in (read_imu, read_joint_state, read_biped_state):
+    for reader in (read_imu, read_joint_state, read_biped_state, read_foot_switches):
         reader(data)
 
 

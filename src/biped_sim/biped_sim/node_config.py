@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from biped_core.config import param, sync_param
+from biped_core.config import foot_switches_param, param, sync_param
 from biped_core.ticks import PHYSICS_DT
 
 from biped_sim.render import DEFAULT_SIZE, check_size
@@ -51,6 +51,7 @@ class SimNodeConfig:
                                  "robot has fallen")
     hold_last_valid: bool = param(True, "", "a refused command applies the last valid one (false: zero "
                                   "torque)")
+    foot_switches: bool = foot_switches_param()
     stale_damping: float = param(1.0, "N m s/rad", "joint damping -d dq the sim applies while commands have "
                                  "stopped: from the 2nd consecutive lockstep timeout, or in realtime after "
                                  "command_timeout (a dead or stopped low level)")
@@ -103,9 +104,9 @@ class SimNodeConfig:
                          imu_noise=ImuNoise(self.imu_noise_orientation, self.imu_noise_gyro,
                                             self.imu_noise_accel),
                          fall_height=self.fall_height, fall_tilt_deg=self.fall_tilt_deg, pushes=pushes,
-                         hold_last_valid=self.hold_last_valid)
+                         hold_last_valid=self.hold_last_valid, foot_switches=self.foot_switches)
 
 
 # what the plain loop's simulator takes from sim_node's parameters (the scenario gives terrain, pushes, seed)
 PLAIN_LOOP_PARAMS: tuple[str, ...] = ("imu_noise_orientation", "imu_noise_gyro", "imu_noise_accel",
-                                      "fall_height", "fall_tilt_deg", "hold_last_valid")
+                                      "fall_height", "fall_tilt_deg", "hold_last_valid", "foot_switches")

@@ -1,6 +1,7 @@
 """``sim_node``: the MuJoCo simulator as a ROS 2 node (thin shell around ``biped_sim.simulator``).
 
-Publishes every tick (1 ms of sim time): /clock, /joint_states, /imu, /ground_truth/odom; /tf every
+Publishes every tick (1 ms of sim time): /clock, /joint_states, /imu, /ground_truth/odom (and /foot_switches,
+the feet's contact switches, with ``foot_switches`` true); /tf every
 ``tf_period`` of sim time, /tf_static and /robot_description once, latched (biped_ros.frames);
 /diagnostics at ``diagnostics_period`` of sim time; /sim/events (std_msgs/String, one JSON object per message:
 fall, divergence, push, timeout, done). Subscribes /joint_command (biped_msgs/JointCommand).
@@ -78,7 +79,7 @@ from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import Imu, JointState  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
-from biped_msgs.msg import FootContacts, JointCommand  # noqa: E402
+from biped_msgs.msg import FootContacts, FootSwitches, JointCommand  # noqa: E402
 from biped_sim.command_age import CommandAgeHistogram  # noqa: E402
 from biped_sim.node_config import SimNodeConfig  # noqa: E402
 from biped_sim.simulator import (  # noqa: E402
@@ -153,6 +154,9 @@ class SimNode(Node):
         self.pub_imu = fast_publisher(self, Imu, "/imu", qos)
         self.pub_odom = fast_publisher(self, Odometry, "/ground_truth/odom", qos)
         self.pub_contact = fast_publisher(self, FootContacts, "/ground_truth/foot_contact", qos)
+        # the feet's contact switches: a sensor (the controller may read it), unlike the ground truth above
+        self.pub_switches = fast_publisher(self, FootSwitches, "/foot_switches", qos) \
+            if self.config.foot_switches else None
         self.pub_diag = fast_publisher(self, DiagnosticArray, "/diagnostics", CONTROL_QOS)
         self.diag = DiagnosticsPublisher(self.pub_diag, "sim_node: simulator", self._status, self.diag_every,
                                          hardware_id="mujoco")
@@ -176,6 +180,9 @@ class SimNode(Node):
         self._quat_inv, self._linvel_body = np.zeros(4), np.zeros(3)
         self.m_contact = FootContacts()
         self.m_contact.contact_threshold = CONTACT_FORCE_N
+        self.m_switches = FootSwitches()
+        self.m_switches.header.frame_id = BASE_LINK
+        self.m_switches.threshold = CONTACT_FORCE_N
         self.m_event = String()
         self.tf = TfPublisher(self, robot_urdf(), KinematicTree(self.sim.model), round(p.tf_period / DT))
 
@@ -367,6 +374,11 @@ class SimNode(Node):
         sec, nsec = tick_to_sec_nanosec(k)
 
         # the estimator's inputs first (the lockstep's critical path), then /clock and the ground truth
+        if self.pub_switches is not None and st.foot_switch is not None:
+            sw = self.m_switches
+            sw.header.stamp.sec, sw.header.stamp.nanosec = sec, nsec
+            sw.pressed = st.foot_switch.tolist()  # Python bools
+            self.pub_switches.publish(sw)
         js = self.m_js
         js.header.stamp.sec, js.header.stamp.nanosec = sec, nsec
         js.position = array.array("d", st.q.tobytes())

@@ -28,7 +28,7 @@ from typing import Any, Literal, cast
 import mujoco
 import numpy as np
 import numpy.typing as npt
-from biped_core.arrays import FloatArray, IntArray
+from biped_core.arrays import BoolArray, FloatArray, IntArray
 
 from biped_sim import robot_model
 from biped_sim.robot_model import SPEED_LIMIT, TORQUE_LIMIT, RobotModel
@@ -131,7 +131,8 @@ class SimConfig:
 
     terrain: floor + stairs; seed: of the IMU noise generator; imu_noise: standard deviations;
     fall_height (m) and fall_tilt_deg (deg): fall thresholds; pushes: scripted pushes on the trunk;
-    hold_last_valid: a refused command applies the last valid one (True) or zero torque (False).
+    hold_last_valid: a refused command applies the last valid one (True) or zero torque (False);
+    foot_switches: the robot has a contact switch under each foot (SimState.foot_switch).
     """
 
     terrain: TerrainConfig = FLAT
@@ -141,6 +142,7 @@ class SimConfig:
     fall_tilt_deg: float = DEFAULT_FALL_TILT_DEG  # deg
     pushes: tuple[Push, ...] = ()
     hold_last_valid: bool = True
+    foot_switches: bool = False
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.fall_height) and 0.0 <= self.fall_height <= 1.0):
@@ -157,7 +159,9 @@ class SimState:
 
     q (10,) rad, dq (10,) rad/s, tau (10,) N m: torque applied during the step that led here (saturated);
     quat (4,) w, x, y, z: trunk orientation in the world; gyro (3,) rad/s, body frame;
-    accel (3,) m/s^2, body frame, specific force (reads +9.81 on z at rest).
+    accel (3,) m/s^2, body frame, specific force (reads +9.81 on z at rest);
+    foot_switch (2,) bool [left, right]: the feet's contact switches, pressed while the ground's normal force
+    on the foot exceeds CONTACT_FORCE_N (None without switches: SimConfig.foot_switches False).
     """
 
     tick: int
@@ -168,6 +172,7 @@ class SimState:
     quat: FloatArray
     gyro: FloatArray
     accel: FloatArray
+    foot_switch: BoolArray | None = None
 
 
 @dataclass
@@ -426,7 +431,13 @@ class Simulator:
             quat=quat,
             gyro=gyro,
             accel=accel,
+            foot_switch=self.foot_switches() if self.config.foot_switches else None,
         )
+
+    def foot_switches(self) -> BoolArray:
+        """(2,) bool [left, right], the feet's contact switches: pressed while the ground's (or a stair's)
+        normal force on the foot exceeds CONTACT_FORCE_N (a binary sensor: no force is reported)."""
+        return self.foot_contact_forces()[:, 2] > CONTACT_FORCE_N
 
     def ground_truth(self) -> GroundTruth:
         """Trunk pose and twist at the current tick (evaluation only: no controller may read this)."""
