@@ -8,9 +8,10 @@
    of each MPC tick (/cmd_vel_stamped, /posture_cmd_stamped); the second also with the estimator, MPC and
    low level composed in one process (``biped run --compose``, biped_mpc.container) and with the estimator
    and low level only: which process a node runs in must not change a bit. A third, random_stairs_short
-   (1 s onto random stairs), runs with the feet's contact switches and the low level's late reach on
-   (`SWITCHES`): /foot_switches from the sim, joined by tick in the estimator, passed on in /state_estimate
-   to the low level, whose late reach changes the torques from tick 900 on.
+   (1 s onto random stairs), checks the feet's contact switches: /foot_switches from the sim, joined by tick
+   in the estimator, passed on in /state_estimate to the low level, whose late reach changes the torques
+   from tick 900 on (against the same run without it); walk_in_place_1p5 runs once without switches
+   (`NO_SWITCHES`: /state_estimate's foot_switch empty, no late reach).
 2. ``biped_bringup.loop_runner.run_scenario_loop`` (what ``biped loop`` and the sweeps run): the simulator
    and controller cores in a plain loop, configured from the same parameter files
    (src/biped_bringup/config/*.yaml), with its observer comparing each tick with the bag.
@@ -34,14 +35,14 @@ import numpy as np
 import pytest
 from installed import ROOT, requires_install
 
-# the contact switches and the late reach that reads them, as node overrides (graph and plain loop alike)
-SWITCHES = {"sim_node": {"foot_switches": True}, "estimator_node": {"foot_switches": True},
-            "lowlevel_node": {"foot_switches": True, "late_extend_speed": 0.5}}
+# the robot without contact switches (and so without the late reach), as node overrides (graph and loop)
+NO_SWITCHES = {"sim_node": {"foot_switches": False}, "estimator_node": {"foot_switches": False},
+               "lowlevel_node": {"foot_switches": False, "late_extend_speed": 0.0}}
 # (scenario, the nodes composed in one process: () separate processes, node overrides)
-RUNS = [("walk_in_place_1p5", (), {}), ("walk_ramp_turn_1p5", (), {}),
+RUNS = [("walk_in_place_1p5", (), {}), ("walk_in_place_1p5", (), NO_SWITCHES), ("walk_ramp_turn_1p5", (), {}),
         ("walk_ramp_turn_1p5", ("estimator_node", "mpc_node", "lowlevel_node"), {}),
         ("walk_ramp_turn_1p5", ("estimator_node", "lowlevel_node"), {}),
-        ("random_stairs_short", (), SWITCHES)]
+        ("random_stairs_short", (), {})]
 pytestmark = requires_install()
 
 ATOL = 1e-9
@@ -66,7 +67,7 @@ def first_by_tick(msgs, key, value) -> dict[int, np.ndarray]:
 
 
 @pytest.fixture(scope="module", params=RUNS,
-                ids=[f"{n}{'-' + '+'.join(c) if c else ''}{'-switches' if o else ''}" for n, c, o in RUNS])
+                ids=[f"{n}{'-' + '+'.join(c) if c else ''}{'-no_switches' if o else ''}" for n, c, o in RUNS])
 def graph_bag(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory,
               graph_run) -> tuple[dict, dict, Path, dict]:
     from biped_bringup.bagio import read_bag
@@ -160,8 +161,29 @@ def test_plain_loop_matches_graph_tick_by_tick(graph_bag: tuple[dict, dict, Path
     assert not mismatches, mismatches[0]
     assert ticks == list(range(n)), (ticks[:3], ticks[-3:], n)
     assert all(exact), "joint positions agree within 1e-9 but not bit for bit"
-    assert any(pressed) is bool(overrides)  # the switches came through the graph (and only when on)
+    assert any(pressed) is (overrides != NO_SWITCHES)  # the switches came through the graph (when on)
     assert metrics["fell"] is False and metrics["sync"] == "plain_loop"
+
+
+def test_the_graph_s_late_reach_acts_on_the_stairs(graph_bag: tuple[dict, dict, Path, dict]) -> None:
+    """The bit-for-bit agreement above is not vacuous for the contact switches: on random_stairs_short the
+    graph's torques are those of the late reach, not of the same run without switches (which agrees with
+    the graph until a foot is late, then not)."""
+    from biped_bringup.loop_runner import run_scenario_loop
+    from biped_bringup.scenario import load_scenario
+
+    bag, _, scenario, overrides = graph_bag
+    if scenario.stem != "random_stairs_short":
+        pytest.skip("the stairs run only")
+    jc = first_by_tick(bag["/joint_command"], lambda m: m.tick, lambda m: m.effort)
+    differs: list[int] = []
+
+    def observe(k: int, sim, ctl) -> None:
+        if k in jc and not np.array_equal(jc[k], ctl.torque):
+            differs.append(k)
+
+    run_scenario_loop(load_scenario(scenario), overrides=NO_SWITCHES, observer=observe)
+    assert differs and differs[0] >= 500, differs[:5]  # the first late landing, not the start
 
 
 class Mismatch(Exception):

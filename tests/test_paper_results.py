@@ -130,13 +130,31 @@ def test_walk_2p0_beyond_the_paper():
 
 def test_random_stairs_at_1p6_pass_rate():
     """Blind at the paper's 1.6 m/s over random stairs within the paper's bounds, seeds 0-9 (the figure of
-    `biped sweep src/biped_bringup/scenarios/sweeps/random_stairs_1p6.yaml --seeds 0-9`):
+    `biped sweep src/biped_bringup/scenarios/sweeps/random_stairs_1p6.yaml --seeds 0-9`), with the defaults:
+    the feet's contact switches and the late reach (`lowlevel_node.late_extend_speed` 1.0 m/s: a foot still
+    in the air at its scheduled touch-down reaches down for the lower stair instead of taking the stance
+    wrench): loop: 10/10 cross, no sample above 21 rad/s or 33.5 N m (seeds 0-59: 57/60, 2000-2199: 198/200;
+    README Results); bounds: at least 9 cross, none of the crossing runs above either limit."""
+    passed = 0
+    for seed in range(10):
+        m = run_scenario_loop(random_stairs_walk(seed, 1.6))
+        crossed = (not m["fell"]) and m["distance_x_m"] > RANDOM_STAIRS_END_X
+        passed += crossed
+        if crossed:
+            assert m["joint_speed_limit_violations"] == 0 and m["torque_limit_violations"] == 0
+        assert m["torque_limit_violations"] == 0
+    assert passed >= 9
+
+
+def test_random_stairs_at_1p6_without_the_late_reach():
+    """The same seeds 0-9 without the late reach (`late_extend_speed=0`, the defaults before session 10):
     loop: 8/10 cross, the crossing runs with no sample above 21 rad/s; bounds: at least 6 cross, together
     fewer than 10 samples above 21 rad/s. Over 60 seeds 56 cross (49 before the swing force cap and the
     stumble reflex; README Results)."""
     passed, fast = 0, 0
     for seed in range(10):
-        m = run_scenario_loop(random_stairs_walk(seed, 1.6))
+        m = run_scenario_loop(random_stairs_walk(seed, 1.6), overrides={"lowlevel_node":
+                                                                        {"late_extend_speed": 0.0}})
         crossed = (not m["fell"]) and m["distance_x_m"] > RANDOM_STAIRS_END_X
         passed += crossed
         fast += m["joint_speed_limit_violations"] if crossed else 0
@@ -145,27 +163,11 @@ def test_random_stairs_at_1p6_pass_rate():
     assert fast < 10
 
 
-def test_random_stairs_at_1p6_with_a_late_foot_reaching_down():
-    """The same seeds 0-9 with a foot contact switch and `lowlevel_node.late_extend_speed=0.5` (a foot still
-    in the air at its scheduled touch-down reaches down for the lower stair instead of taking the stance
-    wrench; not a default: the node graph has no contact switch yet): loop: 10/10 cross, no sample above
-    21 rad/s or 33.5 N m (seeds 0-59: 60/60 against 56/60 without; README Results); bounds: at least 9 cross,
-    none of the crossing runs above either limit."""
-    passed = 0
-    for seed in range(10):
-        m = run_scenario_loop(random_stairs_walk(seed, 1.6), overrides={"lowlevel_node":
-                                                                        {"late_extend_speed": 0.5}})
-        crossed = (not m["fell"]) and m["distance_x_m"] > RANDOM_STAIRS_END_X
-        passed += crossed
-        if crossed:
-            assert m["joint_speed_limit_violations"] == 0 and m["torque_limit_violations"] == 0
-    assert passed >= 9
-
-
 def test_paper_stairs_crossed_blind_at_1p6():
     """The paper's headline: its 2.4 m of stairs (config/terrain_paper_stairs.yaml), blind, at 1.6 m/s: loop:
-    crosses, max joint speed 18.4 rad/s, largest forward-velocity deviation 0.172 m/s, trunk pitch at most
-    19.4 deg (32.1 before the swing force cap and the stumble reflex); bounds: no fall, past
+    crosses, max joint speed 18.3 rad/s, largest forward-velocity deviation 0.152 m/s (0.172 without the
+    late reach), trunk pitch at most 19.8 deg (19.4 without it; 32.1 before the swing force cap and the
+    stumble reflex); bounds: no fall, past
     the last stair (x > 3.4 m), no torque or joint-speed violation. One terrain is decided by a few landings
     (it fell before the stance speed brake), hence also the pass rate above."""
     m = run("stairs_1p6")
@@ -203,7 +205,9 @@ def test_push_90n_from_every_direction():
     (the figure of `biped sweep src/biped_bringup/scenarios/push_recovery.yaml --grid push.magnitude=90
     --grid push.direction_deg=0,45,90,135,180,225,270,315`): loop: 8/8 recovered (6/8 before the lateral
     swing force cap was lifted after pushes, `lowlevel_node.swing_force_limit_axes`; the 4 onsets 3.0-3.225 s:
-    31/32, before 25/32); bound: at least 7 of 8, no torque-limit violation."""
+    31/32, before 25/32; the late reach, off while the trunk moves sideways faster than 0.3 m/s, keeps both:
+    without that limit 26/32 at 3 s over 60-105 N and 28/32 over the onsets); bound: at least 7 of 8, no
+    torque-limit violation."""
     import yaml
     from biped_bringup.sweep_variants import Variant, variant_scenario
 

@@ -188,7 +188,7 @@ def mpc_dt_param() -> Any:
 
 def foot_switches_param() -> Any:
     """Whether the robot has a contact switch under each foot (a sensor the controller may read)."""
-    return param(False, "", "the feet's contact switches: sim_node publishes /foot_switches (normal force "
+    return param(True, "", "the feet's contact switches: sim_node publishes /foot_switches (normal force "
                  "above 1 N), estimator_node passes them on in /state_estimate, lowlevel_node's late reach "
                  "(late_extend_speed) reads them there", name="foot_switches")
 

@@ -54,10 +54,18 @@ class LowLevelConfig:
                                      "limit)")
     # blind, but with a foot contact switch (BodyEstimate.foot_switch): at a scheduled touch-down the foot
     # may still be above a lower stair, where the stance wrench would spin it
-    late_extend_speed: float = param(0.0, "m/s", "walking: a foot not yet touching at its scheduled "
+    late_extend_speed: float = param(1.0, "m/s", "walking: a foot not yet touching at its scheduled "
                                      "touch-down (foot contact switch) keeps reaching down at this speed, "
                                      "level, until it touches (0: the stance wrench at once)")
     late_extend_window: float = param(0.05, "s", "longest such reach after the scheduled touch-down")
+    # after a push the foot is late because it is still travelling to a target that moved, not because the
+    # ground is lower: reaching down there delays the support the robot needs
+    late_extend_max_offset: float = param(0.06, "m", "no late reach for a foot farther than this from its "
+                                          "touch-down point horizontally at the scheduled touch-down (0: "
+                                          "any)")
+    late_extend_max_lateral_speed: float = param(0.3, "m/s", "no late reach while the trunk moves sideways "
+                                                 "(across the foot's heading) faster than this at the "
+                                                 "scheduled touch-down, i.e. after a push (0: any)")
     # after a push sideways the swing foot's target moves 0.2-0.3 m within its 0.15 s swing: capped at 60 N
     # it lands ~0.1 m short; the riser that the cap is for holds a foot back along its heading
     swing_force_limit_axes: str = param("forward", "", "when swing_force_limit caps: horizontal (always) "
@@ -208,7 +216,8 @@ class LowLevelController:
                     tau_leg = tau_leg + self._swing_feedforward(leg, ls, a_d, lateral)
                 if braking:
                     tau_leg = tau_leg - self._speed_brake(est.dq[self.cols[i]], cfg.speed_brake, soft_limit)
-            elif plan.mpc_contact[i] and self._reaching(i, t, plan.gait, est.foot_switch):
+            elif plan.mpc_contact[i] and self._reaching(i, t, plan.gait, est.foot_switch, ls,
+                                                        est.linear_velocity):
                 target = self.reach[i, 1:].copy()  # the swing's target, sinking since the touch-down
                 target[2] -= cfg.late_extend_speed * (t - self.reach[i, 0])
                 force = self._kp * (target - ls.foot_pos) + self._kd * (
@@ -241,16 +250,28 @@ class LowLevelController:
             found = self._swing_cfg[gait] = swing_config_for_gait(self.cfg.swing, gait)
         return found
 
-    def _reaching(self, i: int, t: float, gait: str, touch: BoolArray | None) -> bool:
+    def _reaching(self, i: int, t: float, gait: str, touch: BoolArray | None, ls: LegState,
+                  trunk_vel: FloatArray) -> bool:
         """Whether leg i, scheduled in stance at t (s), is a late foot still reaching down for the ground:
         from its scheduled touch-down until its contact switch (touch (2,) bool; None: no switches) closes
-        or late_extend_window has passed. Not in the flight gaits (hop, run), whose feet land from a flight
-        on time or late by design."""
+        or late_extend_window has passed; not begun for a foot (ls: its LegState) farther than
+        late_extend_max_offset from its touch-down point horizontally, nor while the trunk (trunk_vel (3,)
+        m/s, world) moves across the foot's heading faster than late_extend_max_lateral_speed. Not in the
+        flight gaits (hop, run), whose feet land from a flight on time or late by design."""
         cfg = self.cfg
         if cfg.late_extend_speed <= 0 or touch is None or gait in FLIGHT_GAITS:
             return False
         if self.was_swing[i]:
             self.reach[i, 0] = t
+            if cfg.late_extend_max_offset > 0:
+                dx, dy = float(ls.foot_pos[0] - self.reach[i, 1]), float(ls.foot_pos[1] - self.reach[i, 2])
+                if dx * dx + dy * dy > cfg.late_extend_max_offset ** 2:
+                    self.reach[i, 0] = np.nan
+            if cfg.late_extend_max_lateral_speed > 0:
+                _, cos_yaw, sin_yaw = foot_heading(ls.foot_rot)
+                sideways = abs(-sin_yaw * float(trunk_vel[0]) + cos_yaw * float(trunk_vel[1]))
+                if sideways > cfg.late_extend_max_lateral_speed:
+                    self.reach[i, 0] = np.nan
         t0 = self.reach[i, 0]
         if t0 != t0:  # NaN: this stance has settled
             return False

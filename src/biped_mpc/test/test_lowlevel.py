@@ -336,13 +336,14 @@ def test_late_foot_reaches_down_until_its_contact_switch_closes(home):
     stance.swing_start = np.array([0.151, np.inf])
     stance.swing_duration = np.array([0.15, 0.0])
 
-    def torques(speed: float, touch, ticks: int = 3) -> list[np.ndarray]:
-        ll = LowLevelController(LowLevelConfig(late_extend_speed=speed), kin)
+    def torques(speed: float, touch, ticks: int = 3, sideways: float = 0.0, **cfg) -> list[np.ndarray]:
+        ll = LowLevelController(LowLevelConfig(late_extend_speed=speed, **cfg), kin)
         switch = None if touch is None else np.asarray(touch)
 
         def sensed(k: int):
             est = estimate(r, data, k)
             est.foot_switch = switch  # the estimator passes the switches on
+            est.linear_velocity = np.array([0.0, sideways, 0.0])  # m/s, across the feet's heading (yaw 0)
             return est
 
         out = [ll.step(sensed(0), swing)]
@@ -352,6 +353,15 @@ def test_late_foot_reaches_down_until_its_contact_switch_closes(home):
     plain = torques(0.0, [False, True])
     for reached in (torques(0.0, None), torques(0.5, None), torques(0.5, [True, True])):
         np.testing.assert_array_equal(reached[1], plain[1])
+    # not begun for a foot far from its touch-down point (a swing that lags, not a lower stair), nor while
+    # the trunk moves sideways faster than the limit (after a push); begun just under the limit
+    far = torques(0.5, [False, True], late_extend_max_offset=1e-6)
+    pushed = torques(0.5, [False, True], sideways=0.31, late_extend_max_lateral_speed=0.3)
+    for not_reached in (far, pushed):
+        np.testing.assert_array_equal(not_reached[1], torques(0.0, [False, True], sideways=0.31)[1]
+                                      if not_reached is pushed else plain[1])
+    slower = torques(0.5, [False, True], sideways=0.29, late_extend_max_lateral_speed=0.3)
+    assert not np.array_equal(slower[1], torques(0.0, [False, True], sideways=0.29)[1])
     late = torques(0.5, [False, True])
     np.testing.assert_array_equal(late[1][5:], plain[1][5:])  # the touching right leg: its wrench
     assert np.abs(late[1][:5] - plain[1][:5]).max() > 1.0  # the left leg reaches instead

@@ -142,7 +142,7 @@ class SimConfig:
     fall_tilt_deg: float = DEFAULT_FALL_TILT_DEG  # deg
     pushes: tuple[Push, ...] = ()
     hold_last_valid: bool = True
-    foot_switches: bool = False
+    foot_switches: bool = True
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.fall_height) and 0.0 <= self.fall_height <= 1.0):

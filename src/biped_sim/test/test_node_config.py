@@ -15,7 +15,7 @@ CHANGED = {"sync": "realtime", "lockstep_timeout": 2.0, "terrain_file": "x.yaml"
            "render_video": "v.mp4", "render_fps": 25.0, "duration": 4.0, "diagnostics_period": 0.2,
            "tf_period": 0.01, "min_state_subscribers": 2, "render_width": 320, "render_height": 240,
            "stale_damping": 2.0, "command_timeout": 0.05, "real_time_factor": 0.5,
-           "wait_for_nodes": "recorder_node", "foot_switches": True}
+           "wait_for_nodes": "recorder_node", "foot_switches": False}
 
 
 def test_the_simulator_uses_exactly_the_plain_loop_params_and_the_seed() -> None:
