@@ -23,7 +23,7 @@ from biped_core.arrays import FloatArray
 from biped_core.config import param
 from biped_core.ticks import PHYSICS_DT
 
-from biped_mpc.kinematics import LEGS, BipedKinematics
+from biped_mpc.kinematics import BipedKinematics
 from biped_mpc.small_linalg import solve
 from biped_mpc.state import BodyEstimate, quat_to_rot
 
@@ -81,12 +81,6 @@ class StateEstimator:
     def __init__(self, cfg: EstimatorConfig, kinematics: BipedKinematics) -> None:
         self.cfg = cfg
         self.kin = kinematics
-        dt = cfg.dt
-        self.a = np.eye(12)
-        self.a[0:3, 3:6] = np.eye(3) * dt
-        self.b = np.zeros((12, 3))
-        self.b[0:3] = np.eye(3) * dt**2 / 2
-        self.b[3:6] = np.eye(3) * dt
         self.h = np.zeros((12, 12))
         for i in range(2):
             self.h[6 * i:6 * i + 3, 0:3] = -np.eye(3)
@@ -95,12 +89,15 @@ class StateEstimator:
         self.s = np.zeros(12)
         self.p = np.eye(12) * 1e-4
         self.initialized = False
-        # per-tick constants
-        self._zero3 = np.zeros(3)
-        self._q_proc = np.zeros(12)
-        self._q_proc[0:3] = 1e-8
-        self._q_proc[3:6] = (cfg.accel_noise * cfg.dt) ** 2
-        self._foot_q = (cfg.foot_noise_stance**2 * cfg.dt, cfg.foot_noise_swing**2 * cfg.dt)  # stance, swing
+        # per-tick constant: the process noise's diagonal Q (12,) by whether each foot is firm (trust 1)
+        foot_q = (cfg.foot_noise_swing**2 * cfg.dt, cfg.foot_noise_stance**2 * cfg.dt)  # swing, stance
+        self._q_procs: dict[tuple[bool, bool], FloatArray] = {}
+        for firm in ((False, False), (False, True), (True, False), (True, True)):
+            q_proc = np.zeros(12)
+            q_proc[0:3] = 1e-8
+            q_proc[3:6] = (cfg.accel_noise * cfg.dt) ** 2
+            q_proc[6:9], q_proc[9:12] = foot_q[firm[0]], foot_q[firm[1]]
+            self._q_procs[firm] = q_proc
 
     def reset(self, position: FloatArray, feet: FloatArray) -> None:
         """Initial state: trunk at `position` (3,) m at rest, feet at `feet` (2, 3) m."""
@@ -118,49 +115,52 @@ class StateEstimator:
         cfg = self.cfg
         rot = quat_to_rot(imu_quat)
         omega = rot @ gyro
-        legs = self.kin.update(self._zero3, imu_quat, q, self._zero3, omega, dq)
-        rel = np.array([legs[leg].foot_pos for leg in LEGS])  # (2, 3) foot - trunk, world
-        vrel = np.array([legs[leg].foot_vel for leg in LEGS])  # (2, 3) foot velocity with the trunk at rest
+        rel, vrel = self.kin.relative_feet(imu_quat, q, omega, dq)  # (2, 3) foot - trunk, foot velocity
         if not self.initialized:
             base = np.array([0.0, 0.0, initial_height])
             self.reset(base, rel + base)
-        acc_world = rot @ accel + GRAVITY
-        # predict
-        self.s = self.a @ self.s + self.b @ acc_world
-        trust = np.minimum(np.maximum(np.asarray(contact, float), 0.0), 1.0).tolist()  # np.clip's operations
+        ax, ay, az = (rot @ accel + GRAVITY).tolist()  # the world acceleration
+        # Python floats from here to the matrices (the same doubles, without numpy's per-call overhead)
+        dt = cfg.dt
+        s = self.s.tolist()
+        # predict: s+ = A s + B a (p + v dt + a dt^2/2, v + a dt, feet held)
+        h2 = dt**2 / 2
+        s[0:6] = [s[0] + dt * s[3] + h2 * ax, s[1] + dt * s[4] + h2 * ay, s[2] + dt * s[5] + h2 * az,
+                  s[3] + dt * ax, s[4] + dt * ay, s[5] + dt * az]
+        trust = [min(max(c, 0.0), 1.0) for c in np.asarray(contact, float).tolist()]  # np.clip's operations
         p_vv = self.p[3:6, 3:6].tolist()
-        v_est = self.s[3:6]
+        vx, vy, vz = s[3:6]
+        (rx0, ry0, rz0), (rx1, ry1, rz1) = rel.tolist()
+        (ux0, uy0, uz0), (ux1, uy1, uz1) = vrel.tolist()
+        vrels = ((ux0, uy0, uz0), (ux1, uy1, uz1))
         for i in range(2):  # Mahalanobis gate of the "foot at rest" measurement -v = v_rel,i
             if trust[i] > 0.0:
-                innov_v = (-vrel[i] - v_est).tolist()
+                ux, uy, uz = vrels[i]
                 noise = (cfg.kin_vel_noise / max(trust[i], 1e-3)) ** 2
-                if mahalanobis3(p_vv, noise, innov_v) > cfg.slip_gate:
+                if mahalanobis3(p_vv, noise, [-ux - vx, -uy - vy, -uz - vz]) > cfg.slip_gate:
                     trust[i] = 0.0
         # P+ = A P A^T + Q, with A = I + dt [rows p, columns v]: the two products as row and column updates
-        dt = cfg.dt
-        p = self.p.copy()
-        p[0:3] += dt * self.p[3:6]
+        p = self.p  # (a fresh array every tick: updated in place)
+        p[0:3] += dt * p[3:6]
         p[:, 0:3] += dt * p[:, 3:6]
-        q_proc = self._q_proc.copy()
-        for i in range(2):
-            q_proc[6 + 3 * i:9 + 3 * i] = self._foot_q[0] if trust[i] >= 1.0 else self._foot_q[1]
-        p.flat[::13] += q_proc  # the diagonal
-        # correct
-        z = np.empty((2, 2, 3))  # per foot: position, -velocity
-        z[:, 0] = rel
-        z[:, 1] = -vrel
+        p.reshape(144)[::13] += self._q_procs[trust[0] >= 1.0, trust[1] >= 1.0]  # the diagonal
+        # correct: z = [rel_0, -vrel_0, rel_1, -vrel_1], H s = [f_0 - p, v, f_1 - p, v]
+        px, py, pz = s[0:3]
+        innov = np.array([rx0 - (s[6] - px), ry0 - (s[7] - py), rz0 - (s[8] - pz),
+                          -ux0 - vx, -uy0 - vy, -uz0 - vz,
+                          rx1 - (s[9] - px), ry1 - (s[10] - py), rz1 - (s[11] - pz),
+                          -ux1 - vx, -uy1 - vy, -uz1 - vz])
         k = [1.0 + (1.0 - tr) * cfg.swing_noise_scale for tr in trust]
         r_diag = np.array([(cfg.kin_pos_noise * k[0]) ** 2] * 3 + [(cfg.kin_vel_noise * k[0]) ** 2] * 3
                           + [(cfg.kin_pos_noise * k[1]) ** 2] * 3 + [(cfg.kin_vel_noise * k[1]) ** 2] * 3)
-        innov = z.reshape(12) - self.h @ self.s
         hp = self.h @ p  # (the left product of H P H^T: computed once, used twice)
         s_mat = hp @ self.h.T
-        s_mat.flat[::13] += r_diag
+        s_mat.reshape(144)[::13] += r_diag
         gain = solve(s_mat, hp).T
-        self.s = self.s + gain @ innov
+        self.s = np.array(s) + gain @ innov
         p -= gain @ hp  # (I - K H) P
         self.p = 0.5 * (p + p.T)
-        contact_flags = np.array(trust) > 0.5
+        contact_flags = np.array([tr > 0.5 for tr in trust])
         return BodyEstimate(tick, self.s[0:3].copy(), np.asarray(imu_quat, float).copy(), self.s[3:6].copy(),
                             omega, np.asarray(q, float).copy(), np.asarray(dq, float).copy(),
                             contact_flags, "kf")

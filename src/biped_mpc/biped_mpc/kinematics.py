@@ -122,13 +122,7 @@ class BipedKinematics:
         kept for the next call: the estimator, the planner and the low level ask for the same orientation,
         joints and rates within a tick, and pay for one Pinocchio pass. Its arrays are read-only.
         """
-        quat = np.asarray(base_quat_wxyz, float)
-        q = np.asarray(q, float)
-        rates = b"".join(b"" if a is None else np.asarray(a, float).tobytes() for a in (base_ang_vel, dq))
-        key = (quat.tobytes() + q.tobytes() + rates, base_ang_vel is None, dq is None)
-        if key != self._relative_key:
-            self._relative_legs(quat, q, base_ang_vel, dq)
-            self._relative_key = key
+        self._relative(base_quat_wxyz, q, base_ang_vel, dq)
         rot = self._rot
         self._v[:3] = 0.0 if base_lin_vel is None else rot.T @ base_lin_vel  # for leg_dynamics
         self._dyn_valid = False
@@ -138,6 +132,31 @@ class BipedKinematics:
         return {leg: LegState(points[i, 0], vel[i], rot_i, omega_i, jac_i, points[i, 1], points[i, 2],
                               points[i, 3])
                 for i, (leg, (rot_i, omega_i, jac_i)) in enumerate(zip(LEGS, self._rel_frames, strict=True))}
+
+    def relative_feet(self, base_quat_wxyz: FloatArray, q: FloatArray, base_ang_vel: FloatArray,
+                      dq: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """The feet relative to the trunk, world axes: positions p_foot - p (2, 3) m [left, right] and
+        velocities (2, 3) m/s with the trunk not translating; `update(0, base_quat_wxyz, q, 0, base_ang_vel,
+        dq)`'s foot_pos and foot_vel (the estimator's measurements) without building the LegStates.
+        Read-only arrays; the configuration becomes the one of the last update (trunk at rest in
+        translation)."""
+        self._relative(base_quat_wxyz, q, base_ang_vel, dq)
+        self._v[:3] = 0.0
+        self._dyn_valid = False
+        self._bias = None
+        return self._rel_points[:, 0], self._rel_vel
+
+    def _relative(self, base_quat_wxyz: FloatArray, q: FloatArray, base_ang_vel: FloatArray | None,
+                  dq: FloatArray | None) -> None:
+        """_relative_legs at these inputs unless they are those of the last pass (compared as bytes)."""
+        quat = np.asarray(base_quat_wxyz, float)
+        q = np.asarray(q, float)
+        key = (quat.tobytes() + q.tobytes()
+               + (b"" if base_ang_vel is None else np.asarray(base_ang_vel, float).tobytes())
+               + (b"" if dq is None else np.asarray(dq, float).tobytes()), base_ang_vel is None, dq is None)
+        if key != self._relative_key:
+            self._relative_legs(quat, q, base_ang_vel, dq)
+            self._relative_key = key
 
     def _relative_legs(self, quat: FloatArray, q: FloatArray, base_ang_vel: FloatArray | None,
                        dq: FloatArray | None) -> None:

@@ -176,7 +176,11 @@ def test_update_reuses_the_relative_pass_and_matches_a_fresh_one():
     q, w, dq = rng.normal(size=10) * 0.3, rng.normal(size=3), rng.normal(size=10)
     pos, vel = rng.normal(size=3), rng.normal(size=3)
     cached = BipedKinematics()
-    cached.update(np.zeros(3), quat, q, np.zeros(3), w, dq)  # the estimator's call: trunk at the origin
+    rel, vrel = cached.relative_feet(quat, q, w, dq)  # the estimator's call: trunk at the origin, at rest
+    at_origin = BipedKinematics().update(np.zeros(3), quat, q, np.zeros(3), w, dq)
+    for i, leg in enumerate(LEGS):
+        np.testing.assert_array_equal(rel[i], at_origin[leg].foot_pos)
+        np.testing.assert_array_equal(vrel[i], at_origin[leg].foot_vel)
     hit = cached.update(pos, quat, q, vel, w, dq)
     fresh = BipedKinematics().update(pos, quat, q, vel, w, dq)
     for leg in LEGS:
