@@ -203,6 +203,16 @@ def swing_samples(p0: FloatArray, p1: FloatArray, phases: FloatArray, duration: 
 def _swing(p0: FloatArray, p1: FloatArray, phase: float, duration: float,
            cfg: SwingConfig) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Position (3,) m, velocity (3,) m/s and acceleration (3,) m/s^2 of the swing curve."""
+    pos, vel, acc = swing_point(np.asarray(p0, float).tolist(), np.asarray(p1, float).tolist(), phase,
+                                duration, cfg)
+    return np.array(pos), np.array(vel), np.array(acc)
+
+
+def swing_point(p0: list[float], p1: list[float], phase: float, duration: float,
+                cfg: SwingConfig) -> tuple[list[float], list[float], list[float]]:
+    """`swing_state` in Python floats: p0, p1 [x, y, z] m world; returns the position [x, y, z] m, velocity
+    m/s and acceleration m/s^2 as new lists (the low level's per-tick call, without numpy's per-call
+    overhead on 3-vectors)."""
     apex = cfg.apex_height * min(1.0, duration / cfg.apex_reference_duration)
     span = 1.0 - cfg.land_early
     phase = min(phase / span, 1.0)
@@ -210,8 +220,8 @@ def _swing(p0: FloatArray, p1: FloatArray, phase: float, duration: float,
     b, db, ddb = _cubic(phase) if cfg.horizontal_blend == "cubic" else _quintic(phase)
     # Python floats, component by component: the same operations as numpy's on the (3,) vectors, without
     # their per-call overhead
-    x0, y0, z0 = np.asarray(p0, float).tolist()
-    x1, y1, z1 = np.asarray(p1, float).tolist()
+    x0, y0, z0 = p0
+    x1, y1, z1 = p1
     dx, dy, dz = x1 - x0, y1 - y0, z1 - z0
     pos = [x0 + dx * b, y0 + dy * b, z0 + dz * b]
     vel = [dx * db / duration, dy * db / duration, dz * db / duration]
@@ -231,5 +241,5 @@ def _swing(p0: FloatArray, p1: FloatArray, phase: float, duration: float,
         pos[2] = top + (z1 - top) * bz
         vel[2] = (z1 - top) * dbz / (d * duration)
         acc[2] = (z1 - top) * ddbz / (d * duration) ** 2
-    return np.array(pos), np.array(vel), np.array(acc)
+    return pos, vel, acc
 

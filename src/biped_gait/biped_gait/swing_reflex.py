@@ -16,6 +16,7 @@ leg that hits an obstacle is lifted over it).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from biped_core.arrays import FloatArray
@@ -39,9 +40,13 @@ class SwingReflexConfig:
             raise ValueError("reflex_lift_gain, reflex_lag_threshold and reflex_lift_max must be >= 0")
 
 
-def travel_lag(p0: FloatArray, p1: FloatArray, desired: FloatArray, actual: FloatArray) -> float:
+Point = FloatArray | Sequence[float]  # (3,) m, an array or Python floats
+
+
+def travel_lag(p0: Point, p1: Point, desired: Point, actual: Point) -> float:
     """m, how far the foot `actual` (3,) trails the curve's point `desired` (3,) along the swing's horizontal
-    direction p0 -> p1 ((3,) m, world; 0 when the swing does not move horizontally)."""
+    direction p0 -> p1 ((3,) m, world, arrays or lists of floats; 0 when the swing does not move
+    horizontally)."""
     dx, dy = float(p1[0]) - float(p0[0]), float(p1[1]) - float(p0[1])  # Python floats: numpy's operations
     n = math.hypot(dx, dy)
     if n < 1e-6:

@@ -60,6 +60,7 @@ class BipedKinematics:
                 name = f"{leg}_{site}"
                 self._frame[name] = self._site_frame_id(name)
         self._hip_joint = {leg: self.model.getJointId(f"{leg}_hip_yaw") for leg in LEGS}
+        self._foot_frame = tuple(self._frame[f"{leg}_foot"] for leg in LEGS)
         # velocity-vector columns of each leg's joints (after the 6 free-flyer columns)
         self._leg_cols: dict[str, IntArray] = {
             leg: np.array([self.model.joints[self.model.getJointId(f"{leg}_{j}")].idx_v
@@ -165,36 +166,32 @@ class BipedKinematics:
         (foot rotation (3, 3), foot angular velocity (3,), Jacobian (6, 5)) per leg, all read-only; sets
         self._q, self._rot and self._v's angular and joint parts."""
         w, x, y, z = quat.tolist()  # Python floats: the same doubles, faster
-        self._q[:3] = 0.0
-        self._q[3:7] = (x, y, z, w)
+        self._q[3:7] = (x, y, z, w)  # (its position part stays at the origin: pin.neutral)
         self._q[7:] = q
         rot = self._rot = pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
         v = self._v
-        v[:] = 0.0
-        if base_ang_vel is not None:
-            v[3:6] = rot.T @ base_ang_vel
-        if dq is not None:
-            v[6:] = dq
+        v[:3] = 0.0
+        v[3:6] = 0.0 if base_ang_vel is None else rot.T @ base_ang_vel
+        v[6:] = 0.0 if dq is None else dq
         model, data = self.model, self.data
         # computeJointJacobians runs the forward kinematics of the placements itself (the same products as
         # forwardKinematics, bit for bit); the foot twists are J v below, so no velocity pass is needed
         pin.computeJointJacobians(model, data, self._q)
         pin.updateFramePlacements(model, data)
-        points, vel = np.empty((2, 4, 3)), np.empty((2, 3))
-        rots, omegas, jacs = np.empty((2, 3, 3)), np.empty((2, 3)), np.empty((2, 6, JOINTS_PER_LEG))
+        points, twists = np.empty((2, 4, 3)), np.empty((2, 6))  # twists: [linear, angular] per foot
+        rots, jacs = np.empty((2, 3, 3)), np.empty((2, 6, JOINTS_PER_LEG))
         lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         for i, leg in enumerate(LEGS):
-            jac = pin.getFrameJacobian(model, data, self._frame[f"{leg}_foot"], lwa)
-            twist = jac @ v
+            jac = pin.getFrameJacobian(model, data, self._foot_frame[i], lwa)
+            np.matmul(jac, v, out=twists[i])
             foot_t, foot_r, hip_t, toe_t, heel_t = self._views[leg]
             pts = points[i]
             pts[0], pts[1], pts[2], pts[3] = foot_t, hip_t, toe_t, heel_t
-            vel[i], omegas[i] = twist[:3], twist[3:]
             rots[i], jacs[i] = foot_r, jac[:, self._leg_slice[leg]]
-        for arr in (points, vel, rots, omegas, jacs):
-            arr.flags.writeable = False
-        self._rel_points, self._rel_vel = points, vel
-        self._rel_frames = tuple((rots[i], omegas[i], jacs[i]) for i in range(len(LEGS)))
+        for arr in (points, twists, rots, jacs):
+            arr.flags.writeable = False  # (before the views below are made: they inherit it)
+        self._rel_points, self._rel_vel = points, twists[:, :3]
+        self._rel_frames = ((rots[0], twists[0, 3:], jacs[0]), (rots[1], twists[1, 3:], jacs[1]))
 
     def centroidal_legs(self) -> tuple[FloatArray, FloatArray]:
         """At the configuration of the last `update()`, from Pinocchio's centroidal map A_G (world axes, about

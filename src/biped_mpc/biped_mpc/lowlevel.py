@@ -32,7 +32,7 @@ import numpy as np
 from biped_core.arrays import BoolArray, FloatArray
 from biped_core.config import nested, param
 from biped_core.ticks import tick_to_seconds
-from biped_gait.swing import FLIGHT_GAITS, SwingConfig, swing_config_for_gait, swing_state
+from biped_gait.swing import FLIGHT_GAITS, SwingConfig, swing_config_for_gait, swing_point
 from biped_gait.swing_reflex import SwingReflexConfig, reflex_lift, travel_lag
 from biped_sim.robot_model import robot_constants
 
@@ -101,12 +101,22 @@ class LowLevelConfig:
 
 def limit_horizontal(force: FloatArray, limit: float) -> FloatArray:
     """force (3,) N with its x, y part scaled down to at most `limit` N in norm (z unchanged)."""
-    norm = float(np.hypot(force[0], force[1]))
-    if norm <= limit:
+    fx, fy = float(force[0]), float(force[1])
+    capped = limit_xy(fx, fy, limit)
+    if capped == (fx, fy):
         return force
     out = force.copy()
-    out[:2] *= limit / norm
+    out[:2] = capped
     return out
+
+
+def limit_xy(fx: float, fy: float, limit: float) -> tuple[float, float]:
+    """(fx, fy) N scaled down to at most `limit` N in norm, in Python floats (`limit_horizontal`'s x, y)."""
+    norm = math.hypot(fx, fy)
+    if norm <= limit:
+        return fx, fy
+    scale = limit / norm
+    return fx * scale, fy * scale
 
 
 def limit_when_held_back(force: FloatArray, limit: float, heading: FloatArray) -> FloatArray:
@@ -135,6 +145,7 @@ class LowLevelController:
         self.cfg = cfg
         self.kin = kinematics
         self.cols = [kinematics.leg_columns(leg) for leg in LEGS]
+        self._slices = [slice(int(c[0]), int(c[-1]) + 1) for c in self.cols]  # (consecutive: kinematics)
         self.liftoff = np.zeros((2, 3))
         self.was_swing = np.zeros(2, bool)
         self.mode = self.MODE_NORMAL
@@ -146,7 +157,10 @@ class LowLevelController:
         self.reach[:, 0] = np.nan
         self._kp = np.array(cfg.kp_swing)
         self._kd = np.array(cfg.kd_swing)
+        self._kp_floats, self._kd_floats = tuple(map(float, cfg.kp_swing)), tuple(map(float, cfg.kd_swing))
         self._ff_reg = cfg.feedforward_damping ** 2 * np.eye(5)  # lam^2 I of the damped pseudo-inverse
+        self._select = np.zeros((5, 6))  # _swing_feedforward's row selection, its pitch row set per call
+        self._select[[0, 1, 2, 4], [0, 1, 2, 5]] = 1.0
         self._swing_cfg: dict[str, SwingConfig] = {}  # swing_config_for_gait per gait name
 
     def safe_torques(self, dq: FloatArray) -> FloatArray:
@@ -169,42 +183,49 @@ class LowLevelController:
         legs = self.kin.update(est.position, est.quat, est.q, est.linear_velocity, est.angular_velocity,
                                est.dq)
         swinging = plan.in_swing(t)
-        phases = plan.swing_phase(t, swinging)
-        soft_limit = cfg.flight_soft_speed_limit if swinging.all() else cfg.soft_speed_limit
+        # Python bools and floats for the two legs (the same doubles, without numpy's per-call overhead)
+        swing_now, phases = swinging.tolist(), plan.swing_phase(t, swinging).tolist()
+        soft_limit = cfg.flight_soft_speed_limit if all(swing_now) else cfg.soft_speed_limit
         # the brakes are zero unless some joint is beyond the lower of the two limits (most ticks)
-        braking = float(np.abs(est.dq).max()) > min(soft_limit, cfg.soft_speed_limit)
+        dq_now = est.dq.tolist()
+        braking = max(max(dq_now), -min(dq_now)) > min(soft_limit, cfg.soft_speed_limit)  # max |dq|
         tau = np.zeros(10)
         for i, leg in enumerate(LEGS):
             ls = legs[leg]
-            if swinging[i]:
+            if swing_now[i]:
                 if not self.was_swing[i]:
                     self.liftoff[i] = ls.foot_pos
                     self.reflex_latched[i] = 0.0
                 swing_cfg = self._swing_config(plan.gait)
-                p_d, v_d, a_d = swing_state(self.liftoff[i], plan.touchdown[i], float(phases[i]),
-                                            float(plan.swing_duration[i]), swing_cfg)
+                liftoff, touchdown = self.liftoff[i].tolist(), plan.touchdown[i].tolist()
+                p_d, v_d, a_d = swing_point(liftoff, touchdown, phases[i], float(plan.swing_duration[i]),
+                                            swing_cfg)
+                foot, foot_vel = ls.foot_pos.tolist(), ls.foot_vel.tolist()
                 if cfg.reflex.gain > 0:
                     descent = (swing_cfg.apex_phase + swing_cfg.apex_hold) * (1.0 - swing_cfg.land_early)
-                    lag = travel_lag(self.liftoff[i], plan.touchdown[i], p_d, ls.foot_pos)
+                    lag = travel_lag(liftoff, touchdown, p_d, foot)
                     self.reflex_latched[i], lift = reflex_lift(float(self.reflex_latched[i]), lag,
-                                                               float(phases[i]), descent, cfg.reflex)
+                                                               phases[i], descent, cfg.reflex)
                     p_d[2] += lift
                 self.desired_foot[i] = p_d
                 self.reach[i, 1:] = plan.touchdown[i]  # where a late foot will reach down from
-                force = self._kp * (p_d - ls.foot_pos) + self._kd * (v_d - ls.foot_vel)
+                kp, kd = self._kp_floats, self._kd_floats  # kp (p_d - p) + kd (v_d - v), per axis
+                fx = kp[0] * (p_d[0] - foot[0]) + kd[0] * (v_d[0] - foot_vel[0])
+                fy = kp[1] * (p_d[1] - foot[1]) + kd[1] * (v_d[1] - foot_vel[1])
+                fz = kp[2] * (p_d[2] - foot[2]) + kd[2] * (v_d[2] - foot_vel[2])
                 yaw, cos_yaw, sin_yaw = foot_heading(ls.foot_rot)
                 if cfg.swing_force_limit > 0:
                     vx, vy = float(est.linear_velocity[0]), float(est.linear_velocity[1])
                     sideways = abs(-sin_yaw * vx + cos_yaw * vy)  # trunk speed across the foot heading
                     if cfg.swing_force_limit_axes == "forward" and sideways > cfg.swing_uncap_lateral_speed:
-                        force = limit_when_held_back(force, cfg.swing_force_limit,
-                                                     np.array([cos_yaw, sin_yaw, 0.0]))
+                        fx, fy, fz = limit_when_held_back(np.array([fx, fy, fz]), cfg.swing_force_limit,
+                                                          np.array([cos_yaw, sin_yaw, 0.0])).tolist()
                     else:
-                        force = limit_horizontal(force, cfg.swing_force_limit)
-                lateral = np.array([-sin_yaw, cos_yaw, 0.0])  # the foot's pitch axis, level
-                moment = self._foot_orientation_moment(ls.foot_rot, ls.foot_omega, plan.touchdown_yaw[i],
-                                                       (yaw, lateral))
-                tau_leg = ls.jacobian[:3].T @ force + ls.jacobian[3:].T @ moment
+                        fx, fy = limit_xy(fx, fy, cfg.swing_force_limit)
+                lateral = (-sin_yaw, cos_yaw, 0.0)  # the foot's pitch axis, level
+                mx, my, mz = self._foot_orientation_moment(ls.foot_rot, ls.foot_omega, plan.touchdown_yaw[i],
+                                                           (yaw, lateral))
+                tau_leg = ls.jacobian.T @ np.array([fx, fy, fz, mx, my, mz])  # J_v^T F + J_w^T M
                 if cfg.swing_feedforward > 0:
                     tau_leg = tau_leg + self._swing_feedforward(leg, ls, a_d, lateral)
                 if braking:
@@ -228,8 +249,8 @@ class LowLevelController:
                     tau_leg = tau_leg - self._speed_brake(est.dq[self.cols[i]], cfg.stance_speed_brake)
             else:  # scheduled stance the MPC planned as swing (touch-down between MPC ticks): hold the leg
                 tau_leg = -cfg.safe_damping * est.dq[self.cols[i]]
-            self.was_swing[i] = swinging[i]
-            tau[self.cols[i]] = tau_leg
+            self.was_swing[i] = swing_now[i]
+            tau[self._slices[i]] = tau_leg
         if not np.isfinite(tau).all():
             self.mode = self.MODE_SAFE
             return self.safe_torques(est.dq)
@@ -266,26 +287,26 @@ class LowLevelController:
         excess = np.maximum(np.abs(dq_leg) - (self.cfg.soft_speed_limit if limit is None else limit), 0.0)
         return gain * np.sign(dq_leg) * excess
 
-    def _swing_feedforward(self, leg: str, ls: LegState, acc: FloatArray, lateral: FloatArray) -> FloatArray:
-        """(5,) N m: k_ff M_ll ddq_d + h_l for the foot acceleration acc (3,) m/s^2, foot not rotating;
-        lateral (3,) the foot's level pitch axis [-sin yaw, cos yaw, 0] (foot_heading)."""
-        bias = self.kin.swing_bias(leg)
-        jac = ls.jacobian
-        j5 = np.empty((5, 5))  # the foot's linear rows, its pitch row about `lateral` and its yaw row
-        j5[:3] = jac[:3]
-        j5[3] = lateral @ jac[3:]
-        j5[4] = jac[5]
-        task = np.empty(5)
-        task[:3] = acc - bias[:3]
-        task[3] = -(lateral @ bias[3:])
-        task[4] = -bias[5]
+    def _swing_feedforward(self, leg: str, ls: LegState, acc: list[float],
+                           lateral: tuple[float, float, float]) -> FloatArray:
+        """(5,) N m: k_ff M_ll ddq_d + h_l for the foot acceleration acc [x, y, z] m/s^2, foot not rotating;
+        lateral the foot's level pitch axis (-sin yaw, cos yaw, 0) (foot_heading)."""
+        b0, b1, b2, b3, b4, b5 = self.kin.swing_bias(leg).tolist()
+        lx, ly, lz = lateral
+        # J5 = S J: the foot's linear rows, its pitch row about `lateral` and its yaw row (S (5, 6) selects)
+        select = self._select
+        select[3, 3], select[3, 4], select[3, 5] = lx, ly, lz
+        j5 = select @ ls.jacobian
+        task = np.array([acc[0] - b0, acc[1] - b1, acc[2] - b2, -(lx * b3 + ly * b4 + lz * b5), -b5])
         ddq: FloatArray = j5.T @ solve(j5 @ j5.T + self._ff_reg, task)
-        return self.kin.leg_inverse_dynamics(leg, self.cfg.swing_feedforward * ddq)  # k_ff M ddq + h
+        k_ff = self.cfg.swing_feedforward
+        return self.kin.leg_inverse_dynamics(leg, ddq if k_ff == 1.0 else k_ff * ddq)  # k_ff M ddq + h
 
     def _foot_orientation_moment(self, rot: FloatArray, omega: FloatArray, yaw_des: float,
-                                 yaw_lateral: tuple[float, FloatArray]) -> FloatArray:
-        """(3,) world moment driving the swing foot flat (pitch 0) and to heading yaw_des; yaw_lateral the
-        foot's yaw (rad) and level pitch axis (3,) (foot_heading)."""
+                                 yaw_lateral: tuple[float, FloatArray | tuple[float, float, float]]
+                                 ) -> list[float]:
+        """[x, y, z] N m, the world moment driving the swing foot flat (pitch 0) and to heading yaw_des;
+        yaw_lateral the foot's yaw (rad) and level pitch axis (3,) (foot_heading)."""
         pitch = -math.asin(min(max(float(rot[2, 0]), -1.0), 1.0))  # np.clip's operations on a scalar
         yaw, lateral = yaw_lateral
         lx, ly = float(lateral[0]), float(lateral[1])
@@ -294,5 +315,5 @@ class LowLevelController:
         w_lat = wx * lx + wy * ly  # the foot's rate about its level pitch axis
         kp, kd = self.cfg.kp_foot_rot, self.cfg.kd_foot_rot
         # kp (-pitch lateral + yaw_err e_z) - kd ((omega . lateral) lateral + omega_z e_z)
-        return np.array([kp * (-pitch * lx) - kd * (w_lat * lx), kp * (-pitch * ly) - kd * (w_lat * ly),
-                         kp * yaw_err - kd * wz])
+        return [kp * (-pitch * lx) - kd * (w_lat * lx), kp * (-pitch * ly) - kd * (w_lat * ly),
+                kp * yaw_err - kd * wz]

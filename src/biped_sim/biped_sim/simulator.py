@@ -80,6 +80,17 @@ JointPermutation = IntArray | None | Literal[False]
 """Model index of each named joint (None: the names are the model order; False: not a permutation of it)."""
 
 
+_sum = np.add.reduce  # ndarray.sum without its Python wrapper (the same reduction)
+
+
+def _as_slice(index: IntArray) -> slice | IntArray:
+    """The slice selecting what `index` (n,) selects when its entries are consecutive, else `index`."""
+    start = int(index[0])
+    if np.array_equal(index, np.arange(start, start + len(index))):
+        return slice(start, start + len(index))
+    return index
+
+
 def pushes_from_list(items: Sequence[Any]) -> tuple[Push, ...]:
     """Parse pushes from YAML/JSON: a list of ``{t, force: [fx, fy, fz], duration}``
     or ``[t, [fx, fy, fz], duration]`` (s, N world frame, s)."""
@@ -213,6 +224,18 @@ class Simulator:
         self._pushes = tuple(sorted(self.config.pushes, key=lambda p: p.t))
         self._push_started = [False] * len(self._pushes)
         self._cos_tilt_limit = math.cos(math.radians(self.config.fall_tilt_deg))
+        # views of the MjData arrays read every tick (a property read builds a new array object each time),
+        # and the index arrays that are consecutive as slices (a slice's copy is cheaper than a gather)
+        d, r = self.data, self.robot
+        self._qpos, self._qvel, self._qacc, self._ctrl = d.qpos, d.qvel, d.qacc, d.ctrl
+        self._sensordata, self._warning_number = d.sensordata, d.warning.number
+        self._qpos_at, self._qvel_at, self._ctrl_at = (_as_slice(r.qpos_idx), _as_slice(r.qvel_idx),
+                                                       _as_slice(r.actuator_idx))
+        self._imu = tuple(slice(r.sensors[n].adr, r.sensors[n].adr + r.sensors[n].dim)
+                          for n in ("imu_quat", "imu_gyro", "imu_acc"))
+        if r.root_quat.start != r.root_pos.stop:
+            raise SimulatorError("the free joint's quaternion does not follow its position in qpos")
+        self._root_pose = slice(r.root_pos.start, r.root_quat.stop)  # x, y, z, qw, qx, qy, qz
         self.reset()
 
     # ------------------------------------------------------------------ lifecycle
@@ -292,15 +315,14 @@ class Simulator:
             tau = self._last_valid if self.config.hold_last_valid else np.zeros(self.n)
         else:
             self._last_valid = tau
-        over = np.abs(tau) > TORQUE_LIMIT
-        if over.any():
-            self.counters.saturated += int(over.sum())
         np.minimum(np.maximum(tau, -TORQUE_LIMIT), TORQUE_LIMIT, out=self._cmd)  # np.clip's operations
+        if self._cmd.tobytes() != tau.tobytes():  # (finite: the clamp changed a command beyond the limit)
+            self.counters.saturated += int((np.abs(tau) > TORQUE_LIMIT).sum())
         d = self.data
-        d.ctrl[self.robot.actuator_idx] = self._cmd
+        self._ctrl[self._ctrl_at] = self._cmd
         self._apply_pushes()
 
-        if d.qpos.tobytes() + d.qvel.tobytes() == self._forwarded:
+        if self._qpos.tobytes() + self._qvel.tobytes() == self._forwarded:
             # mj_step would first recompute the position and velocity stages of this state, which the
             # mj_forward below (or reset's) computed: its checks, then mj_step2 (actuation, acceleration,
             # constraint force, integration) are mj_step from there, the same bits, one forward pass cheaper
@@ -312,15 +334,14 @@ class Simulator:
         # integration leaves sensordata/site_xpos at the state *before* it: recompute them (and the
         # accelerations under the torque just applied) at the new state, so tick k's readings are of tick k.
         mujoco.mj_forward(self.model, d)
-        self._forwarded = d.qpos.tobytes() + d.qvel.tobytes()
+        self._forwarded = self._qpos.tobytes() + self._qvel.tobytes()
         self.tick += 1
         self._applied[:] = self._cmd
         self._check_divergence()
 
-        dq = d.qvel[self.robot.qvel_idx]
-        fast = np.abs(dq) > SPEED_LIMIT
-        if fast.any():
-            self.counters.speed_violations += int(fast.sum())
+        dq = self._qvel[self._qvel_at].tolist()  # (finite: _check_divergence)
+        if max(dq) > SPEED_LIMIT or min(dq) < -SPEED_LIMIT:
+            self.counters.speed_violations += sum(abs(v) > SPEED_LIMIT for v in dq)
         if not self.fallen and self._is_fallen():
             self.fallen = True
             self.counters.fall_tick = self.tick
@@ -358,9 +379,9 @@ class Simulator:
 
     def _check_divergence(self) -> None:
         d = self.data
-        counts = d.warning.number
+        counts = self._warning_number
         if counts.tobytes() == self._warn_bytes and math.isfinite(
-            float(d.qpos.sum()) + float(d.qvel.sum()) + float(d.qacc.sum())
+            float(_sum(self._qpos)) + float(_sum(self._qvel)) + float(_sum(self._qacc))
         ):
             return  # fast path: no new warning, all finite (a sum is non-finite iff some element is)
         new = [mujoco.mjtWarning(i).name for i in np.flatnonzero(counts > self._warn_counts)]
@@ -386,10 +407,9 @@ class Simulator:
         return math.degrees(math.acos(max(-1.0, min(1.0, c))))
 
     def _is_fallen(self) -> bool:
-        qpos: FloatArray = self.data.qpos
-        if qpos[self.robot.root_pos.start + 2] < self.config.fall_height:
+        _px, _py, z, _w, x, y, _z = self._qpos[self._root_pose].tolist()  # Python floats: the same doubles
+        if z < self.config.fall_height:
             return True
-        _w, x, y, _z = qpos[self.robot.root_quat].tolist()  # Python floats: the same doubles
         tilt_cos: float = 1.0 - 2.0 * (x * x + y * y)
         return tilt_cos < self._cos_tilt_limit
 
@@ -401,10 +421,8 @@ class Simulator:
 
     def state(self) -> SimState:
         """Sensor readings at the current tick (fresh arrays; IMU noise drawn from the seeded generator)."""
-        d, r = self.data, self.robot
-        quat = r.sensor(d, "imu_quat").copy()
-        gyro = r.sensor(d, "imu_gyro").copy()
-        accel = r.sensor(d, "imu_acc").copy()
+        sensors, (at_quat, at_gyro, at_acc) = self._sensordata, self._imu
+        quat, gyro, accel = sensors[at_quat].copy(), sensors[at_gyro].copy(), sensors[at_acc].copy()
         noise = self.config.imu_noise
         if noise.gyro > 0.0:
             gyro += self._rng.normal(0.0, noise.gyro, 3)
@@ -420,8 +438,8 @@ class Simulator:
         return SimState(
             tick=self.tick,
             t=self.t,
-            q=d.qpos[r.qpos_idx].copy(),
-            dq=d.qvel[r.qvel_idx].copy(),
+            q=self._qpos[self._qpos_at].copy(),
+            dq=self._qvel[self._qvel_at].copy(),
             tau=self._applied.copy(),
             quat=quat,
             gyro=gyro,
