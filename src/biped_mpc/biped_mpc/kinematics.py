@@ -82,6 +82,7 @@ class BipedKinematics:
         self._zero_v = np.zeros(self.model.nv)
         self._acc = np.zeros(self.model.nv)  # leg_inverse_dynamics' acceleration vector
         self._bias: dict[str, FloatArray] | None = None  # swing_bias of the current configuration
+        self._bias_pass = False  # data holds swing_bias' zero-acceleration pass (no RNEA since)
         self._lower = np.tril_indices(JOINTS_PER_LEG, -1)
         # each leg's joints are consecutive velocity columns: slices instead of fancy indexing
         self._leg_slice: dict[str, slice] = {}
@@ -206,21 +207,27 @@ class BipedKinematics:
         if not self._dyn_valid:
             pin.crba(self.model, self.data, self._q)  # upper triangle of data.M
             self._h[:] = pin.nonLinearEffects(self.model, self.data, self._q, self._v)
+            self._bias_pass = False
             self._dyn_valid = True
 
     def swing_bias(self, leg: str) -> FloatArray:
         """The foot point's dJ/dt dq (6,) (m/s^2, rad/s^2; world axes) of the leg at the configuration of the
         last `update()`, the trunk's acceleration taken as zero: a_foot = J ddq_l + dJ/dt dq. One
-        second-order forward kinematics pass at zero acceleration per update gives both legs'."""
+        second-order forward kinematics pass at zero acceleration per update gives both legs' (each read
+        when first asked for; the pass is run again if an RNEA has overwritten it since)."""
         if self._bias is None:
-            pin.forwardKinematics(self.model, self.data, self._q, self._v, self._zero_v)
-            model, data, lwa = self.model, self.data, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-            self._bias = {}
-            for name in LEGS:
-                acc = pin.getFrameClassicalAcceleration(model, data, self._frame[f"{name}_foot"], lwa)
-                self._bias[name] = acc.vector.copy()
-                self._bias[name].flags.writeable = False
-        return self._bias[leg]
+            self._bias, self._bias_pass = {}, False
+        bias = self._bias.get(leg)
+        if bias is None:
+            model, data = self.model, self.data
+            if not self._bias_pass:
+                pin.forwardKinematics(model, data, self._q, self._v, self._zero_v)
+                self._bias_pass = True
+            acc = pin.getFrameClassicalAcceleration(model, data, self._frame[f"{leg}_foot"],
+                                                    pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+            bias = self._bias[leg] = acc.vector.copy()
+            bias.flags.writeable = False
+        return bias
 
     def leg_inverse_dynamics(self, leg: str, ddq_leg: FloatArray) -> FloatArray:
         """(5,) N m, M_ll ddq_leg + h_l: the leg's joint torques for joint accelerations ddq_leg (5,) rad/s^2
@@ -231,6 +238,7 @@ class BipedKinematics:
         acc[:] = 0.0
         acc[cols] = ddq_leg
         tau = pin.rnea(self.model, self.data, self._q, self._v, acc)
+        self._bias_pass = False  # (the RNEA's accelerations replace the pass' in data)
         return np.array(tau[cols])
 
     def leg_dynamics(self, leg: str) -> tuple[FloatArray, FloatArray, FloatArray]:

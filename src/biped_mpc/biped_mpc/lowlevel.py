@@ -37,7 +37,7 @@ from biped_gait.swing_reflex import SwingReflexConfig, reflex_lift, travel_lag
 from biped_sim.robot_model import robot_constants
 
 from biped_mpc.kinematics import LEGS, BipedKinematics, LegState
-from biped_mpc.small_linalg import solve
+from biped_mpc.small_linalg import all_finite, solve
 from biped_mpc.state import BodyEstimate, Plan
 
 
@@ -112,7 +112,7 @@ def limit_horizontal(force: FloatArray, limit: float) -> FloatArray:
 
 def limit_xy(fx: float, fy: float, limit: float) -> tuple[float, float]:
     """(fx, fy) N scaled down to at most `limit` N in norm, in Python floats (`limit_horizontal`'s x, y)."""
-    norm = math.hypot(fx, fy)
+    norm = float(np.hypot(fx, fy))  # (math.hypot rounds differently in the last bit now and then)
     if norm <= limit:
         return fx, fy
     scale = limit / norm
@@ -159,8 +159,6 @@ class LowLevelController:
         self._kd = np.array(cfg.kd_swing)
         self._kp_floats, self._kd_floats = tuple(map(float, cfg.kp_swing)), tuple(map(float, cfg.kd_swing))
         self._ff_reg = cfg.feedforward_damping ** 2 * np.eye(5)  # lam^2 I of the damped pseudo-inverse
-        self._select = np.zeros((5, 6))  # _swing_feedforward's row selection, its pitch row set per call
-        self._select[[0, 1, 2, 4], [0, 1, 2, 5]] = 1.0
         self._swing_cfg: dict[str, SwingConfig] = {}  # swing_config_for_gait per gait name
 
     def safe_torques(self, dq: FloatArray) -> FloatArray:
@@ -174,7 +172,7 @@ class LowLevelController:
         feedforward and the speed brake; the safe mode's damping without a fresh, finite plan."""
         cfg = self.cfg
         if plan is None or est.tick - plan.tick > cfg.max_plan_age or not est.is_finite() \
-                or not np.isfinite(plan.wrenches).all():
+                or not all_finite(plan.wrenches):
             self.mode = self.MODE_SAFE
             self.safe_ticks += 1
             return self.safe_torques(est.dq)
@@ -225,7 +223,8 @@ class LowLevelController:
                 lateral = (-sin_yaw, cos_yaw, 0.0)  # the foot's pitch axis, level
                 mx, my, mz = self._foot_orientation_moment(ls.foot_rot, ls.foot_omega, plan.touchdown_yaw[i],
                                                            (yaw, lateral))
-                tau_leg = ls.jacobian.T @ np.array([fx, fy, fz, mx, my, mz])  # J_v^T F + J_w^T M
+                jac = ls.jacobian  # J_v^T F + J_w^T M
+                tau_leg = jac[:3].T @ np.array([fx, fy, fz]) + jac[3:].T @ np.array([mx, my, mz])
                 if cfg.swing_feedforward > 0:
                     tau_leg = tau_leg + self._swing_feedforward(leg, ls, a_d, lateral)
                 if braking:
@@ -251,7 +250,7 @@ class LowLevelController:
                 tau_leg = -cfg.safe_damping * est.dq[self.cols[i]]
             self.was_swing[i] = swing_now[i]
             tau[self._slices[i]] = tau_leg
-        if not np.isfinite(tau).all():
+        if not all_finite(tau):
             self.mode = self.MODE_SAFE
             return self.safe_torques(est.dq)
         return np.minimum(np.maximum(tau, -cfg.torque_limit), cfg.torque_limit)  # np.clip's operations
@@ -291,13 +290,14 @@ class LowLevelController:
                            lateral: tuple[float, float, float]) -> FloatArray:
         """(5,) N m: k_ff M_ll ddq_d + h_l for the foot acceleration acc [x, y, z] m/s^2, foot not rotating;
         lateral the foot's level pitch axis (-sin yaw, cos yaw, 0) (foot_heading)."""
-        b0, b1, b2, b3, b4, b5 = self.kin.swing_bias(leg).tolist()
-        lx, ly, lz = lateral
-        # J5 = S J: the foot's linear rows, its pitch row about `lateral` and its yaw row (S (5, 6) selects)
-        select = self._select
-        select[3, 3], select[3, 4], select[3, 5] = lx, ly, lz
-        j5 = select @ ls.jacobian
-        task = np.array([acc[0] - b0, acc[1] - b1, acc[2] - b2, -(lx * b3 + ly * b4 + lz * b5), -b5])
+        bias = self.kin.swing_bias(leg)
+        b0, b1, b2, _b3, _b4, b5 = bias.tolist()
+        jac, lat = ls.jacobian, np.array(lateral)  # (numpy products about `lateral`: the bits of before)
+        j5 = np.empty((5, 5))  # the foot's linear rows, its pitch row about `lateral` and its yaw row
+        j5[:3] = jac[:3]
+        j5[3] = lat @ jac[3:]
+        j5[4] = jac[5]
+        task = np.array([acc[0] - b0, acc[1] - b1, acc[2] - b2, -float(lat @ bias[3:]), -b5])
         ddq: FloatArray = j5.T @ solve(j5 @ j5.T + self._ff_reg, task)
         k_ff = self.cfg.swing_feedforward
         return self.kin.leg_inverse_dynamics(leg, ddq if k_ff == 1.0 else k_ff * ddq)  # k_ff M ddq + h

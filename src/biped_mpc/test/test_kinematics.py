@@ -158,9 +158,13 @@ def test_swing_bias_and_leg_inverse_dynamics_are_leg_dynamics(seed):
     for kin in (fast, ref):
         kin.update(np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0]), np.zeros(10))  # another state first
         kin.update(*state)
-    for leg in LEGS:
+    alone = BipedKinematics()  # each leg's swing_bias with no RNEA in between
+    alone.update(*state)
+    first = {leg: alone.swing_bias(leg).copy() for leg in LEGS}
+    for leg in LEGS:  # the second leg's bias is asked for after the first leg's RNEA
         ddq = rng.normal(size=5) * 50
         bias, tau = fast.swing_bias(leg).copy(), fast.leg_inverse_dynamics(leg, ddq)
+        np.testing.assert_array_equal(bias, first[leg])
         m_ll, h_l, ref_bias = ref.leg_dynamics(leg)
         np.testing.assert_allclose(bias, ref_bias, rtol=0, atol=1e-12)
         np.testing.assert_allclose(tau, m_ll @ ddq + h_l, rtol=0, atol=1e-10)

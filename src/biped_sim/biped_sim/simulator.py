@@ -288,7 +288,7 @@ class Simulator:
             return CommandStatus.REFUSED_NONFINITE, None
         if tau.shape != (self.n,):
             return CommandStatus.REFUSED_LENGTH, None
-        if not np.isfinite(tau).all():
+        if not math.isfinite(_sum(tau)) and not np.isfinite(tau).all():  # (a finite sum: all are finite)
             return CommandStatus.REFUSED_NONFINITE, None
         if perm is not None:
             ordered = np.empty(self.n)
