@@ -60,6 +60,7 @@ class BipedKinematics:
                 name = f"{leg}_{site}"
                 self._frame[name] = self._site_frame_id(name)
         self._hip_joint = {leg: self.model.getJointId(f"{leg}_hip_yaw") for leg in LEGS}
+        self._foot_frame = tuple(self._frame[f"{leg}_foot"] for leg in LEGS)
         # velocity-vector columns of each leg's joints (after the 6 free-flyer columns)
         self._leg_cols: dict[str, IntArray] = {
             leg: np.array([self.model.joints[self.model.getJointId(f"{leg}_{j}")].idx_v
@@ -81,6 +82,7 @@ class BipedKinematics:
         self._zero_v = np.zeros(self.model.nv)
         self._acc = np.zeros(self.model.nv)  # leg_inverse_dynamics' acceleration vector
         self._bias: dict[str, FloatArray] | None = None  # swing_bias of the current configuration
+        self._bias_pass = False  # data holds swing_bias' zero-acceleration pass (no RNEA since)
         self._lower = np.tril_indices(JOINTS_PER_LEG, -1)
         # each leg's joints are consecutive velocity columns: slices instead of fancy indexing
         self._leg_slice: dict[str, slice] = {}
@@ -122,13 +124,7 @@ class BipedKinematics:
         kept for the next call: the estimator, the planner and the low level ask for the same orientation,
         joints and rates within a tick, and pay for one Pinocchio pass. Its arrays are read-only.
         """
-        quat = np.asarray(base_quat_wxyz, float)
-        q = np.asarray(q, float)
-        rates = b"".join(b"" if a is None else np.asarray(a, float).tobytes() for a in (base_ang_vel, dq))
-        key = (quat.tobytes() + q.tobytes() + rates, base_ang_vel is None, dq is None)
-        if key != self._relative_key:
-            self._relative_legs(quat, q, base_ang_vel, dq)
-            self._relative_key = key
+        self._relative(base_quat_wxyz, q, base_ang_vel, dq)
         rot = self._rot
         self._v[:3] = 0.0 if base_lin_vel is None else rot.T @ base_lin_vel  # for leg_dynamics
         self._dyn_valid = False
@@ -139,6 +135,31 @@ class BipedKinematics:
                               points[i, 3])
                 for i, (leg, (rot_i, omega_i, jac_i)) in enumerate(zip(LEGS, self._rel_frames, strict=True))}
 
+    def relative_feet(self, base_quat_wxyz: FloatArray, q: FloatArray, base_ang_vel: FloatArray,
+                      dq: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """The feet relative to the trunk, world axes: positions p_foot - p (2, 3) m [left, right] and
+        velocities (2, 3) m/s with the trunk not translating; `update(0, base_quat_wxyz, q, 0, base_ang_vel,
+        dq)`'s foot_pos and foot_vel (the estimator's measurements) without building the LegStates.
+        Read-only arrays; the configuration becomes the one of the last update (trunk at rest in
+        translation)."""
+        self._relative(base_quat_wxyz, q, base_ang_vel, dq)
+        self._v[:3] = 0.0
+        self._dyn_valid = False
+        self._bias = None
+        return self._rel_points[:, 0], self._rel_vel
+
+    def _relative(self, base_quat_wxyz: FloatArray, q: FloatArray, base_ang_vel: FloatArray | None,
+                  dq: FloatArray | None) -> None:
+        """_relative_legs at these inputs unless they are those of the last pass (compared as bytes)."""
+        quat = np.asarray(base_quat_wxyz, float)
+        q = np.asarray(q, float)
+        key = (quat.tobytes() + q.tobytes()
+               + (b"" if base_ang_vel is None else np.asarray(base_ang_vel, float).tobytes())
+               + (b"" if dq is None else np.asarray(dq, float).tobytes()), base_ang_vel is None, dq is None)
+        if key != self._relative_key:
+            self._relative_legs(quat, q, base_ang_vel, dq)
+            self._relative_key = key
+
     def _relative_legs(self, quat: FloatArray, q: FloatArray, base_ang_vel: FloatArray | None,
                        dq: FloatArray | None) -> None:
         """The legs' kinematics with the trunk at the origin, moving only by base_ang_vel (world, rad/s):
@@ -146,36 +167,32 @@ class BipedKinematics:
         (foot rotation (3, 3), foot angular velocity (3,), Jacobian (6, 5)) per leg, all read-only; sets
         self._q, self._rot and self._v's angular and joint parts."""
         w, x, y, z = quat.tolist()  # Python floats: the same doubles, faster
-        self._q[:3] = 0.0
-        self._q[3:7] = (x, y, z, w)
+        self._q[3:7] = (x, y, z, w)  # (its position part stays at the origin: pin.neutral)
         self._q[7:] = q
         rot = self._rot = pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
         v = self._v
-        v[:] = 0.0
-        if base_ang_vel is not None:
-            v[3:6] = rot.T @ base_ang_vel
-        if dq is not None:
-            v[6:] = dq
+        v[:3] = 0.0
+        v[3:6] = 0.0 if base_ang_vel is None else rot.T @ base_ang_vel
+        v[6:] = 0.0 if dq is None else dq
         model, data = self.model, self.data
         # computeJointJacobians runs the forward kinematics of the placements itself (the same products as
         # forwardKinematics, bit for bit); the foot twists are J v below, so no velocity pass is needed
         pin.computeJointJacobians(model, data, self._q)
         pin.updateFramePlacements(model, data)
-        points, vel = np.empty((2, 4, 3)), np.empty((2, 3))
-        rots, omegas, jacs = np.empty((2, 3, 3)), np.empty((2, 3)), np.empty((2, 6, JOINTS_PER_LEG))
+        points, twists = np.empty((2, 4, 3)), np.empty((2, 6))  # twists: [linear, angular] per foot
+        rots, jacs = np.empty((2, 3, 3)), np.empty((2, 6, JOINTS_PER_LEG))
         lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         for i, leg in enumerate(LEGS):
-            jac = pin.getFrameJacobian(model, data, self._frame[f"{leg}_foot"], lwa)
-            twist = jac @ v
+            jac = pin.getFrameJacobian(model, data, self._foot_frame[i], lwa)
+            np.matmul(jac, v, out=twists[i])
             foot_t, foot_r, hip_t, toe_t, heel_t = self._views[leg]
             pts = points[i]
             pts[0], pts[1], pts[2], pts[3] = foot_t, hip_t, toe_t, heel_t
-            vel[i], omegas[i] = twist[:3], twist[3:]
             rots[i], jacs[i] = foot_r, jac[:, self._leg_slice[leg]]
-        for arr in (points, vel, rots, omegas, jacs):
-            arr.flags.writeable = False
-        self._rel_points, self._rel_vel = points, vel
-        self._rel_frames = tuple((rots[i], omegas[i], jacs[i]) for i in range(len(LEGS)))
+        for arr in (points, twists, rots, jacs):
+            arr.flags.writeable = False  # (before the views below are made: they inherit it)
+        self._rel_points, self._rel_vel = points, twists[:, :3]
+        self._rel_frames = ((rots[0], twists[0, 3:], jacs[0]), (rots[1], twists[1, 3:], jacs[1]))
 
     def centroidal_legs(self) -> tuple[FloatArray, FloatArray]:
         """At the configuration of the last `update()`, from Pinocchio's centroidal map A_G (world axes, about
@@ -190,21 +207,27 @@ class BipedKinematics:
         if not self._dyn_valid:
             pin.crba(self.model, self.data, self._q)  # upper triangle of data.M
             self._h[:] = pin.nonLinearEffects(self.model, self.data, self._q, self._v)
+            self._bias_pass = False
             self._dyn_valid = True
 
     def swing_bias(self, leg: str) -> FloatArray:
         """The foot point's dJ/dt dq (6,) (m/s^2, rad/s^2; world axes) of the leg at the configuration of the
         last `update()`, the trunk's acceleration taken as zero: a_foot = J ddq_l + dJ/dt dq. One
-        second-order forward kinematics pass at zero acceleration per update gives both legs'."""
+        second-order forward kinematics pass at zero acceleration per update gives both legs' (each read
+        when first asked for; the pass is run again if an RNEA has overwritten it since)."""
         if self._bias is None:
-            pin.forwardKinematics(self.model, self.data, self._q, self._v, self._zero_v)
-            model, data, lwa = self.model, self.data, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-            self._bias = {}
-            for name in LEGS:
-                acc = pin.getFrameClassicalAcceleration(model, data, self._frame[f"{name}_foot"], lwa)
-                self._bias[name] = acc.vector.copy()
-                self._bias[name].flags.writeable = False
-        return self._bias[leg]
+            self._bias, self._bias_pass = {}, False
+        bias = self._bias.get(leg)
+        if bias is None:
+            model, data = self.model, self.data
+            if not self._bias_pass:
+                pin.forwardKinematics(model, data, self._q, self._v, self._zero_v)
+                self._bias_pass = True
+            acc = pin.getFrameClassicalAcceleration(model, data, self._frame[f"{leg}_foot"],
+                                                    pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+            bias = self._bias[leg] = acc.vector.copy()
+            bias.flags.writeable = False
+        return bias
 
     def leg_inverse_dynamics(self, leg: str, ddq_leg: FloatArray) -> FloatArray:
         """(5,) N m, M_ll ddq_leg + h_l: the leg's joint torques for joint accelerations ddq_leg (5,) rad/s^2
@@ -215,6 +238,7 @@ class BipedKinematics:
         acc[:] = 0.0
         acc[cols] = ddq_leg
         tau = pin.rnea(self.model, self.data, self._q, self._v, acc)
+        self._bias_pass = False  # (the RNEA's accelerations replace the pass' in data)
         return np.array(tau[cols])
 
     def leg_dynamics(self, leg: str) -> tuple[FloatArray, FloatArray, FloatArray]:
