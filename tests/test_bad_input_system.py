@@ -34,6 +34,9 @@ pytestmark = requires_install()
 SCENARIO = ROOT / "tests/scenarios/walk_bad_input.yaml"
 START_TICK, SPACING = 800, 25  # first injection, ticks between two
 FAR = 10**6  # ticks: far ahead of any node's latest tick
+# ticks: a stamp the sim publishes ~0.1 s of wall time later, so an injected sample of it is the first of its
+# stamp in the bag, the one the metrics read (of two with the same stamp they keep the first received)
+AHEAD = 50
 MARK = "inject"
 EST, LOW, MPC, SIM = "estimator_node", "lowlevel_node", "mpc_node", "sim_node: simulator"
 MPC_STATE = "/state_estimate/mpc_ticks"  # the estimates the MPC plans from (estimator_node)
@@ -49,7 +52,7 @@ def cases(names: list[str]):
     from sensor_msgs.msg import Imu, JointState
     from std_msgs.msg import String
 
-    from biped_msgs.msg import BipedState, FootWrenches, GaitState, JointCommand
+    from biped_msgs.msg import BipedState, FootSwitches, FootWrenches, GaitState, JointCommand
 
     nan, inf = math.nan, math.inf
     out = []
@@ -205,6 +208,9 @@ def cases(names: list[str]):
         if label == "far-future stamp":
             def build(S, P):
                 return js(S, P, tick=S + FAR)
+        elif label == "nan velocity":  # a tick the sim has not published yet: the bag's first of its stamp
+            def build(S, P, kw=kw):
+                return js(S, P, tick=S + AHEAD, **kw)
         else:
             def build(S, P, kw=kw):
                 return js(S, P, **kw)
@@ -225,8 +231,19 @@ def cases(names: list[str]):
                              ("negative stamp", {"sec": -5}, "stamp_range")):
         add(f"imu {label}", "/imu", lambda S, P, kw=kw: imu(S, P, **kw), {EST: ("/imu", cause)})
 
+    def switches(S, P, sec=None, nanosec=None, tick=None):
+        m = stamp(FootSwitches(), S - 3 if tick is None else tick, sec, nanosec)
+        m.pressed = [True, True]
+        return m
+    for label, kw, cause in (("negative stamp", {"sec": -5}, "stamp_range"),
+                             ("nanosec 2e9", {"nanosec": 2_000_000_000}, "stamp_range")):
+        add(f"foot_switches {label}", "/foot_switches", lambda S, P, kw=kw: switches(S, P, **kw),
+            {EST: ("/foot_switches", cause)})
+    add("foot_switches far-future stamp", "/foot_switches", lambda S, P: switches(S, P, tick=S + FAR),
+        {EST: ("/foot_switches", "stamp_range")})
+
     def odom(S, P):
-        m = stamp(Odometry(), S - 3)
+        m = stamp(Odometry(), S + AHEAD)  # as the nan velocity above: the metrics read it, and skip it
         m.pose.pose.position.x = nan
         m.pose.pose.orientation.w = 1.0
         return m
