@@ -215,7 +215,8 @@ def _parser() -> argparse.ArgumentParser:
     lp.add_argument("--out", help="write DIR/metrics.json")
     lp.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
                     help="override a parameter of config/<NODE>.yaml for this run (repeatable), e.g. "
-                         "--set mpc_node.attitude_int_limit=0.1")
+                         "--set mpc_node.attitude_int_limit=0.1; NODE 'shared': every node that reads it, as "
+                         "config/shared.yaml (--set shared.foot_switches=false)")
     lp.add_argument("--trace-every", type=int, metavar="TICKS",
                     help="print the state, estimate, MPC status and torque every TICKS ticks (1 ms)")
     pp = sub.add_parser("params", help="every node parameter: value from the params files, default, unit")

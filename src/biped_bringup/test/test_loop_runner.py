@@ -34,6 +34,22 @@ def test_controller_config_is_the_yaml_with_the_scenario_and_the_overrides():
         controller_config(_walk(), {"mpc_node": {"heigth": 0.4}})
 
 
+def test_shared_overrides_set_every_node_that_reads_the_key():
+    """"shared" is config/shared.yaml for one run: the contact switches off for the sim (and the low level,
+    which then refuses a late reach); a key no node of the loop reads, or a late reach without switches, is a
+    ValueError."""
+    assert controller_config(_walk())[2].foot_switches  # the default: the robot has switches
+    off = {"shared": {"foot_switches": False}, "lowlevel_node": {"late_extend_speed": 0.0}}
+    cfg, _, sim = controller_config(_walk(), off)
+    assert not sim.foot_switches and cfg.lowlevel.late_extend_speed == 0.0
+    with pytest.raises(ValueError, match="needs the feet's contact switches"):
+        controller_config(_walk(), {"shared": {"foot_switches": False}})  # the low level's reach is on
+    with pytest.raises(ValueError, match="needs the feet's contact switches"):  # the sim's own switches off
+        controller_config(_walk(), {"sim_node": {"foot_switches": False}})
+    with pytest.raises(ValueError, match="no node of the plain loop reads"):
+        controller_config(_walk(), {"shared": {"no_such_key": 1}})
+
+
 def test_step_wise_loop_is_what_run_scenario_loop_runs():
     """Stepping PlainLoop by hand with the scenario's profiles gives the run's torques bit for bit."""
     sc = _walk()
