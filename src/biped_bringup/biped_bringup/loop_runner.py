@@ -37,7 +37,6 @@ from biped_mpc.command import CommandConfig, CommandFilter
 from biped_mpc.controller import BipedController, ControllerConfig
 from biped_mpc.state import quat_to_rot, rot_to_rpy
 from biped_sim.simulator import (
-    CONTACT_FORCE_N,
     GroundTruth,
     SimConfig,
     SimState,
@@ -84,13 +83,13 @@ def controller_config(scenario: Scenario, overrides: Mapping[str, Mapping[str, A
     from biped_bringup.config_files import node_config, node_config_classes
 
     per_node: dict[str, dict[str, Any]] = {node: dict(values) for node, values in (overrides or {}).items()}
-    unknown = set(per_node) - {"mpc_node", "lowlevel_node", "estimator_node", "sim_node", "shared"}
+    unknown = set(per_node) - {*LOOP_NODES, "shared"}
     if unknown:
         raise ValueError(f"overrides: no node named {sorted(unknown)} (mpc_node, lowlevel_node, "
                          "estimator_node, sim_node, or shared: every node that reads the parameter)")
     for key, value in per_node.pop("shared", {}).items():  # as a key of config/shared.yaml
-        readers = [node for node, cls in node_config_classes().items()
-                   if node in LOOP_NODES and key in {s.name for s in param_specs(cls)}]
+        readers = [node for node in LOOP_NODES
+                   if key in {s.name for s in param_specs(node_config_classes()[node])}]
         if not readers:
             raise ValueError(f"overrides: shared.{key}: no node of the plain loop reads {key!r}")
         for node in readers:
@@ -244,9 +243,8 @@ def run_scenario_loop(scenario: Scenario, config_dir: Path | None = None,
         t_arr[k], pos[k], quat[k], vel[k], omega[k] = t, gt.pos, gt.quat, gt.linvel, gt.angvel
         cmd_arr[k], tau_arr[k], qd_arr[k] = cmd, tau, st.dq
         est_vel[k] = ctl.estimate.linear_velocity
-        # as /ground_truth/foot_contact; the switches of the same tick are that very test
-        contact[k] = st.foot_switch if st.foot_switch is not None else \
-            sim.foot_contact_forces()[:, 2] > CONTACT_FORCE_N
+        # as /ground_truth/foot_contact's in_contact; the switches read at this tick are that very test
+        contact[k] = st.foot_switch if st.foot_switch is not None else sim.foot_switches()
         if observer is not None:
             observer(k, sim, ctl)
         if loop.advance():

@@ -29,7 +29,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from biped_core.arrays import BoolArray, FloatArray
+from biped_core.arrays import BoolArray, FloatArray, all_finite
 from biped_core.config import nested, param
 from biped_core.ticks import tick_to_seconds
 from biped_gait.swing import FLIGHT_GAITS, SwingConfig, swing_config_for_gait, swing_point
@@ -37,7 +37,7 @@ from biped_gait.swing_reflex import SwingReflexConfig, reflex_lift, travel_lag
 from biped_sim.robot_model import robot_constants
 
 from biped_mpc.kinematics import LEGS, BipedKinematics, LegState
-from biped_mpc.small_linalg import all_finite, solve
+from biped_mpc.small_linalg import solve
 from biped_mpc.state import BodyEstimate, Plan
 
 
@@ -136,6 +136,12 @@ def limit_when_held_back(force: FloatArray, limit: float, heading: FloatArray) -
     return limit_horizontal(force, limit)
 
 
+def speed_across(cos_yaw: float, sin_yaw: float, vel: FloatArray) -> float:
+    """m/s, |vel (3,) world| across a level heading (cos yaw, sin yaw): the trunk's sideways speed relative to
+    a foot (foot_heading), how the low level tells a push."""
+    return abs(-sin_yaw * float(vel[0]) + cos_yaw * float(vel[1]))
+
+
 def foot_heading(rot: FloatArray) -> tuple[float, float, float]:
     """(yaw rad, cos yaw, sin yaw) of a foot's x axis, rot (3, 3) its world orientation; [-sin, cos, 0] is its
     level pitch axis. Python floats: the same doubles as numpy's scalars, without their per-call cost."""
@@ -220,8 +226,7 @@ class LowLevelController:
                 fz = kp[2] * (p_d[2] - foot[2]) + kd[2] * (v_d[2] - foot_vel[2])
                 yaw, cos_yaw, sin_yaw = foot_heading(ls.foot_rot)
                 if cfg.swing_force_limit > 0:
-                    vx, vy = float(est.linear_velocity[0]), float(est.linear_velocity[1])
-                    sideways = abs(-sin_yaw * vx + cos_yaw * vy)  # trunk speed across the foot heading
+                    sideways = speed_across(cos_yaw, sin_yaw, est.linear_velocity)
                     if cfg.swing_force_limit_axes == "forward" and sideways > cfg.swing_uncap_lateral_speed:
                         fx, fy, fz = limit_when_held_back(np.array([fx, fy, fz]), cfg.swing_force_limit,
                                                           np.array([cos_yaw, sin_yaw, 0.0])).tolist()
@@ -289,8 +294,7 @@ class LowLevelController:
                     self.reach[i, 0] = np.nan
             if cfg.late_extend_max_lateral_speed > 0:
                 _, cos_yaw, sin_yaw = foot_heading(ls.foot_rot)
-                sideways = abs(-sin_yaw * float(trunk_vel[0]) + cos_yaw * float(trunk_vel[1]))
-                if sideways > cfg.late_extend_max_lateral_speed:
+                if speed_across(cos_yaw, sin_yaw, trunk_vel) > cfg.late_extend_max_lateral_speed:
                     self.reach[i, 0] = np.nan
         t0 = self.reach[i, 0]
         if t0 != t0:  # NaN: this stance has settled

@@ -9,13 +9,11 @@ raises LinAlgError as before.
 
 from __future__ import annotations
 
-import math
 from typing import Any, cast
 
 import numpy as np
-from biped_core.arrays import FloatArray
+from biped_core.arrays import FloatArray, all_finite
 
-_sum = np.add.reduce  # ndarray.sum without its Python wrapper (axis None: all elements)
 _gufuncs: Any
 try:  # numpy >= 2: the private module holding the gufuncs np.linalg.solve calls
     from numpy.linalg import _umath_linalg as _gufuncs
@@ -32,13 +30,6 @@ def solve(a: FloatArray, b: FloatArray) -> FloatArray:
     if not all_finite(x):
         return cast(FloatArray, np.linalg.solve(a, b))
     return cast(FloatArray, x)
-
-
-def all_finite(a: FloatArray) -> bool:
-    """np.isfinite(a).all() for a float array: the sum of the elements is finite when they all are (one
-    reduction instead of two calls), and only a non-finite sum (some element non-finite, or an overflow)
-    checks element by element."""
-    return math.isfinite(_sum(a, None)) or bool(np.isfinite(a).all())
 
 
 def cholesky(a: FloatArray) -> FloatArray:

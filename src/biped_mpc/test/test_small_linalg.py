@@ -1,8 +1,8 @@
-"""small_linalg.solve and cholesky: numpy.linalg's bits, and its errors; all_finite."""
+"""small_linalg.solve and cholesky: numpy.linalg's bits, and its errors."""
 
 import numpy as np
 import pytest
-from biped_mpc.small_linalg import all_finite, cholesky, solve
+from biped_mpc.small_linalg import cholesky, solve
 
 
 @pytest.mark.parametrize("n,m", [(3, None), (5, None), (12, 12), (12, 3)])
@@ -33,18 +33,3 @@ def test_cholesky_is_numpy_cholesky_bit_for_bit(n: int) -> None:
 def test_indefinite_matrix_raises_as_numpy_does() -> None:
     with pytest.raises(np.linalg.LinAlgError), pytest.warns(RuntimeWarning):
         cholesky(np.diag([1.0, -1.0, 2.0]))
-
-
-def test_all_finite_is_isfinite_all() -> None:
-    """all_finite agrees with np.isfinite(a).all(), an overflowing sum of finite elements included."""
-    rng = np.random.default_rng(0)
-    big = np.finfo(float).max
-    cases = [rng.normal(size=(12, 12)), rng.normal(size=10), np.array([big, big]),
-             np.array([-big, -big, 1.0])]
-    for bad in (np.nan, np.inf, -np.inf):
-        a = rng.normal(size=(2, 6))
-        a[1, 3] = bad
-        cases.append(a)
-    cases.append(np.array([np.inf, -np.inf]))  # a NaN sum
-    for a in cases:
-        assert all_finite(a) == bool(np.isfinite(a).all())

@@ -28,7 +28,7 @@ from typing import Any, Literal, cast
 import mujoco
 import numpy as np
 import numpy.typing as npt
-from biped_core.arrays import BoolArray, FloatArray, IntArray
+from biped_core.arrays import BoolArray, FloatArray, IntArray, all_finite
 
 from biped_sim import robot_model
 from biped_sim.robot_model import SPEED_LIMIT, TORQUE_LIMIT, RobotModel
@@ -293,7 +293,7 @@ class Simulator:
             return CommandStatus.REFUSED_NONFINITE, None
         if tau.shape != (self.n,):
             return CommandStatus.REFUSED_LENGTH, None
-        if not math.isfinite(_sum(tau)) and not np.isfinite(tau).all():  # (a finite sum: all are finite)
+        if not all_finite(tau):
             return CommandStatus.REFUSED_NONFINITE, None
         if perm is not None:
             ordered = np.empty(self.n)
