@@ -247,6 +247,11 @@ def main(argv: Sequence[str], client: RunClient) -> int:
         p.error("--seconds must exceed --warmup")
     sc = dataclasses.replace(load_scenario(a.scenario), duration=a.seconds)
     out = Path(a.out or tempfile.mkdtemp(prefix="bench_graph_"))
+    used = [p.name for p in (out / "bag", out / "probe.json", out / "logs") if p.exists()]
+    if used:  # the figures would otherwise come from an earlier run's bag when this one fails
+        print(f"bench graph: --out {out} already holds {', '.join(used)} of an earlier run: choose a new or "
+              "empty directory", file=sys.stderr)
+        return 2
     out.mkdir(parents=True, exist_ok=True)
     floor = lean_floor = None
     if a.floor_ticks > 0:
@@ -279,6 +284,10 @@ def main(argv: Sequence[str], client: RunClient) -> int:
     with GraphSession(client, first, graph[1:], graph[:1], logs=out / "logs", progress=False) as session, \
             CpuSampler(lambda: _groups([session.first, session.controller, session.sim])) as cpu:
         code = session.run(sc, timeout_s=120.0 + 20.0 * a.seconds)
+    if code != 0:  # a node died or the run was stopped: its bag is partial, no figure is honest
+        print(f"bench graph: the graph run failed (exit {code}); no figures; logs in {out / 'logs'}",
+              file=sys.stderr)
+        return 1
     if a.no_recorder:
         if not probe_json.exists():  # the probe writes its file when it is stopped
             print(f"bench graph: the probe wrote nothing (exit {code}); logs in {out}", file=sys.stderr)

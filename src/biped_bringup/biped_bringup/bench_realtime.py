@@ -106,6 +106,8 @@ def realtime_run(scenario_file: Path, out: Path, client: RunClient, rtf: float =
     with CpuSampler(node_groups) as cpu:
         code = run_scenario(scenario_file, out, client, sync="realtime", plots=False, echo=lambda _s: None,
                             overrides=realtime_overrides(rtf), compose=compose)
+    if not (out / "metrics.json").exists():  # the run died before its report: nothing to measure
+        return {"exit_code": code or 1, "metrics": None, "cpu": None}
     m = json.loads((out / "metrics.json").read_text())
     rtf = float(m.get("real_time_factor") or 0.0)
     return {"exit_code": code, "metrics": m, "cpu": steady_cpu(cpu.samples, rtf)}
@@ -150,6 +152,11 @@ def main(argv: Sequence[str], client: RunClient, latency_client: RunClient | Non
     add_compose_argument(p)
     a = p.parse_args(argv)
     out = Path(a.out or tempfile.mkdtemp(prefix="bench_realtime_"))
+    used = [p.name for p in (out / "run", out / "latency") if p.exists()]
+    if used:  # a failed run would otherwise report an earlier run's metrics.json
+        print(f"bench realtime: --out {out} already holds {', '.join(used)} of an earlier run: choose a new "
+              "or empty directory", file=sys.stderr)
+        return 2
     out.mkdir(parents=True, exist_ok=True)
     f, sc = _scenario_file(a.scenario, a.seconds, out)
     load0 = os.getloadavg()
@@ -159,6 +166,10 @@ def main(argv: Sequence[str], client: RunClient, latency_client: RunClient | Non
     ref = run_scenario_loop(sc)
     print("bench realtime: 2. the graph in realtime, recorder on", flush=True)
     rt = realtime_run(f, out / "run", client, a.rtf, a.compose)
+    if rt["metrics"] is None:
+        print(f"bench realtime: the realtime run wrote no metrics (exit {rt['exit_code']}); logs in "
+              f"{out / 'run'}", file=sys.stderr)
+        return 1
     res: dict[str, Any] = {"scenario": sc.name, "seconds": sc.duration, "rtf_target": a.rtf,
                            "composed": list(a.compose),
                            "reference_plain_loop": {

@@ -84,3 +84,13 @@ def test_bag_publish_times_first_per_tick_shifted_to_monotonic(tmp_path) -> None
     assert sorted(state) == sorted(command) == [0, 1, 2, 3, 4]
     assert state[0] == pytest.approx(0.0) and state[4] == pytest.approx(0.008)
     assert command[3] - state[3] == pytest.approx(0.0003)
+
+
+def test_an_out_directory_of_an_earlier_run_is_refused_before_anything_starts(tmp_path, capsys) -> None:
+    """A used --out would let a failed run report the earlier run's bag: refused, exit 2, no node started
+    (the client is never touched: None would raise)."""
+    (tmp_path / "bag").mkdir()
+    code = bench_graph.main(["--out", str(tmp_path), "--seconds", "2", "--floor-ticks", "0"], None)  # type: ignore[arg-type]
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "already holds bag" in err and str(tmp_path) in err
