@@ -5,6 +5,8 @@ the IMU acceleration with the leg kinematics of the stance feet (the MIT Cheetah
 KF state s (12,) = [p (3) m, v (3) m/s, p_left_foot (3) m, p_right_foot (3) m], world frame.
 Process (dt s, a = R f_imu + g the world acceleration from the accelerometer's specific force f_imu):
     p+ = p + v dt + a dt^2/2,  v+ = v + a dt,  feet+ = feet    (foot noise raised while the foot swings)
+dt spans the ticks since the last update (one tick in lockstep; several when a realtime graph skips states,
+at most MAX_GAP_TICKS), the process noise Q summed over them.
 Measurements per foot i (6,): p_i - p = R r_i(q)  (kinematics) and, for a stance foot, -v = v_rel,i(q, dq,
 omega) (the foot is at rest). Swing feet get a large measurement noise, so only stance feet anchor the body;
 so does a scheduled stance foot whose velocity innovation fails a chi-square gate (it has not landed yet, or
@@ -28,6 +30,7 @@ from biped_mpc.small_linalg import solve
 from biped_mpc.state import BodyEstimate, quat_to_rot
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
+MAX_GAP_TICKS = 30  # the longest predict (ticks since the last update); one MPC period
 
 
 @dataclass(frozen=True)
@@ -89,6 +92,7 @@ class StateEstimator:
         self.s = np.zeros(12)
         self.p = np.eye(12) * 1e-4
         self.initialized = False
+        self.last_tick: int | None = None  # the tick of the last update (the predict spans the ticks since)
         # per-tick constant: the process noise's diagonal Q (12,) by whether each foot is firm (trust 1)
         foot_q = (cfg.foot_noise_swing**2 * cfg.dt, cfg.foot_noise_stance**2 * cfg.dt)  # swing, stance
         self._q_procs: dict[tuple[bool, bool], FloatArray] = {}
@@ -120,8 +124,14 @@ class StateEstimator:
             base = np.array([0.0, 0.0, initial_height])
             self.reset(base, rel + base)
         ax, ay, az = (rot @ accel + GRAVITY).tolist()  # the world acceleration
+        # the predict spans every tick since the last update: a graph that cannot keep up (realtime) skips
+        # states, and a filter stepping one tick per update would integrate only part of the motion (the
+        # trunk's position lagging by the skipped share, the MPC then walking that much faster)
+        last = self.last_tick
+        gap = 1 if last is None or tick <= last else min(tick - last, MAX_GAP_TICKS)
+        self.last_tick = tick
         # Python floats from here to the matrices (the same doubles, without numpy's per-call overhead)
-        dt = cfg.dt
+        dt = cfg.dt if gap == 1 else cfg.dt * gap
         s = self.s.tolist()
         # predict: s+ = A s + B a (p + v dt + a dt^2/2, v + a dt, feet held)
         h2 = dt**2 / 2
@@ -143,7 +153,8 @@ class StateEstimator:
         p = self.p  # (a fresh array every tick: updated in place)
         p[0:3] += dt * p[3:6]
         p[:, 0:3] += dt * p[:, 3:6]
-        p.reshape(144)[::13] += self._q_procs[trust[0] >= 1.0, trust[1] >= 1.0]  # the diagonal
+        q_proc = self._q_procs[trust[0] >= 1.0, trust[1] >= 1.0]  # the diagonal, per tick
+        p.reshape(144)[::13] += q_proc if gap == 1 else q_proc * gap  # random walks: variances add up
         # correct: z = [rel_0, -vrel_0, rel_1, -vrel_1], H s = [f_0 - p, v, f_1 - p, v]
         px, py, pz = s[0:3]
         innov = np.array([rx0 - (s[6] - px), ry0 - (s[7] - py), rz0 - (s[8] - pz),

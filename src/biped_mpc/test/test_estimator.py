@@ -134,3 +134,36 @@ def test_mahalanobis3_is_the_quadratic_form_of_the_inverse():
         assert mahalanobis3(p.tolist(), noise, x.tolist()) == pytest.approx(ref, rel=1e-9)
     assert mahalanobis3([[1.0, 2.0, 0.0], [2.0, 1.0, 0.0], [0.0, 0.0, 1.0]], 0.0, [1.0, 0.0, 0.0]) == np.inf
     assert mahalanobis3([[-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], 0.0, [1.0, 0.0, 0.0]) == np.inf
+
+
+def test_skipped_ticks_are_predicted_over_their_time(recording):
+    """A realtime graph that cannot keep up skips states: the filter updated on two ticks of three (the
+    estimator_node's share in a loaded realtime run) predicts over the elapsed ticks, so its position keeps
+    up with the trunk's (a one-tick predict per update integrated only two thirds of the walk: 0.11 m behind
+    after 2.5 s, and the MPC walked 0.15 m/s too fast to catch up)."""
+    est = StateEstimator(EstimatorConfig(), BipedKinematics())
+    ticks = [k for k in range(N_TICKS) if k % 3 != 2]
+    pos, vel = replay(recording, est, ticks)  # type: ignore[arg-type]
+    err = pos - recording.true_pos[ticks]
+    assert np.abs(err[:, :2]).max() < 0.04  # m, as the full-rate filter (test_position_drift_bounded)
+    assert np.abs(pos[-1] - recording.est_pos[-1]).max() < 0.01  # m, next to the full-rate estimate
+    assert rms((vel - recording.true_vel[ticks])[FORWARD_TICK * 2 // 3:, :2]) < 0.05
+
+
+def test_a_tick_gap_is_capped_at_max_gap_ticks():
+    """After a long silence the predict spans at most MAX_GAP_TICKS (no stale acceleration integrated over
+    seconds): a gap of 5000 ticks gives the filter of a gap of MAX_GAP_TICKS, and that one differs from a
+    one-tick step. The filter at rest sees 1 m/s^2 more forward (its accelerometer), no anchored foot."""
+    from biped_mpc.estimator import MAX_GAP_TICKS
+
+    s = Simulator().state()
+    accel = s.accel + np.array([1.0, 0.0, 0.0])
+
+    def after_gap(gap: int) -> np.ndarray:
+        est = StateEstimator(EstimatorConfig(), BipedKinematics())
+        est.update(0, s.q, s.dq, s.quat, s.gyro, accel, np.zeros(2))
+        est.update(gap, s.q, s.dq, s.quat, s.gyro, accel, np.zeros(2))
+        return est.s.copy()
+
+    np.testing.assert_array_equal(after_gap(5000), after_gap(MAX_GAP_TICKS))
+    assert after_gap(MAX_GAP_TICKS)[3] - after_gap(1)[3] > 0.5 * (MAX_GAP_TICKS - 1) * 1e-3  # m/s
