@@ -42,6 +42,7 @@ from biped_bringup.runner import (
     add_compose_argument,
     build_specs,
     composed_specs,
+    default_compose,
     realtime_overrides,
     with_overrides,
 )
@@ -149,8 +150,9 @@ def main(argv: Sequence[str], client: RunClient, latency_client: RunClient | Non
     p.add_argument("--rtf", type=float, default=1.0, help="the sim's real_time_factor (biped run --rtf)")
     p.add_argument("--json", help="write the results to this JSON file")
     p.add_argument("--out", help="output directory (default: a temporary one)")
-    add_compose_argument(p)
+    add_compose_argument(p, realtime_default=True)
     a = p.parse_args(argv)
+    a.compose = default_compose(a.compose, "realtime")  # as biped run --sync realtime: composed by default
     out = Path(a.out or tempfile.mkdtemp(prefix="bench_realtime_"))
     used = [p.name for p in (out / "run", out / "latency") if p.exists()]
     if used:  # a failed run would otherwise report an earlier run's metrics.json
@@ -164,7 +166,8 @@ def main(argv: Sequence[str], client: RunClient, latency_client: RunClient | Non
     print(f"bench realtime: {sc.name}, {sc.duration} s; 1. the plain loop (the lockstep reference)",
           flush=True)
     ref = run_scenario_loop(sc)
-    print("bench realtime: 2. the graph in realtime, recorder on", flush=True)
+    where = f"{' + '.join(a.compose)} in one process" if a.compose else "one process per node"
+    print(f"bench realtime: 2. the graph in realtime, recorder on, {where}", flush=True)
     rt = realtime_run(f, out / "run", client, a.rtf, a.compose)
     if rt["metrics"] is None:
         print(f"bench realtime: the realtime run wrote no metrics (exit {rt['exit_code']}); logs in "

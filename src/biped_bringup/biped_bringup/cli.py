@@ -205,7 +205,7 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--discovery", choices=("localhost", "subnet", "env"), default="localhost",
                    help="DDS discovery range of the run's nodes (ROS_AUTOMATIC_DISCOVERY_RANGE): this host "
                         "only (default), the subnet, or as the environment sets it")
-    add_compose_argument(r)
+    add_compose_argument(r, realtime_default=True)
     rp = sub.add_parser("report", help="metrics.json and plots from a bag alone")
     rp.add_argument("bag")
     rp.add_argument("--out", required=True)
@@ -362,7 +362,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 (Path(a.out) / "metrics.json").write_text(json.dumps(m, indent=2) + "\n")
                 print(f"wrote {a.out}/metrics.json")
             return 0
-        from biped_bringup.runner import realtime_overrides, run
+        from biped_bringup.runner import default_compose, realtime_overrides, run
 
         if a.rtf != 1.0 and a.sync != "realtime":
             raise ValueError("--rtf applies to --sync realtime only")
@@ -370,7 +370,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                    plots=not a.no_plots, video_size=a.video_size,
                    foxglove_port=a.foxglove_port if a.foxglove else None, respawn=a.respawn,
                    discovery=a.discovery, overrides=realtime_overrides(a.rtf),
-                   compose=a.compose)
+                   compose=default_compose(a.compose, a.sync))
     except (ScenarioError, FileExistsError, ValueError) as e:
         print(f"biped {a.cmd}: {type(e).__name__}: {e}", file=sys.stderr)
         return 2

@@ -492,18 +492,35 @@ def with_overrides(spec: NodeSpec, overrides: Mapping[str, Mapping[str, Any]]) -
 
 def compose_option(text: str) -> tuple[str, ...]:
     """The nodes of `--compose NODES` (comma-separated; "all": the three controller nodes), at least two,
-    each a controller node. ValueError otherwise."""
+    each a controller node; "none": () (one process per node). ValueError otherwise."""
+    if text == "none":
+        return ()
     names = CONTROLLER_NODES if text == "all" else tuple(n.strip() for n in text.split(",") if n.strip())
     bad = [n for n in names if n not in CONTROLLER_NODES]
     if bad or len(set(names)) < 2 or len(set(names)) != len(names):
         raise ValueError(f"--compose {text!r}: two or three different nodes of {','.join(CONTROLLER_NODES)} "
-                         "(or 'all')")
+                         "(or 'all', or 'none')")
     return names
 
 
-def add_compose_argument(parser: Any) -> None:
+# realtime composes the controller unless told otherwise: on the 2-core development machine the three
+# controller processes answer too late to walk in realtime (walk_0p5 falls at 0.9 s, the command 8 ticks old
+# at p50), the composed controller walks (README, "Realtime on two cores")
+REALTIME_COMPOSE_DEFAULT = COMPOSED_NODES
+
+
+def default_compose(compose: tuple[str, ...] | None, sync: str) -> tuple[str, ...]:
+    """--compose as given, or without the option (None) its default for `sync`: all three controller nodes
+    in one process in realtime (REALTIME_COMPOSE_DEFAULT), one process per node in lockstep."""
+    if compose is not None:
+        return compose
+    return REALTIME_COMPOSE_DEFAULT if sync == "realtime" else ()
+
+
+def add_compose_argument(parser: Any, realtime_default: bool = False) -> None:
     """`--compose [NODES]` on an argparse parser (biped run, bench graph, bench realtime): the parsed value is
-    the tuple of nodes (() without the option), checked when the command line is parsed."""
+    the tuple of nodes, checked when the command line is parsed; without the option () or, with
+    `realtime_default`, None (default_compose then decides by the sync mode)."""
     import argparse
 
     def nodes(text: str) -> tuple[str, ...]:
@@ -512,11 +529,15 @@ def add_compose_argument(parser: Any) -> None:
         except ValueError as e:
             raise argparse.ArgumentTypeError(str(e)) from None
 
-    parser.add_argument("--compose", nargs="?", type=nodes, const=COMPOSED_NODES, default=(), metavar="NODES",
+    default_text = ("Default: all three in realtime, none in lockstep. " if realtime_default else
+                    "Default: none. ")
+    parser.add_argument("--compose", nargs="?", type=nodes, const=COMPOSED_NODES,
+                        default=None if realtime_default else (), metavar="NODES",
                         help="run these controller nodes in one process (biped_mpc controller_container: the "
                              "same nodes and topics, fewer process wake-ups per tick; same results). Without "
                              "NODES all three; e.g. --compose estimator_node,lowlevel_node keeps the MPC in "
-                             "its own process. Put it after the scenario (or write --compose=NODES)")
+                             "its own process; --compose none: one process per node. " + default_text +
+                             "Put it after the scenario (or write --compose=NODES)")
 
 
 def composed_specs(specs: Sequence[NodeSpec], nodes: Sequence[str] = COMPOSED_NODES) -> list[NodeSpec]:

@@ -1,9 +1,10 @@
-"""ros2 launch biped_bringup biped.launch.py scenario:=PATH out:=DIR [compose:=all|NODE,NODE]
+"""ros2 launch biped_bringup biped.launch.py scenario:=PATH out:=DIR [compose:=all|none|NODE,NODE]
 
 The graph `biped run SCENARIO --out DIR --sync realtime [--compose[=NODES]]` starts (recorder, sim,
 estimator, MPC, low level, with the same params files and overrides: biped_bringup.launch_spec), under ros2
-launch; compose:=all runs the three controller nodes in one process (biped_mpc's controller_container),
-compose:=estimator_node,lowlevel_node those two. Commands come from
+launch; compose:=all (the default, as biped run's in realtime) runs the three controller nodes in one process
+(biped_mpc's controller_container), compose:=estimator_node,lowlevel_node those two, compose:=none one
+process per node. Commands come from
 /cmd_vel (e.g. `biped teleop`); the launch ends when the sim exits at the scenario's duration. Needs a native
 ROS 2 Jazzy with launch_ros (docker/); the PyPI-wheel workspace of `make setup` has no launch_ros.
 """
@@ -14,7 +15,7 @@ import os
 
 from ament_index_python.packages import get_package_share_directory
 from biped_bringup.launch_spec import launch_nodes
-from biped_bringup.runner import COMPOSED_NODES
+from biped_bringup.runner import compose_option
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction, Shutdown
 from launch.substitutions import LaunchConfiguration
@@ -25,7 +26,7 @@ def _nodes(context, *args, **kwargs):
     scenario = LaunchConfiguration("scenario").perform(context)
     out = LaunchConfiguration("out").perform(context)
     compose = LaunchConfiguration("compose").perform(context)
-    nodes = COMPOSED_NODES if compose == "all" else tuple(n for n in compose.split(",") if n)
+    nodes = compose_option(compose) if compose else ()
     return [Node(package=n.package, executable=n.executable, name=n.name, arguments=list(n.arguments),
                  parameters=list(n.parameters), output="screen",
                  on_exit=Shutdown() if n.stops_launch else None)
@@ -38,8 +39,9 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument("scenario", default_value=os.path.join(share, "scenarios", "stand.yaml"),
                               description="scenario YAML (duration, gait, model, terrain, pushes, seed)"),
         DeclareLaunchArgument("out", default_value="out/launch", description="output directory (bag/)"),
-        DeclareLaunchArgument("compose", default_value="",
-                              description="controller nodes in one process: all, or a comma list of "
-                                          "estimator_node, mpc_node, lowlevel_node (empty: one each)"),
+        DeclareLaunchArgument("compose", default_value="all",
+                              description="controller nodes in one process: all (default), none (one "
+                                          "process each), or a comma list of estimator_node, mpc_node, "
+                                          "lowlevel_node"),
         OpaqueFunction(function=_nodes),
     ])

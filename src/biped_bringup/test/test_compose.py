@@ -69,3 +69,28 @@ def test_compose_option() -> None:
     for bad in ("estimator_node", "estimator_node,sim_node", "walk.yaml", "mpc_node,mpc_node"):
         with pytest.raises(ValueError, match="--compose"):
             compose_option(bad)
+    assert compose_option("none") == ()
+
+
+def test_realtime_composes_the_controller_unless_told_otherwise() -> None:
+    """biped run: without --compose, realtime runs the three controller nodes in one process and lockstep
+    one process per node; --compose none and --compose NODES are kept as given in both."""
+    import argparse
+
+    from biped_bringup.runner import COMPOSED_NODES, add_compose_argument, default_compose
+
+    p = argparse.ArgumentParser()
+    add_compose_argument(p, realtime_default=True)
+
+    def resolved(argv: list[str], sync: str) -> tuple[str, ...]:
+        return default_compose(p.parse_args(argv).compose, sync)
+
+    assert resolved([], "realtime") == COMPOSED_NODES
+    assert resolved([], "lockstep") == ()
+    assert resolved(["--compose", "none"], "realtime") == ()
+    assert resolved(["--compose"], "lockstep") == COMPOSED_NODES
+    assert resolved(["--compose=estimator_node,lowlevel_node"], "realtime") == ("estimator_node",
+                                                                                "lowlevel_node")
+    q = argparse.ArgumentParser()
+    add_compose_argument(q)  # bench graph: lockstep only, no None
+    assert q.parse_args([]).compose == ()
