@@ -1,6 +1,6 @@
-"""biped_ros.spin's two ways to wake less, on real DDS between two processes: a polled /clock (the controller
-nodes' use_sim_time; also with two nodes in one loop, as in a controller_container) and batched takes (the
-recorder's `pause_s` + `on_batch`).
+"""biped_ros.spin's ways to wake less, on real DDS between two processes: a polled /clock (the controller
+nodes' use_sim_time; also with two nodes in one loop, as in a controller_container), batched takes (the
+recorder's `pause_s` + `on_batch`) and a self-taken stream (the realtime sim's /joint_command, `take_now`).
 
 A publisher process sends /clock (1 kHz) and a /joint_states-like stream (1 kHz) for 2 s; the spinning
 process is the node under test. Each case prints one JSON line of counts; the asserts are on those.
@@ -48,13 +48,22 @@ SPINNER = textwrap.dedent(
     from rclpy.parameter import Parameter
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from std_msgs.msg import UInt64
-    from biped_ros.spin import CLOCK_POLLED, spin
+    from biped_ros.spin import CLOCK_POLLED, spin, take_now
     mode = sys.argv[1]
     rclpy.init()
     node = rclpy.create_node("spin_test", parameter_overrides=[Parameter("use_sim_time", value=True)])
     got, batches, pending, wakeups = [], [], [], [0]
+    outside = [0]  # self_taken: samples whose callback ran outside the node's own take_now
+    in_take = [False]
     qos = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
-    node.create_subscription(UInt64, "/stream", lambda m: pending.append(m.data), qos)
+    def on_sample(m):
+        pending.append(m.data)
+        outside[0] += not in_take[0]
+    sub = node.create_subscription(UInt64, "/stream", on_sample, qos)
+    def take():  # self_taken: the node takes its stream every 5 ms, as the realtime sim at its steps
+        in_take[0] = True
+        take_now(sub, node)
+        in_take[0] = False
     def on_batch():
         if pending:
             batches.append(len(pending))
@@ -65,13 +74,16 @@ SPINNER = textwrap.dedent(
         wakeups[0] += 1
         return (got and got[-1] == 2000) or time.monotonic() - t0 > 30
     options = {"polled": CLOCK_POLLED} if mode.startswith("polled") else {"pause_s": 0.01}
+    if mode == "self_taken":
+        options = {"self_taken": frozenset({"/stream"}), "polled": CLOCK_POLLED}
+        node.create_timer(0.005, take, clock=rclpy.clock.Clock())  # wall time
     nodes = [node]
     if mode == "polled_two_nodes":  # a second node in the same loop, its own /clock subscription polled too
         nodes.append(rclpy.create_node("spin_test_2",
                                        parameter_overrides=[Parameter("use_sim_time", value=True)]))
     spin(nodes if len(nodes) > 1 else node, until=until, on_batch=on_batch, **options)
     print(json.dumps({"got": len(got), "in_order": got == sorted(got), "last": got[-1] if got else None,
-                      "batches": len(batches), "wakeups": wakeups[0],
+                      "batches": len(batches), "wakeups": wakeups[0], "outside_take_now": outside[0],
                       "ros_time_s": node.get_clock().now().nanoseconds * 1e-9,
                       "ros_time_s_last_node": nodes[-1].get_clock().now().nanoseconds * 1e-9}))
     """
@@ -117,3 +129,12 @@ def test_paused_spin_takes_in_batches_and_loses_nothing() -> None:
     # 2 s of a 1 kHz stream with a 10 ms pause: some 200 batches of ~10, far fewer than the 2000 samples
     assert r["batches"] < 600, r
     assert r["wakeups"] < 800, r
+
+
+@pytest.mark.usefixtures("ros_domain")
+def test_a_self_taken_stream_is_taken_only_by_the_node() -> None:
+    r = _run("self_taken")
+    assert r["got"] == 2000 and r["in_order"], r  # every sample, in order, through take_now
+    assert r["outside_take_now"] == 0, r  # the loop never took it itself
+    # the loop woke for its 5 ms timer (measured 536 wake-ups in all), not for 2000 stream samples
+    assert r["wakeups"] < 1200, r

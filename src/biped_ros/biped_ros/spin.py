@@ -35,6 +35,9 @@ callbacks), both opt-in per call of `spin`:
   before the next wait, so a node that only stores what it takes (the recorder) takes its messages in
   batches of several ticks instead of one wake-up per message. Its subscriptions' depth must hold
   `pause_s` of every topic.
+- `self_taken={topic, ...}`: those subscriptions are neither waited on nor taken by the loop: the node
+  takes them itself with `take_now` where it needs the newest sample (the realtime sim, at each step: a
+  command arriving between two steps then costs no wake-up of its own).
 """
 
 from __future__ import annotations
@@ -66,11 +69,13 @@ def _run(coro_or_value):
 
 
 def spin(node, timeout_sec: float = 0.1, until=None, polled: Mapping[str, float] | None = None,
-         pause_s: float = 0.0, on_batch: Callable[[], None] | None = None) -> None:
+         pause_s: float = 0.0, on_batch: Callable[[], None] | None = None,
+         self_taken: frozenset[str] = frozenset()) -> None:
     """Spin `node` (one Node, or a sequence of nodes of one context: one loop for all) until its context is
     shut down, or until `until()` (checked after every wait) is true (module docstring; `polled`, `pause_s`,
-    `on_batch` there). With BIPED_SPIN=rclpy in the environment this is rclpy's SingleThreadedExecutor (for
-    comparisons, or as a fallback: nothing is polled, `on_batch` runs after every spin_once)."""
+    `on_batch`, `self_taken` there). With BIPED_SPIN=rclpy in the environment this is rclpy's
+    SingleThreadedExecutor (for comparisons, or as a fallback: nothing is polled nor self-taken, `on_batch`
+    runs after every spin_once)."""
     nodes = _nodes(node)
     if os.environ.get("BIPED_SPIN", "lean") == "rclpy":
         executor = SingleThreadedExecutor(context=nodes[0].context)
@@ -88,7 +93,9 @@ def spin(node, timeout_sec: float = 0.1, until=None, polled: Mapping[str, float]
     if any(n.context is not ctx for n in nodes):
         raise ValueError("spin: all nodes must belong to one context")
     sigint_gc = SignalHandlerGuardCondition(ctx)
-    batch = _Batching(dict(polled or {}), pause_s, on_batch)
+    if set(polled or {}) & self_taken:
+        raise ValueError("spin: a topic is either polled or self-taken, not both")
+    batch = _Batching(dict(polled or {}), pause_s, on_batch, frozenset(self_taken))
     try:
         while ctx.ok() and not (until is not None and until()):
             _spin_entities(nodes, ctx, sigint_gc, int(timeout_sec * 1e9), until, batch)
@@ -107,13 +114,14 @@ def _nodes(node) -> list:
 class _Batching:
     """What `spin` does between two waits besides the ready callbacks (module docstring)."""
 
-    __slots__ = ("periods", "pause_s", "on_batch", "due")  # due: per polled subscription (its handle)
+    __slots__ = ("periods", "pause_s", "on_batch", "due", "self_taken")  # due: per polled subscription
 
     def __init__(self, periods: dict[str, float], pause_s: float,
-                 on_batch: Callable[[], None] | None) -> None:
+                 on_batch: Callable[[], None] | None, self_taken: frozenset[str] = frozenset()) -> None:
         if pause_s < 0 or any(not p >= 0 for p in periods.values()):
             raise ValueError("spin: pause_s and the polling periods must be >= 0 s")
         self.periods, self.pause_s, self.on_batch = periods, pause_s, on_batch
+        self.self_taken = self_taken
         self.due: dict[int, float] = {}  # id(subscription handle) -> time.monotonic() of its next poll
 
     def poll_due(self, now: float, key: int, topic: str) -> bool:
@@ -156,6 +164,13 @@ def _take_all(entry) -> bool:
         _run(callback(taken[0]) if msg_only else callback(*taken))
 
 
+def take_now(subscription, node) -> bool:
+    """Take every queued message of `subscription` (of `node`) and call its callback, as the loop does for
+    a ready one (a sample that does not deserialize: a "cdr" refusal); True if any. For `self_taken` topics
+    (module docstring)."""
+    return _take_all(_entry(subscription, node))
+
+
 def _entry(s, node):
     """(handle, type, raw, callback, message-only callback, topic, node) of a subscription of `node`."""
     msg_only = s._callback_type is Subscription.CallbackType.MessageOnly
@@ -169,13 +184,14 @@ def _spin_entities(nodes, ctx, sigint_gc, timeout_ns: int, until=None,
     batch = batch or _Batching({}, 0.0, None)
     owned = [(s, n) for n in nodes for s in n.subscriptions]  # in the nodes' order, then creation order
     all_subs = [s for s, _ in owned]
-    waited = [(s, n) for s, n in owned if s.topic_name not in batch.periods]
+    waited = [(s, n) for s, n in owned if s.topic_name not in batch.periods
+              and s.topic_name not in batch.self_taken]
     subs = [s for s, _ in waited]
-    polled_subs = [s for s, _ in owned if s.topic_name in batch.periods]
     polled = [_entry(s, n) for s, n in owned if s.topic_name in batch.periods]
-    # a polled subscription's QoS-event handlers are left out too: with its unread samples pending, Fast DDS
-    # reports them ready on every wait (the loop then never sleeps); their events are not handled
-    unwaited = {id(h) for s in polled_subs for h in getattr(s, "event_handlers", ())}
+    # a polled or self-taken subscription's QoS-event handlers are left out too: with its unread samples
+    # pending, Fast DDS reports them ready on every wait (the loop then never sleeps); not handled
+    unwaited = {id(h) for s, _ in owned if s.topic_name in batch.periods or s.topic_name in batch.self_taken
+                for h in getattr(s, "event_handlers", ())}
     timers = [t for n in nodes for t in n.timers]
     services = [v for n in nodes for v in n.services]
     guards = [g for n in nodes for g in n.guards]

@@ -14,7 +14,9 @@ Synchronisation (docs/DESIGN.md):
   Safe when the commands stop (a dead or stopped controller node): the simulated world holds still while
   the sim waits (nothing moves between two steps), and from the second consecutive timeout on it steps
   with joint damping -stale_damping dq instead of the last command ("stale_steps" in /diagnostics).
-- realtime: a 1 kHz wall timer steps with the last valid command; ticks that ran late are counted (the sim
+- realtime: a 1 kHz wall timer steps with the last valid command, taken right before each step (the
+  /joint_command subscription is not waited on: biped_ros.spin `self_taken`, so a command that came since the
+  last step is used by this one, and costs no wake-up of its own); ticks that ran late are counted (the sim
   catches up by up to 5 ticks per callback). With ``real_time_factor`` r < 1 it steps r sim seconds per wall
   second (a timer every 1/r ms), a slowed-down realtime for a machine too slow for real time. As in
   lockstep, the sim does not step before the first valid
@@ -70,7 +72,7 @@ from biped_ros.node import (  # noqa: E402
 )
 from biped_ros.params import declare_config  # noqa: E402
 from biped_ros.refusals import RefusalCounter  # noqa: E402
-from biped_ros.spin import spin  # noqa: E402
+from biped_ros.spin import spin, take_now  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from rclpy.executors import ExternalShutdownException  # noqa: E402
@@ -163,9 +165,12 @@ class SimNode(Node):
         self.pub_events = fast_publisher(self, String, "/sim/events", qos)
         self.refusals = RefusalCounter(self.get_logger())
         self.auth = Authority.from_env()  # only the run's own low level may command (biped_core.authority)
-        fast_subscription(self, JointCommand, "/joint_command",
-                          self.refusals.guard("/joint_command", self._on_command, passthrough=(_Stop,)),
-                          stream_qos(self.sync))
+        self.cmd_sub = fast_subscription(
+            self, JointCommand, "/joint_command",
+            self.refusals.guard("/joint_command", self._on_command, passthrough=(_Stop,)),
+            stream_qos(self.sync))
+        # realtime: the newest command is taken at each step (_on_realtime_tick), not on its own wake-up
+        self.self_taken = frozenset({"/joint_command"}) if self.sync == "realtime" else frozenset()
 
         # preallocated messages, refilled every tick
         self.m_clock = Clock()
@@ -335,13 +340,16 @@ class SimNode(Node):
             self._guarded(self._step_held)
 
     def _on_realtime_tick(self) -> None:
+        take_now(self.cmd_sub, self)  # the commands that came since the last step (the first starts t0)
         if self.t0 is None:
             return
         target = int((time.monotonic() - self.t0) * self.rtf / DT)
         n = min(target - self.sim.tick, MAX_CATCH_UP)
         if n > 1:
             self.late_ticks += n - 1
-        for _ in range(max(n, 0)):
+        for i in range(max(n, 0)):
+            if i:
+                take_now(self.cmd_sub, self)  # catching up: the newest command for each step
             self._guarded(self._step_held)
 
     def _guarded(self, step: Any) -> None:
@@ -479,7 +487,7 @@ def main(args: list[str] | None = None) -> None:
             print(f"sim_node: bad parameter: {e}", file=sys.stderr)
             code = 2
         else:
-            spin(node)  # lean loop (biped_ros.spin); BIPED_SPIN=rclpy: rclpy.spin
+            spin(node, self_taken=node.self_taken)  # lean loop (biped_ros.spin); BIPED_SPIN=rclpy: rclpy.spin
     except _Stop as s:
         code = s.code
     except (KeyboardInterrupt, ExternalShutdownException):
