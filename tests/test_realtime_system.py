@@ -5,7 +5,8 @@ second, the wall-time watchdogs stretched by 4) so that it is a functional test,
 this machine keeps up at real time is `biped bench realtime`'s question (README). Checked: the CLI default
 composes the controller in realtime (one controller_container process, no separate controller nodes), the
 run completes without a fall, the sim stepped every tick and measured the age of every command it applied
-(metrics.json's command_age_*, from its /diagnostics), and the walk moved forward (ground truth).
+(metrics.json's command_age_*, from its /diagnostics) and reported its pacing (late_ticks, slipped_ticks),
+and the walk moved forward (ground truth).
 Skipped ONLY when the executables are not installed. About 25 s of wall time.
 """
 
@@ -37,4 +38,6 @@ def test_realtime_run_composed_by_default(graph_run, tmp_path: Path) -> None:
     assert 0 <= m["command_age_p50_ticks"] <= m["command_age_p99_ticks"] <= m["command_age_max_ticks"]
     assert 0.0 < m["command_age_within_2_ticks"] <= 1.0
     assert 0.1 < m["real_time_factor"] <= 0.3  # paced at 0.25 (sim s per wall s)
+    # the default pacing never steps a backlog (max_catch_up_ticks 1): a late tick is given up and counted
+    assert m["late_ticks"] == 0 and m["slipped_ticks"] >= 0
     assert m["distance_x_m"] > 0.1  # ground truth: it walked (0.3 m/s over 1.2 s in lockstep: 0.25 m)

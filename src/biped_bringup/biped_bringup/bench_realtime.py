@@ -194,7 +194,8 @@ def main(argv: Sequence[str], client: RunClient, latency_client: RunClient | Non
     ref_vx, rt_vx = ref.get("vx_error_rms_mps"), m.get("vx_error_rms_mps")
     print(f"load average before/after: {load0[0]:.2f} / {res['load_average_after'][0]:.2f} (2 cores: above "
           "~1, other jobs share them)")
-    print(f"realtime: sim real-time factor {m.get('real_time_factor', 0):.3f}, fell {m.get('fell')} "
+    print(f"realtime: sim real-time factor {m.get('real_time_factor', 0):.3f} (ticks given up "
+          f"{m.get('slipped_ticks')}, stepped late in bursts {m.get('late_ticks')}), fell {m.get('fell')} "
           f"(t {m.get('fall_time_s')}), exit {rt['exit_code']}")
     print(f"  command age [ticks] p50 {m.get('command_age_p50_ticks')} p99 {m.get('command_age_p99_ticks')} "
           f"max {m.get('command_age_max_ticks')}; within 2 ticks: {m.get('command_age_within_2_ticks')} "

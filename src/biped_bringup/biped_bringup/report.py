@@ -23,7 +23,9 @@ HEADER_KEYS = ("scenario", "model", "gait", "sync", "estimator")
 SIM_STATUS = "sim_node: simulator"  # the DiagnosticStatus name sim_node publishes
 # the sim's measure of the applied command's age (biped_sim.command_age), as metrics.json keys
 COMMAND_AGE_KEYS = {"command_age_p50_ticks": int, "command_age_p99_ticks": int, "command_age_max_ticks": int,
-                    "command_age_within_2_ticks": float, "command_age_steps": int}
+                    "command_age_within_2_ticks": float, "command_age_steps": int,
+                    # and its realtime pacing (biped_sim.pacing): ticks stepped in a burst, ticks given up
+                    "late_ticks": int, "slipped_ticks": int}
 
 
 def last_sim_status(raw: dict[str, list[tuple[float, Any]]]) -> dict[str, str]:

@@ -14,6 +14,7 @@ from typing import Any
 from biped_core.config import foot_switches_param, param, sync_param
 from biped_core.ticks import PHYSICS_DT
 
+from biped_sim.pacing import MAX_CATCH_UP_LIMIT
 from biped_sim.render import DEFAULT_SIZE, check_size
 from biped_sim.simulator import (
     DEFAULT_FALL_HEIGHT,
@@ -75,6 +76,9 @@ class SimNodeConfig:
     real_time_factor: float = param(1.0, "", "realtime: sim seconds stepped per wall second (1: real time; "
                                     "below 1 a slowed-down realtime for a machine too slow for 1; "
                                     "command_timeout is then divided by it)")
+    max_catch_up_ticks: int = param(1, "", "realtime: most ticks stepped in one timer callback when the "
+                                    "sim runs late (1: never faster than its pace, the lag given up and "
+                                    "counted as slipped_ticks; more: catch up in bursts of steps)")
 
     def __post_init__(self) -> None:
         if not (0.0 <= self.lockstep_timeout <= 3600.0):
@@ -84,6 +88,9 @@ class SimNodeConfig:
                              f"N m s/rad), 'command_timeout' = {self.command_timeout} (allowed (0, 10] s)")
         if not (0.01 <= self.real_time_factor <= 1.0):
             raise ValueError(f"parameter 'real_time_factor' = {self.real_time_factor}: allowed [0.01, 1]")
+        if not (1 <= self.max_catch_up_ticks <= MAX_CATCH_UP_LIMIT):
+            raise ValueError(f"parameter 'max_catch_up_ticks' = {self.max_catch_up_ticks}: allowed "
+                             f"[1, {MAX_CATCH_UP_LIMIT}]")
         if not (0.0 <= self.duration <= 1e6):
             raise ValueError(f"parameter 'duration' = {self.duration}: allowed [0, 1e6] s")
         if not (PHYSICS_DT <= self.diagnostics_period <= 10.0):

@@ -16,13 +16,15 @@ Synchronisation (docs/DESIGN.md):
   with joint damping -stale_damping dq instead of the last command ("stale_steps" in /diagnostics).
 - realtime: a 1 kHz wall timer steps with the last valid command, taken right before each step (the
   /joint_command subscription is not waited on: biped_ros.spin `self_taken`, so a command that came since the
-  last step is used by this one, and costs no wake-up of its own); ticks that ran late are counted (the sim
-  catches up by up to 5 ticks per callback). With ``real_time_factor`` r < 1 it steps r sim seconds per wall
-  second (a timer every 1/r ms), a slowed-down realtime for a machine too slow for real time. As in
-  lockstep, the sim does not step before the first valid
-  command (state 0 re-published every 0.1 s wall meanwhile) and its wall clock starts then: otherwise the
-  robot fell under zero torque while the controller nodes were still starting. No valid command for
-  ``command_timeout`` s wall (one MPC period) -> joint damping until one comes ("stale_steps").
+  last step is used by this one, and costs no wake-up of its own). Pacing: biped_sim.pacing; a sim that
+  runs late steps at most ``max_catch_up_ticks`` per callback (default 1: never faster than the wall clock,
+  the lag beyond given up and counted as "slipped_ticks", the reported real-time factor then below 1).
+  With ``real_time_factor`` r < 1 it steps r sim seconds per wall second (a timer every 1/r ms), a
+  slowed-down realtime for a machine too slow for real time. As in lockstep, the sim does not step before
+  the first valid command (state 0 re-published every 0.1 s wall meanwhile) and its wall clock starts
+  then: otherwise the robot fell under zero torque while the controller nodes were still starting. No
+  valid command for ``command_timeout`` s wall (one MPC period) -> joint damping until one comes
+  ("stale_steps").
 
 Who may command: with the run key in the environment (``biped run``: biped_core.authority) a /joint_command
 without this run's MAC ("unsigned": any publisher outside the run) or with a wrong one ("forged") is refused
@@ -84,6 +86,7 @@ from std_msgs.msg import String  # noqa: E402
 from biped_msgs.msg import FootContacts, FootSwitches, JointCommand  # noqa: E402
 from biped_sim.command_age import CommandAgeHistogram  # noqa: E402
 from biped_sim.node_config import SimNodeConfig  # noqa: E402
+from biped_sim.pacing import RealtimePacer  # noqa: E402
 from biped_sim.simulator import (  # noqa: E402
     CONTACT_FORCE_N,
     DT,
@@ -97,7 +100,6 @@ from biped_sim.urdf import BASE_LINK, KinematicTree, robot_urdf  # noqa: E402
 
 REPUBLISH_PERIOD = 0.1  # s wall, state 0 re-published until the first command (discovery)
 WATCH_PERIOD = 0.02  # s wall, how often the lockstep timeout is checked
-MAX_CATCH_UP = 5  # realtime: most ticks stepped in one timer callback
 
 
 _COMMAND_CAUSES = {CommandStatus.REFUSED_NAMES: "names", CommandStatus.REFUSED_LENGTH: "length",
@@ -194,7 +196,7 @@ class SimNode(Node):
         # counts stale commands (not of the awaited tick), repeated ones (answers to the copies of tick 0 the
         # sim re-publishes while it waits at the start) and lockstep timeouts
         self.gate = StepGate(self.timeout, time.monotonic())
-        self.late_ticks = 0
+        self.pacer = RealtimePacer(self.rtf, p.max_catch_up_ticks)  # realtime: ticks due per timer callback
         self.diverged = False
         self._ready_republished = False  # state 0 re-published once the subscribers matched (see below)
         self.cmd_age = CommandAgeHistogram()  # age of the applied command per step (ticks)
@@ -207,8 +209,7 @@ class SimNode(Node):
         if self.sync == "lockstep":
             if self.timeout > 0.0:
                 self.create_timer(WATCH_PERIOD, self._watch_timeout, clock=WALL_CLOCK)
-        else:
-            self.t0: float | None = None  # wall time of the first valid command (realtime)
+        else:  # the pacer's clock starts at the first valid command
             self.create_timer(DT / self.rtf, self._on_realtime_tick, clock=WALL_CLOCK)
         self.get_logger().info(
             f"sim_node: {self.sync}, terrain {p.terrain_file or 'flat'}, "
@@ -276,7 +277,7 @@ class SimNode(Node):
                 self.cmd_tick = int(msg.tick)
                 if not self.gate.started:
                     self.gate.start()
-                    self.t0 = time.monotonic()
+                    self.pacer.start(time.monotonic())
 
     def _log_refused(self, status: CommandStatus, msg: JointCommand) -> None:
         """Count (per cause) and log, throttled, a refused command."""
@@ -340,14 +341,8 @@ class SimNode(Node):
             self._guarded(self._step_held)
 
     def _on_realtime_tick(self) -> None:
-        take_now(self.cmd_sub, self)  # the commands that came since the last step (the first starts t0)
-        if self.t0 is None:
-            return
-        target = int((time.monotonic() - self.t0) * self.rtf / DT)
-        n = min(target - self.sim.tick, MAX_CATCH_UP)
-        if n > 1:
-            self.late_ticks += n - 1
-        for i in range(max(n, 0)):
+        take_now(self.cmd_sub, self)  # the commands that came since the last step (the first starts it)
+        for i in range(self.pacer.due(time.monotonic(), self.sim.tick)):
             if i:
                 take_now(self.cmd_sub, self)  # catching up: the newest command for each step
             self._guarded(self._step_held)
@@ -456,7 +451,8 @@ class SimNode(Node):
             "repeated_commands": self.gate.repeated,
             "torque_saturations": c.saturated,
             "speed_violations": c.speed_violations,
-            "late_ticks": self.late_ticks,
+            "late_ticks": self.pacer.late_ticks,
+            "slipped_ticks": self.pacer.slipped_ticks,
             "stale_steps": self.stale_steps,
             **self._age_values(),
             "fell": self.sim.fallen,

@@ -15,7 +15,7 @@ CHANGED = {"sync": "realtime", "lockstep_timeout": 2.0, "terrain_file": "x.yaml"
            "render_video": "v.mp4", "render_fps": 25.0, "duration": 4.0, "diagnostics_period": 0.2,
            "tf_period": 0.01, "min_state_subscribers": 2, "render_width": 320, "render_height": 240,
            "stale_damping": 2.0, "command_timeout": 0.05, "real_time_factor": 0.5,
-           "wait_for_nodes": "recorder_node", "foot_switches": False}
+           "wait_for_nodes": "recorder_node", "foot_switches": False, "max_catch_up_ticks": 3}
 
 
 def test_the_simulator_uses_exactly_the_plain_loop_params_and_the_seed() -> None:
@@ -42,6 +42,8 @@ def test_the_simulator_uses_exactly_the_plain_loop_params_and_the_seed() -> None
     ("real_time_factor", 0.0, "real_time_factor"),
     ("real_time_factor", 2.0, "real_time_factor"),
     ("command_timeout", 0.0, "command_timeout"),
+    ("max_catch_up_ticks", 0, "max_catch_up_ticks"),
+    ("max_catch_up_ticks", 51, "max_catch_up_ticks"),
 ])
 def test_bad_values_are_refused_by_name(name, value, match) -> None:
     with pytest.raises((ConfigError, ValueError), match=match):
