@@ -19,7 +19,8 @@ pytestmark = requires_install()
 SCENARIO = ROOT / "tests/scenarios/walk_1p5s.yaml"
 # wall-clock figures (the means over a run count each tick once: biped_bringup.bagdata drops the copies of
 # tick 0 the sim re-publishes while it waits for discovery, 1504-1507 /state_estimate samples for 1501 ticks)
-WALL_KEYS = ("wall_time_s", "real_time_factor", "mpc_solve_ms", "mpc_update_ms", "bag")
+WALL_KEYS = ("wall_time_s", "real_time_factor", "sim_real_time_factor", "mpc_solve_ms", "mpc_update_ms",
+             "bag")
 
 
 def _series(out: Path) -> dict[str, np.ndarray]:

@@ -37,7 +37,8 @@ def test_realtime_run_composed_by_default(graph_run, tmp_path: Path) -> None:
     assert m["command_age_steps"] == 1500  # every tick stepped, each with the age of its command
     assert 0 <= m["command_age_p50_ticks"] <= m["command_age_p99_ticks"] <= m["command_age_max_ticks"]
     assert 0.0 < m["command_age_within_2_ticks"] <= 1.0
-    assert 0.1 < m["real_time_factor"] <= 0.3  # paced at 0.25 (sim s per wall s)
+    assert 0.1 < m["real_time_factor"] <= 0.3  # paced at 0.25 (sim s per wall s), start-up included
+    assert 0.1 < m["sim_real_time_factor"] <= 0.26  # the sim's own pace, from its first step
     # the default pacing never steps a backlog (max_catch_up_ticks 1): a late tick is given up and counted
     assert m["late_ticks"] == 0 and m["slipped_ticks"] >= 0
     assert m["distance_x_m"] > 0.1  # ground truth: it walked (0.3 m/s over 1.2 s in lockstep: 0.25 m)

@@ -110,7 +110,8 @@ def realtime_run(scenario_file: Path, out: Path, client: RunClient, rtf: float =
     if not (out / "metrics.json").exists():  # the run died before its report: nothing to measure
         return {"exit_code": code or 1, "metrics": None, "cpu": None}
     m = json.loads((out / "metrics.json").read_text())
-    rtf = float(m.get("real_time_factor") or 0.0)
+    # the sim's own pace (from its first step); the run's factor also counts the start-up and the drain
+    rtf = float(m.get("sim_real_time_factor") or m.get("real_time_factor") or 0.0)
     return {"exit_code": code, "metrics": m, "cpu": steady_cpu(cpu.samples, rtf)}
 
 
@@ -194,7 +195,8 @@ def main(argv: Sequence[str], client: RunClient, latency_client: RunClient | Non
     ref_vx, rt_vx = ref.get("vx_error_rms_mps"), m.get("vx_error_rms_mps")
     print(f"load average before/after: {load0[0]:.2f} / {res['load_average_after'][0]:.2f} (2 cores: above "
           "~1, other jobs share them)")
-    print(f"realtime: sim real-time factor {m.get('real_time_factor', 0):.3f} (ticks given up "
+    print(f"realtime: sim real-time factor {m.get('sim_real_time_factor') or 0:.3f} (the run's with start-up "
+          f"and drain {m.get('real_time_factor') or 0:.3f}; ticks given up "
           f"{m.get('slipped_ticks')}, stepped late in bursts {m.get('late_ticks')}), fell {m.get('fell')} "
           f"(t {m.get('fall_time_s')}), exit {rt['exit_code']}")
     print(f"  command age [ticks] p50 {m.get('command_age_p50_ticks')} p99 {m.get('command_age_p99_ticks')} "

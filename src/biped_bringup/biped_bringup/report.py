@@ -24,8 +24,10 @@ SIM_STATUS = "sim_node: simulator"  # the DiagnosticStatus name sim_node publish
 # the sim's measure of the applied command's age (biped_sim.command_age), as metrics.json keys
 COMMAND_AGE_KEYS = {"command_age_p50_ticks": int, "command_age_p99_ticks": int, "command_age_max_ticks": int,
                     "command_age_within_2_ticks": float, "command_age_steps": int,
-                    # and its realtime pacing (biped_sim.pacing): ticks stepped in a burst, ticks given up
-                    "late_ticks": int, "slipped_ticks": int}
+                    # and its pacing: its own real-time factor (sim s per wall s from its first step, as
+                    # metrics.json's sim_real_time_factor), realtime ticks stepped in a burst or given up
+                    "real_time_factor": float, "late_ticks": int, "slipped_ticks": int}
+METRIC_NAMES = {"real_time_factor": "sim_real_time_factor"}  # a sim status key -> its metrics.json key
 
 
 def last_sim_status(raw: dict[str, list[tuple[float, Any]]]) -> dict[str, str]:
@@ -42,10 +44,11 @@ def command_age_metrics(raw: dict[str, list[tuple[float, Any]]]) -> dict[str, An
     status = last_sim_status(raw)
     out: dict[str, Any] = {}
     for key, kind in COMMAND_AGE_KEYS.items():
+        name = METRIC_NAMES.get(key, key)
         try:
-            out[key] = kind(status[key])
+            out[name] = kind(status[key])
         except (KeyError, ValueError):
-            out[key] = None
+            out[name] = None
     return out
 
 

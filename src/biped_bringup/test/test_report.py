@@ -17,12 +17,13 @@ def test_command_age_comes_from_the_last_sim_status() -> None:
         (0.2, _diag("lowlevel_node", command_age_p50_ticks=7)),
         (0.3, _diag(SIM_STATUS, command_age_p50_ticks=1, command_age_p99_ticks=3, command_age_max_ticks=12,
                     command_age_within_2_ticks=0.995, command_age_steps=3000, late_ticks=4,
-                    slipped_ticks=17)),
+                    slipped_ticks=17, real_time_factor=0.93)),
         (0.4, _diag("mpc_node")),
     ]}
     assert command_age_metrics(raw) == {"command_age_p50_ticks": 1, "command_age_p99_ticks": 3,
                                         "command_age_max_ticks": 12, "command_age_within_2_ticks": 0.995,
-                                        "command_age_steps": 3000, "late_ticks": 4, "slipped_ticks": 17}
+                                        "command_age_steps": 3000, "late_ticks": 4, "slipped_ticks": 17,
+                                        "sim_real_time_factor": 0.93}
 
 
 def test_a_bag_without_them_gives_none() -> None:

@@ -197,6 +197,7 @@ class SimNode(Node):
         # sim re-publishes while it waits at the start) and lockstep timeouts
         self.gate = StepGate(self.timeout, time.monotonic())
         self.pacer = RealtimePacer(self.rtf, p.max_catch_up_ticks)  # realtime: ticks due per timer callback
+        self.first_step_wall: float | None = None  # time.monotonic() after the first step
         self.diverged = False
         self._ready_republished = False  # state 0 re-published once the subscribers matched (see below)
         self.cmd_age = CommandAgeHistogram()  # age of the applied command per step (ticks)
@@ -312,6 +313,8 @@ class SimNode(Node):
 
     def _after_step(self) -> None:
         sim = self.sim
+        if self.first_step_wall is None:  # the sim's own pace is measured from its first step on
+            self.first_step_wall = time.monotonic()
         if sim.events:
             for ev in sim.pop_events():
                 self._event(ev)
@@ -439,6 +442,14 @@ class SimNode(Node):
     def _publish_diagnostics(self) -> None:
         self.diag.publish(self.sim.tick)
 
+    def _pace(self) -> str:
+        """The sim's own real-time factor: sim s stepped per wall s since its first step ("" before the
+        second); unlike a run's (biped_bringup.report), without the start-up and the recorder's drain."""
+        if self.first_step_wall is None or self.sim.tick < 2:
+            return ""
+        wall = time.monotonic() - self.first_step_wall
+        return f"{(self.sim.tick - 1) * DT / wall:.4f}" if wall > 0 else ""
+
     def _status(self) -> Status:
         c = self.sim.counters
         values = {
@@ -451,6 +462,7 @@ class SimNode(Node):
             "repeated_commands": self.gate.repeated,
             "torque_saturations": c.saturated,
             "speed_violations": c.speed_violations,
+            "real_time_factor": self._pace(),
             "late_ticks": self.pacer.late_ticks,
             "slipped_ticks": self.pacer.slipped_ticks,
             "stale_steps": self.stale_steps,
