@@ -72,7 +72,10 @@ def main(argv: Sequence[str] | None = None) -> None:
              for n in names}
     if local:
         nodes["estimator_node"].local_readers.append(nodes["lowlevel_node"].on_local_state)
-    spin_node(list(nodes.values()), polled=CLOCK_POLLED)  # every node's /clock polled every 10 ms
+    # every node's /clock polled every 10 ms; the topics a node takes itself (the realtime estimator's joint
+    # states and switches) left to it
+    self_taken = frozenset().union(*(getattr(n, "self_taken", frozenset()) for n in nodes.values()))
+    spin_node(list(nodes.values()), polled=CLOCK_POLLED, self_taken=self_taken)
 
 
 if __name__ == "__main__":

@@ -47,7 +47,7 @@ from biped_ros.node import (
 )
 from biped_ros.params import declare_config
 from biped_ros.refusals import RefusalCounter
-from biped_ros.spin import CLOCK_POLLED, spin_node
+from biped_ros.spin import CLOCK_POLLED, spin_node, take_now
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -97,11 +97,20 @@ class EstimatorNode(Node):
             subs.append((Odometry, "/ground_truth/odom", self.on_gt))
         if p.foot_switches:
             subs.append((FootSwitches, "/foot_switches", self.on_switches))
+        by_topic = {}
         for msg_type, topic, callback in subs:  # realtime: the sensor streams keep only the newest sample
             sensor = topic in ("/joint_states", "/imu", "/foot_switches")
             qos = stream_qos(p.sync) if sensor else CONTROL_QOS
             # raw: the sensor streams are read from their bytes (biped_core.cdr), no Python message object
-            fast_subscription(self, msg_type, topic, self.refusals.guard(topic, callback), qos, raw=sensor)
+            by_topic[topic] = fast_subscription(self, msg_type, topic, self.refusals.guard(topic, callback),
+                                                qos, raw=sensor)
+        # realtime: the node wakes for /imu only, the last of the three sensor topics the sim publishes each
+        # tick, and then takes the joint states and switches itself (biped_ros.spin self_taken): one wake-up
+        # per tick instead of up to three. A sample that comes later waits for the next /imu, whose tick the
+        # gate then estimates (realtime estimates the newest complete tick). Lockstep waits on all three.
+        self.self_taken = frozenset({"/joint_states", "/foot_switches"} & set(by_topic)) \
+            if p.sync == "realtime" else frozenset()
+        self._taken_first = [by_topic[t] for t in ("/foot_switches", "/joint_states") if t in self.self_taken]
         self.diag = DiagnosticsPublisher(self.diag_pub, "estimator_node", self._status)
         self.create_timer(0.05, self.on_timer, clock=WALL_CLOCK)
         # in-process readers of /state_estimate (a composed low level): called with each estimate before it is
@@ -125,6 +134,8 @@ class EstimatorNode(Node):
             self.run(self.gate.offer_joints(k, data, time.monotonic()))
 
     def on_imu(self, raw: bytes) -> None:
+        for sub in self._taken_first:  # realtime: the tick's joint states and switches, taken now
+            take_now(sub, self)
         f = read_imu(raw)
         if self.refusals.refused(f, "/imu"):
             return
@@ -211,7 +222,9 @@ class EstimatorNode(Node):
 
 def main() -> None:
     rclpy.init()
-    spin_node(EstimatorNode(), polled=CLOCK_POLLED)  # use_sim_time: /clock polled (biped_ros.spin)
+    node = EstimatorNode()
+    # use_sim_time: /clock polled; realtime: joint states and switches taken at each /imu (biped_ros.spin)
+    spin_node(node, polled=CLOCK_POLLED, self_taken=node.self_taken)
 
 
 if __name__ == "__main__":
