@@ -218,6 +218,16 @@ def _default_scenario() -> Path | None:
     return None
 
 
+def holds_earlier_run(prog: str, out: Path, parts: Sequence[str]) -> bool:
+    """True (and says so on stderr) if the --out directory `out` already holds one of an earlier run's
+    `parts`: a run that then failed would report that run's figures (bench graph, bench realtime)."""
+    used = [name for name in parts if (out / name).exists()]
+    if used:
+        print(f"{prog}: --out {out} already holds {', '.join(used)} of an earlier run: choose a new or empty "
+              "directory", file=sys.stderr)
+    return bool(used)
+
+
 def main(argv: Sequence[str], client: RunClient) -> int:
     """`biped bench graph [options]` (cli.py passes its ROS client); returns the exit code."""
     p = argparse.ArgumentParser(prog="biped bench graph", description=__doc__,
@@ -247,10 +257,7 @@ def main(argv: Sequence[str], client: RunClient) -> int:
         p.error("--seconds must exceed --warmup")
     sc = dataclasses.replace(load_scenario(a.scenario), duration=a.seconds)
     out = Path(a.out or tempfile.mkdtemp(prefix="bench_graph_"))
-    used = [p.name for p in (out / "bag", out / "probe.json", out / "logs") if p.exists()]
-    if used:  # the figures would otherwise come from an earlier run's bag when this one fails
-        print(f"bench graph: --out {out} already holds {', '.join(used)} of an earlier run: choose a new or "
-              "empty directory", file=sys.stderr)
+    if holds_earlier_run("bench graph", out, ("bag", "probe.json", "logs")):
         return 2
     out.mkdir(parents=True, exist_ok=True)
     floor = lean_floor = None

@@ -33,7 +33,7 @@ from typing import Any
 import yaml
 from biped_mpc.bench import machine_info, stats
 
-from biped_bringup.bench_graph import CpuSampler, stat_fields
+from biped_bringup.bench_graph import CpuSampler, holds_earlier_run, stat_fields
 from biped_bringup.launcher import NodeSpec
 from biped_bringup.loop_runner import run_scenario_loop
 from biped_bringup.runner import (
@@ -155,10 +155,7 @@ def main(argv: Sequence[str], client: RunClient, latency_client: RunClient | Non
     a = p.parse_args(argv)
     a.compose = default_compose(a.compose, "realtime")  # as biped run --sync realtime: composed by default
     out = Path(a.out or tempfile.mkdtemp(prefix="bench_realtime_"))
-    used = [p.name for p in (out / "run", out / "latency") if p.exists()]
-    if used:  # a failed run would otherwise report an earlier run's metrics.json
-        print(f"bench realtime: --out {out} already holds {', '.join(used)} of an earlier run: choose a new "
-              "or empty directory", file=sys.stderr)
+    if holds_earlier_run("bench realtime", out, ("run", "latency")):
         return 2
     out.mkdir(parents=True, exist_ok=True)
     f, sc = _scenario_file(a.scenario, a.seconds, out)

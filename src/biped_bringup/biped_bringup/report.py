@@ -21,13 +21,13 @@ from biped_bringup.scenario import scenario_from_dict
 
 HEADER_KEYS = ("scenario", "model", "gait", "sync", "estimator")
 SIM_STATUS = "sim_node: simulator"  # the DiagnosticStatus name sim_node publishes
-# the sim's measure of the applied command's age (biped_sim.command_age), as metrics.json keys
-COMMAND_AGE_KEYS = {"command_age_p50_ticks": int, "command_age_p99_ticks": int, "command_age_max_ticks": int,
-                    "command_age_within_2_ticks": float, "command_age_steps": int,
-                    # and its pacing: its own real-time factor (sim s per wall s from its first step, as
-                    # metrics.json's sim_real_time_factor), realtime ticks stepped in a burst or given up
-                    "real_time_factor": float, "late_ticks": int, "slipped_ticks": int}
-METRIC_NAMES = {"real_time_factor": "sim_real_time_factor"}  # a sim status key -> its metrics.json key
+# sim status key -> (metrics.json key, type): the sim's measure of the applied command's age
+# (biped_sim.command_age) and of its pacing: its own real-time factor (sim s per wall s from its first step),
+# realtime ticks stepped in a burst or given up (biped_sim.pacing)
+SIM_STATUS_METRICS = {key: (key, kind) for key, kind in (
+    ("command_age_p50_ticks", int), ("command_age_p99_ticks", int), ("command_age_max_ticks", int),
+    ("command_age_within_2_ticks", float), ("command_age_steps", int), ("late_ticks", int),
+    ("slipped_ticks", int))} | {"real_time_factor": ("sim_real_time_factor", float)}
 
 
 def last_sim_status(raw: dict[str, list[tuple[float, Any]]]) -> dict[str, str]:
@@ -39,12 +39,11 @@ def last_sim_status(raw: dict[str, list[tuple[float, Any]]]) -> dict[str, str]:
     return {}
 
 
-def command_age_metrics(raw: dict[str, list[tuple[float, Any]]]) -> dict[str, Any]:
-    """COMMAND_AGE_KEYS from the sim's last diagnostics (None for a key the bag does not have)."""
+def sim_status_metrics(raw: dict[str, list[tuple[float, Any]]]) -> dict[str, Any]:
+    """SIM_STATUS_METRICS from the sim's last diagnostics (None for a key the bag does not have)."""
     status = last_sim_status(raw)
     out: dict[str, Any] = {}
-    for key, kind in COMMAND_AGE_KEYS.items():
-        name = METRIC_NAMES.get(key, key)
+    for key, (name, kind) in SIM_STATUS_METRICS.items():
         try:
             out[name] = kind(status[key])
         except (KeyError, ValueError):
@@ -78,7 +77,7 @@ def report(bag_dir: str | Path, out_dir: str | Path, plots: bool = True) -> dict
         "wall_time_s": wall,
         "real_time_factor": (sim_span / wall) if wall else None,
         "contact_source": d.contact_source,
-        **command_age_metrics(raw),
+        **sim_status_metrics(raw),
         "events": [e.get("event") for e in d.events],
         "bag": str(bag_dir),
     }

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from types import SimpleNamespace as NS
 
-from biped_bringup.report import SIM_STATUS, command_age_metrics
+from biped_bringup.report import SIM_STATUS, sim_status_metrics
 
 
 def _diag(name: str, **values: object) -> NS:
@@ -20,13 +20,13 @@ def test_command_age_comes_from_the_last_sim_status() -> None:
                     slipped_ticks=17, real_time_factor=0.93)),
         (0.4, _diag("mpc_node")),
     ]}
-    assert command_age_metrics(raw) == {"command_age_p50_ticks": 1, "command_age_p99_ticks": 3,
+    assert sim_status_metrics(raw) == {"command_age_p50_ticks": 1, "command_age_p99_ticks": 3,
                                         "command_age_max_ticks": 12, "command_age_within_2_ticks": 0.995,
                                         "command_age_steps": 3000, "late_ticks": 4, "slipped_ticks": 17,
                                         "sim_real_time_factor": 0.93}
 
 
 def test_a_bag_without_them_gives_none() -> None:
-    assert set(command_age_metrics({}).values()) == {None}
+    assert set(sim_status_metrics({}).values()) == {None}
     raw = {"/diagnostics": [(0.1, _diag(SIM_STATUS, tick=5))]}
-    assert command_age_metrics(raw)["command_age_p50_ticks"] is None
+    assert sim_status_metrics(raw)["command_age_p50_ticks"] is None

@@ -131,7 +131,7 @@ class StateEstimator:
         gap = 1 if last is None or tick <= last else min(tick - last, MAX_GAP_TICKS)
         self.last_tick = tick
         # Python floats from here to the matrices (the same doubles, without numpy's per-call overhead)
-        dt = cfg.dt if gap == 1 else cfg.dt * gap
+        dt = cfg.dt * gap  # (exactly cfg.dt for one tick)
         s = self.s.tolist()
         # predict: s+ = A s + B a (p + v dt + a dt^2/2, v + a dt, feet held)
         h2 = dt**2 / 2

@@ -184,13 +184,13 @@ def _spin_entities(nodes, ctx, sigint_gc, timeout_ns: int, until=None,
     batch = batch or _Batching({}, 0.0, None)
     owned = [(s, n) for n in nodes for s in n.subscriptions]  # in the nodes' order, then creation order
     all_subs = [s for s, _ in owned]
-    waited = [(s, n) for s, n in owned if s.topic_name not in batch.periods
-              and s.topic_name not in batch.self_taken]
+    not_waited = batch.self_taken.union(batch.periods)  # topics the wait set leaves out
+    waited = [(s, n) for s, n in owned if s.topic_name not in not_waited]
     subs = [s for s, _ in waited]
     polled = [_entry(s, n) for s, n in owned if s.topic_name in batch.periods]
     # a polled or self-taken subscription's QoS-event handlers are left out too: with its unread samples
     # pending, Fast DDS reports them ready on every wait (the loop then never sleeps); not handled
-    unwaited = {id(h) for s, _ in owned if s.topic_name in batch.periods or s.topic_name in batch.self_taken
+    unwaited = {id(h) for s, _ in owned if s.topic_name in not_waited
                 for h in getattr(s, "event_handlers", ())}
     timers = [t for n in nodes for t in n.timers]
     services = [v for n in nodes for v in n.services]
