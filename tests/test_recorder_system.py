@@ -241,6 +241,18 @@ def test_sigint_closes_bag_with_every_topic_at_its_rate(tmp_path: Path) -> None:
     assert st.tick == 100 and sim_time(st) == pytest.approx(0.1)
 
 
+def _open_segment_messages(open_dir: Path) -> tuple[str, int]:
+    """(name, messages in complete chunks) of the recorder's open segment, ("", 0) when there is none."""
+    from biped_bringup.bagrecover import _read_open_segment
+
+    for seg in open_dir.glob("*.mcap"):
+        try:
+            return seg.name, len(_read_open_segment(seg)[2])
+        except OSError:  # closed (moved) while looking
+            pass
+    return "", 0
+
+
 def test_sigkill_leaves_closed_segments_readable(tmp_path: Path) -> None:
     from biped_bringup.bagio import OPEN_DIR, read_bag
 
@@ -252,11 +264,16 @@ def test_sigkill_leaves_closed_segments_readable(tmp_path: Path) -> None:
                                stderr=subprocess.DEVNULL)
         try:
             deadline = time.monotonic() + 60.0
-            # 3 closed segments and the next one open: killed between a close and the next open, nothing
-            # would be unclosed (a fresh-clone CI run hit that window once)
-            while (len(list(bag.glob("*.mcap"))) < 3 or not any((bag / OPEN_DIR).glob("*"))) \
-                    and time.monotonic() < deadline:
-                time.sleep(0.1)
+            # 3 closed segments and the next one open with a complete chunk on disk: killed between a close
+            # and the next open, nothing would be unclosed; killed right after an open, the open segment
+            # would hold no chunk yet (fresh-clone CI runs hit each window once)
+            checked = ("", 0)
+            while time.monotonic() < deadline:
+                if len(list(bag.glob("*.mcap"))) >= 3:
+                    checked = _open_segment_messages(bag / OPEN_DIR)
+                    if checked[1] > 0:
+                        break
+                time.sleep(0.05)
             os.kill(rec.pid, signal.SIGKILL)
             rec.wait(timeout=10)
         finally:
@@ -278,8 +295,10 @@ def test_sigkill_leaves_closed_segments_readable(tmp_path: Path) -> None:
     from biped_bringup.bagrecover import recover
 
     recovered = recover(bag)
-    if any(r.name for r in recovered):  # killed with a segment open (the usual case, waited for above)
-        assert sum(r.messages for r in recovered) > 0, recovered
+    assert checked[1] > 0, "no open segment with a complete chunk within 60 s"
+    for r in recovered:  # the segment checked before the kill gives back at least the messages seen then
+        if r.name == checked[0]:  # (another name: it closed in the milliseconds before the kill)
+            assert r.messages >= checked[1], (recovered, checked)
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # no unclosed segment any more
         d2 = read_bag(bag)
