@@ -45,7 +45,6 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import array  # noqa: E402
 import json  # noqa: E402
 import signal  # noqa: E402
 import sys  # noqa: E402
@@ -94,6 +93,14 @@ from biped_sim.simulator import (  # noqa: E402
     SimulationDiverged,
     Simulator,
     pushes_from_list,
+)
+from biped_sim.state_cdr import (  # noqa: E402
+    ClockCdr,
+    FootContactsCdr,
+    FootSwitchesCdr,
+    ImuCdr,
+    JointStateCdr,
+    OdometryCdr,
 )
 from biped_sim.terrain import load_terrain  # noqa: E402
 from biped_sim.urdf import BASE_LINK, KinematicTree, robot_urdf  # noqa: E402
@@ -174,22 +181,16 @@ class SimNode(Node):
         # realtime: the newest command is taken at each step (_on_realtime_tick), not on its own wake-up
         self.self_taken = frozenset({"/joint_command"}) if self.sync == "realtime" else frozenset()
 
-        # preallocated messages, refilled every tick
-        self.m_clock = Clock()
-        self.m_js = JointState()
-        self.m_js.name = self.names
-        self.m_js.header.frame_id = BASE_LINK  # the joints are of the robot rooted at base_link (its URDF)
-        self.m_imu = Imu()
-        self.m_imu.header.frame_id = "imu"
-        self.m_odom = Odometry()
-        self.m_odom.header.frame_id = ODOM_FRAME
-        self.m_odom.child_frame_id = BASE_LINK
+        # the per-tick messages as CDR laid out once, rewritten each tick and published as bytes
+        # (biped_sim.state_cdr: rclpy's per-field conversion was half of each publish's CPU)
+        self.cdr_clock = ClockCdr()
+        # the joints are of the robot rooted at base_link (its URDF)
+        self.cdr_js = JointStateCdr(self.names, BASE_LINK)
+        self.cdr_imu = ImuCdr("imu")
+        self.cdr_odom = OdometryCdr(ODOM_FRAME, BASE_LINK)
         self._quat_inv, self._linvel_body = np.zeros(4), np.zeros(3)
-        self.m_contact = FootContacts()
-        self.m_contact.contact_threshold = CONTACT_FORCE_N
-        self.m_switches = FootSwitches()
-        self.m_switches.header.frame_id = BASE_LINK
-        self.m_switches.threshold = CONTACT_FORCE_N
+        self.cdr_contact = FootContactsCdr(CONTACT_FORCE_N)
+        self.cdr_switches = FootSwitchesCdr(BASE_LINK, CONTACT_FORCE_N)
         self.m_event = String()
         self.tf = TfPublisher(self, robot_urdf(), KinematicTree(self.sim.model), round(p.tf_period / DT))
 
@@ -381,57 +382,19 @@ class SimNode(Node):
 
         # the estimator's inputs first (the lockstep's critical path), then /clock and the ground truth
         if self.pub_switches is not None and st.foot_switch is not None:
-            sw = self.m_switches
-            sw.header.stamp.sec, sw.header.stamp.nanosec = sec, nsec
-            sw.pressed = st.foot_switch.tolist()  # Python bools
-            self.pub_switches.publish(sw)
-        js = self.m_js
-        js.header.stamp.sec, js.header.stamp.nanosec = sec, nsec
-        js.position = array.array("d", st.q.tobytes())
-        js.velocity = array.array("d", st.dq.tobytes())
-        js.effort = array.array("d", st.tau.tobytes())
-        self.pub_js.publish(js)
-
-        imu = self.m_imu
-        imu.header.stamp.sec, imu.header.stamp.nanosec = sec, nsec
-        o = imu.orientation
-        o.w, o.x, o.y, o.z = st.quat.tolist()  # Python floats
-        g = imu.angular_velocity
-        g.x, g.y, g.z = st.gyro.tolist()  # Python floats
-        a = imu.linear_acceleration
-        a.x, a.y, a.z = st.accel.tolist()  # Python floats
-        self.pub_imu.publish(imu)
-
-        c = self.m_clock.clock
-        c.sec, c.nanosec = sec, nsec
-        self.pub_clock.publish(self.m_clock)
-
-        od = self.m_odom
-        od.header.stamp.sec, od.header.stamp.nanosec = sec, nsec
-        pp = od.pose.pose.position
-        pp.x, pp.y, pp.z = gt.pos.tolist()  # Python floats
-        q = od.pose.pose.orientation
-        q.w, q.x, q.y, q.z = gt.quat.tolist()  # Python floats
+            self.pub_switches.publish(self.cdr_switches.encode(sec, nsec, st.foot_switch))
+        self.pub_js.publish(self.cdr_js.encode(sec, nsec, st.q, st.dq, st.tau))
+        self.pub_imu.publish(self.cdr_imu.encode(sec, nsec, st.quat, st.gyro, st.accel))
+        self.pub_clock.publish(self.cdr_clock.encode(sec, nsec))
         # nav_msgs/Odometry: the twist in child_frame_id (base_link); MuJoCo's free joint gives the linear
         # velocity in the world (odom) frame and the angular one in the body frame already
         mujoco.mju_negQuat(self._quat_inv, gt.quat)
         mujoco.mju_rotVecQuat(self._linvel_body, gt.linvel, self._quat_inv)
-        lv = od.twist.twist.linear
-        lv.x, lv.y, lv.z = self._linvel_body.tolist()  # Python floats
-        av = od.twist.twist.angular
-        av.x, av.y, av.z = gt.angvel.tolist()  # Python floats
-        self.pub_odom.publish(od)
+        self.pub_odom.publish(self.cdr_odom.encode(sec, nsec, gt.pos, gt.quat, self._linvel_body, gt.angvel))
         self.tf.maybe_publish(k, gt.pos, gt.quat, sim.data.qpos)
-
-        fc = self.m_contact
-        fc.header.stamp.sec, fc.header.stamp.nanosec = sec, nsec
-        fc.tick = k
         forces = sim.foot_contact_forces()
-        for f in range(2):
-            v = fc.force[f]
-            v.x, v.y, v.z = forces[f].tolist()  # Python floats
-        fc.in_contact = [bool(z > CONTACT_FORCE_N) for z in forces[:, 2]]
-        self.pub_contact.publish(fc)
+        in_contact = forces[:, 2] > CONTACT_FORCE_N
+        self.pub_contact.publish(self.cdr_contact.encode(sec, nsec, k, forces, in_contact))
 
     def _age_values(self) -> dict[str, Any]:
         a = self.cmd_age.summary()
