@@ -34,7 +34,7 @@ from biped_core.cdr import known_names, read_foot_switches, read_imu, read_joint
 from biped_core.lockstep import EstimatorGate, EstimatorStep, PlanningTicks, RepeatTick
 from biped_core.ticks import period_ticks, tick_to_seconds
 from biped_core.validate import Refusal, bools, stamp_tick
-from biped_ros.authority import sign, verify
+from biped_ros.authority import verify
 from biped_ros.diagnostics import REFUSALS_ERROR, DiagnosticsPublisher, Status, level_of
 from biped_ros.node import (
     CONTROL_QOS,
@@ -54,12 +54,13 @@ from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
 from biped_mpc.controller import estimator_contact
+from biped_mpc.controller_cdr import BipedStateCdr
 from biped_mpc.estimator import StateEstimator
 from biped_mpc.inputs import BOUNDS, GaitHalf, check_imu, check_joint_states, plan_of
 from biped_mpc.kinematics import BipedKinematics
 from biped_mpc.params import EstimatorNodeConfig
 from biped_mpc.ros_io import (
-    estimate_to_msg,
+    estimate_to_cdr,
     gait_half,
     ground_truth_arrays,
     ground_truth_estimate,
@@ -82,7 +83,10 @@ class EstimatorNode(Node):
         self.est = StateEstimator(self.cfg, self.kin)
         self.gait: GaitHalf | None = None  # the newest valid /gait_state
         self.plan: Plan | None = None
-        self.msg = BipedState()
+        # /state_estimate as CDR bytes laid out once (biped_mpc.controller_cdr); the last one, for repeats
+        self.msg_cdr = BipedStateCdr(self.names)
+        self.last_raw: bytes | None = None
+        self.source = "ground_truth" if self.use_gt else "kf"
         self.auth = Authority.from_env()  # the run MAC: /state_estimate signed, /gait_state checked
         self.pub = fast_publisher(self, BipedState, "/state_estimate", STREAM_PUBLISHER_QOS)
         self.planning = PlanningTicks(period_ticks(p.mpc_dt), newest_due=p.sync == "realtime")
@@ -177,7 +181,7 @@ class EstimatorNode(Node):
                                    "inputs refused": n >= REFUSALS_ERROR},
                                   {"inputs refused": n > 0})
         return level, message, {"tick": g.last_tick, "gait_timeouts": g.timeouts, "rejected": n,
-                                "source": self.msg.source, **self.refusals.values()}
+                                "source": self.source, **self.refusals.values()}
 
     def run(self, steps: list[EstimatorStep]) -> None:
         """Do what the gate released: estimate a tick, or publish the last estimate again."""
@@ -186,9 +190,10 @@ class EstimatorNode(Node):
                 if self.last is not None:
                     for reader in self.local_readers:
                         reader(self.last)
-                self.pub.publish(self.msg)
-                if self.planning.take(step.tick):
-                    self.pub_mpc.publish(self.msg)
+                if self.last_raw is not None:
+                    self.pub.publish(self.last_raw)
+                    if self.planning.take(step.tick):
+                        self.pub_mpc.publish(self.last_raw)
             else:
                 self.process(step.tick, step.joints, step.imu, step.ground_truth, step.foot_switches)
 
@@ -212,10 +217,10 @@ class EstimatorNode(Node):
         self.last = est
         for reader in self.local_readers:  # a composed low level answers before the DDS publish
             reader(est)
-        estimate_to_msg(est, self.msg, self.names)
-        self.pub.publish(sign(self.auth, "/state_estimate", self.msg))
+        self.last_raw = estimate_to_cdr(est, self.msg_cdr, self.auth)
+        self.pub.publish(self.last_raw)
         if self.planning.take(k):
-            self.pub_mpc.publish(self.msg)  # the same message, the same MAC (it covers the content only)
+            self.pub_mpc.publish(self.last_raw)  # the same bytes, the same MAC (it covers the content only)
         self.gate.answered(k)
         self.diag.on_tick(k)
 

@@ -28,11 +28,11 @@ from typing import Any
 
 import numpy as np
 import rclpy
-from biped_core.authority import Authority
+from biped_core.authority import MAC_BYTES, Authority
 from biped_core.cdr import known_names
 from biped_core.lockstep import PlanGate, PlanRelease, Verdict
 from biped_core.ticks import period_ticks
-from biped_ros.authority import sign, verify, verify_fields
+from biped_ros.authority import verify, verify_fields
 from biped_ros.diagnostics import REFUSALS_ERROR, DiagnosticsPublisher, Status, level_of
 from biped_ros.node import (
     CONTROL_QOS,
@@ -49,11 +49,12 @@ from biped_ros.spin import CLOCK_POLLED, spin_node
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 
+from biped_mpc.controller_cdr import JointCommandCdr
 from biped_mpc.inputs import plan_of
 from biped_mpc.kinematics import BipedKinematics
 from biped_mpc.lowlevel import LowLevelController
 from biped_mpc.params import LowLevelNodeConfig
-from biped_mpc.ros_io import command_msg, estimate_of_cdr, gait_half, wrenches_half
+from biped_mpc.ros_io import command_to_cdr, estimate_of_cdr, gait_half, wrenches_half
 from biped_mpc.state import BodyEstimate, Plan
 from biped_msgs.msg import BipedState, FootWrenches, GaitState, JointCommand
 
@@ -71,8 +72,10 @@ class LowLevelNode(Node):
         self.ctl = LowLevelController(self.cfg, self.kin)
         self.plan: Plan | None = None
         self.safe_entries = 0
-        self.cmd = JointCommand()
         self.auth = Authority.from_env()  # the run MAC: /joint_command signed, plan and estimate checked
+        # /joint_command as CDR bytes laid out once (biped_mpc.controller_cdr); the last one, for repeats
+        self.cmd_cdr = JointCommandCdr(self.names, 2 * MAC_BYTES if self.auth.enabled else 0)
+        self.last_cmd: bytes | None = None
         self.pub = fast_publisher(self, JointCommand, "/joint_command", STREAM_PUBLISHER_QOS)
         self.diag_pub = fast_publisher(self, DiagnosticArray, "/diagnostics", 10)
         self.refusals = RefusalCounter(self.get_logger())
@@ -125,8 +128,8 @@ class LowLevelNode(Node):
     def offer_state(self, est: BodyEstimate) -> None:
         """A checked estimate to the plan gate: answered now, held for its plan, or answered again."""
         verdict = self.gate.offer_state(est.tick, est, time.monotonic())
-        if verdict is Verdict.REPEAT:  # re-published tick: answer again
-            self.pub.publish(self.cmd)
+        if verdict is Verdict.REPEAT and self.last_cmd is not None:  # re-published tick: answer again
+            self.pub.publish(self.last_cmd)
         elif verdict is Verdict.ANSWER:
             self.answer(est)
 
@@ -142,9 +145,8 @@ class LowLevelNode(Node):
             tau = self.ctl.safe_torques(est.dq)
             if not np.all(np.isfinite(tau)):
                 tau = np.zeros(len(self.names))
-        command_msg(est.tick, self.names, tau, self.ctl.mode, self.cmd)
-        sign(self.auth, "/joint_command", self.cmd)
-        self.pub.publish(self.cmd)
+        self.last_cmd = command_to_cdr(est.tick, tau, self.ctl.mode, self.cmd_cdr, self.auth)
+        self.pub.publish(self.last_cmd)
         self.gate.answered(est.tick)
         self.diag.on_tick(est.tick)
 

@@ -7,13 +7,16 @@ import array
 import math
 
 import numpy as np
+from biped_core.authority import Authority
 from biped_core.cdr import BipedStateFields, KnownNames, read_biped_state
-from biped_core.ticks import tick_to_seconds
+from biped_core.ticks import tick_to_sec_nanosec, tick_to_seconds
 from biped_core.validate import Refusal
+from biped_ros.authority import command_content, estimate_content
 from biped_ros.stamps import tick_to_stamp
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
 
+from biped_mpc.controller_cdr import BipedStateCdr, JointCommandCdr
 from biped_mpc.inputs import (
     BOUNDS,
     GaitHalf,
@@ -75,6 +78,22 @@ def estimate_to_msg(est: BodyEstimate, msg: BipedState, names: list[str]) -> Bip
     msg.foot_contact = [bool(c) for c in est.foot_contact]
     msg.foot_switch = [] if est.foot_switch is None else [bool(c) for c in est.foot_switch]
     return msg
+
+
+def estimate_to_cdr(est: BodyEstimate, enc: BipedStateCdr, auth: Authority) -> bytes:
+    """The /state_estimate of `est` as CDR bytes, signed with the run MAC: what `sign` of
+    `estimate_to_msg`'s message would publish (src/biped_mpc/test/test_controller_cdr.py)."""
+    sec, nsec = tick_to_sec_nanosec(est.tick)
+    wxyz = (*est.position.tolist(), *est.quat.tolist(), *est.linear_velocity.tolist(),
+            *est.angular_velocity.tolist())
+    switch = [] if est.foot_switch is None else [bool(c) for c in est.foot_switch]
+    contact = [bool(c) for c in est.foot_contact]
+    mac = auth.mac("/state_estimate", int(est.tick),
+                   estimate_content(sec, nsec, wxyz, contact, switch, est.source, enc.names, est.q, est.dq)) \
+        if auth.enabled else ""
+    xyzw = np.array((*wxyz[:3], *wxyz[4:7], wxyz[3], *wxyz[7:]))
+    return enc.encode(sec, nsec, int(est.tick), est.source, xyzw, est.q, est.dq, contact,
+                      None if est.foot_switch is None else switch, mac)
 
 
 def estimate_of_cdr(raw: bytes, names: KnownNames, b: InputBounds = BOUNDS,
@@ -184,6 +203,15 @@ def command_msg(tick: int, names: list[str], tau: np.ndarray, mode: int, msg: Jo
     msg.effort = _f64(tau)
     msg.mode = int(mode)
     return msg
+
+
+def command_to_cdr(tick: int, tau: np.ndarray, mode: int, enc: JointCommandCdr, auth: Authority) -> bytes:
+    """The /joint_command of the torques `tau` (n,) N m for `tick` as CDR bytes, signed: what `sign` of
+    `command_msg`'s message would publish (src/biped_mpc/test/test_controller_cdr.py)."""
+    sec, nsec = tick_to_sec_nanosec(tick)
+    mac = auth.mac("/joint_command", int(tick), command_content(sec, nsec, int(mode), enc.names, tau)) \
+        if auth.enabled else ""
+    return enc.encode(sec, nsec, int(tick), tau, int(mode), mac)
 
 
 def predicted_path_msg(tick: int, predicted: np.ndarray, frame_id: str = "odom") -> Path:

@@ -32,14 +32,14 @@ def _content(topic: str, msg: Any) -> bytes:
     st = msg.header.stamp
     head = struct.pack("<iI", st.sec, st.nanosec)
     if topic == "/joint_command":
-        return b"".join((head, bytes([msg.mode]), "\0".join(msg.name).encode(), b"\0", _f64(msg.effort)))
+        return command_content(st.sec, st.nanosec, msg.mode, msg.name, msg.effort)
     if topic == "/state_estimate":
         p, o = msg.pose.position, msg.pose.orientation
         lv, av = msg.linear_velocity, msg.angular_velocity
-        return _estimate_content(st.sec, st.nanosec, (p.x, p.y, p.z, o.w, o.x, o.y, o.z, lv.x, lv.y, lv.z,
-                                                      av.x, av.y, av.z),
-                                 msg.foot_contact, msg.foot_switch, msg.source, msg.name, msg.position,
-                                 msg.velocity)
+        return estimate_content(st.sec, st.nanosec, (p.x, p.y, p.z, o.w, o.x, o.y, o.z, lv.x, lv.y, lv.z,
+                                                     av.x, av.y, av.z),
+                                msg.foot_contact, msg.foot_switch, msg.source, msg.name, msg.position,
+                                msg.velocity)
     if topic == "/foot_wrenches":
         parts = [head, bytes([msg.model, bool(msg.valid)])]
         for f in msg.feet:
@@ -56,10 +56,17 @@ def _content(topic: str, msg: Any) -> bytes:
     raise ValueError(f"no run MAC for topic {topic}")
 
 
-def _estimate_content(sec: int, nanosec: int, numbers: Any, foot_contact: Any, foot_switch: Any, source: str,
-                      names: Any, q: Any, dq: Any) -> bytes:
-    """The covered content of a /state_estimate, from a message or from the fields biped_core.cdr read:
-    numbers = position (3), quaternion w x y z (4), linear and angular velocity (3 + 3)."""
+def command_content(sec: int, nanosec: int, mode: int, names: Any, effort: Any) -> bytes:
+    """The covered content of a /joint_command, from a message or from the values its CDR is written from."""
+    return b"".join((struct.pack("<iI", sec, nanosec), bytes([mode]), "\0".join(names).encode(), b"\0",
+                     _f64(effort)))
+
+
+def estimate_content(sec: int, nanosec: int, numbers: Any, foot_contact: Any, foot_switch: Any, source: str,
+                     names: Any, q: Any, dq: Any) -> bytes:
+    """The covered content of a /state_estimate, from a message, from the fields biped_core.cdr read, or
+    from the values its CDR is written from: numbers = position (3), quaternion w x y z (4), linear and
+    angular velocity (3 + 3)."""
     return b"".join((struct.pack("<iI", sec, nanosec), _D.pack(*numbers),
                      bytes(bool(c) for c in foot_contact), bytes([len(foot_switch)]),
                      bytes(bool(c) for c in foot_switch), source.encode(), b"\0", "\0".join(names).encode(),
@@ -72,7 +79,7 @@ def verify_fields(auth: Authority, f: BipedStateFields) -> Refusal | None:
         return None
     numbers = (*f.position, *f.quat, *f.linear_velocity, *f.angular_velocity)
     return auth.check(f.auth, "/state_estimate", int(f.tick),
-                      _estimate_content(f.sec, f.nanosec, numbers, f.foot_contact, f.foot_switch, f.source,
+                      estimate_content(f.sec, f.nanosec, numbers, f.foot_contact, f.foot_switch, f.source,
                                         f.names, f.q, f.dq))
 
 
