@@ -2,7 +2,7 @@
 (biped_msgs/JointCommand), as CDR bytes laid out once and rewritten in place each tick (biped_core.cdr_write:
 why and how; the sim's messages are biped_sim.state_cdr). No rclpy here: the nodes publish the bytes, and
 src/biped_mpc/test/test_controller_cdr.py checks them against rclpy's deserialization of the same message
-built field by field (biped_mpc.ros_io.estimate_to_msg, command_msg).
+built field by field.
 
 The run MAC (`auth`, biped_core.authority) has the same length all run (32 hex digits, or "" unsigned): the
 node computes it from the content (biped_ros.authority) and passes it to `encode`. What varies in length

@@ -3,7 +3,6 @@ module: it imports message packages, the cores never do). Stamps, QoS, spin, dia
 
 from __future__ import annotations
 
-import array
 import math
 
 import numpy as np
@@ -29,15 +28,9 @@ from biped_mpc.inputs import (
     plan_of,
 )
 from biped_mpc.state import BodyEstimate, Plan, quat_to_rot
-from biped_msgs.msg import BipedState, FootWrenches, GaitState, JointCommand, MpcDiagnostics
+from biped_msgs.msg import FootWrenches, GaitState, MpcDiagnostics
 
 LEGS = ("left", "right")
-
-
-def _f64(a: np.ndarray) -> array.array:
-    """A float64[] field value: array.array("d") from the numpy buffer (the same doubles, bit for bit; rclpy
-    copies an array.array with one memcpy instead of converting a list element by element)."""
-    return array.array("d", np.ascontiguousarray(a, dtype=np.float64).tobytes())
 
 
 def ground_truth_arrays(gt: Odometry, b: InputBounds = BOUNDS) -> tuple[np.ndarray, ...] | Refusal:
@@ -59,30 +52,9 @@ def ground_truth_estimate(gt: tuple[np.ndarray, ...], est: BodyEstimate) -> Body
                         "ground_truth", est.foot_switch)
 
 
-def estimate_to_msg(est: BodyEstimate, msg: BipedState, names: list[str]) -> BipedState:
-    msg.header.frame_id = "odom"
-    tick_to_stamp(est.tick, msg.header.stamp)
-    msg.tick = int(est.tick)
-    msg.source = est.source
-    p = msg.pose.position
-    p.x, p.y, p.z = est.position.tolist()  # Python floats
-    o = msg.pose.orientation
-    o.w, o.x, o.y, o.z = est.quat.tolist()  # Python floats
-    lv, av = msg.linear_velocity, msg.angular_velocity
-    lv.x, lv.y, lv.z = est.linear_velocity.tolist()  # Python floats
-    av.x, av.y, av.z = est.angular_velocity.tolist()  # Python floats
-    if msg.name is not names:  # the same list every tick: assigned once
-        msg.name = names
-    msg.position = _f64(est.q)
-    msg.velocity = _f64(est.dq)
-    msg.foot_contact = [bool(c) for c in est.foot_contact]
-    msg.foot_switch = [] if est.foot_switch is None else [bool(c) for c in est.foot_switch]
-    return msg
-
-
 def estimate_to_cdr(est: BodyEstimate, enc: BipedStateCdr, auth: Authority) -> bytes:
-    """The /state_estimate of `est` as CDR bytes, signed with the run MAC: what `sign` of
-    `estimate_to_msg`'s message would publish (src/biped_mpc/test/test_controller_cdr.py)."""
+    """The /state_estimate of `est` as CDR bytes, signed with the run MAC: what `sign` of the
+    message built field by field would publish (src/biped_mpc/test/test_controller_cdr.py)."""
     sec, nsec = tick_to_sec_nanosec(est.tick)
     wxyz = (*est.position.tolist(), *est.quat.tolist(), *est.linear_velocity.tolist(),
             *est.angular_velocity.tolist())
@@ -195,19 +167,9 @@ def solve_diagnostics_msg(tick: int, model: int, res, msg: MpcDiagnostics,
     return msg
 
 
-def command_msg(tick: int, names: list[str], tau: np.ndarray, mode: int, msg: JointCommand) -> JointCommand:
-    tick_to_stamp(tick, msg.header.stamp)
-    msg.tick = int(tick)
-    if msg.name is not names:
-        msg.name = names
-    msg.effort = _f64(tau)
-    msg.mode = int(mode)
-    return msg
-
-
 def command_to_cdr(tick: int, tau: np.ndarray, mode: int, enc: JointCommandCdr, auth: Authority) -> bytes:
-    """The /joint_command of the torques `tau` (n,) N m for `tick` as CDR bytes, signed: what `sign` of
-    `command_msg`'s message would publish (src/biped_mpc/test/test_controller_cdr.py)."""
+    """The /joint_command of the torques `tau` (n,) N m for `tick` as CDR bytes, signed: what `sign` of the
+    message built field by field would publish (src/biped_mpc/test/test_controller_cdr.py)."""
     sec, nsec = tick_to_sec_nanosec(tick)
     mac = auth.mac("/joint_command", int(tick), command_content(sec, nsec, int(mode), enc.names, tau)) \
         if auth.enabled else ""

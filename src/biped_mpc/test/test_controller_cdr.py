@@ -1,24 +1,60 @@
 """biped_mpc.controller_cdr through ros_io.estimate_to_cdr / command_to_cdr against the messages the nodes
-published before they sent bytes (ros_io.estimate_to_msg / command_msg, then biped_ros.authority.sign): the
-bytes deserialize (rclpy) to the same message, floats bit for bit, MAC included, signed and unsigned, over
-several ticks of one encoder; and the subscribers' path (biped_core.cdr + verify_fields) accepts them."""
+published before they sent bytes (built field by field, estimate_to_msg / command_msg below, then
+biped_ros.authority.sign): the bytes deserialize (rclpy) to the same message, floats bit for bit, MAC
+included, signed and unsigned, over several ticks of one encoder; and the subscribers' path
+(biped_core.cdr + verify_fields) accepts them."""
 
 from __future__ import annotations
+
+import array
 
 import numpy as np
 import pytest
 from biped_core.authority import Authority, new_key
 from biped_core.cdr import known_names, read_biped_state
 from biped_mpc.controller_cdr import BipedStateCdr, JointCommandCdr
-from biped_mpc.ros_io import command_msg, command_to_cdr, estimate_to_cdr, estimate_to_msg
+from biped_mpc.ros_io import command_to_cdr, estimate_to_cdr
 from biped_mpc.state import BodyEstimate
 from biped_ros.authority import sign, verify, verify_fields
+from biped_ros.stamps import tick_to_stamp
 from rclpy.serialization import deserialize_message
 
 from biped_msgs.msg import BipedState, JointCommand
 
 NAMES = [f"{side}_{j}" for side in ("left", "right") for j in ("hip_yaw", "hip_roll", "hip_pitch", "knee",
                                                                "ankle")]
+
+
+# the messages as the nodes built them field by field before they published bytes (the reference)
+def estimate_to_msg(est: BodyEstimate, msg: BipedState, names: list[str]) -> BipedState:
+    msg.header.frame_id = "odom"
+    tick_to_stamp(est.tick, msg.header.stamp)
+    msg.tick = int(est.tick)
+    msg.source = est.source
+    p = msg.pose.position
+    p.x, p.y, p.z = est.position.tolist()  # Python floats
+    o = msg.pose.orientation
+    o.w, o.x, o.y, o.z = est.quat.tolist()  # Python floats
+    lv, av = msg.linear_velocity, msg.angular_velocity
+    lv.x, lv.y, lv.z = est.linear_velocity.tolist()  # Python floats
+    av.x, av.y, av.z = est.angular_velocity.tolist()  # Python floats
+    if msg.name is not names:  # the same list every tick: assigned once
+        msg.name = names
+    msg.position = array.array("d", est.q.tobytes())
+    msg.velocity = array.array("d", est.dq.tobytes())
+    msg.foot_contact = [bool(c) for c in est.foot_contact]
+    msg.foot_switch = [] if est.foot_switch is None else [bool(c) for c in est.foot_switch]
+    return msg
+
+
+def command_msg(tick: int, names: list[str], tau: np.ndarray, mode: int, msg: JointCommand) -> JointCommand:
+    tick_to_stamp(tick, msg.header.stamp)
+    msg.tick = int(tick)
+    if msg.name is not names:
+        msg.name = names
+    msg.effort = array.array("d", tau.tobytes())
+    msg.mode = int(mode)
+    return msg
 
 
 def _bits(values) -> bytes:
