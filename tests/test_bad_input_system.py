@@ -119,6 +119,9 @@ def cases(names: list[str]):
                              ("duplicated names", {"nm": [names[0]] * 10}, "names")):
         add(f"joint_command {label}", "/joint_command", lambda S, P, kw=kw: jc(S, P, **kw),
             {SIM: ("/joint_command", cause)})
+    # the sim takes /joint_command raw (biped_core.cdr): bytes that are no JointCommand are refused
+    add("joint_command truncated CDR (40 bytes)", "/joint_command",
+        lambda S, P: serialize_message(jc(S, P))[:40], {SIM: ("/joint_command", "cdr")})
 
     def est(S, P, tick=None, q=None, nm=None, x=0.0, quat=(1.0, 0.0, 0.0, 0.0), vx=0.0, source="kf"):
         k = P if tick is None else tick

@@ -179,6 +179,18 @@ class BipedStateFields(NamedTuple):
     auth: str
 
 
+class JointCommandFields(NamedTuple):
+    """biped_msgs/JointCommand: stamp, tick, joint names, effort (n,) N m, mode, auth (the run MAC)."""
+
+    sec: int
+    nanosec: int
+    tick: int
+    names: list[str]
+    effort: np.ndarray
+    mode: int
+    auth: str
+
+
 class FootSwitchFields(NamedTuple):
     """biped_msgs/FootSwitches: stamp (sec, nanosec), pressed (2,) bool [left, right], threshold N."""
 
@@ -240,6 +252,22 @@ def read_biped_state(data: Bytes, known: KnownNames | None = None) -> BipedState
         return Refusal("cdr", f"biped_msgs/BipedState: {e}")
     return BipedStateFields(sec, nanosec, tick, source, position, quat, lin, ang, names, q, dq, contact,
                             switch, auth)
+
+
+def read_joint_command(data: Bytes, known: KnownNames | None = None) -> JointCommandFields | Refusal:
+    """The fields of a serialized biped_msgs/JointCommand, or the cdr Refusal (`known`: as
+    read_joint_state)."""
+    try:
+        r = CdrReader(data)
+        sec, nanosec, _ = r.stamp_and_frame()
+        tick = r.u64()
+        names = r.seq_string(known)
+        effort = r.seq_f64()
+        mode = r.u8()
+        auth = r.string()
+    except _Truncated as e:
+        return Refusal("cdr", f"biped_msgs/JointCommand: {e}")
+    return JointCommandFields(sec, nanosec, tick, names, effort, mode, auth)
 
 
 def read_foot_switches(data: Bytes) -> FootSwitchFields | Refusal:

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 from biped_core.authority import Authority
-from biped_core.cdr import BipedStateFields
+from biped_core.cdr import BipedStateFields, JointCommandFields
 from biped_core.validate import Refusal
 
 _D = struct.Struct("<13d")
@@ -81,6 +81,14 @@ def verify_fields(auth: Authority, f: BipedStateFields) -> Refusal | None:
     return auth.check(f.auth, "/state_estimate", int(f.tick),
                       estimate_content(f.sec, f.nanosec, numbers, f.foot_contact, f.foot_switch, f.source,
                                         f.names, f.q, f.dq))
+
+
+def verify_command_fields(auth: Authority, f: JointCommandFields) -> Refusal | None:
+    """`verify` of a /joint_command taken raw and read by biped_core.cdr.read_joint_command."""
+    if not auth.enabled:
+        return None
+    return auth.check(f.auth, "/joint_command", int(f.tick),
+                      command_content(f.sec, f.nanosec, f.mode, f.names, f.effort))
 
 
 def sign(auth: Authority, topic: str, msg: Any) -> Any:

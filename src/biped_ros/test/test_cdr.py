@@ -6,14 +6,21 @@ from __future__ import annotations
 import array
 
 import numpy as np
-from biped_core.cdr import known_names, read_biped_state, read_foot_switches, read_imu, read_joint_state
+from biped_core.cdr import (
+    known_names,
+    read_biped_state,
+    read_foot_switches,
+    read_imu,
+    read_joint_command,
+    read_joint_state,
+)
 from biped_core.validate import Refusal
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import Imu, JointState
 
-from biped_msgs.msg import BipedState, FootSwitches
+from biped_msgs.msg import BipedState, FootSwitches, JointCommand
 
 doubles = st.floats(allow_nan=True, allow_infinity=True, width=64)
 names = st.lists(st.text(max_size=20).filter(lambda s: "\x00" not in s), max_size=12)
@@ -103,6 +110,21 @@ def test_foot_switches_read_back(stamp, frame_id, pressed, threshold) -> None:
     assert (f.sec, f.nanosec) == stamp and f.pressed.tolist() == pressed and same([f.threshold], [threshold])
 
 
+@settings(max_examples=150)
+@given(stamps, frame, st.integers(0, 2**64 - 1), names, st.data(), st.integers(0, 255),
+       st.sampled_from(["", "0123456789abcdef0123456789abcdef"]))
+def test_joint_command_reads_back(stamp, frame_id, tick, joint_names, data, mode, auth) -> None:
+    effort = data.draw(st.lists(doubles, min_size=len(joint_names), max_size=len(joint_names)))
+    m = JointCommand()
+    m.header.stamp.sec, m.header.stamp.nanosec = stamp
+    m.header.frame_id = frame_id
+    m.tick, m.name, m.effort, m.mode, m.auth = tick, joint_names, array.array("d", effort), mode, auth
+    f = read_joint_command(serialize_message(m), known_names(joint_names))
+    assert not isinstance(f, Refusal)
+    assert (f.sec, f.nanosec, f.tick, f.names, f.mode, f.auth) == (*stamp, tick, joint_names, mode, auth)
+    assert same(f.effort, effort)
+
+
 def _full_messages() -> list[tuple[object, bytes]]:
     js = JointState()
     js.name = [f"j{i}" for i in range(10)]
@@ -111,7 +133,12 @@ def _full_messages() -> list[tuple[object, bytes]]:
     bs.name = js.name
     bs.position = array.array("d", range(10))
     bs.foot_switch = [True, False]
-    return [(read_imu, serialize_message(Imu())), (read_joint_state, serialize_message(js)),
+    jc = JointCommand()
+    jc.name = js.name
+    jc.effort = array.array("d", range(10))
+    jc.auth = "0123456789abcdef0123456789abcdef"
+    return [(read_joint_command, serialize_message(jc)),
+            (read_imu, serialize_message(Imu())), (read_joint_state, serialize_message(js)),
             (read_biped_state, serialize_message(bs)),
             (read_foot_switches, serialize_message(FootSwitches()))]
 
@@ -136,7 +163,7 @@ def test_wrong_encapsulation_and_huge_counts_are_refused() -> None:
     for reader, data in _full_messages():
         assert reader(b"\x00\x05" + data[2:]).cause == "cdr"  # type: ignore[union-attr]
         assert reader(b"").cause == "cdr"  # type: ignore[union-attr]
-    js = bytearray(_full_messages()[1][1])
+    js = bytearray(_full_messages()[2][1])
     # the name count: after the encapsulation (4), the stamp (8), the empty frame_id (4 + NUL), aligned to 4
     js[20:24] = (2**31).to_bytes(4, "little")
     assert read_joint_state(bytes(js)).cause == "cdr"  # type: ignore[union-attr]
@@ -145,7 +172,7 @@ def test_wrong_encapsulation_and_huge_counts_are_refused() -> None:
 @settings(max_examples=300)
 @given(st.binary(max_size=400))
 def test_random_bytes_never_raise(data: bytes) -> None:
-    for reader in (read_imu, read_joint_state, read_biped_state, read_foot_switches):
+    for reader in (read_imu, read_joint_state, read_biped_state, read_foot_switches, read_joint_command):
         reader(data)
 
 

@@ -56,10 +56,11 @@ import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 import yaml  # noqa: E402
 from biped_core.authority import Authority  # noqa: E402
+from biped_core.cdr import JointCommandFields, known_names, read_joint_command  # noqa: E402
 from biped_core.lockstep import CommandVerdict, StepGate  # noqa: E402
 from biped_core.ticks import tick_to_sec_nanosec  # noqa: E402
 from biped_core.validate import Refusal  # noqa: E402
-from biped_ros.authority import verify  # noqa: E402
+from biped_ros.authority import verify_command_fields  # noqa: E402
 from biped_ros.diagnostics import REFUSALS_ERROR, DiagnosticsPublisher, Status, level_of  # noqa: E402
 from biped_ros.frames import ODOM_FRAME, TfPublisher  # noqa: E402
 from biped_ros.node import (  # noqa: E402
@@ -152,6 +153,7 @@ class SimNode(Node):
 
         self.sim = Simulator(self.config)
         self.names = list(self.sim.joint_names)
+        self.known_names = known_names(self.names)  # /joint_command is taken raw (biped_core.cdr)
         self.recorder = None
         if p.render_video:
             from biped_sim.render import VideoRecorder
@@ -177,7 +179,7 @@ class SimNode(Node):
         self.cmd_sub = fast_subscription(
             self, JointCommand, "/joint_command",
             self.refusals.guard("/joint_command", self._on_command, passthrough=(_Stop,)),
-            stream_qos(self.sync))
+            stream_qos(self.sync), raw=True)
         # realtime: the newest command is taken at each step (_on_realtime_tick), not on its own wake-up
         self.self_taken = frozenset({"/joint_command"}) if self.sync == "realtime" else frozenset()
 
@@ -244,18 +246,22 @@ class SimNode(Node):
             return False
         return True
 
-    def _on_command(self, msg: JointCommand) -> None:
+    def _on_command(self, raw: bytes) -> None:
         if not self.gate.listening(self._subscribers_ready):
             return
-        status, tau = self.sim.check_command(msg.effort, msg.name)
-        if tau is not None and self.refusals.refused(verify(self.auth, "/joint_command", msg),
-                                                     "/joint_command"):
+        msg = read_joint_command(raw, self.known_names)
+        if isinstance(msg, Refusal):  # bytes that are no JointCommand: refused like a bad command
+            self.refusals.refuse("/joint_command", msg)
+            self._refused_command()
+            return
+        status, tau = self.sim.check_command(msg.effort, msg.names)
+        if tau is not None and self.refusals.refused(verify_command_fields(self.auth, msg), "/joint_command"):
             return  # not from this run's low level: as if it never came
+        if tau is None:  # refused: in lockstep the valid command of this tick (or the timeout) steps
+            self._log_refused(status, msg)
+            self._refused_command()
+            return
         if self.sync == "lockstep":
-            if tau is None:  # refused: the valid command of this tick (or the lockstep timeout) steps
-                self.sim.counters.refused_commands += 1
-                self._log_refused(status, msg)
-                return
             if self.gate.offer_command(int(msg.tick), self.sim.tick) is not CommandVerdict.STEP:
                 return
             k = self.sim.tick
@@ -268,24 +274,24 @@ class SimNode(Node):
 
             self._guarded(step)
         else:
-            if tau is None:
-                self.sim.counters.refused_commands += 1
-                self._log_refused(status, msg)
-                if not self.config.hold_last_valid:
-                    self.last_cmd = np.zeros(self.sim.n)
-            else:
-                self.last_cmd = tau
-                self.last_cmd_wall = time.monotonic()
-                self.cmd_tick = int(msg.tick)
-                if not self.gate.started:
-                    self.gate.start()
-                    self.pacer.start(time.monotonic())
+            self.last_cmd = tau
+            self.last_cmd_wall = time.monotonic()
+            self.cmd_tick = int(msg.tick)
+            if not self.gate.started:
+                self.gate.start()
+                self.pacer.start(time.monotonic())
 
-    def _log_refused(self, status: CommandStatus, msg: JointCommand) -> None:
+    def _refused_command(self) -> None:
+        """Count a refused command; realtime without hold_last_valid: zero torque until a valid one."""
+        self.sim.counters.refused_commands += 1
+        if self.sync != "lockstep" and not self.config.hold_last_valid:
+            self.last_cmd = np.zeros(self.sim.n)
+
+    def _log_refused(self, status: CommandStatus, msg: JointCommandFields) -> None:
         """Count (per cause) and log, throttled, a refused command."""
         cause = _COMMAND_CAUSES.get(status, "value")
         self.refusals.refuse("/joint_command", Refusal(
-            cause, f"tick {msg.tick}: {status.name} ({len(msg.name)} names, {len(msg.effort)} efforts); "
+            cause, f"tick {msg.tick}: {status.name} ({len(msg.names)} names, {len(msg.effort)} efforts); "
             f"expected the {self.sim.n} joints {self.names[:2]}... with finite efforts"))
 
     def _step_held(self) -> None:
