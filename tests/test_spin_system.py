@@ -72,18 +72,29 @@ SPINNER = textwrap.dedent(
     t0 = time.monotonic()
     def until():
         wakeups[0] += 1
-        return (got and got[-1] == 2000) or time.monotonic() - t0 > 30
+        return (got and got[-1] == 2000 and (mode != "per_node" or (other and other[-1] == 2000))) \
+            or time.monotonic() - t0 > 30
     options = {"polled": CLOCK_POLLED} if mode.startswith("polled") else {"pause_s": 0.01}
     if mode == "self_taken":
         options = {"self_taken": frozenset({"/stream"}), "polled": CLOCK_POLLED}
         node.create_timer(0.005, take, clock=rclpy.clock.Clock())  # wall time
     nodes = [node]
+    other = []  # per_node: the second node's samples of the same stream
+    if mode == "per_node":  # the node self-takes its /stream by (name, topic); a second node in the same loop
+        # subscribes to /stream too, every one of its subscriptions polled every 10 ms by (name, None)
+        recorder = rclpy.create_node("spin_test_rec")
+        recorder.create_subscription(UInt64, "/stream", lambda m: other.append(m.data), qos)
+        nodes.append(recorder)
+        options = {"self_taken": frozenset({("spin_test", "/stream")}),
+                   "polled": {**CLOCK_POLLED, ("spin_test_rec", None): 0.01}}
+        node.create_timer(0.005, take, clock=rclpy.clock.Clock())
     if mode == "polled_two_nodes":  # a second node in the same loop, its own /clock subscription polled too
         nodes.append(rclpy.create_node("spin_test_2",
                                        parameter_overrides=[Parameter("use_sim_time", value=True)]))
     spin(nodes if len(nodes) > 1 else node, until=until, on_batch=on_batch, **options)
     print(json.dumps({"got": len(got), "in_order": got == sorted(got), "last": got[-1] if got else None,
                       "batches": len(batches), "wakeups": wakeups[0], "outside_take_now": outside[0],
+                      "other": len(other), "other_in_order": other == sorted(other),
                       "ros_time_s": node.get_clock().now().nanoseconds * 1e-9,
                       "ros_time_s_last_node": nodes[-1].get_clock().now().nanoseconds * 1e-9}))
     """
@@ -137,4 +148,15 @@ def test_a_self_taken_stream_is_taken_only_by_the_node() -> None:
     assert r["got"] == 2000 and r["in_order"], r  # every sample, in order, through take_now
     assert r["outside_take_now"] == 0, r  # the loop never took it itself
     # the loop woke for its 5 ms timer (measured 536 wake-ups in all), not for 2000 stream samples
+    assert r["wakeups"] < 1200, r
+
+
+@pytest.mark.usefixtures("ros_domain")
+def test_self_taken_and_polled_per_node_in_one_loop() -> None:
+    """Two nodes of one loop subscribe to the same stream: the one that self-takes it (node, topic) gets every
+    sample through its take_now only; the other's subscription (node, None: all of its own) is polled."""
+    r = _run("per_node")
+    assert r["got"] == 2000 and r["in_order"] and r["outside_take_now"] == 0, r
+    assert r["other"] == 2000 and r["other_in_order"], r
+    # neither subscription of the stream wakes the loop (its 5 ms timer does: ~500 wake-ups)
     assert r["wakeups"] < 1200, r

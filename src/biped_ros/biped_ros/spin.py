@@ -38,6 +38,10 @@ callbacks), both opt-in per call of `spin`:
 - `self_taken={topic, ...}`: those subscriptions are neither waited on nor taken by the loop: the node
   takes them itself with `take_now` where it needs the newest sample (the realtime sim, at each step: a
   command arriving between two steps then costs no wake-up of its own).
+A key of `polled` or `self_taken` is a topic (every node's subscription of it), or (node name, topic): that
+node's only, or (node name, None): every subscription of that node (those it creates later too). With
+several nodes in one loop, e.g. the sim and the recorder (biped_bringup.sim_container), the sim takes its
+/joint_command itself while the recorder's subscription of the same topic is polled with the others.
 """
 
 from __future__ import annotations
@@ -68,9 +72,12 @@ def _run(coro_or_value):
     return coro_or_value
 
 
-def spin(node, timeout_sec: float = 0.1, until=None, polled: Mapping[str, float] | None = None,
+Key = str | tuple[str, str | None]  # a topic, (node name, topic) or (node name, None): module docstring
+
+
+def spin(node, timeout_sec: float = 0.1, until=None, polled: Mapping[Key, float] | None = None,
          pause_s: float = 0.0, on_batch: Callable[[], None] | None = None,
-         self_taken: frozenset[str] = frozenset()) -> None:
+         self_taken: frozenset[Key] = frozenset()) -> None:
     """Spin `node` (one Node, or a sequence of nodes of one context: one loop for all) until its context is
     shut down, or until `until()` (checked after every wait) is true (module docstring; `polled`, `pause_s`,
     `on_batch`, `self_taken` there). With BIPED_SPIN=rclpy in the environment this is rclpy's
@@ -111,23 +118,40 @@ def _nodes(node) -> list:
     return nodes
 
 
+def _lookup(keys, node_name: str, topic: str):
+    """The key of `keys` (a set or a mapping of Key) that covers `node_name`'s subscription of `topic`, the
+    most specific first; None when none does."""
+    for k in ((node_name, topic), (node_name, None), topic):
+        if k in keys:
+            return k
+    return None
+
+
 class _Batching:
     """What `spin` does between two waits besides the ready callbacks (module docstring)."""
 
     __slots__ = ("periods", "pause_s", "on_batch", "due", "self_taken")  # due: per polled subscription
 
-    def __init__(self, periods: dict[str, float], pause_s: float,
-                 on_batch: Callable[[], None] | None, self_taken: frozenset[str] = frozenset()) -> None:
+    def __init__(self, periods: dict[Key, float], pause_s: float,
+                 on_batch: Callable[[], None] | None, self_taken: frozenset[Key] = frozenset()) -> None:
         if pause_s < 0 or any(not p >= 0 for p in periods.values()):
             raise ValueError("spin: pause_s and the polling periods must be >= 0 s")
         self.periods, self.pause_s, self.on_batch = periods, pause_s, on_batch
         self.self_taken = self_taken
         self.due: dict[int, float] = {}  # id(subscription handle) -> time.monotonic() of its next poll
 
-    def poll_due(self, now: float, key: int, topic: str) -> bool:
+    def polled_period(self, node_name: str, topic: str) -> float | None:
+        """The polling period (s) of that subscription, None when it is not polled."""
+        k = _lookup(self.periods, node_name, topic)
+        return None if k is None else self.periods[k]
+
+    def is_self_taken(self, node_name: str, topic: str) -> bool:
+        return _lookup(self.self_taken, node_name, topic) is not None
+
+    def poll_due(self, now: float, key: int, period: float) -> bool:
         if now < self.due.get(key, 0.0):
             return False
-        self.due[key] = now + self.periods[topic]
+        self.due[key] = now + period
         return True
 
 
@@ -184,13 +208,15 @@ def _spin_entities(nodes, ctx, sigint_gc, timeout_ns: int, until=None,
     batch = batch or _Batching({}, 0.0, None)
     owned = [(s, n) for n in nodes for s in n.subscriptions]  # in the nodes' order, then creation order
     all_subs = [s for s, _ in owned]
-    not_waited = batch.self_taken.union(batch.periods)  # topics the wait set leaves out
-    waited = [(s, n) for s, n in owned if s.topic_name not in not_waited]
+    period = {id(s): batch.polled_period(n.get_name(), s.topic_name) for s, n in owned}
+    not_waited = {id(s) for s, n in owned  # polled or self-taken: the wait set leaves them out
+                  if period[id(s)] is not None or batch.is_self_taken(n.get_name(), s.topic_name)}
+    waited = [(s, n) for s, n in owned if id(s) not in not_waited]
     subs = [s for s, _ in waited]
-    polled = [_entry(s, n) for s, n in owned if s.topic_name in batch.periods]
+    polled = [(_entry(s, n), every) for s, n in owned if (every := period[id(s)]) is not None]
     # a polled or self-taken subscription's QoS-event handlers are left out too: with its unread samples
     # pending, Fast DDS reports them ready on every wait (the loop then never sleeps); not handled
-    unwaited = {id(h) for s, _ in owned if s.topic_name in not_waited
+    unwaited = {id(h) for s, _ in owned if id(s) in not_waited
                 for h in getattr(s, "event_handlers", ())}
     timers = [t for n in nodes for t in n.timers]
     services = [v for n in nodes for v in n.services]
@@ -273,8 +299,8 @@ def _spin_entities(nodes, ctx, sigint_gc, timeout_ns: int, until=None,
                     worked = True
             if polled:
                 now = time.monotonic()
-                for entry in polled:
-                    if batch.poll_due(now, id(entry[0]), entry[5]):
+                for entry, every in polled:
+                    if batch.poll_due(now, id(entry[0]), every):
                         _take_all(entry)
             if batch.on_batch is not None:
                 batch.on_batch()
