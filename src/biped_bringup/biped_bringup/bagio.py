@@ -396,13 +396,13 @@ class SegmentedBagWriter:
         name = self._file_name(seg.index)
         self._files.append(segment_entry(name, m))
         info = self._metadata()
-        m.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(info, sort_keys=False)})
+        m.add_metadata("rosbag2", {"serialized_metadata": dump_metadata(info)})
         m.finish()
         os.replace(m.path, self.path / name)
         self._seg = None
         self._seg_index += 1
         tmp = self.path / "metadata.yaml.tmp"
-        tmp.write_text(yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False))
+        tmp.write_text(dump_metadata({"rosbag2_bagfile_information": info}))
         os.replace(tmp, self.path / "metadata.yaml")
 
     def _metadata(self) -> dict[str, Any]:
@@ -412,6 +412,17 @@ class SegmentedBagWriter:
                                       "type_description_hash": tp.type_hash},
                    "message_count": tp.count} for tp in self.topics.values()]
         return bag_metadata(self._files, topics, dict(self.custom_data) or None)
+
+
+# libyaml's emitter where PyYAML has it: a bag's metadata (some 15 KB) in 3.5 ms instead of 17.5 (pure
+# Python), twice per segment close, which a recorder in the sim's process (sim_container) does between two
+# steps; the same data (it may fold long strings at other places)
+_METADATA_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+
+
+def dump_metadata(info: Any) -> str:
+    """YAML text of rosbag2 metadata (a segment's "rosbag2" record, metadata.yaml), keys in their order."""
+    return yaml.dump(info, Dumper=_METADATA_DUMPER, sort_keys=False)
 
 
 def segment_entry(name: str, mcap: McapWriter) -> dict[str, Any]:

@@ -22,7 +22,7 @@ from typing import Any
 
 import yaml
 
-from biped_bringup.bagio import LIBRARY, OPEN_DIR, BagError, bag_metadata, segment_entry
+from biped_bringup.bagio import LIBRARY, OPEN_DIR, BagError, bag_metadata, dump_metadata, segment_entry
 from biped_bringup.bagmcap import MAGIC, McapWriter
 
 
@@ -122,13 +122,13 @@ def recover(bag: str | Path) -> list[Recovered]:
                 topics[c.topic] = _topic_entry(c, by_id, n)
         files.append(segment_entry(seg.name, w))
         info = bag_metadata(files, list(topics.values()), info.get("custom_data"))
-        w.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(info, sort_keys=False)})
+        w.add_metadata("rosbag2", {"serialized_metadata": dump_metadata(info)})
         w.finish()
         os.replace(bag / f"{seg.name}.tmp", target)
         seg.unlink()
         done.append(Recovered(seg.name, len(messages), truncated))
     tmp = bag / "metadata.yaml.tmp"
-    tmp.write_text(yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False))
+    tmp.write_text(dump_metadata({"rosbag2_bagfile_information": info}))
     os.replace(tmp, meta_path)
     shutil.rmtree(open_dir, ignore_errors=True)
     return done
