@@ -92,22 +92,23 @@ class GraphRun:
 @pytest.fixture(scope="module")
 def graph_run(ros_domain_module: str) -> Callable[..., GraphRun]:
     """``graph_run(scenario, out, sync="lockstep", video=False, plots=False, timeout_s=400.0,
-    video_size=None, compose=(), overrides=None)``: the node graph runs ``scenario`` (a YAML path) on this
-    module's domain, as ``biped run SCENARIO --out OUT [--compose NODES]`` does (``overrides``: {node:
+    video_size=None, compose=(), overrides=None, record_in_sim=False)``: the node graph runs ``scenario`` (a
+    YAML path) on this module's domain, as ``biped run SCENARIO --out OUT [--compose NODES]
+    [--record-in-sim]`` does (``overrides``: {node:
     {parameter: value}} over the params files); a run without done or fall within ``timeout_s`` s wall
     ends with code 1."""
 
     def run(scenario: str | Path, out: str | Path, sync: str = "lockstep", video: bool = False,
             plots: bool = False, timeout_s: float = 400.0,
             video_size: tuple[int, int] | None = None, compose: tuple[str, ...] = (),
-            overrides: dict[str, dict[str, Any]] | None = None) -> GraphRun:
+            overrides: dict[str, dict[str, Any]] | None = None, record_in_sim: bool = False) -> GraphRun:
         from biped_bringup.cli import RosRunClient
         from biped_bringup.runner import run as run_scenario
 
         lines: list[str] = []
         code = run_scenario(scenario, out, RosRunClient(), sync=sync, video=video, echo=lines.append,
                             plots=plots, timeout_s=timeout_s, video_size=video_size, compose=compose,
-                            overrides=overrides)
+                            overrides=overrides, record_in_sim=record_in_sim)
         return GraphRun(Path(out), code, "\n".join(lines))
 
     return run

@@ -7,11 +7,13 @@
    posture change), which holds only because the runner's commands are stamped and mpc_node waits for those
    of each MPC tick (/cmd_vel_stamped, /posture_cmd_stamped); the second also with the estimator, MPC and
    low level composed in one process (``biped run --compose``, biped_mpc.container) and with the estimator
-   and low level only: which process a node runs in must not change a bit. A third, random_stairs_short
-   (1 s onto random stairs), checks the feet's contact switches: /foot_switches from the sim, joined by tick
-   in the estimator, passed on in /state_estimate to the low level, whose late reach changes the torques
-   from tick 900 on (against the same run without it); walk_in_place_1p5 runs once without switches
-   (`NO_SWITCHES`: /state_estimate's foot_switch empty, no late reach).
+   and low level only, and composed with the recorder inside the sim's process
+   (``--record-in-sim``, biped_bringup.sim_container): which process a node runs in must not change a bit.
+   A third, random_stairs_short (1 s onto random stairs), checks the feet's contact switches:
+   /foot_switches from the sim, joined by tick in the estimator, passed on in /state_estimate to the low
+   level, whose late reach changes the torques from tick 900 on (against the same run without it);
+   walk_in_place_1p5 runs once without switches (`NO_SWITCHES`: /state_estimate's foot_switch empty, no
+   late reach).
 2. ``biped_bringup.loop_runner.run_scenario_loop`` (what ``biped loop`` and the sweeps run): the simulator
    and controller cores in a plain loop, configured from the same parameter files
    (src/biped_bringup/config/*.yaml), with its observer comparing each tick with the bag.
@@ -38,11 +40,13 @@ from installed import ROOT, requires_install
 # the robot without contact switches (and so without the late reach), as node overrides (graph and loop)
 NO_SWITCHES = {"sim_node": {"foot_switches": False}, "estimator_node": {"foot_switches": False},
                "lowlevel_node": {"foot_switches": False, "late_extend_speed": 0.0}}
-# (scenario, the nodes composed in one process: () separate processes, node overrides)
-RUNS = [("walk_in_place_1p5", (), {}), ("walk_in_place_1p5", (), NO_SWITCHES), ("walk_ramp_turn_1p5", (), {}),
-        ("walk_ramp_turn_1p5", ("estimator_node", "mpc_node", "lowlevel_node"), {}),
-        ("walk_ramp_turn_1p5", ("estimator_node", "lowlevel_node"), {}),
-        ("random_stairs_short", (), {})]
+ALL = ("estimator_node", "mpc_node", "lowlevel_node")
+# (scenario, the nodes composed in one process: () separate processes, node overrides, the recorder in the
+# sim's process)
+RUNS = [("walk_in_place_1p5", (), {}, False), ("walk_in_place_1p5", (), NO_SWITCHES, False),
+        ("walk_ramp_turn_1p5", (), {}, False), ("walk_ramp_turn_1p5", ALL, {}, False),
+        ("walk_ramp_turn_1p5", ("estimator_node", "lowlevel_node"), {}, False),
+        ("walk_ramp_turn_1p5", ALL, {}, True), ("random_stairs_short", (), {}, False)]
 pytestmark = requires_install()
 
 ATOL = 1e-9
@@ -67,18 +71,22 @@ def first_by_tick(msgs, key, value) -> dict[int, np.ndarray]:
 
 
 @pytest.fixture(scope="module", params=RUNS,
-                ids=[f"{n}{'-' + '+'.join(c) if c else ''}{'-no_switches' if o else ''}" for n, c, o in RUNS])
+                ids=[f"{n}{'-' + '+'.join(c) if c else ''}{'-no_switches' if o else ''}"
+                     f"{'-record_in_sim' if r else ''}" for n, c, o, r in RUNS])
 def graph_bag(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory,
               graph_run) -> tuple[dict, dict, Path, dict]:
     from biped_bringup.bagio import read_bag
 
-    name, composed, overrides = request.param
+    name, composed, overrides, record_in_sim = request.param
     scenario = ROOT / "tests/scenarios" / f"{name}.yaml"
     r = graph_run(scenario, tmp_path_factory.mktemp("loop_vs_graph") / "r", compose=composed,
-                  overrides=overrides or None)
+                  overrides=overrides or None, record_in_sim=record_in_sim)
     assert r.code == 0, r.output[-3000:]
     logs = {p.name for p in (r.out / "logs").glob("*.log")}  # one log per process the launcher started
     assert ("controller_container.log" in logs) is bool(composed), logs
+    sim_logs = {"sim_container.log"} if record_in_sim else {"sim_node.log", "recorder_node.log"}
+    other = {"sim_container.log", "sim_node.log", "recorder_node.log"} - sim_logs
+    assert sim_logs <= logs and not other & logs, logs
     separate = {"estimator_node", "mpc_node", "lowlevel_node"} - set(composed)
     assert {f"{n}.log" for n in separate} <= logs and not {f"{n}.log" for n in composed} & logs, logs
     return read_bag(r.out / "bag", topics=TOPICS), r.metrics, scenario, overrides

@@ -42,3 +42,25 @@ def test_realtime_run_composed_by_default(graph_run, tmp_path: Path) -> None:
     # the default pacing never steps a backlog (max_catch_up_ticks 1): a late tick is given up and counted
     assert m["late_ticks"] == 0 and m["slipped_ticks"] >= 0
     assert m["distance_x_m"] > 0.1  # ground truth: it walked (0.3 m/s over 1.2 s in lockstep: 0.25 m)
+
+
+def test_realtime_run_with_the_recorder_in_the_sim(graph_run, tmp_path: Path) -> None:
+    """`biped run --sync realtime --record-in-sim`: one sim_container process (biped_bringup.sim_container)
+    steps and records; the sim takes its /joint_command itself at each step while the recorder's own
+    subscription of it is polled with its others (biped_ros.spin's keys per node): both get the commands."""
+    from biped_bringup.bagio import read_bag
+    from biped_bringup.runner import default_compose, realtime_overrides
+
+    run = graph_run(SCENARIO, tmp_path / "run", sync="realtime", compose=default_compose(None, "realtime"),
+                    overrides=realtime_overrides(0.25), record_in_sim=True)
+    assert run.code == 0, run.output
+    logs = {p.stem for p in (tmp_path / "run" / "logs").glob("*.log")}
+    assert {"sim_container", "controller_container"} <= logs and not logs & {"sim_node", "recorder_node"}
+    metrics = run.metrics
+    assert not metrics["fell"] and metrics["command_age_steps"] == 1500 and metrics["distance_x_m"] > 0.1
+    bag = read_bag(tmp_path / "run" / "bag", topics=["/joint_states", "/joint_command"])
+    ticks = {m.header.stamp.sec * 1000 + m.header.stamp.nanosec // 1_000_000 for _, m in bag["/joint_states"]}
+    assert ticks == set(range(1501))  # every state the sim published, recorded in the same process
+    # the commands the container answered (most ticks in realtime; none if the sim's self-taken
+    # /joint_command also hid the recorder's subscription of it)
+    assert len(bag["/joint_command"]) > 750

@@ -38,6 +38,7 @@ setup(
     entry_points={
         "console_scripts": [
             "recorder_node = biped_bringup.recorder_node:main",
+            "sim_container = biped_bringup.sim_container:main",
             "bench_probe_node = biped_bringup.bench_probe_node:main",
             "cmd_latency_node = biped_bringup.cmd_latency_node:main",
             "relay_node = biped_bringup.relay_node:main",

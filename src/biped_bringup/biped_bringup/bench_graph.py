@@ -44,7 +44,15 @@ from pathlib import Path
 from biped_mpc.bench import machine_info, stats
 
 from biped_bringup.launcher import Launcher, NodeSpec
-from biped_bringup.runner import GraphSession, RunClient, add_compose_argument, build_specs, composed_specs
+from biped_bringup.runner import (
+    GraphSession,
+    RunClient,
+    add_compose_argument,
+    add_record_in_sim_argument,
+    build_specs,
+    composed_specs,
+    recorder_in_sim,
+)
 from biped_bringup.scenario import load_scenario
 
 CLOCK_TICKS = os.sysconf("SC_CLK_TCK")  # /proc/<pid>/stat time unit (1/s)
@@ -250,6 +258,7 @@ def main(argv: Sequence[str], client: RunClient) -> int:
     p.add_argument("--foxglove", action="store_true", help="add the live view (foxglove_node), no client")
     p.add_argument("--foxglove-port", type=int, default=8765, help="its port (default 8765)")
     add_compose_argument(p)
+    add_record_in_sim_argument(p)
     a = p.parse_args(argv)
     if not a.scenario:
         p.error("--scenario is required (walk_0p5.yaml not found)")
@@ -276,6 +285,10 @@ def main(argv: Sequence[str], client: RunClient) -> int:
         graph = composed_specs(graph, a.compose)
     if a.tf_period is not None:
         graph[0] = dataclasses.replace(graph[0], overrides={**graph[0].overrides, "tf_period": a.tf_period})
+    if a.record_in_sim:  # after the sim's own overrides above
+        if a.no_recorder:
+            raise SystemExit("bench graph: --record-in-sim needs the recorder (not --no-recorder)")
+        rec, graph = recorder_in_sim(rec, graph)
     probe_json = out / "probe.json"
     probe = NodeSpec("biped_bringup", "bench_probe_node", node_name="bench_probe", label="bench_probe",
                      overrides={"out_json": str(probe_json.resolve()), "wall_limit": 60.0 + 20.0 * a.seconds})
@@ -284,6 +297,7 @@ def main(argv: Sequence[str], client: RunClient) -> int:
         graph[0] = dataclasses.replace(graph[0], overrides={**graph[0].overrides,
                                                             "wait_for_nodes": "estimator_node,bench_probe"})
     composed = f", {' + '.join(a.compose)} in one process" if a.compose else ""
+    composed += ", the recorder in the sim's process" if a.record_in_sim else ""
     print(f"bench graph: {sc.name} for {a.seconds} s of sim time in lockstep"
           f"{'' if a.no_recorder else ', recorder on'}{composed}; logs in {out}", flush=True)
     t0 = time.monotonic()
@@ -319,6 +333,7 @@ def main(argv: Sequence[str], client: RunClient) -> int:
     res["rtf_of_lean_floor"] = round(res["rtf"] / lean_floor["rtf"], 3) if lean_floor else None
     res["recorder"] = not a.no_recorder
     res["composed"] = list(a.compose)
+    res["record_in_sim"] = a.record_in_sim
     res["foxglove"] = a.foxglove
     res.update(scenario=sc.name, seconds=a.seconds, warmup_s=a.warmup, launcher_exit=code,
                wall_total_s=round(time.monotonic() - t0, 1), machine=machine_info(),

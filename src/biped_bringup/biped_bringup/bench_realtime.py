@@ -40,17 +40,20 @@ from biped_bringup.runner import (
     GraphSession,
     RunClient,
     add_compose_argument,
+    add_record_in_sim_argument,
     build_specs,
     composed_specs,
     default_compose,
     realtime_overrides,
+    recorder_in_sim,
     with_overrides,
 )
 from biped_bringup.runner import run as run_scenario
 from biped_bringup.scenario import load_scenario
 
 NODES = ("sim_node", "estimator_node", "mpc_node", "lowlevel_node", "recorder_node", "cmd_latency_node",
-         "controller_container")
+         "controller_container", "sim_container")
+SIMS = ("sim_node", "sim_container")  # the process that steps the simulation
 SCENARIOS = Path(__file__).resolve().parent / "scenarios"  # the installed copies (setup.py data_files)
 
 
@@ -76,7 +79,7 @@ def steady_cpu(samples: list[tuple[float, dict[str, float]]], rtf: float, skip: 
                ) -> dict[str, dict[str, float]]:
     """Per node: CPU ms per sim tick and cores (CPU s per wall s) between the sample at `skip` of the span
     in which the sim ran and the last sample with the sim alive; sim ticks = wall time * rtf * 1000."""
-    alive = [(t, v) for t, v in samples if "sim_node" in v]
+    alive = [(t, v) for t, v in samples if any(n in v for n in SIMS)]
     if len(alive) < 3 or rtf <= 0:
         return {}
     t_first, t_last = alive[0][0], alive[-1][0]
@@ -101,12 +104,12 @@ def _scenario_file(path: str, seconds: float | None, out: Path) -> tuple[Path, A
 
 
 def realtime_run(scenario_file: Path, out: Path, client: RunClient, rtf: float = 1.0,
-                 compose: Sequence[str] = ()) -> dict[str, Any]:
+                 compose: Sequence[str] = (), record_in_sim: bool = False) -> dict[str, Any]:
     """Phase 2 (module docstring): the metrics of `biped run --sync realtime [--rtf R] [--compose]` plus the
     CPU figures."""
     with CpuSampler(node_groups) as cpu:
         code = run_scenario(scenario_file, out, client, sync="realtime", plots=False, echo=lambda _s: None,
-                            overrides=realtime_overrides(rtf), compose=compose)
+                            overrides=realtime_overrides(rtf), compose=compose, record_in_sim=record_in_sim)
     if not (out / "metrics.json").exists():  # the run died before its report: nothing to measure
         return {"exit_code": code or 1, "metrics": None, "cpu": None}
     m = json.loads((out / "metrics.json").read_text())
@@ -116,7 +119,7 @@ def realtime_run(scenario_file: Path, out: Path, client: RunClient, rtf: float =
 
 
 def latency_run(steps: int, out: Path, client: RunClient, step_period: float = 1.0, rtf: float = 1.0,
-                compose: Sequence[str] = ()) -> dict[str, Any]:
+                compose: Sequence[str] = (), record_in_sim: bool = False) -> dict[str, Any]:
     """Phase 3 (module docstring): standing in realtime, `steps` /cmd_vel steps from another process
     (compose: these nodes in one process, runner.composed_specs)."""
     sc = load_scenario(SCENARIOS / "stand.yaml")
@@ -125,6 +128,8 @@ def latency_run(steps: int, out: Path, client: RunClient, step_period: float = 1
     sc = dataclasses.replace(sc, duration=rtf * (start_delay + steps * step_period) + 2.0)
     rec, graph = build_specs(sc, out, "realtime", False)
     graph = composed_specs(graph, compose) if compose else graph
+    if record_in_sim:
+        rec, graph = recorder_in_sim(rec, graph)
     graph = [with_overrides(g, realtime_overrides(rtf)) for g in graph]
     result = out / "cmd_latency.json"
     lat = NodeSpec("biped_bringup", "cmd_latency_node", node_name="cmd_latency", label="cmd_latency",
@@ -152,6 +157,7 @@ def main(argv: Sequence[str], client: RunClient, latency_client: RunClient | Non
     p.add_argument("--json", help="write the results to this JSON file")
     p.add_argument("--out", help="output directory (default: a temporary one)")
     add_compose_argument(p, realtime_default=True)
+    add_record_in_sim_argument(p)
     a = p.parse_args(argv)
     a.compose = default_compose(a.compose, "realtime")  # as biped run --sync realtime: composed by default
     out = Path(a.out or tempfile.mkdtemp(prefix="bench_realtime_"))
@@ -165,14 +171,15 @@ def main(argv: Sequence[str], client: RunClient, latency_client: RunClient | Non
           flush=True)
     ref = run_scenario_loop(sc)
     where = f"{' + '.join(a.compose)} in one process" if a.compose else "one process per node"
+    where += ", the recorder in the sim's process" if a.record_in_sim else ""
     print(f"bench realtime: 2. the graph in realtime, recorder on, {where}", flush=True)
-    rt = realtime_run(f, out / "run", client, a.rtf, a.compose)
+    rt = realtime_run(f, out / "run", client, a.rtf, a.compose, a.record_in_sim)
     if rt["metrics"] is None:
         print(f"bench realtime: the realtime run wrote no metrics (exit {rt['exit_code']}); logs in "
               f"{out / 'run'}", file=sys.stderr)
         return 1
     res: dict[str, Any] = {"scenario": sc.name, "seconds": sc.duration, "rtf_target": a.rtf,
-                           "composed": list(a.compose),
+                           "composed": list(a.compose), "record_in_sim": a.record_in_sim,
                            "reference_plain_loop": {
         k: ref.get(k) for k in ("fell", "vx_error_rms_mps", "vx_error_max_mps", "pitch_max_abs_deg")},
         "realtime": rt}
@@ -185,7 +192,7 @@ def main(argv: Sequence[str], client: RunClient, latency_client: RunClient | Non
 
             latency_client = RosRunClient(scripted=False)
         res["cmd_vel"] = latency_run(a.latency_steps, out / "latency", latency_client, rtf=a.rtf,
-                                     compose=a.compose)
+                                     compose=a.compose, record_in_sim=a.record_in_sim)
     res.update(load_average_before=load0, load_average_after=os.getloadavg(), machine=machine_info(),
                wall_total_s=round(time.monotonic() - t0, 1),
                command="biped bench realtime " + " ".join(argv))

@@ -181,7 +181,7 @@ def _video_size(text: str) -> tuple[int, int]:
 
 
 def _parser() -> argparse.ArgumentParser:
-    from biped_bringup.runner import add_compose_argument
+    from biped_bringup.runner import add_compose_argument, add_record_in_sim_argument
 
     p = argparse.ArgumentParser(prog="biped", description="biped MPC: run scenarios, report bags, benchmarks")
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -206,6 +206,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="DDS discovery range of the run's nodes (ROS_AUTOMATIC_DISCOVERY_RANGE): this host "
                         "only (default), the subnet, or as the environment sets it")
     add_compose_argument(r, realtime_default=True)
+    add_record_in_sim_argument(r)
     rp = sub.add_parser("report", help="metrics.json and plots from a bag alone")
     rp.add_argument("bag")
     rp.add_argument("--out", required=True)
@@ -370,7 +371,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                    plots=not a.no_plots, video_size=a.video_size,
                    foxglove_port=a.foxglove_port if a.foxglove else None, respawn=a.respawn,
                    discovery=a.discovery, overrides=realtime_overrides(a.rtf),
-                   compose=default_compose(a.compose, a.sync))
+                   compose=default_compose(a.compose, a.sync), record_in_sim=a.record_in_sim)
     except (ScenarioError, FileExistsError, ValueError) as e:
         print(f"biped {a.cmd}: {type(e).__name__}: {e}", file=sys.stderr)
         return 2

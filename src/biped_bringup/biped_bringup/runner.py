@@ -427,13 +427,14 @@ def scenario_session(scenario: Scenario, out: Path, client: RunClient, sync: str
                      video: bool = False, echo: Callable[[str], None] = print,
                      overrides: Mapping[str, Mapping[str, Any]] | None = None,
                      foxglove_port: int | None = None, respawn: bool = False,
-                     discovery: str = "localhost", compose: Sequence[str] = ()) -> GraphSession:
+                     discovery: str = "localhost", compose: Sequence[str] = (),
+                     record_in_sim: bool = False) -> GraphSession:
     """The session ``biped run`` runs for ``scenario``: recorder first, then estimator, MPC and low level,
     then the sim (:func:`build_specs`), logs in ``out/logs`` (the launchers' own lines in
     ``out/logs/launcher.log``). overrides: {node name: {parameter: value}} over build_specs' (tests);
     foxglove_port: also the live view (build_specs); respawn: GraphSession's; discovery: the nodes'
     ROS_AUTOMATIC_DISCOVERY_RANGE (DISCOVERY_RANGES); compose: these nodes in one process
-    (composed_specs; () none)."""
+    (composed_specs; () none); record_in_sim: the recorder inside the sim's process (recorder_in_sim)."""
     # the client knows the sim time from the sim's /diagnostics (cli.RosRunClient) and publishes the command
     # profile CMD_LEAD_MS ahead of it: the sim must report at least twice per lead
     diagnostics_period = node_config("sim_node", (overrides or {}).get("sim_node")).diagnostics_period
@@ -443,6 +444,8 @@ def scenario_session(scenario: Scenario, out: Path, client: RunClient, sync: str
     rec_specs, graph_specs = build_specs(scenario, out, sync, video, foxglove_port)
     if compose:
         graph_specs = composed_specs(graph_specs, compose)
+    if record_in_sim:
+        rec_specs, graph_specs = recorder_in_sim(rec_specs, graph_specs)
     if overrides:
         rec_specs = [with_overrides(s, overrides) for s in rec_specs]
         graph_specs = [with_overrides(s, overrides) for s in graph_specs]
@@ -547,11 +550,31 @@ def composed_specs(specs: Sequence[NodeSpec], nodes: Sequence[str] = COMPOSED_NO
     return compose(specs, tuple(nodes), "biped_mpc", "controller_container", "controller_container")
 
 
+def recorder_in_sim(rec_specs: Sequence[NodeSpec], graph_specs: Sequence[NodeSpec]
+                    ) -> tuple[list[NodeSpec], list[NodeSpec]]:
+    """build_specs' (recorder specs, graph specs) with the recorder in the sim's process, biped_bringup's
+    sim_container (`--record-in-sim`): no recorder process; the container where the sim was (graph[0])."""
+    from biped_bringup.launcher import compose
+
+    sim = graph_specs[0]
+    names = tuple(s.node_name or s.executable for s in (sim, *rec_specs))
+    container = compose([sim, *rec_specs], names, "biped_bringup", "sim_container", "sim_container")
+    return [], [*container, *graph_specs[1:]]
+
+
+def add_record_in_sim_argument(parser: Any) -> None:
+    """`--record-in-sim` on an argparse parser (biped run, bench graph, bench realtime)."""
+    parser.add_argument("--record-in-sim", action="store_true",
+                        help="run the recorder inside the sim's process (biped_bringup sim_container): the "
+                             "sim's messages reach it without a transport; the same bag")
+
+
 def run(scenario_path: str | Path, out_dir: str | Path, client: RunClient, sync: str = "lockstep",
         video: bool = False, echo: Callable[[str], None] = print, plots: bool = True,
         timeout_s: float | None = None, video_size: tuple[int, int] | None = None,
         foxglove_port: int | None = None, respawn: bool = False, discovery: str = "localhost",
-        overrides: Mapping[str, Mapping[str, Any]] | None = None, compose: Sequence[str] = ()) -> int:
+        overrides: Mapping[str, Mapping[str, Any]] | None = None, compose: Sequence[str] = (),
+        record_in_sim: bool = False) -> int:
     """Run one scenario (module docstring) and report it. Returns 0 when the run completed (a fall is a
     result), 1 when a node faulted (or ``timeout_s`` s wall passed), 128+signal when interrupted
     (SIGINT/SIGTERM in any phase: every node started so far is stopped before returning). After a fault,
@@ -562,7 +585,7 @@ def run(scenario_path: str | Path, out_dir: str | Path, client: RunClient, sync:
     ``subnet`` or ``env`` (ROS_AUTOMATIC_DISCOVERY_RANGE as set). overrides: {node: {parameter: value}}
     over the params files (scenario_session's; tests). compose: these nodes in one process (e.g.
     COMPOSED_NODES, all three, or ("estimator_node", "lowlevel_node"); composed_specs; the results are the
-    same)."""
+    same); record_in_sim: the recorder inside the sim's process (recorder_in_sim; the same bag)."""
     if sync not in ("lockstep", "realtime"):
         raise ValueError(f"sync: {sync!r} is not one of lockstep|realtime")
     scenario = load_scenario(scenario_path)
@@ -582,7 +605,7 @@ def run(scenario_path: str | Path, out_dir: str | Path, client: RunClient, sync:
     try:
         with scenario_session(scenario, out, client, sync, video, echo, overrides=node_overrides or None,
                               foxglove_port=foxglove_port, respawn=respawn, discovery=discovery,
-                              compose=compose) as session:
+                              compose=compose, record_in_sim=record_in_sim) as session:
             code = session.run(scenario, timeout_s)
     finally:
         for k, v in saved.items():

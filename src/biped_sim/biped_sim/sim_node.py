@@ -114,7 +114,7 @@ _COMMAND_CAUSES = {CommandStatus.REFUSED_NAMES: "names", CommandStatus.REFUSED_L
                    CommandStatus.REFUSED_NONFINITE: "non_finite"}
 
 
-class _Stop(Exception):
+class SimStop(Exception):
     """Raised inside a callback to leave spin() with an exit code."""
 
     def __init__(self, code: int) -> None:
@@ -178,10 +178,11 @@ class SimNode(Node):
         self.auth = Authority.from_env()  # only the run's own low level may command (biped_core.authority)
         self.cmd_sub = fast_subscription(
             self, JointCommand, "/joint_command",
-            self.refusals.guard("/joint_command", self._on_command, passthrough=(_Stop,)),
+            self.refusals.guard("/joint_command", self._on_command, passthrough=(SimStop,)),
             stream_qos(self.sync), raw=True)
         # realtime: the newest command is taken at each step (_on_realtime_tick), not on its own wake-up
-        self.self_taken = frozenset({"/joint_command"}) if self.sync == "realtime" else frozenset()
+        self.self_taken = frozenset({(self.get_name(), "/joint_command")}) if self.sync == "realtime" \
+            else frozenset()
 
         # the per-tick messages as CDR laid out once, rewritten each tick and published as bytes
         # (biped_sim.state_cdr: rclpy's per-field conversion was half of each publish's CPU)
@@ -333,7 +334,7 @@ class SimNode(Node):
         if self.duration_ticks and sim.tick >= self.duration_ticks:
             self._publish_diagnostics()
             self._event({"event": "done", "t": sim.t, "tick": sim.tick})
-            raise _Stop(0)
+            raise SimStop(0)
 
     def _republish_before_first(self) -> None:
         if not self.gate.started:
@@ -366,7 +367,7 @@ class SimNode(Node):
             for ev in self.sim.pop_events():
                 self._event(ev)
             self._publish_diagnostics()
-            raise _Stop(1) from e
+            raise SimStop(1) from e
         self._after_step()
 
     # ------------------------------------------------------------------ publishing
@@ -465,7 +466,7 @@ def main(args: list[str] | None = None) -> None:
             code = 2
         else:
             spin(node, self_taken=node.self_taken)  # lean loop (biped_ros.spin); BIPED_SPIN=rclpy: rclpy.spin
-    except _Stop as s:
+    except SimStop as s:
         code = s.code
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
