@@ -120,3 +120,31 @@ class CdrBuffer:
 
     def bytes(self) -> bytes:
         return bytes(self.buf)
+
+
+class TfMessageCdr:
+    """tf2_msgs/TFMessage of fixed frame pairs (parent, child), every transform stamped alike: per message
+    the stamp and each transform's translation and rotation."""
+
+    def __init__(self, frames: list[tuple[str, str]]) -> None:
+        layout = CdrLayout()
+        layout.u32(len(frames))
+        self._stamps, poses = [], []
+        for parent, child in frames:  # geometry_msgs/TransformStamped
+            self._stamps.append(layout.header(parent))
+            layout.string(child)
+            poses.append(layout.f64s(np.zeros(7)))  # translation x y z, rotation x y z w
+        self.msg = CdrBuffer(layout)
+        self._poses = [self.msg.f64(o, 7) for o in poses]
+
+    def encode(self, sec: int, nanosec: int, xyz: np.ndarray, quat_wxyz: np.ndarray) -> bytes:
+        """xyz (n, 3) m and quat_wxyz (n, 4) w x y z of the n transforms, in the frames' order."""
+        if len(xyz) != len(self._poses) or len(quat_wxyz) != len(self._poses):
+            raise ValueError(f"{len(xyz)} / {len(quat_wxyz)} poses for {len(self._poses)} transforms")
+        for off in self._stamps:
+            self.msg.stamp(off, sec, nanosec)
+        for pose, p, q in zip(self._poses, xyz, quat_wxyz, strict=True):
+            pose[:3] = p
+            pose[3:6] = q[1:]
+            pose[6] = q[0]
+        return self.msg.bytes()

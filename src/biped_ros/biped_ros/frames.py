@@ -15,7 +15,10 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 from biped_core.arrays import FloatArray
+from biped_core.cdr_write import TfMessageCdr
+from biped_core.ticks import tick_to_sec_nanosec
 from geometry_msgs.msg import TransformStamped
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
@@ -56,9 +59,9 @@ class TfPublisher:
         static.transforms = [self._static(j) for j in tree.fixed]
         fast_publisher(node, TFMessage, "/tf_static", LATCHED_QOS).publish(static)
         self.pub_tf = fast_publisher(node, TFMessage, "/tf", TF_QOS) if period_ticks > 0 else None
-        self.m_tf = TFMessage()
-        self.m_tf.transforms = [_transform(ODOM_FRAME, tree.root_link)] + [_transform(j.parent, j.child)
-                                                                      for j in tree.revolute]
+        # /tf as CDR bytes laid out once (biped_core.cdr_write): odom -> root link, then the revolute joints
+        pairs = [(ODOM_FRAME, tree.root_link), *((j.parent, j.child) for j in tree.revolute)]
+        self.tf_cdr = TfMessageCdr(pairs)
 
     @staticmethod
     def _static(j: Any) -> TransformStamped:
@@ -73,12 +76,8 @@ class TfPublisher:
         if self.pub_tf is None or tick % self.period_ticks:
             return False
         xyz, quat = self.tree.transforms(qpos)
-        ts = self.m_tf.transforms
-        for t in ts:
-            tick_to_stamp(tick, t.header.stamp)
-        _fill(ts[0], base_pos, base_quat)
-        for t, p, q in zip(ts[1:], xyz, quat, strict=True):
-            _fill(t, p, q)
-        self.pub_tf.publish(self.m_tf)
+        sec, nanosec = tick_to_sec_nanosec(tick)
+        self.pub_tf.publish(self.tf_cdr.encode(sec, nanosec, np.vstack((base_pos, xyz)),
+                                               np.vstack((base_quat, quat))))
         return True
 

@@ -8,13 +8,16 @@ from __future__ import annotations
 import array
 
 import numpy as np
+from biped_core.cdr_write import TfMessageCdr
 from biped_sim.state_cdr import ClockCdr, FootContactsCdr, FootSwitchesCdr, ImuCdr, JointStateCdr, OdometryCdr
+from geometry_msgs.msg import TransformStamped
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
+from tf2_msgs.msg import TFMessage
 
 from biped_msgs.msg import FootContacts, FootSwitches
 
@@ -146,3 +149,22 @@ def test_foot_switches(frame_id, threshold, values) -> None:
         m.threshold = threshold
         m.pressed = pressed
         assert same(enc.encode(sec, nsec, np.array(pressed)), m)
+
+
+@settings(max_examples=40)
+@given(st.lists(st.tuples(text, text), min_size=0, max_size=12), st.data())
+def test_tf_message(frames, data) -> None:
+    n = len(frames)
+    enc = TfMessageCdr(frames)
+    for (sec, nsec), (xyz, quat) in data.draw(ticks(st.tuples(vec(3 * n), vec(4 * n)))):
+        xyz, quat = xyz.reshape(n, 3), quat.reshape(n, 4)
+        m = TFMessage()
+        for (parent, child), p, q in zip(frames, xyz, quat, strict=True):
+            t = TransformStamped()
+            t.header.stamp.sec, t.header.stamp.nanosec = sec, nsec
+            t.header.frame_id, t.child_frame_id = parent, child
+            tr, ro = t.transform.translation, t.transform.rotation
+            tr.x, tr.y, tr.z = p.tolist()
+            ro.w, ro.x, ro.y, ro.z = q.tolist()
+            m.transforms.append(t)
+        assert same(enc.encode(sec, nsec, xyz, quat), m)
