@@ -4,10 +4,11 @@ The run is slowed to a real-time factor of 0.25 (`--rtf 0.25`: the sim steps 0.2
 second, the wall-time watchdogs stretched by 4) so that it is a functional test, not a timed one: whether
 this machine keeps up at real time is `biped bench realtime`'s question (README). Checked: the CLI default
 composes the controller in realtime (one controller_container process, no separate controller nodes), the
-run completes without a fall, the sim stepped every tick and measured the age of every command it applied
+run completes without a fall (by default with the recorder inside the sim's process, sim_container; once
+with a separate recorder), the sim stepped every tick and measured the age of every command it applied
 (metrics.json's command_age_*, from its /diagnostics) and reported its pacing (late_ticks, slipped_ticks),
 and the walk moved forward (ground truth).
-Skipped ONLY when the executables are not installed. About 25 s of wall time.
+Skipped ONLY when the executables are not installed. About 30 s of wall time.
 """
 
 from __future__ import annotations
@@ -22,15 +23,32 @@ SCENARIO = ROOT / "tests/scenarios/walk_1p5s.yaml"  # walk, 0.3 m/s from 0.3 s, 
 
 
 def test_realtime_run_composed_by_default(graph_run, tmp_path: Path) -> None:
-    from biped_bringup.runner import COMPOSED_NODES, default_compose, realtime_overrides
+    from biped_bringup.bagio import read_bag
+    from biped_bringup.runner import (
+        COMPOSED_NODES,
+        default_compose,
+        default_record_in_sim,
+        realtime_overrides,
+    )
 
-    compose = default_compose(None, "realtime")  # what `biped run --sync realtime` without --compose runs
-    assert compose == COMPOSED_NODES
+    # what `biped run --sync realtime` without --compose or --[no-]record-in-sim runs
+    compose, record_in_sim = default_compose(None, "realtime"), default_record_in_sim(None, "realtime")
+    assert compose == COMPOSED_NODES and record_in_sim
+    assert not default_record_in_sim(None, "lockstep")  # lockstep keeps the recorder in its own process
     run = graph_run(SCENARIO, tmp_path / "run", sync="realtime", compose=compose,
-                    overrides=realtime_overrides(0.25))
+                    overrides=realtime_overrides(0.25), record_in_sim=record_in_sim)
     assert run.code == 0, run.output
     logs = {p.stem for p in (tmp_path / "run" / "logs").glob("*.log")}
-    assert "controller_container" in logs and not logs & {"estimator_node", "mpc_node", "lowlevel_node"}
+    assert {"sim_container", "controller_container"} <= logs
+    assert not logs & {"estimator_node", "mpc_node", "lowlevel_node", "sim_node", "recorder_node"}
+    # the sim takes its /joint_command itself at each step while the recorder's own subscription of it is
+    # polled with its others (biped_ros.spin's keys per node): both get the commands
+    bag = read_bag(tmp_path / "run" / "bag", topics=["/joint_states", "/joint_command"])
+    ticks = {m.header.stamp.sec * 1000 + m.header.stamp.nanosec // 1_000_000 for _, m in bag["/joint_states"]}
+    assert ticks == set(range(1501))  # every state the sim published, recorded in the same process
+    # the commands the container answered (most ticks in realtime; none if the sim's self-taken
+    # /joint_command also hid the recorder's subscription of it)
+    assert len(bag["/joint_command"]) > 750
     m = run.metrics
     assert m["sync"] == "realtime"
     assert not m["fell"]
@@ -44,23 +62,18 @@ def test_realtime_run_composed_by_default(graph_run, tmp_path: Path) -> None:
     assert m["distance_x_m"] > 0.1  # ground truth: it walked (0.3 m/s over 1.2 s in lockstep: 0.25 m)
 
 
-def test_realtime_run_with_the_recorder_in_the_sim(graph_run, tmp_path: Path) -> None:
-    """`biped run --sync realtime --record-in-sim`: one sim_container process (biped_bringup.sim_container)
-    steps and records; the sim takes its /joint_command itself at each step while the recorder's own
-    subscription of it is polled with its others (biped_ros.spin's keys per node): both get the commands."""
+def test_realtime_run_with_a_separate_recorder(graph_run, tmp_path: Path) -> None:
+    """`biped run --sync realtime --no-record-in-sim`: the recorder in its own process, as in lockstep."""
     from biped_bringup.bagio import read_bag
     from biped_bringup.runner import default_compose, realtime_overrides
 
     run = graph_run(SCENARIO, tmp_path / "run", sync="realtime", compose=default_compose(None, "realtime"),
-                    overrides=realtime_overrides(0.25), record_in_sim=True)
+                    overrides=realtime_overrides(0.25), record_in_sim=False)
     assert run.code == 0, run.output
     logs = {p.stem for p in (tmp_path / "run" / "logs").glob("*.log")}
-    assert {"sim_container", "controller_container"} <= logs and not logs & {"sim_node", "recorder_node"}
+    assert {"sim_node", "recorder_node", "controller_container"} <= logs and "sim_container" not in logs
     metrics = run.metrics
     assert not metrics["fell"] and metrics["command_age_steps"] == 1500 and metrics["distance_x_m"] > 0.1
-    bag = read_bag(tmp_path / "run" / "bag", topics=["/joint_states", "/joint_command"])
+    bag = read_bag(tmp_path / "run" / "bag", topics=["/joint_states"])
     ticks = {m.header.stamp.sec * 1000 + m.header.stamp.nanosec // 1_000_000 for _, m in bag["/joint_states"]}
-    assert ticks == set(range(1501))  # every state the sim published, recorded in the same process
-    # the commands the container answered (most ticks in realtime; none if the sim's self-taken
-    # /joint_command also hid the recorder's subscription of it)
-    assert len(bag["/joint_command"]) > 750
+    assert ticks == set(range(1501))

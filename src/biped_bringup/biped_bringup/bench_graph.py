@@ -285,6 +285,7 @@ def main(argv: Sequence[str], client: RunClient) -> int:
         graph = composed_specs(graph, a.compose)
     if a.tf_period is not None:
         graph[0] = dataclasses.replace(graph[0], overrides={**graph[0].overrides, "tf_period": a.tf_period})
+    a.record_in_sim = bool(a.record_in_sim)  # lockstep: off unless asked
     if a.record_in_sim:  # after the sim's own overrides above
         if a.no_recorder:
             raise SystemExit("bench graph: --record-in-sim needs the recorder (not --no-recorder)")

@@ -206,7 +206,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="DDS discovery range of the run's nodes (ROS_AUTOMATIC_DISCOVERY_RANGE): this host "
                         "only (default), the subnet, or as the environment sets it")
     add_compose_argument(r, realtime_default=True)
-    add_record_in_sim_argument(r)
+    add_record_in_sim_argument(r, realtime_default=True)
     rp = sub.add_parser("report", help="metrics.json and plots from a bag alone")
     rp.add_argument("bag")
     rp.add_argument("--out", required=True)
@@ -363,7 +363,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 (Path(a.out) / "metrics.json").write_text(json.dumps(m, indent=2) + "\n")
                 print(f"wrote {a.out}/metrics.json")
             return 0
-        from biped_bringup.runner import default_compose, realtime_overrides, run
+        from biped_bringup.runner import default_compose, default_record_in_sim, realtime_overrides, run
 
         if a.rtf != 1.0 and a.sync != "realtime":
             raise ValueError("--rtf applies to --sync realtime only")
@@ -371,7 +371,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                    plots=not a.no_plots, video_size=a.video_size,
                    foxglove_port=a.foxglove_port if a.foxglove else None, respawn=a.respawn,
                    discovery=a.discovery, overrides=realtime_overrides(a.rtf),
-                   compose=default_compose(a.compose, a.sync), record_in_sim=a.record_in_sim)
+                   compose=default_compose(a.compose, a.sync),
+                   record_in_sim=default_record_in_sim(a.record_in_sim, a.sync))
     except (ScenarioError, FileExistsError, ValueError) as e:
         print(f"biped {a.cmd}: {type(e).__name__}: {e}", file=sys.stderr)
         return 2

@@ -31,7 +31,8 @@ def run_summary(out: Path, code: int, fault: Mapping[str, Any] | None, respawns:
     """Write ``out/metrics.json`` for a run that ended with exit code ``code`` after ``fault`` (or with
     ``respawns``; module docstring) from ``out/bag``; returns the metrics."""
     bag = out / "bag"
-    recorder_lost = fault is not None and fault.get("node") == "recorder_node"
+    # the recorder's process: its own, or the sim's when it records there (sim_container, --record-in-sim)
+    recorder_lost = fault is not None and fault.get("node") in ("recorder_node", "sim_container")
     run: dict[str, Any] = {"exit_code": code, "fault": dict(fault) if fault else None,
                            "respawns": dict(respawns)}
     try:

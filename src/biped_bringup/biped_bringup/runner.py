@@ -562,11 +562,28 @@ def recorder_in_sim(rec_specs: Sequence[NodeSpec], graph_specs: Sequence[NodeSpe
     return [], [*container, *graph_specs[1:]]
 
 
-def add_record_in_sim_argument(parser: Any) -> None:
-    """`--record-in-sim` on an argparse parser (biped run, bench graph, bench realtime)."""
-    parser.add_argument("--record-in-sim", action="store_true",
+# realtime records inside the sim's process unless told otherwise: on the 2-core development machine that
+# gives the sim's steps fresher commands (within 2 ticks 0.93-0.96 against 0.78-0.90, bench realtime, README
+# "Fewer copies per tick"); lockstep keeps the recorder in its own process
+REALTIME_RECORD_IN_SIM_DEFAULT = True
+
+
+def default_record_in_sim(record_in_sim: bool | None, sync: str) -> bool:
+    """--record-in-sim / --no-record-in-sim as given, or without either (None) its default for `sync`."""
+    if record_in_sim is not None:
+        return record_in_sim
+    return REALTIME_RECORD_IN_SIM_DEFAULT and sync == "realtime"
+
+
+def add_record_in_sim_argument(parser: Any, realtime_default: bool = False) -> None:
+    """`--record-in-sim` / `--no-record-in-sim` on an argparse parser (biped run, bench graph, bench
+    realtime): the parsed value is True, False, or None without either (default_record_in_sim decides)."""
+    import argparse
+
+    default_text = ("Default: on in realtime, off in lockstep." if realtime_default else "Default: off.")
+    parser.add_argument("--record-in-sim", action=argparse.BooleanOptionalAction, default=None,
                         help="run the recorder inside the sim's process (biped_bringup sim_container): the "
-                             "sim's messages reach it without a transport; the same bag")
+                             "sim's messages reach it without a transport; the same bag. " + default_text)
 
 
 def run(scenario_path: str | Path, out_dir: str | Path, client: RunClient, sync: str = "lockstep",
