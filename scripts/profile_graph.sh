@@ -17,7 +17,7 @@ if [ "${BENCH:-graph}" = realtime ]; then
         > "$out/bench.log" 2>&1 &
     bench=$!
     # the plain-loop reference runs first: wait for the realtime graph's sim, then for it to be stepping
-    for _ in $(seq 300); do pgrep -f "lib/biped_sim/sim_node( [a-z_]*)* --ros-args" > /dev/null && break; sleep 0.2; done
+    for _ in $(seq 300); do pgrep -f "lib/biped_(sim/sim_node|bringup/sim_container)( [a-z_]*)* --ros-args" > /dev/null && break; sleep 0.2; done
     sleep 5
 else
     biped bench graph --seconds 12 --floor-ticks 0 --out "$out/bench" --json "$out/bench.json" "$@" \
@@ -25,7 +25,7 @@ else
     bench=$!
     sleep 25  # start-up and discovery: the sim is stepping by then
 fi
-for n in estimator_node lowlevel_node mpc_node sim_node recorder_node controller_container; do
+for n in estimator_node lowlevel_node mpc_node sim_node recorder_node controller_container sim_container; do
     pid=$(pgrep -f "lib/biped_[a-z]*/$n( [a-z_]*)* --ros-args" | tail -1)
     [ -n "$pid" ] && py-spy record -p "$pid" -d 6 -r 200 -f raw -o "$out/$n.txt" --nonblocking > /dev/null 2>&1 &
 done
