@@ -1,8 +1,8 @@
 """The core never imports ROS: every module of src/<pkg>/<pkg>/ except the node shells is scanned with `ast`.
 
-Shells, which may import rclpy and message packages: `*_node.py` (one node per file), `container.py` (a
-process running several of those nodes, biped_mpc's controller_container), `cli.py`, `ros_io.py` (the
-nodes' message <-> numpy adapters) and the shell package `src/biped_ros/`.
+Shells, which may import rclpy and message packages: `*_node.py` (one node per file), `*container.py` (a
+process running several of those nodes: biped_mpc's controller_container, biped_bringup's sim_container),
+`cli.py`, `ros_io.py` (the nodes' message <-> numpy adapters) and the shell package `src/biped_ros/`.
 Everything else (simulator, MPC, gait, estimator, launcher, metrics, ...) is core and must import none of
 rclpy, a message/service/interface package (`*_msgs`, `*_srvs`, `*_interfaces`), the rosidl runtime, and
 must not import a node module (that would pull ROS in transitively). `rosbags` (pure Python) is allowed.
@@ -25,7 +25,7 @@ def is_shell(path: Path) -> bool:
     """Node shells, the CLI and the shell package biped_ros are allowed to talk ROS."""
     if "biped_ros" in path.parts:
         return True
-    return path.name.endswith("_node.py") or path.name in ("cli.py", "ros_io.py", "container.py")
+    return path.name.endswith(("_node.py", "container.py")) or path.name in ("cli.py", "ros_io.py")
 
 
 def core_modules(repo: Path = REPO) -> list[Path]:
