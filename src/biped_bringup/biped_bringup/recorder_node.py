@@ -225,6 +225,16 @@ DRAIN_QUIET_S = 0.5  # s wall without a message: the queues are empty
 DRAIN_MAX_S = 4.0  # s wall, longest drain (below the launcher's 5 s grace before SIGTERM)
 
 
+def drain(node: RecorderNode) -> None:
+    """After the stop: take and write what is still queued, until DRAIN_QUIET_S without a message (at most
+    DRAIN_MAX_S of wall time); then the caller closes the bag."""
+    t0 = time.monotonic()
+    node.last_msg_wall = max(node.last_msg_wall, t0)
+    spin(node, 0.05, until=lambda: (time.monotonic() - node.last_msg_wall >= DRAIN_QUIET_S
+                                    or time.monotonic() - t0 >= DRAIN_MAX_S),
+         pause_s=node.take_period, on_batch=node.write_batch)
+
+
 def main(args: list[str] | None = None) -> None:
     rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     stop = []
@@ -235,11 +245,7 @@ def main(args: list[str] | None = None) -> None:
         node = RecorderNode()
         # the lean loop: every queued message of every topic per wait, not one callback per executor spin
         spin(node, 0.1, until=lambda: bool(stop), pause_s=node.take_period, on_batch=node.write_batch)
-        t0 = time.monotonic()  # drain: take what is still queued before closing
-        node.last_msg_wall = max(node.last_msg_wall, t0)
-        spin(node, 0.05, until=lambda: (time.monotonic() - node.last_msg_wall >= DRAIN_QUIET_S
-                                        or time.monotonic() - t0 >= DRAIN_MAX_S),
-             pause_s=node.take_period, on_batch=node.write_batch)
+        drain(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

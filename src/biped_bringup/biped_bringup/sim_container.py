@@ -23,14 +23,13 @@ from __future__ import annotations
 
 import signal
 import sys
-import time
 
 import rclpy
 from biped_ros.spin import spin
 from biped_sim.sim_node import SimNode, SimStop
 from rclpy.executors import ExternalShutdownException
 
-from biped_bringup.recorder_node import DRAIN_MAX_S, DRAIN_QUIET_S, RecorderNode
+from biped_bringup.recorder_node import RecorderNode, drain
 
 
 def main(args: list[str] | None = None) -> None:
@@ -57,11 +56,7 @@ def main(args: list[str] | None = None) -> None:
                 code = s.code
             finally:
                 sim.close()
-        t0 = time.monotonic()  # drain: take what is still queued before closing
-        rec.last_msg_wall = max(rec.last_msg_wall, t0)
-        spin(rec, 0.05, until=lambda: (time.monotonic() - rec.last_msg_wall >= DRAIN_QUIET_S
-                                       or time.monotonic() - t0 >= DRAIN_MAX_S),
-             pause_s=rec.take_period, on_batch=rec.write_batch)
+        drain(rec)  # what is still queued, before the bag is closed
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
