@@ -7,7 +7,9 @@ Only realtime: in lockstep the MPC waits for the stamped command profile that `b
 publishes, which a launch file has not got; under ros2 launch the commands come from /cmd_vel (e.g.
 `biped teleop`). `compose` puts controller nodes in one process as `biped run --compose` does (biped_mpc's
 controller_container): its record has no name (the container names its nodes), the node executables as
-arguments and, as parameters, the params files and one overrides file with a block per node.
+arguments and, as parameters, the params files and one overrides file with a block per node;
+`record_in_sim` puts the recorder in the sim's process the same way (biped_bringup's sim_container, `biped
+run --record-in-sim`).
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from biped_bringup.launcher import NodeSpec, parameter_files
-from biped_bringup.runner import build_specs, composed_specs
+from biped_bringup.runner import build_specs, composed_specs, recorder_in_sim
 from biped_bringup.scenario import load_scenario
 
 
@@ -47,13 +49,17 @@ def _node(spec: NodeSpec, out: Path) -> LaunchNode:
                       spec.on_exit == "stop")
 
 
-def launch_nodes(scenario_path: str | Path, out_dir: str | Path,
-                 compose: Sequence[str] = ()) -> list[LaunchNode]:
-    """The nodes of `biped run SCENARIO --out OUT --sync realtime [--compose=NODES]`, recorder first (bag in
-    OUT/bag); `compose`: these controller nodes in one container process (none: one process per node)."""
+def launch_nodes(scenario_path: str | Path, out_dir: str | Path, compose: Sequence[str] = (),
+                 record_in_sim: bool = False) -> list[LaunchNode]:
+    """The nodes of `biped run SCENARIO --out OUT --sync realtime [--compose=NODES] [--record-in-sim]`,
+    recorder first (bag in OUT/bag); `compose`: these controller nodes in one container process (none: one
+    process per node); `record_in_sim`: the recorder in the sim's process (sim_container, in the sim's
+    place)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rec, graph = build_specs(load_scenario(scenario_path), out, "realtime", video=False)
     if compose:
         graph = composed_specs(graph, tuple(compose))
+    if record_in_sim:
+        rec, graph = recorder_in_sim(rec, graph)
     return [_node(s, out) for s in (*rec, *graph)]

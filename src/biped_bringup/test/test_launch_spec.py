@@ -74,8 +74,26 @@ def test_launch_file_maps_every_field() -> None:
     kw = {k.arg for c in ast.walk(tree) if isinstance(c, ast.Call) and getattr(c.func, "id", "") == "Node"
           for k in c.keywords}
     assert {"package", "executable", "name", "arguments", "parameters", "on_exit"} <= kw
-    assert "compose" in {c.args[0].value for c in ast.walk(tree) if isinstance(c, ast.Call)
-                         and getattr(c.func, "id", "") == "DeclareLaunchArgument"}
+    assert {"compose", "record_in_sim"} <= {c.args[0].value for c in ast.walk(tree) if isinstance(c, ast.Call)
+                                            and getattr(c.func, "id", "") == "DeclareLaunchArgument"}
+
+
+def test_record_in_sim_is_the_runner_sim_container(tmp_path: Path) -> None:
+    """record_in_sim: no recorder record; a sim_container record where the sim was, its nodes' executables
+    as arguments, an overrides file with the sim's and the recorder's blocks; it ends the launch."""
+    import yaml
+
+    launched = launch_nodes(SCENARIO, tmp_path / "a", ("estimator_node", "mpc_node", "lowlevel_node"),
+                            record_in_sim=True)
+    assert [n.executable for n in launched] == ["sim_container", "controller_container"]
+    sim = launched[0]
+    assert (sim.package, sim.name, sim.arguments, sim.stops_launch) == ("biped_bringup", None,
+                                                                        ("sim_node", "recorder_node"), True)
+    files = [Path(f) for f in sim.parameters if isinstance(f, str)]
+    assert [f.name for f in files[:-1]] == ["shared.yaml", "sim_node.yaml", "recorder_node.yaml"]
+    blocks = yaml.safe_load(files[-1].read_text())
+    assert set(blocks) == {"/sim_node", "/recorder_node"}
+    assert blocks["/sim_node"]["ros__parameters"]["sync"] == "realtime"
 
 
 def test_realtime_overrides_slow_the_sim_and_stretch_the_watchdog() -> None:
