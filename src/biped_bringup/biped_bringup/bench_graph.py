@@ -51,6 +51,7 @@ from biped_bringup.runner import (
     add_record_in_sim_argument,
     build_specs,
     composed_specs,
+    default_record_in_sim,
     recorder_in_sim,
 )
 from biped_bringup.scenario import load_scenario
@@ -264,6 +265,9 @@ def main(argv: Sequence[str], client: RunClient) -> int:
         p.error("--scenario is required (walk_0p5.yaml not found)")
     if a.seconds <= a.warmup:
         p.error("--seconds must exceed --warmup")
+    a.record_in_sim = default_record_in_sim(a.record_in_sim, "lockstep")  # off unless asked
+    if a.record_in_sim and a.no_recorder:
+        p.error("--record-in-sim needs the recorder (not --no-recorder)")
     sc = dataclasses.replace(load_scenario(a.scenario), duration=a.seconds)
     out = Path(a.out or tempfile.mkdtemp(prefix="bench_graph_"))
     if holds_earlier_run("bench graph", out, ("bag", "probe.json", "logs")):
@@ -285,10 +289,7 @@ def main(argv: Sequence[str], client: RunClient) -> int:
         graph = composed_specs(graph, a.compose)
     if a.tf_period is not None:
         graph[0] = dataclasses.replace(graph[0], overrides={**graph[0].overrides, "tf_period": a.tf_period})
-    a.record_in_sim = bool(a.record_in_sim)  # lockstep: off unless asked
     if a.record_in_sim:  # after the sim's own overrides above
-        if a.no_recorder:
-            raise SystemExit("bench graph: --record-in-sim needs the recorder (not --no-recorder)")
         rec, graph = recorder_in_sim(rec, graph)
     probe_json = out / "probe.json"
     probe = NodeSpec("biped_bringup", "bench_probe_node", node_name="bench_probe", label="bench_probe",

@@ -52,6 +52,11 @@ class Authority:
     def enabled(self) -> bool:
         return bool(self.key)
 
+    @property
+    def mac_length(self) -> int:
+        """Characters of every MAC :meth:`mac` returns (hex digits; 0 when disabled: "")."""
+        return 2 * MAC_BYTES if self.key else 0
+
     def mac(self, topic: str, tick: int, content: bytes) -> str:
         """The MAC (32 hex digits) of a message of ``topic`` for sim tick ``tick`` with ``content`` (the
         message's payload bytes, e.g. its CDR with ``auth`` empty); "" when disabled."""

@@ -86,7 +86,6 @@ class EstimatorNode(Node):
         # /state_estimate as CDR bytes laid out once (biped_mpc.controller_cdr); the last one, for repeats
         self.msg_cdr = BipedStateCdr(self.names)
         self.last_raw: bytes | None = None
-        self.source = "ground_truth" if self.use_gt else "kf"
         self.auth = Authority.from_env()  # the run MAC: /state_estimate signed, /gait_state checked
         self.pub = fast_publisher(self, BipedState, "/state_estimate", STREAM_PUBLISHER_QOS)
         self.planning = PlanningTicks(period_ticks(p.mpc_dt), newest_due=p.sync == "realtime")
@@ -181,7 +180,8 @@ class EstimatorNode(Node):
                                    "inputs refused": n >= REFUSALS_ERROR},
                                   {"inputs refused": n > 0})
         return level, message, {"tick": g.last_tick, "gait_timeouts": g.timeouts, "rejected": n,
-                                "source": self.source, **self.refusals.values()}
+                                "source": self.last.source if self.last is not None else "",
+                                **self.refusals.values()}
 
     def run(self, steps: list[EstimatorStep]) -> None:
         """Do what the gate released: estimate a tick, or publish the last estimate again."""

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 import rclpy
-from biped_core.authority import MAC_BYTES, Authority
+from biped_core.authority import Authority
 from biped_core.cdr import known_names
 from biped_core.lockstep import PlanGate, PlanRelease, Verdict
 from biped_core.ticks import period_ticks
@@ -74,7 +74,7 @@ class LowLevelNode(Node):
         self.safe_entries = 0
         self.auth = Authority.from_env()  # the run MAC: /joint_command signed, plan and estimate checked
         # /joint_command as CDR bytes laid out once (biped_mpc.controller_cdr); the last one, for repeats
-        self.cmd_cdr = JointCommandCdr(self.names, 2 * MAC_BYTES if self.auth.enabled else 0)
+        self.cmd_cdr = JointCommandCdr(self.names, self.auth.mac_length)
         self.last_cmd: bytes | None = None
         self.pub = fast_publisher(self, JointCommand, "/joint_command", STREAM_PUBLISHER_QOS)
         self.diag_pub = fast_publisher(self, DiagnosticArray, "/diagnostics", 10)
