@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 from biped_core.validate import Refusal
 from biped_ros.refusals import RefusalCounter
@@ -67,4 +68,10 @@ def test_publisher_check() -> None:
     assert c.check_finite("/joint_command", [1.0, 2.0], [[0.0]])
     assert not c.check_finite("/joint_command", [1.0, math.nan])
     assert not c.check_finite("/joint_command", ["x"])
-    assert c.counts == {("/joint_command", "non_finite"): 2}
+    # arrays of several shapes and kinds at once (the sim's state): any non-finite element anywhere refuses
+    q, quat = np.zeros(10), np.eye(2)
+    assert c.check_finite("/joint_states", q, quat, np.arange(3), 0.5)
+    quat[1, 0] = -math.inf
+    assert not c.check_finite("/joint_states", q, quat, np.arange(3), 0.5)
+    assert not c.check_finite("/joint_states", q, math.nan)
+    assert c.counts == {("/joint_command", "non_finite"): 2, ("/joint_states", "non_finite"): 2}
