@@ -179,7 +179,9 @@ def test_biped_run_interrupted_leaves_no_process(out, phase, sig):
     run, log_path = out / "r", out / "run.log"  # run: the marker, in every node's command line
     with open(log_path, "w") as log:
         p = subprocess.Popen(
-            [sys.executable, "-m", "biped_bringup.cli", "run", str(STAND), "--out", str(run), "--no-plots"],
+            # one process per node, so that each phase is a process of its own
+            [sys.executable, "-m", "biped_bringup.cli", "run", str(STAND), "--out", str(run), "--no-plots",
+             "--compose", "none", "--no-record-in-sim"],
             env=env(), stdout=log, stderr=subprocess.STDOUT, text=True,
         )
         try:

@@ -32,9 +32,8 @@ def test_realtime_run_composed_by_default(graph_run, tmp_path: Path) -> None:
     )
 
     # what `biped run --sync realtime` without --compose or --[no-]record-in-sim runs
-    compose, record_in_sim = default_compose(None, "realtime"), default_record_in_sim(None, "realtime")
+    compose, record_in_sim = default_compose(None), default_record_in_sim(None)
     assert compose == COMPOSED_NODES and record_in_sim
-    assert not default_record_in_sim(None, "lockstep")  # lockstep keeps the recorder in its own process
     run = graph_run(SCENARIO, tmp_path / "run", sync="realtime", compose=compose,
                     overrides=realtime_overrides(0.25), record_in_sim=record_in_sim)
     assert run.code == 0, run.output
@@ -63,11 +62,11 @@ def test_realtime_run_composed_by_default(graph_run, tmp_path: Path) -> None:
 
 
 def test_realtime_run_with_a_separate_recorder(graph_run, tmp_path: Path) -> None:
-    """`biped run --sync realtime --no-record-in-sim`: the recorder in its own process, as in lockstep."""
+    """`biped run --sync realtime --no-record-in-sim`: the recorder in its own process."""
     from biped_bringup.bagio import read_bag
     from biped_bringup.runner import default_compose, realtime_overrides
 
-    run = graph_run(SCENARIO, tmp_path / "run", sync="realtime", compose=default_compose(None, "realtime"),
+    run = graph_run(SCENARIO, tmp_path / "run", sync="realtime", compose=default_compose(None),
                     overrides=realtime_overrides(0.25), record_in_sim=False)
     assert run.code == 0, run.output
     logs = {p.stem for p in (tmp_path / "run" / "logs").glob("*.log")}

@@ -7,8 +7,9 @@ against the DDS floor measured in the same run. No rclpy here.
    floor RTF, the most a lockstep graph of Python nodes can reach here. Then the same chain spinning the
    graph nodes' own loop (biped_ros.spin, "lean"): the floor of this project's nodes.
 2. The graph: a :class:`runner.GraphSession` as ``biped run`` builds it (recorder, sim_node, estimator_node,
-   mpc_node, lowlevel_node, with the run client publishing the scenario's stamped commands; --compose
-   [NODES]: the controller nodes, or those named, in one process; --no-recorder leaves the recorder out) on
+   mpc_node, lowlevel_node, with the run client publishing the scenario's stamped commands; by default, as
+   biped run, the three controller nodes in one process and the recorder in the sim's: --compose none /
+   --compose NODES and --no-record-in-sim change that; --no-recorder leaves the recorder out) on
    a scenario (default walk_0p5.yaml, duration --seconds). The timings come from the bag the recorder
    writes anyway: each message's MCAP publish time is its DDS source timestamp, the wall time
    (CLOCK_REALTIME) at which its publisher wrote it (:func:`bag_publish_times`), so no observer is added to
@@ -51,6 +52,7 @@ from biped_bringup.runner import (
     add_record_in_sim_argument,
     build_specs,
     composed_specs,
+    default_compose,
     default_record_in_sim,
     recorder_in_sim,
 )
@@ -265,9 +267,11 @@ def main(argv: Sequence[str], client: RunClient) -> int:
         p.error("--scenario is required (walk_0p5.yaml not found)")
     if a.seconds <= a.warmup:
         p.error("--seconds must exceed --warmup")
-    a.record_in_sim = default_record_in_sim(a.record_in_sim, "lockstep")  # off unless asked
     if a.record_in_sim and a.no_recorder:
         p.error("--record-in-sim needs the recorder (not --no-recorder)")
+    # as biped run starts the graph: composed, recorded in the sim's process (--no-recorder: the sim alone)
+    a.compose = default_compose(a.compose)
+    a.record_in_sim = default_record_in_sim(a.record_in_sim) and not a.no_recorder
     sc = dataclasses.replace(load_scenario(a.scenario), duration=a.seconds)
     out = Path(a.out or tempfile.mkdtemp(prefix="bench_graph_"))
     if holds_earlier_run("bench graph", out, ("bag", "probe.json", "logs")):

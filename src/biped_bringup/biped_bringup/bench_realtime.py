@@ -157,11 +157,11 @@ def main(argv: Sequence[str], client: RunClient, latency_client: RunClient | Non
     p.add_argument("--rtf", type=float, default=1.0, help="the sim's real_time_factor (biped run --rtf)")
     p.add_argument("--json", help="write the results to this JSON file")
     p.add_argument("--out", help="output directory (default: a temporary one)")
-    add_compose_argument(p, realtime_default=True)
-    add_record_in_sim_argument(p, realtime_default=True)
+    add_compose_argument(p)
+    add_record_in_sim_argument(p)
     a = p.parse_args(argv)
-    a.compose = default_compose(a.compose, "realtime")  # as biped run --sync realtime: composed by default
-    a.record_in_sim = default_record_in_sim(a.record_in_sim, "realtime")  # and recorded in the sim
+    a.compose = default_compose(a.compose)  # as biped run: composed by default
+    a.record_in_sim = default_record_in_sim(a.record_in_sim)  # and recorded in the sim
     out = Path(a.out or tempfile.mkdtemp(prefix="bench_realtime_"))
     if holds_earlier_run("bench realtime", out, ("run", "latency")):
         return 2

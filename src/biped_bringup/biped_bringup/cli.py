@@ -205,8 +205,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--discovery", choices=("localhost", "subnet", "env"), default="localhost",
                    help="DDS discovery range of the run's nodes (ROS_AUTOMATIC_DISCOVERY_RANGE): this host "
                         "only (default), the subnet, or as the environment sets it")
-    add_compose_argument(r, realtime_default=True)
-    add_record_in_sim_argument(r, realtime_default=True)
+    add_compose_argument(r)
+    add_record_in_sim_argument(r)
     rp = sub.add_parser("report", help="metrics.json and plots from a bag alone")
     rp.add_argument("bag")
     rp.add_argument("--out", required=True)
@@ -371,8 +371,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                    plots=not a.no_plots, video_size=a.video_size,
                    foxglove_port=a.foxglove_port if a.foxglove else None, respawn=a.respawn,
                    discovery=a.discovery, overrides=realtime_overrides(a.rtf),
-                   compose=default_compose(a.compose, a.sync),
-                   record_in_sim=default_record_in_sim(a.record_in_sim, a.sync))
+                   compose=default_compose(a.compose),
+                   record_in_sim=default_record_in_sim(a.record_in_sim))
     except (ScenarioError, FileExistsError, ValueError) as e:
         print(f"biped {a.cmd}: {type(e).__name__}: {e}", file=sys.stderr)
         return 2

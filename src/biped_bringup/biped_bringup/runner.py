@@ -506,24 +506,23 @@ def compose_option(text: str) -> tuple[str, ...]:
     return names
 
 
-# realtime composes the controller unless told otherwise: on the 2-core development machine the three
-# controller processes answer too late to walk in realtime (walk_0p5 falls at 0.9 s, the command 8 ticks old
-# at p50), the composed controller walks (README, "Realtime on two cores")
-REALTIME_COMPOSE_DEFAULT = COMPOSED_NODES
+# biped run composes the controller unless told otherwise, in both sync modes: on the 2-core development
+# machine the three controller processes answered too late to walk in realtime (walk_0p5 fell at 0.9 s, the
+# command 8 ticks old at p50; README, "Realtime on two cores"), and in lockstep the composed graph runs
+# 1.4-1.7x faster than one process per node with the same results bit for bit (README, "Lockstep defaults")
+COMPOSE_DEFAULT = COMPOSED_NODES
 
 
-def default_compose(compose: tuple[str, ...] | None, sync: str) -> tuple[str, ...]:
-    """--compose as given, or without the option (None) its default for `sync`: all three controller nodes
-    in one process in realtime (REALTIME_COMPOSE_DEFAULT), one process per node in lockstep."""
-    if compose is not None:
-        return compose
-    return REALTIME_COMPOSE_DEFAULT if sync == "realtime" else ()
+def default_compose(compose: tuple[str, ...] | None) -> tuple[str, ...]:
+    """--compose as given, or without the option (None) its default: the three controller nodes in one
+    process (COMPOSE_DEFAULT)."""
+    return COMPOSE_DEFAULT if compose is None else compose
 
 
-def add_compose_argument(parser: Any, realtime_default: bool = False) -> None:
+def add_compose_argument(parser: Any) -> None:
     """`--compose [NODES]` on an argparse parser (biped run, bench graph, bench realtime): the parsed value is
-    the tuple of nodes, checked when the command line is parsed; without the option () or, with
-    `realtime_default`, None (default_compose then decides by the sync mode)."""
+    the tuple of nodes, checked when the command line is parsed; None without the option (default_compose
+    then gives the default)."""
     import argparse
 
     def nodes(text: str) -> tuple[str, ...]:
@@ -532,14 +531,12 @@ def add_compose_argument(parser: Any, realtime_default: bool = False) -> None:
         except ValueError as e:
             raise argparse.ArgumentTypeError(str(e)) from None
 
-    default_text = ("Default: all three in realtime, none in lockstep. " if realtime_default else
-                    "Default: none. ")
-    parser.add_argument("--compose", nargs="?", type=nodes, const=COMPOSED_NODES,
-                        default=None if realtime_default else (), metavar="NODES",
+    parser.add_argument("--compose", nargs="?", type=nodes, const=COMPOSED_NODES, default=None,
+                        metavar="NODES",
                         help="run these controller nodes in one process (biped_mpc controller_container: the "
                              "same nodes and topics, fewer process wake-ups per tick; same results). Without "
                              "NODES all three; e.g. --compose estimator_node,lowlevel_node keeps the MPC in "
-                             "its own process; --compose none: one process per node. " + default_text +
+                             "its own process; --compose none: one process per node. Default: all three. "
                              "Put it after the scenario (or write --compose=NODES)")
 
 
@@ -562,28 +559,26 @@ def recorder_in_sim(rec_specs: Sequence[NodeSpec], graph_specs: Sequence[NodeSpe
     return [], [*container, *graph_specs[1:]]
 
 
-# realtime records inside the sim's process unless told otherwise: on the 2-core development machine that
-# gives the sim's steps fresher commands (within 2 ticks 0.93-0.96 against 0.78-0.90, bench realtime, README
-# "Fewer copies per tick"); lockstep keeps the recorder in its own process
-REALTIME_RECORD_IN_SIM_DEFAULT = True
+# biped run records inside the sim's process unless told otherwise, in both sync modes: in realtime on the
+# 2-core development machine that gave the sim's steps fresher commands (within 2 ticks 0.93-0.96 against
+# 0.78-0.90, README "Fewer copies per tick"), in lockstep a faster tick (README, "Lockstep defaults")
+RECORD_IN_SIM_DEFAULT = True
 
 
-def default_record_in_sim(record_in_sim: bool | None, sync: str) -> bool:
-    """--record-in-sim / --no-record-in-sim as given, or without either (None) its default for `sync`."""
-    if record_in_sim is not None:
-        return record_in_sim
-    return REALTIME_RECORD_IN_SIM_DEFAULT and sync == "realtime"
+def default_record_in_sim(record_in_sim: bool | None) -> bool:
+    """--record-in-sim / --no-record-in-sim as given, or without either (None) its default."""
+    return RECORD_IN_SIM_DEFAULT if record_in_sim is None else record_in_sim
 
 
-def add_record_in_sim_argument(parser: Any, realtime_default: bool = False) -> None:
+def add_record_in_sim_argument(parser: Any) -> None:
     """`--record-in-sim` / `--no-record-in-sim` on an argparse parser (biped run, bench graph, bench
     realtime): the parsed value is True, False, or None without either (default_record_in_sim decides)."""
     import argparse
 
-    default_text = ("Default: on in realtime, off in lockstep." if realtime_default else "Default: off.")
     parser.add_argument("--record-in-sim", action=argparse.BooleanOptionalAction, default=None,
                         help="run the recorder inside the sim's process (biped_bringup sim_container): the "
-                             "sim's messages reach it without a transport; the same bag. " + default_text)
+                             "sim's messages reach it without a transport; the same bag. Default: on "
+                             "(--no-record-in-sim: the recorder in its own process)")
 
 
 def run(scenario_path: str | Path, out_dir: str | Path, client: RunClient, sync: str = "lockstep",

@@ -72,25 +72,30 @@ def test_compose_option() -> None:
     assert compose_option("none") == ()
 
 
-def test_realtime_composes_the_controller_unless_told_otherwise() -> None:
-    """biped run: without --compose, realtime runs the three controller nodes in one process and lockstep
-    one process per node; --compose none and --compose NODES are kept as given in both."""
+def test_composed_unless_told_otherwise() -> None:
+    """biped run, bench graph, bench realtime: without --compose the three controller nodes in one process
+    (both sync modes); --compose none and --compose NODES are kept as given. Without --[no-]record-in-sim
+    the recorder runs in the sim's process."""
     import argparse
 
-    from biped_bringup.runner import COMPOSED_NODES, add_compose_argument, default_compose
+    from biped_bringup.runner import (
+        COMPOSED_NODES,
+        add_compose_argument,
+        add_record_in_sim_argument,
+        default_compose,
+        default_record_in_sim,
+    )
 
     p = argparse.ArgumentParser()
-    add_compose_argument(p, realtime_default=True)
+    add_compose_argument(p)
+    add_record_in_sim_argument(p)
 
-    def resolved(argv: list[str], sync: str) -> tuple[str, ...]:
-        return default_compose(p.parse_args(argv).compose, sync)
+    def resolved(argv: list[str]) -> tuple[tuple[str, ...], bool]:
+        a = p.parse_args(argv)
+        return default_compose(a.compose), default_record_in_sim(a.record_in_sim)
 
-    assert resolved([], "realtime") == COMPOSED_NODES
-    assert resolved([], "lockstep") == ()
-    assert resolved(["--compose", "none"], "realtime") == ()
-    assert resolved(["--compose"], "lockstep") == COMPOSED_NODES
-    assert resolved(["--compose=estimator_node,lowlevel_node"], "realtime") == ("estimator_node",
-                                                                                "lowlevel_node")
-    q = argparse.ArgumentParser()
-    add_compose_argument(q)  # bench graph: lockstep only, no None
-    assert q.parse_args([]).compose == ()
+    assert resolved([]) == (COMPOSED_NODES, True)
+    assert resolved(["--compose", "none"]) == ((), True)
+    assert resolved(["--compose", "--no-record-in-sim"]) == (COMPOSED_NODES, False)
+    assert resolved(["--compose=estimator_node,lowlevel_node", "--record-in-sim"]) == (
+        ("estimator_node", "lowlevel_node"), True)
