@@ -12,7 +12,11 @@ and biped_ros.spin waits on all of them at once, so no hop between them costs a 
 BodyEstimate to the low level directly (what the plain loop does; no CDR, no MAC check inside the process;
 the low level then has no /state_estimate subscription), before converting and publishing it to DDS for
 every other reader (recorder, views), so the low level's command goes out first. With no node named: all
-three. With the MPC inside, the lockstep MPC ticks need no process hop either, but its update runs in the
+three. The nodes share one BipedKinematics, as the plain loop's controller does (biped_mpc.controller): it
+keeps the legs' Pinocchio pass of the last configuration asked for, so the low level, asking at the estimate's
+orientation and joints, reuses the estimator's pass of the same tick instead of running its own (~15 us per
+tick on the lockstep path; the results are those of a fresh pass, the same inputs giving the same bits).
+With the MPC inside, the lockstep MPC ticks need no process hop either, but its update runs in the
 1 kHz loop's thread (0.2-2 ms every MPC period), which in realtime delays the low level's answers then.
 
 Which process a node runs in changes no result: in lockstep a run is bit for bit that of separate processes
@@ -30,6 +34,7 @@ import rclpy
 from biped_ros.spin import CLOCK_POLLED, spin_node
 from rclpy.utilities import remove_ros_args
 
+from biped_mpc.kinematics import BipedKinematics
 from biped_mpc.params import CONTROLLER_NODES
 
 
@@ -68,7 +73,9 @@ def main(argv: Sequence[str] | None = None) -> None:
         raise SystemExit(2) from None
     rclpy.init(args=args)
     local = {"estimator_node", "lowlevel_node"} <= set(names)  # the estimate handed over in the process
-    nodes = {n: (_node_class(n)(local_state=True) if local and n == "lowlevel_node" else _node_class(n)())
+    kin = BipedKinematics()  # one for all (module docstring): one Pinocchio pass per tick, as the plain loop
+    nodes = {n: (_node_class(n)(local_state=True, kinematics=kin) if local and n == "lowlevel_node"
+                 else _node_class(n)(kinematics=kin))
              for n in names}
     if local:
         nodes["estimator_node"].local_readers.append(nodes["lowlevel_node"].on_local_state)

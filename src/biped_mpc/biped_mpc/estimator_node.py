@@ -70,14 +70,16 @@ from biped_msgs.msg import BipedState, FootSwitches, GaitState
 
 
 class EstimatorNode(Node):
-    def __init__(self) -> None:
+    def __init__(self, kinematics: BipedKinematics | None = None) -> None:
+        """kinematics: the leg kinematics to use (a composed controller shares one: biped_mpc.container);
+        None: its own."""
         super().__init__("estimator_node", **NODE_OPTIONS)
         p = declare_config(self, EstimatorNodeConfig)
         self.cfg = p.estimator
         self.use_gt = p.use_ground_truth
         self.gate = EstimatorGate(period_ticks(p.mpc_dt), p.sync == "lockstep", p.gait_wait_timeout,
                                   use_ground_truth=self.use_gt, use_foot_switches=p.foot_switches)
-        self.kin = BipedKinematics()
+        self.kin = kinematics or BipedKinematics()
         self.names = self.kin.joint_names
         self.known_names = known_names(self.names)
         self.est = StateEstimator(self.cfg, self.kin)

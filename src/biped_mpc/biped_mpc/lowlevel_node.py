@@ -60,13 +60,15 @@ from biped_msgs.msg import BipedState, FootWrenches, GaitState, JointCommand
 
 
 class LowLevelNode(Node):
-    def __init__(self, local_state: bool = False) -> None:
+    def __init__(self, local_state: bool = False, kinematics: BipedKinematics | None = None) -> None:
+        """local_state: module docstring; kinematics: the leg kinematics to use (a composed controller
+        shares one: biped_mpc.container); None: its own."""
         super().__init__("lowlevel_node", **NODE_OPTIONS)
         p = declare_config(self, LowLevelNodeConfig)
         self.cfg = p.lowlevel
         self.gate = PlanGate(period_ticks(p.mpc_dt), p.sync == "lockstep", p.plan_wait_timeout,
                              p.state_timeout, time.monotonic())
-        self.kin = BipedKinematics()
+        self.kin = kinematics or BipedKinematics()
         self.names = self.kin.joint_names
         self.known_names = known_names(self.names)
         self.ctl = LowLevelController(self.cfg, self.kin)

@@ -72,12 +72,14 @@ STATE_TOPIC = "/state_estimate/mpc_ticks"
 
 
 class MpcNode(Node):
-    def __init__(self) -> None:
+    def __init__(self, kinematics: BipedKinematics | None = None) -> None:
+        """kinematics: the leg kinematics to use (a composed controller shares one: biped_mpc.container);
+        None: its own."""
         super().__init__("mpc_node", **NODE_OPTIONS)
         p = declare_config(self, MpcNodeConfig)
         self.cfg, self.cmd_cfg = p.planner, p.command
         period = period_ticks(self.cfg.mpc.dt)
-        kin = BipedKinematics()
+        kin = kinematics or BipedKinematics()
         self.names = kin.joint_names
         self.known_names = known_names(self.names)
         self.planner = LocomotionPlanner(self.cfg, kin)
