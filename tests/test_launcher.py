@@ -159,29 +159,39 @@ def test_killed_node_is_named_rest_stopped_nonzero_exit(out):
 
 
 # `biped run` interrupted in each phase: the recorder up (waiting for its discovery), the sim up (waiting for
-# its topics), the whole graph stepping. Every node it started must be gone when it exits (they run in their
-# own sessions, so a runner killed by a plain SIGTERM used to leave the recorder and the sim as orphans).
+# its topics), the whole graph stepping; with one process per node (so that each phase is a process of its
+# own), and the default layout (controller_container, sim_container) once stepping. Every node it started
+# must be gone when it exits (they run in their own sessions, so a runner killed by a plain SIGTERM used to
+# leave the recorder and the sim as orphans).
 STAND = ROOT / "src/biped_bringup/scenarios/stand.yaml"
+WALK = ROOT / "src/biped_bringup/scenarios/walk_0p5.yaml"
 PHASES = {  # phase -> reached(run out dir, the run's output so far)
     "recorder_started": lambda run, text: (run / "logs/recorder_node.log").exists(),
     "sim_started": lambda run, text: (run / "logs/sim_node.log").exists(),
     "graph_stepping": lambda run, text: (run / "logs/lowlevel_node.log").exists() and "sim t =" in text,
+    "default_layout_stepping": lambda run, text: ((run / "logs/controller_container.log").exists()
+                                                  and (run / "logs/sim_container.log").exists()
+                                                  and "sim t =" in text),
 }
 
 
 @pytest.mark.parametrize(
     ("phase", "sig"),
-    [(ph, signal.SIGTERM) for ph in PHASES] + [("sim_started", signal.SIGINT)],
-    ids=[f"{ph}-SIGTERM" for ph in PHASES] + ["sim_started-SIGINT"],
+    [(ph, signal.SIGTERM) for ph in PHASES] + [("sim_started", signal.SIGINT),
+                                               ("default_layout_stepping", signal.SIGINT)],
+    ids=[f"{ph}-SIGTERM" for ph in PHASES] + ["sim_started-SIGINT", "default_layout_stepping-SIGINT"],
 )
 def test_biped_run_interrupted_leaves_no_process(out, phase, sig):
     out.mkdir(parents=True)
     run, log_path = out / "r", out / "run.log"  # run: the marker, in every node's command line
+    # the default layout runs at ~1.7x real time here: a 10 s walk, so that the signal comes before the end
+    default = phase.startswith("default_layout")
+    layout = [] if default else ["--compose", "none", "--no-record-in-sim"]
+    scenario = WALK if default else STAND
     with open(log_path, "w") as log:
         p = subprocess.Popen(
-            # one process per node, so that each phase is a process of its own
-            [sys.executable, "-m", "biped_bringup.cli", "run", str(STAND), "--out", str(run), "--no-plots",
-             "--compose", "none", "--no-record-in-sim"],
+            [sys.executable, "-m", "biped_bringup.cli", "run", str(scenario), "--out", str(run), "--no-plots",
+             *layout],
             env=env(), stdout=log, stderr=subprocess.STDOUT, text=True,
         )
         try:

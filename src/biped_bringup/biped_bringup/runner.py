@@ -509,7 +509,8 @@ def compose_option(text: str) -> tuple[str, ...]:
 # biped run composes the controller unless told otherwise, in both sync modes: on the 2-core development
 # machine the three controller processes answered too late to walk in realtime (walk_0p5 fell at 0.9 s, the
 # command 8 ticks old at p50; README, "Realtime on two cores"), and in lockstep the composed graph runs
-# 1.4-1.7x faster than one process per node with the same results bit for bit (README, "Lockstep defaults")
+# 1.4-1.7x faster than one process per node with the same results bit for bit (README, "Issue 12 on today's
+# machine")
 COMPOSE_DEFAULT = COMPOSED_NODES
 
 
@@ -561,7 +562,8 @@ def recorder_in_sim(rec_specs: Sequence[NodeSpec], graph_specs: Sequence[NodeSpe
 
 # biped run records inside the sim's process unless told otherwise, in both sync modes: in realtime on the
 # 2-core development machine that gave the sim's steps fresher commands (within 2 ticks 0.93-0.96 against
-# 0.78-0.90, README "Fewer copies per tick"), in lockstep a faster tick (README, "Lockstep defaults")
+# 0.78-0.90, README "Fewer copies per tick"), in lockstep a faster tick (README, "Issue 12 on today's
+# machine")
 RECORD_IN_SIM_DEFAULT = True
 
 
