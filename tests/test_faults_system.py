@@ -1,7 +1,7 @@
 """Node faults in a live lockstep run (issue 13, item 4): SIGKILL of each node, SIGSTOP of the MPC.
 
-Each case is ``biped run`` (runner.run in this process, as the ``graph_run`` fixture does) of a short
-standing scenario; once the progress line shows sim t >= KILL_AT the test signals one node's process group
+Each case is ``biped run`` (runner.run in this process, as the ``graph_run`` fixture does) of a 6 s
+standing scenario (long enough for a progress line past KILL_AT on a fast machine); once the progress line shows sim t >= KILL_AT the test signals one node's process group
 (its pid from logs/launcher.log). Asserts: ``biped run`` exits 1 and names the node and the cause in one
 line; metrics.json is written with the fault (``run.fault``); the bag is readable and, unless the recorder
 itself was killed, closed cleanly (no open segment) and covers the run up to the fault; no other node died
@@ -21,7 +21,7 @@ import pytest
 from installed import ROOT, requires_install
 
 pytestmark = requires_install()
-SCENARIO = ROOT / "tests/scenarios/stand_2s.yaml"
+SCENARIO = ROOT / "tests/scenarios/stand_6s.yaml"
 KILL_AT = 0.3  # s of sim time
 
 
@@ -129,6 +129,6 @@ def test_respawn_restarts_a_killed_mpc(tmp_path: Path, ros_domain: str) -> None:
     m = json.loads((out / "metrics.json").read_text())
     assert code == 0, text  # the run went on to its end
     assert m["run"]["respawns"] == {"mpc_node": 1} and m["run"]["fault"] is None, m["run"]
-    assert m["sim_time_s"] >= 1.9, m["sim_time_s"]  # recorded to the end (stand_2s: 2 s)
+    assert m["sim_time_s"] >= 5.9, m["sim_time_s"]  # recorded to the end (stand_6s: 6 s)
     assert isinstance(m["fell"], bool)  # recovered or reported fallen
     assert (out / "logs/mpc_node.log").read_text().count("# ") >= 2  # both starts in the one log
