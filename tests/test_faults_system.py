@@ -1,12 +1,13 @@
 """Node faults in a live lockstep run (issue 13, item 4): SIGKILL of each node, SIGSTOP of the MPC.
 
 Each case is ``biped run`` (runner.run in this process, as the ``graph_run`` fixture does) of a 6 s
-standing scenario (long enough for a progress line past KILL_AT on a fast machine); once the progress line shows sim t >= KILL_AT the test signals one node's process group
-(its pid from logs/launcher.log). Asserts: ``biped run`` exits 1 and names the node and the cause in one
-line; metrics.json is written with the fault (``run.fault``); the bag is readable and, unless the recorder
-itself was killed, closed cleanly (no open segment) and covers the run up to the fault; no other node died
-of it (no Traceback in any log). The SIGSTOP case also checks the low level's safe mode: with the MPC
-stopped, the low level damps from the MPC tick whose plan did not come (within one MPC period of sim time).
+standing scenario (long enough for a progress line past KILL_AT on a fast machine); once the progress line
+shows sim t >= KILL_AT the test signals one node's process group (its pid from logs/launcher.log). Asserts:
+``biped run`` exits 1 and names the node and the cause in one line; metrics.json is written with the fault
+(``run.fault``); the bag is readable and, unless the recorder itself was killed, closed cleanly (no open
+segment) and covers the run up to the fault; no other node died of it (no Traceback in any log). The SIGSTOP
+case also checks the low level's safe mode: with the MPC stopped, the low level damps from the MPC tick whose
+plan did not come (within one MPC period of sim time).
 About 10-15 s of wall time per case.
 """
 
