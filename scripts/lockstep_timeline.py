@@ -4,9 +4,10 @@
     python scripts/lockstep_timeline.py OUT/bag
 
 Each message's MCAP publish time is its DDS source timestamp (the wall time its publisher wrote it, the
-same clock in every process of this machine). Per tick k (header stamp; /clock by its time), the gap from
-the low level's /joint_command k to the sim's first publish of state k + 1 (command delivery, the sim's
-take, check and step), then between the sim's publishes of that state in their order, then from the last
+same clock in every process of this machine; read by biped_bringup.bench_graph.tick_publish_times). Per
+tick k (header stamp; /clock by its time), the gap from the low level's /joint_command k to the sim's first
+publish of state k + 1 (command delivery, the sim's take, check and step), then between the sim's publishes
+of that state in their order, then from the last
 estimator input (/imu) to the next /joint_command (delivery, the estimator, the low level: the controller's
 part) and to /state_estimate (published after the command when the low level is in the estimator's
 process). MPC ticks (k % 30 == 0) and the first second are left out. Prints p50 / p90 / mean in us.
@@ -18,8 +19,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from biped_bringup.bagio import cdr_stamp_ns
-from mcap.reader import make_reader
+from biped_bringup.bench_graph import tick_publish_times
 
 TOPICS = ("/foot_switches", "/joint_states", "/imu", "/clock", "/ground_truth/odom",
           "/ground_truth/foot_contact", "/state_estimate", "/joint_command")
@@ -38,28 +38,13 @@ GAPS = (
 )
 
 
-def clock_ns(data: bytes) -> int:
-    """rosgraph_msgs/Clock CDR: 4 bytes of encapsulation, then sec (int32), nanosec (uint32)."""
-    return int.from_bytes(data[4:8], "little", signed=True) * 10**9 + int.from_bytes(data[8:12], "little")
-
-
-def publish_times(bag: Path) -> dict[str, dict[int, float]]:
-    """{topic: {tick: first publish time, us}} of TOPICS over every closed segment of the bag folder."""
-    t: dict[str, dict[int, float]] = {tp: {} for tp in TOPICS}
-    for seg in sorted(bag.glob("*.mcap")):
-        with seg.open("rb") as f:
-            for _schema, channel, message in make_reader(f).iter_messages(topics=list(TOPICS)):
-                ns = clock_ns(message.data) if channel.topic == "/clock" else cdr_stamp_ns(message.data)
-                if ns is not None:
-                    t[channel.topic].setdefault(round(ns / 1e6), message.publish_time * 1e-3)
-    return t
-
-
 def main(argv: list[str]) -> int:
     if len(argv) != 1 or not Path(argv[0]).is_dir():
         print(__doc__, file=sys.stderr)
         return 2
-    t = publish_times(Path(argv[0]))
+    # s of the wall clock (no offset: only differences are used) -> us
+    t = {tp: {k: v * 1e6 for k, v in by_tick.items()}
+         for tp, by_tick in tick_publish_times(Path(argv[0]), TOPICS, clock_offset_ns=0).items()}
     ticks = [k for k in sorted(t["/joint_command"]) if k >= 1000 and k % 30 and (k + 1) % 30]
     print(f"{len(ticks)} ticks (MPC ticks and the first second left out); gaps in us")
     for label, a, ka, b, kb in GAPS:

@@ -136,15 +136,24 @@ def cpu_per_tick_ms(samples: Sequence[tuple[float, dict[str, float]]], t0: float
 def bag_publish_times(bag: Path, state_topic: str = "/joint_states", command_topic: str = "/joint_command",
                       clock_offset_ns: int | None = None) -> tuple[dict[int, float], dict[int, float]]:
     """({tick: t}, {tick: t}): the first publish time of each tick's state and command in the bag folder
-    `bag` (every closed .mcap segment; tick = header stamp in ms), as time.monotonic() s of this machine:
-    the MCAP publish time is the DDS source timestamp, CLOCK_REALTIME ns, shifted by `clock_offset_ns`
-    (realtime - monotonic, ns; default: measured now)."""
+    `bag` (tick_publish_times of those two topics)."""
+    times = tick_publish_times(bag, (state_topic, command_topic), clock_offset_ns)
+    return times[state_topic], times[command_topic]
+
+
+def tick_publish_times(bag: Path, topics: Sequence[str], clock_offset_ns: int | None = None
+                       ) -> dict[str, dict[int, float]]:
+    """{topic: {tick: t}}: the first publish time of each tick's message of every topic in the bag folder
+    `bag` (every closed .mcap segment; tick = the stamp at the message's start in ms: its header's, or a
+    /clock's time), as time.monotonic() s of this machine: the MCAP publish time is the DDS source
+    timestamp, CLOCK_REALTIME ns, shifted by `clock_offset_ns` (realtime - monotonic, ns; default: measured
+    now)."""
     from mcap.reader import make_reader
 
     from biped_bringup.bagio import cdr_stamp_ns
 
     offset = time.time_ns() - time.monotonic_ns() if clock_offset_ns is None else clock_offset_ns
-    out: dict[str, dict[int, float]] = {state_topic: {}, command_topic: {}}
+    out: dict[str, dict[int, float]] = {tp: {} for tp in topics}
     for seg in sorted(Path(bag).glob("*.mcap")):
         with seg.open("rb") as f:
             for _schema, channel, message in make_reader(f).iter_messages(topics=list(out)):
@@ -156,7 +165,7 @@ def bag_publish_times(bag: Path, state_topic: str = "/joint_states", command_top
                 t = (message.publish_time - offset) * 1e-9
                 if k not in seen or t < seen[k]:
                     seen[k] = t
-    return out[state_topic], out[command_topic]
+    return out
 
 
 def graph_stats(state: dict, command: dict, warmup_s: float, mpc_period: int = 30) -> dict:
